@@ -1,0 +1,263 @@
+/// sixpole: multi-mass rotating machines with elastic shafts as chains of six-pole
+/// components (Lutskiv and Stasenko, 1993).
+///
+/// Portable C99. The library never allocates, never touches the OS, stdio, errno or time:
+/// the caller owns every buffer and sizes come from the macros below. All parameters are SI.
+///
+/// Conventions used throughout (component i is mass i with the shaft joining it to mass
+/// i-1; masses are numbered 1..n in names and messages, 0..n-1 in array indices):
+///   I_i dw_i/dt = M_i - M_{i+1} + tau_i - d_i w_i
+///   M_i   = c_i phi_i + b_i (w_{i-1} - w_i)      (moment in shaft i)
+///   Mc_i  = c_i phi_i                             (its elastic part)
+///   phi_i' = w_{i-1} - w_i
+/// Mass 1 is free when c_1 = b_1 = 0, otherwise tied through shaft 1 to the speed source
+/// w_0. The last end is free (M_{n+1} = 0). A drive torque tau_i accelerates mass i; the
+/// seed's load torque is M_i = -tau_i.
+///
+/// Inputs   u = [tau_1 .. tau_n, w_0]                          (SP_NU(n) values)
+/// Outputs  y = [w_1 .. w_n, M_1 .. M_n, Mc_1 .. Mc_n]          (SP_NY(n) values)
+/// States   x = [w_1 .. w_n, phi_i for every shaft with c_i > 0] (SP_STATE_LEN(n) slots)
+#ifndef SIXPOLE_SIXPOLE_H
+#define SIXPOLE_SIXPOLE_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/// The real number type of the fixed-step kernel, chosen at build time: double unless
+/// SP_REAL_FLOAT is defined to 1 (the float variant, for microcontrollers with a
+/// single-precision FPU). Discretisation and analysis always compute in double.
+#if defined(SP_REAL_FLOAT) && SP_REAL_FLOAT
+typedef float sp_real_t;
+#define SP_REAL_IS_FLOAT 1
+#else
+typedef double sp_real_t;
+#define SP_REAL_IS_FLOAT 0
+#endif
+
+/// The float variant's symbols carry an _f suffix, so one program can link both
+/// variants (sixpole-sim does, for --real float).
+#if SP_REAL_IS_FLOAT
+#define sp_status_str sp_status_str_f
+#define sp_param_name sp_param_name_f
+#define sp_component_validate sp_component_validate_f
+#define sp_component_tf sp_component_tf_f
+#define sp_component_transient sp_component_transient_f
+#define sp_component_direct sp_component_direct_f
+#define sp_chain_validate sp_chain_validate_f
+#define sp_chain_states sp_chain_states_f
+#define sp_chain_model sp_chain_model_f
+#define sp_plant_init sp_plant_init_f
+#define sp_plant_discrete sp_plant_discrete_f
+#define sp_plant_coeff_used sp_plant_coeff_used_f
+#define sp_plant_check_poles sp_plant_check_poles_f
+#define sp_state_zero sp_state_zero_f
+#define sp_step sp_step_f
+#define sp_expm sp_expm_f
+#define sp_expm_minus_identity sp_expm_minus_identity_f
+#endif
+
+/// Largest chain this build accepts. Firmware may lower it (-DSP_MAX_MASSES=8) to shrink
+/// the kernel's stack frame and sp_plant_t.
+#ifndef SP_MAX_MASSES
+#define SP_MAX_MASSES 64
+#endif
+
+/// Number of inputs, outputs and states of an n-mass chain.
+#define SP_NU(n) ((n) + 1)
+#define SP_NY(n) (3 * (n))
+#define SP_NX_MAX(n) (2 * (n))
+/// Length of a state buffer: the states plus one slot that stays zero (it stands in for
+/// the twist of a shaft without stiffness, so the kernel needs no branch for it).
+#define SP_STATE_LEN(n) (SP_NX_MAX(n) + 1)
+
+/// Index helpers (mass and shaft numbers i are 1-based, as in the paper).
+#define SP_U_TORQUE(i) ((i) - 1)
+#define SP_U_W0(n) (n)
+#define SP_Y_SPEED(n, i) ((i) - 1)
+#define SP_Y_SHAFT(n, i) ((n) + (i) - 1)
+#define SP_Y_ELASTIC(n, i) (2 * (n) + (i) - 1)
+
+/// Coefficient storage of an n-mass plant, in sp_real_t elements (enough for any method;
+/// sp_plant_coeff_used tells how many a given plant uses).
+#define SP_COEFF_LEN(n) (SP_NX_MAX(n) * (SP_NX_MAX(n) + SP_NU(n)) + 4 * (n))
+/// Workspace for sp_plant_init and sp_plant_check_poles, in doubles.
+#define SP_WORK_LEN(n) (11 * (SP_NX_MAX(n) + SP_NU(n)) * (SP_NX_MAX(n) + SP_NU(n)))
+/// Workspace for sp_expm on an n-by-n matrix, in doubles.
+#define SP_EXPM_WORK_LEN(n) (7 * (n) * (n))
+
+/// Status codes. Failing calls return a negative status; SP_WARN_* are positive and mean
+/// the result is usable but deserves attention.
+typedef enum {
+    SP_OK = 0,
+    SP_WARN_POLES = 1,        ///< rounding to sp_real_t moved a pole onto or outside the unit circle
+    SP_ERR_ARGUMENT = -1,     ///< a null pointer or an out-of-range enum or index
+    SP_ERR_COUNT = -2,        ///< number of masses below 1 or above SP_MAX_MASSES
+    SP_ERR_STORAGE = -3,      ///< a caller buffer is too short for this chain
+    SP_ERR_PARAMETER = -4,    ///< a component parameter is invalid (see sp_diag_t)
+    SP_ERR_STEP = -5,         ///< step not positive and finite
+    SP_ERR_NUMERIC = -6       ///< discretisation failed (singular system or overflow)
+} sp_status_t;
+
+/// Which parameter a diagnostic refers to.
+typedef enum {
+    sp_param_none = 0,
+    sp_param_inertia,
+    sp_param_stiffness,
+    sp_param_damping,
+    sp_param_friction,
+    sp_param_step,
+    sp_param_count
+} sp_param_t;
+
+/// Where a failing call found the problem: the mass (1-based, 0 when no mass is at
+/// fault) and the parameter.
+typedef struct {
+    int mass;
+    sp_param_t param;
+} sp_diag_t;
+
+/// Static English text for a status and for a parameter; never NULL.
+const char *sp_status_str(int status);
+const char *sp_param_name(sp_param_t param);
+
+/// One six-pole component: mass i and the shaft joining it to mass i-1.
+typedef struct {
+    double inertia_kg_m2;      ///< I_i > 0
+    double stiffness_nm_rad;   ///< c_i >= 0 of shaft i
+    double damping_nms_rad;    ///< b_i >= 0 of shaft i (internal viscous damping)
+    double friction_nms_rad;   ///< d_i >= 0 on mass i (external viscous friction)
+} sp_component_t;
+
+/// Checks one component. Returns SP_OK or SP_ERR_PARAMETER with diag->param set
+/// (diag->mass is left as the caller set it). Zero, negative or non-finite inertia and
+/// negative or non-finite stiffness, damping or friction are invalid.
+int sp_component_validate(const sp_component_t *c, sp_diag_t *diag);
+
+/// A complex number, so the library needs no <complex.h> (absent in freestanding C).
+typedef struct {
+    double re;
+    double im;
+} sp_complex_t;
+
+/// The component's transfer matrix W(s) of eq. (19), row-major in w[9]: rows are the
+/// outputs (w_i, M_{i-1,i}, M_ic), columns the inputs (w_{i-1}, M_{i,i+1}, M_i), the
+/// seed's sign convention (M_{i,i+1} and the load M_i resist the mass). Where B(s) = 0
+/// (a pole) the elements are infinite. The component must be valid.
+void sp_component_tf(const sp_component_t *c, sp_complex_t s, sp_complex_t w[9]);
+
+/// Kinds of transient function.
+typedef enum {
+    sp_transient_step = 0,    ///< h_ij(t) = L^-1[W_ij(s)/s]
+    sp_transient_impulse = 1  ///< g_ij(t) = L^-1[W_ij(s)] without delta terms
+} sp_transient_kind_t;
+
+/// The nine transient functions of a valid component at time t >= 0, in closed form,
+/// row-major in f[9]. For the impulse kind, element (2,1) excludes its direct term
+/// b_i delta(t); sp_component_direct gives that coefficient. Accurate in every damping
+/// regime and across their boundaries, including c = 0. Returns SP_OK, or
+/// SP_ERR_ARGUMENT for t < 0, non-finite t or an unknown kind.
+int sp_component_transient(const sp_component_t *c, sp_transient_kind_t kind, double t,
+                           double f[9]);
+
+/// Direct (feedthrough) terms of W(s): d[9] row-major, all zero but d[3] = b_i.
+void sp_component_direct(const sp_component_t *c, double d[9]);
+
+/// How the chain is discretised.
+typedef enum {
+    sp_method_zoh = 0,       ///< exact under a zero-order hold on the inputs (default)
+    sp_method_tustin = 1,    ///< trapezoidal rule, for comparison
+    sp_method_component = 2  ///< the seed's component-wise scheme, O(n) per step
+} sp_method_t;
+
+/// A chain: n_masses components, component 0 being mass 1.
+typedef struct {
+    const sp_component_t *components;
+    int n_masses;
+} sp_chain_t;
+
+/// Checks a chain. Returns SP_OK, SP_ERR_COUNT or SP_ERR_PARAMETER, with diag naming
+/// the mass and parameter at fault (diag may be NULL).
+int sp_chain_validate(const sp_chain_t *chain, sp_diag_t *diag);
+
+/// Number of states of a valid chain: n plus one per shaft with c_i > 0.
+int sp_chain_states(const sp_chain_t *chain);
+
+/// The continuous state-space model x' = A x + B u of a valid chain, row-major, with
+/// a[nx*nx] and b[nx*SP_NU(n)], nx = sp_chain_states(chain). Returns nx or a negative
+/// status.
+int sp_chain_model(const sp_chain_t *chain, double *a, double *b, sp_diag_t *diag);
+
+/// A discretised plant. Holds sizes and a pointer to coefficients, which may be shared
+/// by any number of states (and may be constant data generated by sixpole-gen).
+///
+/// Coefficient layout (nx = n_states, nu = SP_NU(n), all row-major):
+///  - zoh, tustin: E = Ad - I (nx*nx), then F = Bd (nx*nu), then the output map;
+///  - component: for each component i, ten values [E_ww E_wp F_w(w_{i-1}) F_w(M_{i+1})
+///    F_w(tau_i) E_pw E_pp F_p(w_{i-1}) F_p(M_{i+1}) F_p(tau_i)] of its own increment form
+///    (w = w_i, p = phi_i), then the output map;
+///  - output map: c_1..c_n, then b_1..b_n.
+typedef struct {
+    int n_masses;
+    int n_states;
+    sp_method_t method;
+    double step_s;
+    const sp_real_t *coeff;               ///< SP_COEFF_LEN(n_masses) elements
+    unsigned char twist[SP_MAX_MASSES];   ///< state slot of phi_i, or n_states if c_i = 0
+} sp_plant_t;
+
+/// Discretises a chain for step step_s with the given method into caller storage
+/// (storage_len >= SP_COEFF_LEN(n) sp_real_t elements; work_len >= SP_WORK_LEN(n)
+/// doubles, used only during the call). Coefficients are computed in double and stored
+/// in increment form x[k+1] = x[k] + E x[k] + F u[k] (E = Ad - I formed without
+/// cancellation). In the float variant the rounded plant is checked for poles that left
+/// the unit disc: SP_WARN_POLES says so and the plant is still initialised.
+/// Returns SP_OK, SP_WARN_POLES or a negative status with diag (may be NULL) naming the
+/// mass and parameter at fault. Cost: O(n^3) for zoh and tustin, O(n) for component.
+int sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
+                  sp_method_t method, sp_real_t *storage, size_t storage_len, double *work,
+                  size_t work_len, sp_diag_t *diag);
+
+/// Number of coefficients the plant uses (at most SP_COEFF_LEN(n_masses)).
+size_t sp_plant_coeff_used(const sp_plant_t *plant);
+
+/// Ad and Bd of a zoh or tustin plant as doubles (ad[nx*nx], bd[nx*SP_NU(n)], row-major),
+/// from the stored coefficients. For the component method, the step matrix of the whole
+/// coupled scheme. Returns SP_OK or SP_ERR_ARGUMENT.
+int sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd);
+
+/// Largest |lambda| - 1 over the eigenvalues of the plant's stored (rounded) step
+/// matrix, computed in double from the increment E so the margin is not lost to
+/// rounding. Writes it to *excess; a positive value means a growing mode. work needs
+/// SP_WORK_LEN(n) doubles. Returns SP_OK, SP_WARN_POLES (excess > 0 beyond what the
+/// eigenvalue computation can resolve) or SP_ERR_NUMERIC.
+int sp_plant_check_poles(const sp_plant_t *plant, double *excess, double *work,
+                         size_t work_len);
+
+/// Sets a state buffer (SP_STATE_LEN(n) elements) to the zero state.
+void sp_state_zero(const sp_plant_t *plant, sp_real_t *x);
+
+/// One fixed step: writes the outputs at the current instant (with the direct terms of
+/// input u) to y[SP_NY(n)], then advances x by one step with u held over it.
+/// u has SP_NU(n) elements. No allocation, no branch on data; cannot fail by contract.
+/// Cost: (n_states) * (n_states + n + 1) multiply-adds for zoh and tustin, O(n) for
+/// component. Reentrant for distinct states.
+void sp_step(const sp_plant_t *plant, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
+
+/// exp(a) of an n-by-n row-major matrix by scaling and squaring with a Pade approximant
+/// (Higham 2005). out may not alias a. work needs SP_EXPM_WORK_LEN(n) doubles.
+/// Returns SP_OK, SP_ERR_ARGUMENT or SP_ERR_NUMERIC (non-finite input or overflow).
+int sp_expm(int n, const double *a, double *out, double *work, size_t work_len);
+
+/// exp(a) - I, computed without forming exp(a) (so small entries keep full precision).
+/// Same contract as sp_expm.
+int sp_expm_minus_identity(int n, const double *a, double *out, double *work,
+                           size_t work_len);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

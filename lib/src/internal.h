@@ -1,0 +1,29 @@
+/* Library-internal dense linear algebra, in double, row-major. Not part of the API. */
+#ifndef SIXPOLE_INTERNAL_H
+#define SIXPOLE_INTERNAL_H
+
+#include "sixpole/sixpole.h"
+
+#if SP_REAL_IS_FLOAT
+#define sp_mat_mul sp_mat_mul_f
+#define sp_mat_solve sp_mat_solve_f
+#define sp_mat_norm1 sp_mat_norm1_f
+#define sp_eig_hessenberg sp_eig_hessenberg_f
+#endif
+
+/* c = a * b for n x n matrices; c must not alias a or b. */
+void sp_mat_mul(int n, const double *a, const double *b, double *c);
+
+/* Solves a x = b for x (n x m right-hand sides, stored in b and overwritten with x) by
+ * Gaussian elimination with partial pivoting; a is destroyed. Returns SP_OK or
+ * SP_ERR_NUMERIC for a singular matrix. */
+int sp_mat_solve(int n, double *a, int m, double *b);
+
+double sp_mat_norm1(int n, const double *a);
+
+/* Eigenvalues of a general n x n matrix (destroyed): reduction to Hessenberg form and
+ * the shifted QR iteration. Writes wr[n], wi[n]. Returns SP_OK or SP_ERR_NUMERIC when
+ * the iteration does not converge. */
+int sp_eig_hessenberg(int n, double *a, double *wr, double *wi);
+
+#endif

@@ -1,0 +1,353 @@
+#include <float.h>
+#include <math.h>
+#include <stddef.h>
+
+#include "internal.h"
+
+#define SP_COMPONENT_COEFFS 10
+
+static void set_diag(sp_diag_t *diag, int mass, sp_param_t param)
+{
+    if (diag != NULL) {
+        diag->mass = mass;
+        diag->param = param;
+    }
+}
+
+static size_t out_offset(const sp_plant_t *p)
+{
+    const size_t nx = (size_t)p->n_states;
+    const size_t n = (size_t)p->n_masses;
+    if (p->method == sp_method_component) {
+        return SP_COMPONENT_COEFFS * n;
+    }
+    return nx * (nx + n + 1);
+}
+
+size_t sp_plant_coeff_used(const sp_plant_t *plant)
+{
+    return out_offset(plant) + 2 * (size_t)plant->n_masses;
+}
+
+/* The seed's component-wise scheme: each component sees its neighbours' w_{i-1} and
+ * M_{i+1} as inputs held over the step, so only its own two states are discretised. */
+static int discretise_components(const sp_chain_t *chain, double step_s, double *coeff,
+                                 double *work)
+{
+    enum { nl = 5 };
+    double *z = work;
+    double *f = work + nl * nl;
+    double *w = work + 2 * nl * nl;
+    for (int i = 0; i < chain->n_masses; ++i) {
+        const sp_component_t *k = &chain->components[i];
+        const double inv = 1.0 / k->inertia_kg_m2;
+        /* Local states (w_i, phi_i), inputs (w_{i-1}, M_{i+1}, tau_i). */
+        const double a[2][2] = {{-(k->damping_nms_rad + k->friction_nms_rad) * inv,
+                                 k->stiffness_nm_rad * inv},
+                                {-1.0, 0.0}};
+        const double b[2][3] = {{k->damping_nms_rad * inv, -inv, inv}, {1.0, 0.0, 0.0}};
+        for (int r = 0; r < nl * nl; ++r) {
+            z[r] = 0.0;
+        }
+        for (int r = 0; r < 2; ++r) {
+            for (int c = 0; c < 2; ++c) {
+                z[r * nl + c] = a[r][c] * step_s;
+            }
+            for (int c = 0; c < 3; ++c) {
+                z[r * nl + 2 + c] = b[r][c] * step_s;
+            }
+        }
+        const int status = sp_expm_minus_identity(nl, z, f, w, (size_t)SP_EXPM_WORK_LEN(nl));
+        if (status != SP_OK) {
+            return status;
+        }
+        double *dst = coeff + SP_COMPONENT_COEFFS * i;
+        for (int c = 0; c < 5; ++c) {
+            dst[c] = f[c];
+            dst[5 + c] = f[nl + c];
+        }
+        if (!(k->stiffness_nm_rad > 0.0)) {
+            /* No twist state: its row and its column stay out of the scheme. */
+            dst[1] = 0.0;
+            for (int c = 5; c < 10; ++c) {
+                dst[c] = 0.0;
+            }
+        }
+    }
+    return SP_OK;
+}
+
+/* Dense methods: E and F into coeff (nx*nx then nx*nu), in double. */
+static int discretise_dense(const sp_chain_t *chain, double step_s, sp_method_t method,
+                            double *coeff, double *work)
+{
+    const int n = chain->n_masses;
+    const int nx = sp_chain_states(chain);
+    const int nu = SP_NU(n);
+    const size_t ux = (size_t)nx;
+    const size_t uu = (size_t)nu;
+    double *a = work;
+    double *b = a + ux * ux;
+    double *rest = b + ux * uu;
+    const int got = sp_chain_model(chain, a, b, NULL);
+    if (got < 0) {
+        return got;
+    }
+    if (method == sp_method_zoh) {
+        const int na = nx + nu;
+        const size_t un = (size_t)na;
+        double *z = rest;
+        double *f = z + un * un;
+        double *w = f + un * un;
+        for (size_t i = 0; i < un * un; ++i) {
+            z[i] = 0.0;
+        }
+        for (size_t r = 0; r < ux; ++r) {
+            for (size_t c = 0; c < ux; ++c) {
+                z[r * un + c] = a[r * ux + c] * step_s;
+            }
+            for (size_t c = 0; c < uu; ++c) {
+                z[r * un + ux + c] = b[r * uu + c] * step_s;
+            }
+        }
+        const int status = sp_expm_minus_identity(na, z, f, w, (size_t)SP_EXPM_WORK_LEN(un));
+        if (status != SP_OK) {
+            return status;
+        }
+        for (size_t r = 0; r < ux; ++r) {
+            for (size_t c = 0; c < ux; ++c) {
+                coeff[r * ux + c] = f[r * un + c];
+            }
+            for (size_t c = 0; c < uu; ++c) {
+                coeff[ux * ux + r * uu + c] = f[r * un + ux + c];
+            }
+        }
+        return SP_OK;
+    }
+    /* Trapezoidal rule: (I - AT/2) x[k+1] = (I + AT/2) x[k] + T B u[k], so the increment
+     * is E = (I - AT/2)^-1 A T and F = (I - AT/2)^-1 B T. */
+    const size_t ur = ux + uu;
+    double *m = rest;
+    double *rhs = m + ux * ux;
+    for (size_t r = 0; r < ux; ++r) {
+        for (size_t c = 0; c < ux; ++c) {
+            m[r * ux + c] = (r == c ? 1.0 : 0.0) - 0.5 * step_s * a[r * ux + c];
+            rhs[r * ur + c] = step_s * a[r * ux + c];
+        }
+        for (size_t c = 0; c < uu; ++c) {
+            rhs[r * ur + ux + c] = step_s * b[r * uu + c];
+        }
+    }
+    const int status = sp_mat_solve(nx, m, (int)ur, rhs);
+    if (status != SP_OK) {
+        return status;
+    }
+    for (size_t r = 0; r < ux; ++r) {
+        for (size_t c = 0; c < ux; ++c) {
+            coeff[r * ux + c] = rhs[r * ur + c];
+        }
+        for (size_t c = 0; c < uu; ++c) {
+            coeff[ux * ux + r * uu + c] = rhs[r * ur + ux + c];
+        }
+    }
+    return SP_OK;
+}
+
+int sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
+                  sp_method_t method, sp_real_t *storage, size_t storage_len, double *work,
+                  size_t work_len, sp_diag_t *diag)
+{
+    set_diag(diag, 0, sp_param_none);
+    if (plant == NULL || storage == NULL || work == NULL) {
+        return SP_ERR_ARGUMENT;
+    }
+    int status = sp_chain_validate(chain, diag);
+    if (status != SP_OK) {
+        return status;
+    }
+    if (!(step_s > 0.0) || !isfinite(step_s)) {
+        set_diag(diag, 0, sp_param_step);
+        return SP_ERR_STEP;
+    }
+    if (method != sp_method_zoh && method != sp_method_tustin &&
+        method != sp_method_component) {
+        return SP_ERR_ARGUMENT;
+    }
+    const int n = chain->n_masses;
+    if (storage_len < (size_t)SP_COEFF_LEN(n) || work_len < (size_t)SP_WORK_LEN(n)) {
+        set_diag(diag, 0, sp_param_count);
+        return SP_ERR_STORAGE;
+    }
+    const int nx = sp_chain_states(chain);
+    plant->n_masses = n;
+    plant->n_states = nx;
+    plant->method = method;
+    plant->step_s = step_s;
+    plant->coeff = storage;
+
+    /* Coefficients are computed in double at the front of work, then rounded once. */
+    const size_t used = sp_plant_coeff_used(plant);
+    double *coeff = work;
+    double *scratch = work + used;
+    status = method == sp_method_component
+                 ? discretise_components(chain, step_s, coeff, scratch)
+                 : discretise_dense(chain, step_s, method, coeff, scratch);
+    if (status != SP_OK) {
+        return status;
+    }
+    const size_t off = out_offset(plant);
+    int twist = n;
+    for (int i = 0; i < n; ++i) {
+        const sp_component_t *k = &chain->components[i];
+        coeff[off + (size_t)i] = k->stiffness_nm_rad;
+        coeff[off + (size_t)n + (size_t)i] = k->damping_nms_rad;
+        plant->twist[i] = (unsigned char)(k->stiffness_nm_rad > 0.0 ? twist++ : nx);
+    }
+    for (size_t i = 0; i < used; ++i) {
+        if (!isfinite(coeff[i])) {
+            return SP_ERR_NUMERIC;
+        }
+        storage[i] = (sp_real_t)coeff[i];
+    }
+#if SP_REAL_IS_FLOAT
+    double excess = 0.0;
+    status = sp_plant_check_poles(plant, &excess, work, work_len);
+    if (status != SP_OK) {
+        return status;
+    }
+#endif
+    return SP_OK;
+}
+
+/* dx = E x + F u in double from the stored coefficients, for any method. */
+static void increment(const sp_plant_t *p, const double *x, const double *u, double *dx)
+{
+    const int n = p->n_masses;
+    const size_t nx = (size_t)p->n_states;
+    const size_t nu = (size_t)SP_NU(n);
+    const sp_real_t *k = p->coeff;
+    if (p->method != sp_method_component) {
+        for (size_t r = 0; r < nx; ++r) {
+            double acc = 0.0;
+            for (size_t c = 0; c < nx; ++c) {
+                acc += (double)k[r * nx + c] * x[c];
+            }
+            for (size_t c = 0; c < nu; ++c) {
+                acc += (double)k[nx * nx + r * nu + c] * u[c];
+            }
+            dx[r] = acc;
+        }
+        return;
+    }
+    const sp_real_t *kc = k + out_offset(p);
+    const sp_real_t *kb = kc + n;
+    for (size_t r = 0; r < nx; ++r) {
+        dx[r] = 0.0;
+    }
+    for (int i = 0; i < n; ++i) {
+        const size_t ti = p->twist[i];
+        const double wp = i == 0 ? u[n] : x[i - 1];
+        double mn = 0.0;
+        if (i + 1 < n) {
+            const size_t tn = p->twist[i + 1];
+            mn = (double)kc[i + 1] * (tn < nx ? x[tn] : 0.0) +
+                 (double)kb[i + 1] * (x[i] - x[i + 1]);
+        }
+        const double w = x[i];
+        const double ph = ti < nx ? x[ti] : 0.0;
+        const sp_real_t *c = k + SP_COMPONENT_COEFFS * i;
+        dx[i] = (double)c[0] * w + (double)c[1] * ph + (double)c[2] * wp + (double)c[3] * mn +
+                (double)c[4] * u[i];
+        if (ti < nx) {
+            dx[ti] = (double)c[5] * w + (double)c[6] * ph + (double)c[7] * wp +
+                     (double)c[8] * mn + (double)c[9] * u[i];
+        }
+    }
+}
+
+/* Columns of the step matrix [E F] by applying the increment to unit vectors. */
+static void step_matrix(const sp_plant_t *p, double *e, double *f, double *scratch)
+{
+    const size_t nx = (size_t)p->n_states;
+    const size_t nu = (size_t)SP_NU(p->n_masses);
+    double *x = scratch;
+    double *u = x + nx;
+    double *dx = u + nu;
+    for (size_t i = 0; i < nx; ++i) {
+        x[i] = 0.0;
+    }
+    for (size_t i = 0; i < nu; ++i) {
+        u[i] = 0.0;
+    }
+    for (size_t j = 0; j < nx + nu; ++j) {
+        if (j < nx) {
+            x[j] = 1.0;
+        } else {
+            u[j - nx] = 1.0;
+        }
+        increment(p, x, u, dx);
+        for (size_t r = 0; r < nx; ++r) {
+            if (j < nx) {
+                e[r * nx + j] = dx[r];
+            } else if (f != NULL) {
+                f[r * nu + (j - nx)] = dx[r];
+            }
+        }
+        if (j < nx) {
+            x[j] = 0.0;
+        } else {
+            u[j - nx] = 0.0;
+        }
+    }
+}
+
+int sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd)
+{
+    if (plant == NULL || plant->coeff == NULL || ad == NULL || bd == NULL) {
+        return SP_ERR_ARGUMENT;
+    }
+    const size_t nx = (size_t)plant->n_states;
+    double scratch[3 * (SP_NX_MAX(SP_MAX_MASSES) + 1)];
+    step_matrix(plant, ad, bd, scratch);
+    for (size_t i = 0; i < nx; ++i) {
+        ad[i * nx + i] += 1.0;
+    }
+    return SP_OK;
+}
+
+int sp_plant_check_poles(const sp_plant_t *plant, double *excess, double *work,
+                         size_t work_len)
+{
+    if (plant == NULL || plant->coeff == NULL || excess == NULL || work == NULL) {
+        return SP_ERR_ARGUMENT;
+    }
+    const size_t nx = (size_t)plant->n_states;
+    if (work_len < nx * nx + 4 * nx + (size_t)SP_NU(plant->n_masses)) {
+        return SP_ERR_STORAGE;
+    }
+    double *e = work;
+    double *wr = e + nx * nx;
+    double *wi = wr + nx;
+    step_matrix(plant, e, NULL, wi + nx);
+    const double scale = sp_mat_norm1((int)nx, e);
+    const int status = sp_eig_hessenberg((int)nx, e, wr, wi);
+    if (status != SP_OK) {
+        return status;
+    }
+    /* |1 + mu| - 1 = (2 Re mu + |mu|^2) / (|1 + mu| + 1): no cancellation near the
+     * unit circle, which is where the answer matters. */
+    double worst = -1.0;
+    for (size_t i = 0; i < nx; ++i) {
+        const double re = wr[i];
+        const double im = wi[i];
+        const double num = 2.0 * re + re * re + im * im;
+        const double mag = sqrt((1.0 + re) * (1.0 + re) + im * im);
+        const double ex = num / (mag + 1.0);
+        if (ex > worst) {
+            worst = ex;
+        }
+    }
+    *excess = worst;
+    const double resolvable = 64.0 * (double)nx * DBL_EPSILON * (scale > 1.0 ? scale : 1.0);
+    return worst > resolvable ? SP_WARN_POLES : SP_OK;
+}

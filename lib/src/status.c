@@ -1,0 +1,30 @@
+#include "sixpole/sixpole.h"
+
+const char *sp_status_str(int status)
+{
+    switch (status) {
+    case SP_OK: return "ok";
+    case SP_WARN_POLES: return "rounding moved a pole of the plant onto or outside the unit circle";
+    case SP_ERR_ARGUMENT: return "invalid argument";
+    case SP_ERR_COUNT: return "number of masses out of range";
+    case SP_ERR_STORAGE: return "buffer too short for this chain";
+    case SP_ERR_PARAMETER: return "invalid component parameter";
+    case SP_ERR_STEP: return "step must be positive and finite";
+    case SP_ERR_NUMERIC: return "discretisation failed numerically";
+    default: return "unknown status";
+    }
+}
+
+const char *sp_param_name(sp_param_t param)
+{
+    switch (param) {
+    case sp_param_none: return "none";
+    case sp_param_inertia: return "inertia";
+    case sp_param_stiffness: return "stiffness";
+    case sp_param_damping: return "damping";
+    case sp_param_friction: return "friction";
+    case sp_param_step: return "step";
+    case sp_param_count: return "number of masses";
+    default: return "unknown parameter";
+    }
+}

@@ -1,0 +1,302 @@
+/* The chain, its discretisation and the fixed-step kernel through the public API:
+ * validation diagnostics, exact closed forms, conservation laws, state carried across
+ * calls, and the pole check. Built and run for the double and the float variant. */
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+#include "check.h"
+#include "sixpole/sixpole.h"
+
+#define NMAX 16
+static sp_real_t coeff[SP_COEFF_LEN(NMAX)];
+static double work[SP_WORK_LEN(NMAX)];
+
+/* Relative tolerance of the kernel's arithmetic for results of order one. */
+static const double tol = SP_REAL_IS_FLOAT ? 2e-5 : 1e-11;
+
+static int init(sp_plant_t *p, const sp_component_t *k, int n, double step, sp_method_t m,
+                sp_diag_t *diag)
+{
+    const sp_chain_t chain = {k, n};
+    return sp_plant_init(p, &chain, step, m, coeff, SP_COEFF_LEN(NMAX), work,
+                         SP_WORK_LEN(NMAX), diag);
+}
+
+static void test_validation(void)
+{
+    sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002}, {0.030, 850.0, 0.35, 0.01}};
+    sp_plant_t p;
+    sp_diag_t d;
+    const double bad[] = {0.0, -1.0, NAN, INFINITY};
+    for (int b = 0; b < 4; ++b) {
+        sp_component_t kb[2];
+        memcpy(kb, k, sizeof k);
+        kb[1].inertia_kg_m2 = bad[b];
+        CHECK(init(&p, kb, 2, 1e-3, sp_method_zoh, &d) == SP_ERR_PARAMETER);
+        CHECK(d.mass == 2 && d.param == sp_param_inertia);
+    }
+    const double bad_nonneg[] = {-1e-9, NAN, INFINITY, -INFINITY};
+    for (int b = 0; b < 4; ++b) {
+        for (int which = 0; which < 3; ++which) {
+            sp_component_t kb[2];
+            memcpy(kb, k, sizeof k);
+            double *field = which == 0   ? &kb[0].stiffness_nm_rad
+                            : which == 1 ? &kb[0].damping_nms_rad
+                                         : &kb[0].friction_nms_rad;
+            *field = bad_nonneg[b];
+            const sp_param_t want = which == 0   ? sp_param_stiffness
+                                    : which == 1 ? sp_param_damping
+                                                 : sp_param_friction;
+            CHECK(init(&p, kb, 2, 1e-3, sp_method_zoh, &d) == SP_ERR_PARAMETER);
+            CHECK(d.mass == 1 && d.param == want);
+        }
+    }
+    const double bad_step[] = {0.0, -1e-3, NAN, INFINITY};
+    for (int b = 0; b < 4; ++b) {
+        CHECK(init(&p, k, 2, bad_step[b], sp_method_zoh, &d) == SP_ERR_STEP);
+        CHECK(d.mass == 0 && d.param == sp_param_step);
+    }
+    CHECK(init(&p, k, 0, 1e-3, sp_method_zoh, &d) == SP_ERR_COUNT);
+    CHECK(d.param == sp_param_count);
+    const sp_chain_t big = {k, SP_MAX_MASSES + 1};
+    CHECK(sp_chain_validate(&big, &d) == SP_ERR_COUNT);
+    const sp_chain_t chain = {k, 2};
+    CHECK(sp_plant_init(&p, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(2) - 1, work,
+                        SP_WORK_LEN(2), &d) == SP_ERR_STORAGE);
+    CHECK(sp_plant_init(&p, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(2), work,
+                        SP_WORK_LEN(2) - 1, &d) == SP_ERR_STORAGE);
+    CHECK(sp_plant_init(&p, &chain, 1e-3, (sp_method_t)7, coeff, SP_COEFF_LEN(2), work,
+                        SP_WORK_LEN(2), &d) == SP_ERR_ARGUMENT);
+    CHECK(sp_plant_init(NULL, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(2), work,
+                        SP_WORK_LEN(2), &d) == SP_ERR_ARGUMENT);
+    CHECK(init(&p, k, 2, 1e-3, sp_method_zoh, &d) == SP_OK);
+}
+
+/* One mass with friction under a held torque: w[k] = tau/d (1 - exp(-k d T / I)). */
+static void test_single_mass_closed_form(void)
+{
+    const sp_component_t k[1] = {{0.05, 0.0, 0.0, 0.2}};
+    const double step = 2e-3;
+    const sp_method_t methods[2] = {sp_method_zoh, sp_method_component};
+    for (int m = 0; m < 2; ++m) {
+        sp_plant_t p;
+        CHECK(init(&p, k, 1, step, methods[m], NULL) == SP_OK);
+        CHECK(p.n_states == 1);
+        sp_real_t x[SP_STATE_LEN(1)];
+        const sp_real_t u[2] = {(sp_real_t)3.0, (sp_real_t)0};
+        sp_real_t y[SP_NY(1)];
+        sp_state_zero(&p, x);
+        for (int i = 0; i <= 500; ++i) {
+            sp_step(&p, x, u, y);
+            const double want = 3.0 / 0.2 * -expm1(-(double)i * step * 0.2 / 0.05);
+            CHECK_CLOSE(y[0], want, 15.0 * tol);
+            CHECK_CLOSE(y[1], 0.0, 0.0);
+            CHECK_CLOSE(y[2], 0.0, 0.0);
+        }
+    }
+}
+
+/* A mass tied to a fixed frame (w_0 = 0) by an undamped shaft: the exact solution under a
+ * held torque is phi = -tau/c (1 - cos w t), a static twist of tau / c on average. */
+static void test_grounded_oscillator(void)
+{
+    const double inertia = 0.02, c = 500.0, tau = 2.0, step = 1e-3;
+    const sp_component_t k[1] = {{inertia, c, 0.0, 0.0}};
+    sp_plant_t p;
+    /* On the unit circle, rounding to float may push the pole out: a warning, not a failure. */
+    CHECK(init(&p, k, 1, step, sp_method_zoh, NULL) >= SP_OK);
+    CHECK(p.n_states == 2);
+    sp_real_t x[SP_STATE_LEN(1)];
+    const sp_real_t u[2] = {(sp_real_t)tau, (sp_real_t)0};
+    sp_real_t y[SP_NY(1)];
+    sp_state_zero(&p, x);
+    const double wn = sqrt(c / inertia);
+    for (int i = 0; i <= 2000; ++i) {
+        sp_step(&p, x, u, y);
+        const double t = (double)i * step;
+        /* Shaft moment on the mass is c phi; phi' = w0 - w, so Mc = -tau (1 - cos wn t). */
+        CHECK_CLOSE(y[2], -tau * (1.0 - cos(wn * t)), 50.0 * tol * tau);
+        CHECK_CLOSE(y[0], tau / (inertia * wn) * sin(wn * t), 50.0 * tol * tau / (inertia * wn));
+    }
+}
+
+/* A frictionless free chain: only the applied torques change the angular momentum, so
+ * sum I_i w_i = sum tau_i t exactly under a zero-order hold and the trapezoidal rule
+ * (both keep linear invariants), whatever the stiffness. The component-wise scheme holds
+ * each neighbour's shaft moment over the step, so it does not: its momentum error is
+ * checked to be of order T instead (test_component_order). */
+static void test_momentum(void)
+{
+    sp_component_t k[8];
+    for (int i = 0; i < 8; ++i) {
+        k[i].inertia_kg_m2 = 0.01 + 0.003 * i;
+        k[i].stiffness_nm_rad = i == 0 ? 0.0 : 200.0 * (i + 1);
+        k[i].damping_nms_rad = i == 0 ? 0.0 : 0.05 * i;
+        k[i].friction_nms_rad = 0.0;
+    }
+    const sp_method_t methods[2] = {sp_method_zoh, sp_method_tustin};
+    for (int m = 0; m < 2; ++m) {
+        sp_plant_t p;
+        /* The rigid-body pole sits at 1: float rounding may move it either way. */
+        CHECK(init(&p, k, 8, 5e-4, methods[m], NULL) >= SP_OK);
+        sp_real_t x[SP_STATE_LEN(8)];
+        sp_real_t u[SP_NU(8)] = {0};
+        sp_real_t y[SP_NY(8)];
+        u[0] = (sp_real_t)1.5;
+        u[7] = (sp_real_t)-0.5;
+        sp_state_zero(&p, x);
+        for (int i = 0; i <= 1000; ++i) {
+            sp_step(&p, x, u, y);
+        }
+        double momentum = 0.0;
+        for (int i = 0; i < 8; ++i) {
+            momentum += k[i].inertia_kg_m2 * (double)y[i];
+        }
+        CHECK_CLOSE(momentum, 1.0 * 1000 * 5e-4, 20.0 * tol);
+    }
+}
+
+/* The caller owns the state: a run split in two halves, and two states sharing one set
+ * of coefficients, give exactly the same numbers as one run. */
+static void test_state_carried(void)
+{
+    const sp_component_t k[3] = {
+        {0.012, 0.0, 0.0, 0.002}, {0.030, 850.0, 0.35, 0.01}, {0.02, 400.0, 0.1, 0.0}};
+    sp_plant_t p;
+    CHECK(init(&p, k, 3, 1e-3, sp_method_zoh, NULL) == SP_OK);
+    sp_real_t a[SP_STATE_LEN(3)], b[SP_STATE_LEN(3)];
+    sp_real_t ya[SP_NY(3)], yb[SP_NY(3)];
+    sp_state_zero(&p, a);
+    sp_state_zero(&p, b);
+    int same = 1;
+    for (int i = 0; i < 400; ++i) {
+        const sp_real_t u[SP_NU(3)] = {(sp_real_t)(i % 7) * (sp_real_t)0.1, (sp_real_t)0,
+                                       (sp_real_t)(i % 3 == 0 ? -0.2 : 0.0), (sp_real_t)0};
+        sp_step(&p, a, u, ya);
+        if (i >= 200) {
+            sp_step(&p, b, u, yb);
+            same &= memcmp(ya, yb, sizeof ya) == 0;
+        } else if (i == 199) {
+            memcpy(b, a, sizeof b);
+        }
+    }
+    CHECK(same);
+}
+
+/* The component-wise scheme's coupling error is of order T: halving the step roughly
+ * halves its distance from the exact chain. */
+static void test_component_order(void)
+{
+    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002}, {0.030, 850.0, 0.35, 0.01}};
+    double err[3];
+    for (int r = 0; r < 3; ++r) {
+        const double step = 1e-4 / (double)(1 << r);
+        const int steps = (int)(0.05 / step + 0.5);
+        sp_plant_t pz, pc;
+        static sp_real_t coeff2[SP_COEFF_LEN(2)];
+        const sp_chain_t chain = {k, 2};
+        CHECK(init(&pz, k, 2, step, sp_method_zoh, NULL) == SP_OK);
+        CHECK(sp_plant_init(&pc, &chain, step, sp_method_component, coeff2, SP_COEFF_LEN(2),
+                            work, SP_WORK_LEN(2), NULL) == SP_OK);
+        sp_real_t xz[SP_STATE_LEN(2)], xc[SP_STATE_LEN(2)], yz[SP_NY(2)], yc[SP_NY(2)];
+        const sp_real_t u[3] = {(sp_real_t)1, (sp_real_t)0, (sp_real_t)0};
+        sp_state_zero(&pz, xz);
+        sp_state_zero(&pc, xc);
+        double e = 0.0;
+        for (int i = 0; i <= steps; ++i) {
+            sp_step(&pz, xz, u, yz);
+            sp_step(&pc, xc, u, yc);
+            const double d = fabs((double)yz[SP_Y_ELASTIC(2, 2)] - (double)yc[SP_Y_ELASTIC(2, 2)]);
+            e = d > e ? d : e;
+        }
+        err[r] = e;
+    }
+    CHECK(err[0] > 0.0);
+    CHECK(err[0] / err[1] > 1.7 && err[0] / err[1] < 2.3);
+    CHECK(err[1] / err[2] > 1.7 && err[1] / err[2] < 2.3);
+}
+
+/* sp_plant_discrete gives I + E and F; Ad must equal exp(A T) computed directly. */
+static void test_discrete_matches_expm(void)
+{
+    const sp_component_t k[3] = {
+        {0.012, 100.0, 0.01, 0.002}, {0.030, 850.0, 0.35, 0.01}, {0.02, 0.0, 0.1, 0.0}};
+    const sp_chain_t chain = {k, 3};
+    sp_plant_t p;
+    CHECK(init(&p, k, 3, 1e-3, sp_method_zoh, NULL) == SP_OK);
+    const int nx = sp_chain_states(&chain);
+    CHECK(nx == 5 && p.n_states == 5);
+    static double a[25], b[25], at[25], ad[25], bd[25], ref[25], w[SP_EXPM_WORK_LEN(5)];
+    CHECK(sp_chain_model(&chain, a, b, NULL) == nx);
+    for (int i = 0; i < nx * nx; ++i) {
+        at[i] = a[i] * 1e-3;
+    }
+    CHECK(sp_expm(nx, at, ref, w, SP_EXPM_WORK_LEN(5)) == SP_OK);
+    CHECK(sp_plant_discrete(&p, ad, bd) == SP_OK);
+    for (int i = 0; i < nx * nx; ++i) {
+        CHECK_CLOSE(ad[i], ref[i], SP_REAL_IS_FLOAT ? 1e-6 * (1.0 + fabs(ref[i])) : 1e-13);
+    }
+}
+
+static void test_expm_closed_forms(void)
+{
+    static double w[SP_EXPM_WORK_LEN(3)];
+    for (int e = -3; e <= 3; ++e) {
+        const double th = 0.7 * pow(10.0, e);
+        const double rot[4] = {0.0, -th, th, 0.0};
+        double out[4];
+        CHECK(sp_expm(2, rot, out, w, SP_EXPM_WORK_LEN(2)) == SP_OK);
+        const double s = 1e-14 * (1.0 + th);
+        CHECK_CLOSE(out[0], cos(th), s);
+        CHECK_CLOSE(out[1], -sin(th), s);
+        CHECK_CLOSE(out[2], sin(th), s);
+        CHECK_CLOSE(out[3], cos(th), s);
+        CHECK(sp_expm_minus_identity(2, rot, out, w, SP_EXPM_WORK_LEN(2)) == SP_OK);
+        /* cos - 1 keeps its relative precision however small th is. */
+        CHECK_CLOSE(out[0], -2.0 * sin(th / 2) * sin(th / 2), 1e-14 * th * th + 1e-16 * th * th * th);
+    }
+    const double nil[9] = {0.0, 2.0, 3.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0};
+    double out[9];
+    CHECK(sp_expm(3, nil, out, w, SP_EXPM_WORK_LEN(3)) == SP_OK);
+    const double want[9] = {1.0, 2.0, 3.0 + 5.0, 0.0, 1.0, 5.0, 0.0, 0.0, 1.0};
+    for (int i = 0; i < 9; ++i) {
+        CHECK_CLOSE(out[i], want[i], 1e-14);
+    }
+    const double bad[4] = {NAN, 0.0, 0.0, 1.0};
+    CHECK(sp_expm(2, bad, out, w, SP_EXPM_WORK_LEN(2)) == SP_ERR_NUMERIC);
+    CHECK(sp_expm(2, nil, out, w, SP_EXPM_WORK_LEN(2) - 1) == SP_ERR_STORAGE);
+}
+
+/* The pole check on plants whose spectrum is known: a damped single mass has the one
+ * pole exp(-d T / I); an undamped grounded oscillator sits on the unit circle. */
+static void test_pole_check(void)
+{
+    sp_plant_t p;
+    double excess = 0.0;
+    const sp_component_t damped[1] = {{0.05, 0.0, 0.0, 0.2}};
+    CHECK(init(&p, damped, 1, 1e-3, sp_method_zoh, NULL) == SP_OK);
+    CHECK(sp_plant_check_poles(&p, &excess, work, SP_WORK_LEN(NMAX)) == SP_OK);
+    CHECK_CLOSE(excess, expm1(-1e-3 * 0.2 / 0.05), SP_REAL_IS_FLOAT ? 1e-9 : 1e-16);
+    const sp_component_t ring[2] = {{0.012, 0.0, 0.0, 0.0}, {0.03, 850.0, 0.0, 0.0}};
+    const int status = init(&p, ring, 2, 1e-3, sp_method_zoh, NULL);
+    CHECK(sp_plant_check_poles(&p, &excess, work, SP_WORK_LEN(NMAX)) == status);
+    if (!SP_REAL_IS_FLOAT) {
+        CHECK(status == SP_OK);
+        CHECK(fabs(excess) < 1e-12);
+    }
+}
+
+int main(void)
+{
+    test_validation();
+    test_single_mass_closed_form();
+    test_grounded_oscillator();
+    test_momentum();
+    test_state_carried();
+    test_component_order();
+    test_discrete_matches_expm();
+    test_expm_closed_forms();
+    test_pole_check();
+    return check_report(SP_REAL_IS_FLOAT ? "test_plant (float)" : "test_plant (double)");
+}

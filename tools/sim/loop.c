@@ -1,0 +1,76 @@
+#include "loop.h"
+
+#include "sixpole/sixpole.h"
+
+#if SP_REAL_IS_FLOAT
+#define SIM_LOOP sim_loop_float
+#define SIM_FORMAT "%.9g" /* enough digits to round-trip a float */
+#else
+#define SIM_LOOP sim_loop_double
+#define SIM_FORMAT "%.17g"
+#endif
+
+static sp_real_t coeff[SP_COEFF_LEN(SP_MAX_MASSES)];
+static double work[SP_WORK_LEN(SP_MAX_MASSES)];
+
+int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method,
+             const double *inputs, long rows, long steps, FILE *out)
+{
+    const sp_chain_t chain = {plant->components, plant->n_masses};
+    sp_plant_t p;
+    sp_diag_t diag;
+    const int status = sp_plant_init(&p, &chain, plant->step_s, (sp_method_t)method, coeff,
+                                     sizeof coeff / sizeof coeff[0], work,
+                                     sizeof work / sizeof work[0], &diag);
+    if (status < 0) {
+        if (diag.mass > 0) {
+            fprintf(stderr, "%s: mass %d ('%s'), %s: %s\n", plant_path, diag.mass,
+                    plant->names[diag.mass - 1], sp_param_name(diag.param),
+                    sp_status_str(status));
+        } else {
+            fprintf(stderr, "%s: %s\n", plant_path, sp_status_str(status));
+        }
+        return 1;
+    }
+    if (status == SP_WARN_POLES) {
+        fprintf(stderr,
+                "%s: warning: in single precision a pole of this plant lies on or outside "
+                "the unit circle; long runs may grow (use --real double or a smaller step)\n",
+                plant_path);
+    }
+    const int n = plant->n_masses;
+    const int nu = SP_NU(n);
+    sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
+    sp_real_t u[SP_NU(SP_MAX_MASSES)];
+    sp_real_t y[SP_NY(SP_MAX_MASSES)];
+    sp_state_zero(&p, x);
+    for (int j = 0; j < nu; ++j) {
+        u[j] = (sp_real_t)0;
+    }
+    fputs("t", out);
+    for (int j = 1; j <= n; ++j) {
+        fprintf(out, ",w_%d", j);
+    }
+    for (int j = 1; j <= n; ++j) {
+        fprintf(out, ",M_%d", j);
+    }
+    for (int j = 1; j <= n; ++j) {
+        fprintf(out, ",Mc_%d", j);
+    }
+    fputc('\n', out);
+    for (long k = 0; k <= steps; ++k) {
+        if (rows > 0) {
+            const double *row = inputs + (k < rows ? k : rows - 1) * nu;
+            for (int j = 0; j < nu; ++j) {
+                u[j] = (sp_real_t)row[j];
+            }
+        }
+        sp_step(&p, x, u, y);
+        fprintf(out, "%.17g", (double)k * plant->step_s);
+        for (int j = 0; j < SP_NY(n); ++j) {
+            fprintf(out, "," SIM_FORMAT, (double)y[j]);
+        }
+        fputc('\n', out);
+    }
+    return 0;
+}
