@@ -11,7 +11,7 @@ target_link_libraries(sixpole_plantfile PUBLIC sixpole::sixpole PkgConfig::YAML
 
 # The run loop is compiled once per real-number variant and both go into one program:
 # --real picks the kernel at run time. The float variant's symbols carry an _f suffix;
-# LINK_ONLY keeps its SP_REAL_FLOAT=1 away from the double sources.
+# linking its archive by file keeps its SP_REAL_FLOAT=1 away from the double sources.
 add_library(sixpole_sim_loop_float OBJECT sim/loop.c)
 target_include_directories(sixpole_sim_loop_float PRIVATE plantfile)
 target_link_libraries(sixpole_sim_loop_float PRIVATE sixpole::sixpole_float PkgConfig::YAML
@@ -19,7 +19,8 @@ target_link_libraries(sixpole_sim_loop_float PRIVATE sixpole::sixpole_float PkgC
 add_executable(sixpole-sim sim/main.c sim/run.c sim/loop.c sim/transient.c sim/freq.c
                $<TARGET_OBJECTS:sixpole_sim_loop_float>)
 target_link_libraries(sixpole-sim PRIVATE sixpole_plantfile sixpole::sixpole sixpole_warnings
-                      $<LINK_ONLY:sixpole::sixpole_float>)
+                      $<TARGET_FILE:sixpole_float>)
+add_dependencies(sixpole-sim sixpole_float)
 install(TARGETS sixpole-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 add_subdirectory(gen)

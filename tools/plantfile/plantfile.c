@@ -173,7 +173,12 @@ static int read_field(pf_doc_t *doc, yaml_node_t *value, const char *name, pf_fi
     switch (f->type) {
     case pf_double: {
         double v = 0.0;
-        if (is_quoted(value) || parse_double(s, &v) != 0) {
+        if (is_quoted(value)) {
+            pf_error_at(err, doc, value, name,
+                        "expected a number, got the quoted string \"%s\" (remove the quotes)", s);
+            return -1;
+        }
+        if (parse_double(s, &v) != 0) {
             pf_error_at(err, doc, value, name, "expected a number, got '%s'", s);
             return -1;
         }
