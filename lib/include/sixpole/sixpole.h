@@ -133,7 +133,8 @@ typedef struct {
 
 /// Checks one component. Returns SP_OK or SP_ERR_PARAMETER with diag->param set
 /// (diag->mass is left as the caller set it). Zero, negative or non-finite inertia and
-/// negative or non-finite stiffness, damping or friction are invalid.
+/// negative or non-finite stiffness, damping or friction are invalid. A null c gives
+/// SP_ERR_ARGUMENT; diag may be NULL; on success diag->param is sp_param_none.
 int sp_component_validate(const sp_component_t *c, sp_diag_t *diag);
 
 /// A complex number, so the library needs no <complex.h> (absent in freestanding C).
@@ -144,8 +145,10 @@ typedef struct {
 
 /// The component's transfer matrix W(s) of eq. (19), row-major in w[9]: rows are the
 /// outputs (w_i, M_{i-1,i}, M_ic), columns the inputs (w_{i-1}, M_{i,i+1}, M_i), the
-/// seed's sign convention (M_{i,i+1} and the load M_i resist the mass). Where B(s) = 0
-/// (a pole) the elements are infinite. The component must be valid.
+/// seed's sign convention (M_{i,i+1} and the load M_i resist the mass). With c = 0 the
+/// common factor s of B(s) and every numerator is cancelled, so W(0) is finite and the
+/// only pole is s = -(d+b)/I. An element whose numerator vanishes identically is exactly
+/// +0; at a pole an element is {HUGE_VAL, 0}. The component must be valid. Cost: O(1).
 void sp_component_tf(const sp_component_t *c, sp_complex_t s, sp_complex_t w[9]);
 
 /// Kinds of transient function.
@@ -157,8 +160,9 @@ typedef enum {
 /// The nine transient functions of a valid component at time t >= 0, in closed form,
 /// row-major in f[9]. For the impulse kind, element (2,1) excludes its direct term
 /// b_i delta(t); sp_component_direct gives that coefficient. Accurate in every damping
-/// regime and across their boundaries, including c = 0. Returns SP_OK, or
-/// SP_ERR_ARGUMENT for t < 0, non-finite t or an unknown kind.
+/// regime and across their boundaries, including c = 0. Returns SP_OK; SP_ERR_ARGUMENT
+/// for a null pointer, t < 0, non-finite t or an unknown kind; SP_ERR_PARAMETER for an
+/// invalid component. Cost: O(1), at most four libm calls and a 20-term series.
 int sp_component_transient(const sp_component_t *c, sp_transient_kind_t kind, double t,
                            double f[9]);
 
