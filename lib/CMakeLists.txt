@@ -7,6 +7,8 @@ set(SIXPOLE_LIB_SOURCES
   src/plant.c
   src/step.c
   src/component.c
+  src/emu_codec.c
+  src/emu_core.c
 )
 
 find_library(SIXPOLE_LIBM m)

@@ -118,10 +118,13 @@ static void add_identity(size_t n, double *dst, double alpha)
     }
 }
 
-/* exp(a) - I. The approximant r = q^-1 p gives r - I = q^-1 (p - q) = q^-1 (2U) exactly,
- * and the squaring (I + F)^2 = I + (2F + F^2) keeps the increment, so nothing is ever
- * formed as a difference of nearly equal numbers. */
-int sp_expm_minus_identity(int n, const double *a, double *out, double *work, size_t work_len)
+/* exp(a), or exp(a) - I when minus_identity is set. For the increment, the approximant
+ * r = q^-1 p gives r - I = q^-1 (p - q) = q^-1 (2U) exactly, and the squaring
+ * (I + F)^2 = I + (2F + F^2) keeps the increment, so nothing is formed as a difference of
+ * nearly equal numbers. exp(a) itself is squared directly: adding I to the increment
+ * would cancel where exp(a) is small (a strongly decaying matrix). */
+static int expm_core(int n, const double *a, double *out, double *work, size_t work_len,
+                     int minus_identity)
 {
     if (n < 1 || a == NULL || out == NULL || work == NULL) {
         return SP_ERR_ARGUMENT;
@@ -219,11 +222,11 @@ int sp_expm_minus_identity(int n, const double *a, double *out, double *work, si
             }
         }
     }
-    /* u <- as * u (odd part), then solve (v - u) F = 2u. */
+    /* u <- as * u (odd part), then solve (v - u) F = 2u, or (v - u) R = v + u. */
     sp_mat_mul(n, as, u, t);
     for (size_t i = 0; i < nn; ++i) {
+        out[i] = minus_identity ? 2.0 * t[i] : v[i] + t[i];
         v[i] -= t[i];
-        out[i] = 2.0 * t[i];
     }
     int status = sp_mat_solve(n, v, n, out);
     if (status != SP_OK) {
@@ -232,7 +235,7 @@ int sp_expm_minus_identity(int n, const double *a, double *out, double *work, si
     for (int s = 0; s < squarings; ++s) {
         sp_mat_mul(n, out, out, t);
         for (size_t i = 0; i < nn; ++i) {
-            out[i] = 2.0 * out[i] + t[i];
+            out[i] = minus_identity ? 2.0 * out[i] + t[i] : t[i];
         }
     }
     for (size_t i = 0; i < nn; ++i) {
@@ -243,16 +246,14 @@ int sp_expm_minus_identity(int n, const double *a, double *out, double *work, si
     return SP_OK;
 }
 
+int sp_expm_minus_identity(int n, const double *a, double *out, double *work, size_t work_len)
+{
+    return expm_core(n, a, out, work, work_len, 1);
+}
+
 int sp_expm(int n, const double *a, double *out, double *work, size_t work_len)
 {
-    const int status = sp_expm_minus_identity(n, a, out, work, work_len);
-    if (status != SP_OK) {
-        return status;
-    }
-    for (size_t i = 0; i < (size_t)n; ++i) {
-        out[i * (size_t)n + i] += 1.0;
-    }
-    return SP_OK;
+    return expm_core(n, a, out, work, work_len, 0);
 }
 
 /* Balancing, elimination to Hessenberg form and the Francis double-shift QR iteration

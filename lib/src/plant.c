@@ -329,7 +329,6 @@ int sp_plant_check_poles(const sp_plant_t *plant, double *excess, double *work,
     double *wr = e + nx * nx;
     double *wi = wr + nx;
     step_matrix(plant, e, NULL, wi + nx);
-    const double scale = sp_mat_norm1((int)nx, e);
     const int status = sp_eig_hessenberg((int)nx, e, wr, wi);
     if (status != SP_OK) {
         return status;
@@ -337,9 +336,12 @@ int sp_plant_check_poles(const sp_plant_t *plant, double *excess, double *work,
     /* |1 + mu| - 1 = (2 Re mu + |mu|^2) / (|1 + mu| + 1): no cancellation near the
      * unit circle, which is where the answer matters. */
     double worst = -1.0;
+    double scale = 0.0;
     for (size_t i = 0; i < nx; ++i) {
         const double re = wr[i];
         const double im = wi[i];
+        const double size = sqrt(re * re + im * im);
+        scale = size > scale ? size : scale;
         const double num = 2.0 * re + re * re + im * im;
         const double mag = sqrt((1.0 + re) * (1.0 + re) + im * im);
         const double ex = num / (mag + 1.0);
@@ -348,6 +350,8 @@ int sp_plant_check_poles(const sp_plant_t *plant, double *excess, double *work,
         }
     }
     *excess = worst;
-    const double resolvable = 64.0 * (double)nx * DBL_EPSILON * (scale > 1.0 ? scale : 1.0);
+    /* The eigenvalues of the balanced matrix are accurate to a few ulps of the largest
+     * one; the unbalanced norm would depend on units (twist columns carry c T / I). */
+    const double resolvable = 64.0 * (double)nx * DBL_EPSILON * scale;
     return worst > resolvable ? SP_WARN_POLES : SP_OK;
 }

@@ -252,7 +252,8 @@ void sp_step(const sp_plant_t *plant, sp_real_t *x, const sp_real_t *u, sp_real_
 
 /// exp(a) of an n-by-n row-major matrix by scaling and squaring with a Pade approximant
 /// (Higham 2005). out may not alias a. work needs SP_EXPM_WORK_LEN(n) doubles.
-/// Returns SP_OK, SP_ERR_ARGUMENT or SP_ERR_NUMERIC (non-finite input or overflow).
+/// Returns SP_OK, SP_ERR_ARGUMENT, SP_ERR_STORAGE (work too short) or SP_ERR_NUMERIC
+/// (non-finite input or overflow).
 int sp_expm(int n, const double *a, double *out, double *work, size_t work_len);
 
 /// exp(a) - I, computed without forming exp(a) (so small entries keep full precision).

@@ -1,0 +1,144 @@
+/* Benchmark of the fixed-step kernel and of discretisation, for one real-number variant
+ * (the CMake file builds it once per variant). Prints one line per measurement:
+ *   <variant> <method> n=<n> states=<nx> step_ns=<median> init_us=<median>
+ * Medians over repetitions; each repetition is long enough (>= ~5 ms) for the clock. */
+#define _POSIX_C_SOURCE 199309L
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "sixpole/sixpole.h"
+
+#define REPS 9
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    const double x = *(const double *)a;
+    const double y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double median(double *v, int n)
+{
+    qsort(v, (size_t)n, sizeof *v, cmp_double);
+    return v[n / 2];
+}
+
+/* The default example extended to n masses: a free motor and loads joined by equal
+ * shafts, so every n has the same kind of dynamics. */
+static void make_chain(int n, sp_component_t *k)
+{
+    for (int i = 0; i < n; ++i) {
+        k[i].inertia_kg_m2 = i == 0 ? 0.012 : 0.030;
+        k[i].stiffness_nm_rad = i == 0 ? 0.0 : 850.0;
+        k[i].damping_nms_rad = i == 0 ? 0.0 : 0.35;
+        k[i].friction_nms_rad = i == 0 ? 0.002 : 0.01;
+    }
+}
+
+static sp_real_t coeff[SP_COEFF_LEN(SP_MAX_MASSES)];
+static double work[SP_WORK_LEN(SP_MAX_MASSES)];
+/* Written by every step so the compiler cannot drop the calls. */
+static volatile sp_real_t sink;
+
+static int init(sp_plant_t *p, const sp_chain_t *chain, sp_method_t method)
+{
+    sp_diag_t diag;
+    const int st = sp_plant_init(p, chain, 1e-3, method, coeff, sizeof coeff / sizeof coeff[0],
+                                 work, sizeof work / sizeof work[0], &diag);
+    if (st < 0) {
+        fprintf(stderr, "bench: sp_plant_init failed: %s (mass %d, %s)\n", sp_status_str(st),
+                diag.mass, sp_param_name(diag.param));
+    }
+    return st;
+}
+
+static double time_init(const sp_chain_t *chain, sp_method_t method)
+{
+    double t[REPS];
+    sp_plant_t p;
+    for (int r = 0; r < REPS; ++r) {
+        int calls = 0;
+        const double t0 = now_s();
+        double t1 = t0;
+        do {
+            if (init(&p, chain, method) < 0) {
+                return -1.0;
+            }
+            ++calls;
+            t1 = now_s();
+        } while (t1 - t0 < 5e-3);
+        t[r] = (t1 - t0) / calls;
+    }
+    return median(t, REPS);
+}
+
+static double time_steps(const sp_plant_t *p, long steps)
+{
+    const int n = p->n_masses;
+    sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
+    sp_real_t u[SP_NU(SP_MAX_MASSES)];
+    sp_real_t y[SP_NY(SP_MAX_MASSES)];
+    double t[REPS];
+    memset(u, 0, sizeof u);
+    for (int r = 0; r < REPS; ++r) {
+        sp_state_zero(p, x);
+        const double t0 = now_s();
+        for (long k = 0; k < steps; ++k) {
+            /* A square-wave torque on the motor keeps the state moving and bounded. */
+            u[0] = (k & 64) != 0 ? (sp_real_t)1 : (sp_real_t)-1;
+            sp_step(p, x, u, y);
+            sink = y[n];
+        }
+        t[r] = (now_s() - t0) / (double)steps;
+    }
+    return median(t, REPS);
+}
+
+int main(int argc, char **argv)
+{
+    const char *variant = SP_REAL_IS_FLOAT ? "float" : "double";
+    /* An optional argument scales the work, for a quick smoke run. */
+    const double scale = argc > 1 ? atof(argv[1]) : 1.0;
+    const int sizes[] = {1, 2, 4, 8, 16, 32, 64};
+    static const sp_method_t methods[] = {sp_method_zoh, sp_method_component};
+    static const char *const names[] = {"zoh", "component"};
+    sp_component_t k[SP_MAX_MASSES];
+    for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; ++s) {
+        const int n = sizes[s];
+        if (n > SP_MAX_MASSES) {
+            break;
+        }
+        make_chain(n, k);
+        const sp_chain_t chain = {k, n};
+        for (int m = 0; m < 2; ++m) {
+            sp_plant_t p;
+            if (init(&p, &chain, methods[m]) < 0) {
+                return 1;
+            }
+            const double init_s = time_init(&chain, methods[m]);
+            const long nx = p.n_states;
+            /* About 2e7 multiply-adds per repetition for zoh, 2e6 steps for component. */
+            long steps = methods[m] == sp_method_zoh ? 20000000L / (nx * (nx + n + 1) + 8)
+                                                     : 2000000L / n;
+            steps = (long)((double)steps * scale);
+            if (steps < 1000) {
+                steps = 1000;
+            }
+            const double step_s = time_steps(&p, steps);
+            printf("%s %s n=%d states=%ld step_ns=%.2f init_us=%.2f\n", variant, names[m], n, nx,
+                   step_s * 1e9, init_s * 1e6);
+            fflush(stdout);
+        }
+    }
+    return 0;
+}

@@ -1,0 +1,107 @@
+"""The demo: the PI controller closes the loop over CAN around the emulated two-mass drive
+for a speed step and then a load step, beside its offline prediction.
+
+    python -m sixpole_hil.demo --build build --config examples/two-mass.yaml --out out/demo.png
+
+It needs a vcan interface (run it under scripts/vcan-run; scripts/demo does all of it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from sixpole_hil.controllers import PiSpeedController
+from sixpole_hil.emulator import start_emulator
+from sixpole_hil.errors import SixpoleHilError
+from sixpole_hil.loop import Profile, run_closed_loop
+from sixpole_hil.metrics import summarise
+from sixpole_hil.offline import OfflinePlant
+from sixpole_hil.plant import read_plant
+from sixpole_hil.plot import plot_trace, save
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m sixpole_hil.demo",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--build", type=Path, default=Path("build"), help="CMake build directory")
+    p.add_argument("--config", type=Path, default=Path("examples/two-mass.yaml"))
+    p.add_argument("--channel", default="vcan0")
+    p.add_argument("--out", type=Path, default=Path("out/demo.png"), help="PNG to write")
+    p.add_argument("--setpoint", type=float, default=50.0, help="speed step, rad/s")
+    p.add_argument("--load", type=float, default=-5.0, help="load torque step, N m")
+    p.add_argument("--torque-limit", type=float, default=10.0, help="N m")
+    p.add_argument("--bandwidth", type=float, default=40.0, help="speed loop crossover, rad/s")
+    args = p.parse_args(argv)
+
+    try:
+        plant = read_plant(args.config)
+        profile = Profile(
+            duration_s=1.0,
+            step_s=plant.step_s,
+            setpoint_rad_s=args.setpoint,
+            setpoint_at_s=0.02,
+            load_nm=args.load,
+            load_at_s=0.5,
+            load_mass=plant.n,
+        )
+        inertia = sum(m.inertia for m in plant.masses)
+
+        def controller() -> PiSpeedController:
+            return PiSpeedController.tuned(inertia, args.bandwidth, plant.step_s, args.torque_limit)
+
+        with tempfile.TemporaryDirectory(prefix="sixpole-demo-") as tmp:
+            emu = start_emulator(
+                args.build / "bin" / "sixpole-emu",
+                args.config,
+                mode="lockstep",
+                channel=args.channel,
+                stats_path=Path(tmp) / "stats.json",
+            )
+            try:
+                with emu.client() as client:
+                    client.reset()
+                    trace = run_closed_loop(client, controller(), profile)
+            finally:
+                stats = emu.stop()
+        offline = run_closed_loop(OfflinePlant(plant), controller(), profile)
+    except SixpoleHilError as exc:
+        print(f"demo: {exc}", file=sys.stderr)
+        return 1
+
+    summary = summarise(trace, plant, profile)
+    dev = float(np.nanmax(np.abs(trace.speeds[:, 0] - offline.speeds[:, 0])))
+    print(
+        f"sixpole demo: {plant.path}, PI speed control over CAN ({args.channel}, lockstep), "
+        f"{profile.n_steps} steps of {1e3 * plant.step_s:g} ms"
+    )
+    print(
+        f"speed step 0 -> {args.setpoint:g} rad/s at {profile.setpoint_at_s:g} s, "
+        f"load step {args.load:g} N m at {profile.load_at_s:g} s, "
+        f"torque limit {args.torque_limit:g} N m"
+    )
+    print(summary.text())
+    print(f"offline prediction:  largest speed difference {dev:.2e} rad/s")
+    print(
+        f"emulator:          {stats.get('steps')} steps, {stats.get('frames_in')} frames in, "
+        f"{stats.get('frames_out')} out, rejected {sum(stats.get('rejected', {}).values())}"
+    )
+    hz = summary.resonance.frequency_hz if summary.resonance else None
+    title = (
+        f"{plant.path.name if plant.path else 'plant'}: PI speed control over CAN, "
+        f"speed step then load step (shaft resonance {summary.model_rad_s / (2 * math.pi):.1f} Hz)"
+    )
+    print(f"plot:              {save(plot_trace(trace, title, offline, hz), args.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,161 @@
+"""Running sixpole-emu as a child process: start it, wait for `sixpole-emu: ready`, stop it
+with SIGINT and read its --stats-json."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from cantools.database.can import Database
+
+from sixpole_hil.client import EmulatorClient, load_dbc
+from sixpole_hil.errors import EmulatorStartError
+
+READY_PREFIX = "sixpole-emu: ready"
+
+
+class RunningEmulator:
+    """A sixpole-emu process started by the `emulator` fixture."""
+
+    def __init__(
+        self,
+        process: subprocess.Popen[str],
+        config: Path,
+        dbc: Database,
+        channel: str,
+        stats_path: Path,
+        command: list[str],
+    ) -> None:
+        self.process = process
+        self.config = config
+        self.dbc = dbc
+        self.channel = channel
+        self.stats_path = stats_path
+        self.command = command
+        self._stderr: list[str] = []
+        self._ready = threading.Event()
+        self._reader = threading.Thread(target=self._read_stderr, daemon=True)
+        self._reader.start()
+        self.stats: dict[str, Any] | None = None
+        self.stopped = False
+        self.reported = False  # stderr already added to a report of this test
+
+    def _read_stderr(self) -> None:
+        assert self.process.stderr is not None
+        for line in self.process.stderr:
+            self._stderr.append(line)
+            if line.startswith(READY_PREFIX):
+                self._ready.set()
+        self._ready.set()  # EOF: wake the waiter so it can see the exit
+
+    @property
+    def stderr(self) -> str:
+        """Everything the emulator wrote to stderr so far."""
+        return "".join(self._stderr)
+
+    def wait_ready(self, timeout_s: float) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not any(x.startswith(READY_PREFIX) for x in self._stderr):
+            if self.process.poll() is not None and not self._reader.is_alive():
+                raise EmulatorStartError(
+                    f"sixpole-emu exited with status {self.process.returncode} before it was "
+                    f"ready ({' '.join(self.command)}); its stderr:\n{self.stderr}"
+                )
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                self.kill()
+                raise EmulatorStartError(
+                    f"sixpole-emu did not print '{READY_PREFIX}' within {timeout_s:g} s "
+                    f"({' '.join(self.command)}); its stderr:\n{self.stderr}"
+                )
+            self._ready.wait(min(remaining, 0.05))
+
+    def client(self, **kwargs: Any) -> EmulatorClient:
+        """An EmulatorClient for this emulator (not yet open: use it in a with block)."""
+        return EmulatorClient(self.dbc, self.channel, **kwargs)
+
+    @property
+    def died(self) -> bool:
+        return not self.stopped and self.process.poll() is not None
+
+    def kill(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
+        self._reader.join(timeout=2)
+
+    def stop(self, timeout_s: float = 10.0) -> dict[str, Any]:
+        """Stops the emulator with SIGINT and returns its --stats-json as a dict. Raises
+        EmulatorStartError (with its stderr) when it had died or wrote no statistics."""
+        if self.stats is not None:
+            return self.stats
+        was_running = self.process.poll() is None
+        if was_running:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                self.kill()
+                raise EmulatorStartError(
+                    f"sixpole-emu did not stop within {timeout_s:g} s of SIGINT; "
+                    f"its stderr:\n{self.stderr}"
+                ) from None
+        self._reader.join(timeout=2)
+        self.stopped = True
+        if not was_running:
+            raise EmulatorStartError(
+                f"sixpole-emu had already exited with status {self.process.returncode}; "
+                f"its stderr:\n{self.stderr}"
+            )
+        try:
+            self.stats = json.loads(self.stats_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise EmulatorStartError(
+                f"sixpole-emu wrote no readable --stats-json ({exc}); exit status "
+                f"{self.process.returncode}; its stderr:\n{self.stderr}"
+            ) from exc
+        return self.stats
+
+
+def start_emulator(
+    binary: str | os.PathLike[str],
+    config: str | os.PathLike[str],
+    *extra_args: str,
+    mode: str = "lockstep",
+    channel: str = "vcan0",
+    stats_path: str | os.PathLike[str],
+    ready_timeout_s: float = 20.0,
+    on_start: Callable[[RunningEmulator], object] | None = None,
+) -> RunningEmulator:
+    """Starts `sixpole-emu run CONFIG --mode MODE --stats-json FILE --interface CHANNEL
+    EXTRA...` (no --interface when EXTRA has one) and returns once it is ready. Raises
+    EmulatorStartError with its stderr when it exits first or takes too long. `on_start`
+    sees the process before the wait, so a caller can still clean up after a failure."""
+    binary = Path(binary)
+    if not binary.is_file():
+        raise EmulatorStartError(f"{binary} is missing: build the sixpole-emu target")
+    config = Path(config)
+    dbc = load_dbc(config, binary)
+    command = [str(binary), "run", str(config), "--mode", mode, "--stats-json", str(stats_path)]
+    if "--interface" not in extra_args:
+        command += ["--interface", channel]
+    command += [str(a) for a in extra_args]
+    process = subprocess.Popen(
+        command,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    emu = RunningEmulator(process, config, dbc, channel, Path(stats_path), command)
+    if on_start is not None:
+        on_start(emu)
+    emu.wait_ready(ready_timeout_s)
+    return emu

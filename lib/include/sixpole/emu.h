@@ -1,0 +1,302 @@
+/// sixpole emulator core: the CAN side of a plant emulator, with no operating system.
+///
+/// The native protocol is specified in emulator/PROTOCOL.md; this header implements it:
+/// a frame type that does not depend on any CAN driver, the codec (explicit little-endian
+/// serialisation, float32 commands, saturating 32-bit outputs), the command hold (the
+/// zero-order hold the discretisation assumes), the command watchdog, the status frames and
+/// counters of every rejected frame. The Linux program sixpole-emu and a firmware port
+/// both wrap it: they move frames between the bus and sp_emu_receive / sp_emu_step, and
+/// pace the steps.
+///
+/// Like the rest of the library it never allocates and never touches the OS, stdio, errno
+/// or time. An sp_emu_t holds everything per instance (the held inputs, counters and
+/// watchdog); the plant coefficients and the state buffer belong to the caller. Functions
+/// are reentrant for distinct instances; one instance must not be used from two threads
+/// at once.
+#ifndef SIXPOLE_EMU_H
+#define SIXPOLE_EMU_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "sixpole/sixpole.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/// The float variant's symbols carry an _f suffix, as in sixpole.h.
+#if SP_REAL_IS_FLOAT
+#define sp_can_put_u32 sp_can_put_u32_f
+#define sp_can_get_u32 sp_can_get_u32_f
+#define sp_can_f32_bits sp_can_f32_bits_f
+#define sp_can_f32_value sp_can_f32_value_f
+#define sp_can_quantize sp_can_quantize_f
+#define sp_can_fd_length sp_can_fd_length_f
+#define sp_emu_config_default sp_emu_config_default_f
+#define sp_emu_key_name sp_emu_key_name_f
+#define sp_emu_rx_name sp_emu_rx_name_f
+#define sp_emu_id sp_emu_id_f
+#define sp_emu_frames_per_output sp_emu_frames_per_output_f
+#define sp_emu_all_values sp_emu_all_values_f
+#define sp_emu_init sp_emu_init_f
+#define sp_emu_reset sp_emu_reset_f
+#define sp_emu_receive sp_emu_receive_f
+#define sp_emu_step sp_emu_step_f
+#define sp_emu_encode sp_emu_encode_f
+#define sp_emu_overrun sp_emu_overrun_f
+#define sp_emu_tx_dropped sp_emu_tx_dropped_f
+#define sp_emu_encode_torque sp_emu_encode_torque_f
+#define sp_emu_encode_w0 sp_emu_encode_w0_f
+#define sp_emu_encode_control sp_emu_encode_control_f
+#define sp_emu_decode_status sp_emu_decode_status_f
+#endif
+
+/// Largest data field of a frame (CAN FD), in bytes.
+#define SP_CAN_MAX_LEN 64
+/// Largest classic CAN data field, in bytes.
+#define SP_CAN_CLASSIC_LEN 8
+
+/// Frame flags.
+#define SP_CAN_EXTENDED 0x01u  ///< 29-bit identifier
+#define SP_CAN_FD 0x02u        ///< CAN FD frame
+#define SP_CAN_BRS 0x04u       ///< CAN FD bit rate switch
+#define SP_CAN_REMOTE 0x08u    ///< remote transmission request (classic only)
+
+/// A CAN or CAN FD frame, independent of any driver. Only the first len bytes of data
+/// are meaningful.
+typedef struct {
+    uint32_t id;                   ///< 11-bit or 29-bit identifier (no flag bits)
+    uint8_t flags;                 ///< SP_CAN_* bits
+    uint8_t len;                   ///< data length in bytes: 0..8, or a CAN FD length
+    uint8_t data[SP_CAN_MAX_LEN];
+} sp_can_frame_t;
+
+/// Identifier offsets from the base identifier (PROTOCOL.md, "Messages").
+#define SP_EMU_OFS_TORQUE 0x00u   ///< CMD_TORQUE_<i> at SP_EMU_OFS_TORQUE + (i-1)
+#define SP_EMU_OFS_W0 0x40u       ///< CMD_W0
+#define SP_EMU_OFS_CONTROL 0x41u  ///< CONTROL
+#define SP_EMU_OFS_SPEED 0x80u    ///< OUT_SPEED_<i> at SP_EMU_OFS_SPEED + (i-1)/2
+#define SP_EMU_OFS_ELASTIC 0xA0u  ///< OUT_ELASTIC_<i>
+#define SP_EMU_OFS_SHAFT 0xC0u    ///< OUT_SHAFT_<i>
+#define SP_EMU_OFS_ALL 0xE0u      ///< OUT_ALL (CAN FD)
+#define SP_EMU_OFS_COUNTS 0xFEu   ///< STATUS_COUNTS
+#define SP_EMU_OFS_STATUS 0xFFu   ///< STATUS
+/// Span of the identifier block: base .. base + SP_EMU_ID_SPAN - 1.
+#define SP_EMU_ID_SPAN 0x100u
+
+/// Length of every frame except OUT_ALL, in bytes.
+#define SP_EMU_FRAME_LEN 8
+/// Largest number of values in OUT_ALL (64 bytes of 32-bit values).
+#define SP_EMU_ALL_MAX_VALUES 16
+/// Largest number of frames one output step produces for an n-mass plant (classic CAN
+/// with every output selected, plus the two status frames). Size sp_emu_step's buffer so.
+#define SP_EMU_MAX_FRAMES(n) (3 * (((n) + 1) / 2) + 2)
+
+/// Bits of the STATUS flags byte (byte 4); signal ST_<name> is bit 32 + its position.
+#define SP_EMU_ST_WATCHDOG 0x01u
+#define SP_EMU_ST_OVERRUN 0x02u
+#define SP_EMU_ST_SATURATED 0x04u
+#define SP_EMU_ST_REJECTED 0x08u
+#define SP_EMU_ST_TX_DROPPED 0x10u
+#define SP_EMU_ST_OUTPUT 0x20u
+#define SP_EMU_ST_LOCKSTEP 0x40u
+
+/// Bits of the CONTROL byte 0.
+#define SP_EMU_CTRL_RESET 0x01u
+#define SP_EMU_CTRL_OUTPUT 0x02u
+
+/// Raw limits of the 32-bit output signals: the range is symmetric, and the raw value
+/// SP_CAN_RAW_INVALID (outside it) marks a NaN output.
+#define SP_CAN_RAW_MAX 2147483647L
+#define SP_CAN_RAW_INVALID (-SP_CAN_RAW_MAX - 1L)
+
+/// The profile, one per emulator: the `can:` section of the configuration file without
+/// the parts that only a host program has (interface name, transmit policy).
+typedef struct {
+    uint32_t base_id;           ///< identifier of offset 0
+    int extended;               ///< 1: 29-bit identifiers
+    int fd;                     ///< 1: CAN FD, outputs in OUT_ALL
+    int output_every;           ///< K >= 1: frames every K-th step
+    int send_speed;             ///< 1: send SPEED_<i>
+    int send_elastic;           ///< 1: send ELASTIC_<i>
+    int send_shaft;             ///< 1: send SHAFT_<i>
+    int lockstep;               ///< 1: report ST_LOCKSTEP (the caller drives the steps)
+    double speed_factor;        ///< rad/s per bit, > 0
+    double moment_factor;       ///< N m per bit, > 0
+    double torque_limit_nm;     ///< > 0; larger commands are rejected
+    double w0_limit_rad_s;      ///< > 0; larger CMD_W0 is rejected
+    double watchdog_timeout_s;  ///< >= 0; 0 turns the watchdog off
+    double watchdog_torque_nm;  ///< motor torque while tripped, abs <= torque_limit_nm
+} sp_emu_config_t;
+
+/// Which configuration key sp_emu_init found at fault.
+typedef enum {
+    sp_emu_key_none = 0,
+    sp_emu_key_base_id,
+    sp_emu_key_output_every,
+    sp_emu_key_outputs,          ///< the send_* selection: more values than OUT_ALL holds
+    sp_emu_key_speed_factor,
+    sp_emu_key_moment_factor,
+    sp_emu_key_torque_limit,
+    sp_emu_key_w0_limit,
+    sp_emu_key_watchdog_timeout,
+    sp_emu_key_watchdog_torque,
+    sp_emu_key_plant,            ///< the plant (null, or more masses than fit the block)
+    sp_emu_key_count
+} sp_emu_key_t;
+
+/// The outcome of one received frame. The first three are accepted frames, the rest are
+/// rejections in the order they are checked (PROTOCOL.md, STATUS_COUNTS).
+typedef enum {
+    sp_rx_motor = 0,         ///< accepted CMD_TORQUE_1 (feeds the watchdog; a lockstep trigger)
+    sp_rx_command,           ///< accepted CMD_TORQUE_<i>, i > 1, or CMD_W0
+    sp_rx_control,           ///< accepted CONTROL
+    sp_rx_unknown_id,        ///< identifier (or its 11/29-bit kind) not a command
+    sp_rx_wrong_length,      ///< wrong length, a remote frame, or FD in a classic profile
+    sp_rx_not_finite,        ///< NaN or infinite value
+    sp_rx_out_of_range,      ///< beyond torque_limit_nm or w0_limit_rad_s
+    sp_rx_counter_repeat,    ///< counter equal to the last accepted one
+    sp_rx_counter_stale,     ///< counter went backwards
+    sp_rx_count
+} sp_rx_t;
+
+/// First rejection outcome: r is a rejection when r >= SP_RX_FIRST_REJECT.
+#define SP_RX_FIRST_REJECT sp_rx_unknown_id
+
+/// Counters since sp_emu_init; every one saturates at UINT32_MAX instead of wrapping.
+typedef struct {
+    uint32_t rx[sp_rx_count];   ///< received frames by outcome
+    uint32_t tx_dropped;        ///< frames the caller reported as dropped
+    uint32_t overruns;          ///< missed deadlines the caller reported
+    uint32_t saturations;       ///< output values that saturated
+    uint32_t watchdog_trips;    ///< trips after a valid command (not the start state)
+    uint32_t steps;             ///< steps run (unlike the step index, not reset)
+} sp_emu_counts_t;
+
+/// One emulator instance. The caller owns it; every field is read-only for the caller
+/// (sp_emu_* functions keep them consistent).
+typedef struct {
+    const sp_plant_t *plant;
+    sp_real_t *x;                               ///< caller's state, SP_STATE_LEN(n)
+    sp_emu_config_t cfg;
+    sp_real_t u[SP_NU(SP_MAX_MASSES)];          ///< held inputs u[k]
+    sp_real_t y[SP_NY(SP_MAX_MASSES)];          ///< outputs of the last step
+    uint8_t last_counter[SP_MAX_MASSES + 1];    ///< per command message (w0 last)
+    uint8_t synced[SP_MAX_MASSES + 1];          ///< 1 once a frame of that message was accepted
+    uint32_t step;                              ///< step index k of the next step (wraps)
+    uint32_t watchdog_limit;                    ///< steps a command is valid; 0 = off
+    uint32_t watchdog_age;                      ///< steps since the last valid CMD_TORQUE_1
+    int tripped;                                ///< watchdog tripped
+    int output_on;                              ///< CTRL_OUTPUT
+    unsigned pending;                           ///< SP_EMU_ST_* events since the last STATUS
+    sp_emu_counts_t counts;
+} sp_emu_t;
+
+/// Writes v to p[0..3], least significant byte first.
+void sp_can_put_u32(uint8_t *p, uint32_t v);
+/// Reads a little-endian 32-bit value from p[0..3].
+uint32_t sp_can_get_u32(const uint8_t *p);
+
+/// The IEEE 754 binary32 bit pattern nearest to v (round to nearest, ties to even;
+/// overflow gives infinity, NaN gives the quiet NaN 0x7FC00000), computed arithmetically
+/// so it does not depend on the host's float format.
+uint32_t sp_can_f32_bits(double v);
+/// The value of a binary32 bit pattern. Returns 0 and sets *v for a finite pattern;
+/// returns -1 and leaves *v alone for an infinity or a NaN.
+int sp_can_f32_value(uint32_t bits, double *v);
+
+/// The raw 32-bit signal value of a physical value: round(v / factor) half away from
+/// zero, saturated to +-SP_CAN_RAW_MAX; a NaN gives SP_CAN_RAW_INVALID. Adds 1 to
+/// *saturated when it saturated or v is NaN. factor must be > 0.
+int32_t sp_can_quantize(double v, double factor, uint32_t *saturated);
+
+/// The smallest CAN FD data length (0..8, 12, 16, 20, 24, 32, 48, 64) holding len bytes;
+/// 64 for len > 64.
+uint8_t sp_can_fd_length(size_t len);
+
+/// Fills cfg with the defaults of PROTOCOL.md (base 0x100, 11-bit, classic, K = 1, speed
+/// and elastic moments, factors 1e-4, limits at the encoding range, watchdog 0.1 s to
+/// 0 N m, realtime).
+void sp_emu_config_default(sp_emu_config_t *cfg);
+
+/// Static names: the configuration key as written in the `can:` section ("base_id"),
+/// and the snake_case name of an outcome ("counter_stale"). Never NULL.
+const char *sp_emu_key_name(sp_emu_key_t key);
+const char *sp_emu_rx_name(sp_rx_t r);
+
+/// The identifier of an offset (SP_EMU_OFS_*) in this profile.
+uint32_t sp_emu_id(const sp_emu_config_t *cfg, unsigned offset);
+
+/// Frames one output step produces for an n-mass plant with this profile (outputs plus
+/// the two status frames), at most SP_EMU_MAX_FRAMES(n).
+size_t sp_emu_frames_per_output(const sp_emu_config_t *cfg, int n_masses);
+
+/// Number of 32-bit values in OUT_ALL for an n-mass plant.
+int sp_emu_all_values(const sp_emu_config_t *cfg, int n_masses);
+
+/// Sets up an emulator for a plant and a profile, with the caller's state buffer
+/// (state_len >= SP_STATE_LEN(n) elements). The plant and the state must outlive the
+/// emulator; cfg is copied. Puts the emulator in its start state (as sp_emu_reset).
+/// Returns SP_OK, or SP_ERR_ARGUMENT (a null pointer, or a bad value with *key naming the
+/// configuration key), SP_ERR_STORAGE (state_len too short) or SP_ERR_COUNT (more masses
+/// than the identifier block holds, *key = sp_emu_key_plant). key may be NULL.
+int sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
+                sp_real_t *state, size_t state_len, sp_emu_key_t *key);
+
+/// Back to the start state: zero plant state, zero held load torques and w_0, motor
+/// torque at the watchdog value, counters unsynchronised, watchdog tripped (if on), step
+/// index 0. Counts and the output switch are kept. Cannot fail by contract.
+void sp_emu_reset(sp_emu_t *emu);
+
+/// Decodes, checks and applies one received frame (PROTOCOL.md: hold, counters,
+/// watchdog, CONTROL). Returns the outcome and counts it in counts.rx; a rejected frame
+/// changes nothing else. Cost: O(1). Cannot fail by contract.
+sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame);
+
+/// Runs step k = emu->step: advances the watchdog, steps the plant with the held inputs
+/// (outputs y[k] to emu->y), and when k is a multiple of output_every encodes that step's
+/// frames into out, in the protocol's order (STATUS last). Returns the number of frames
+/// written: 0 or sp_emu_frames_per_output (never more than out_len; pass
+/// SP_EMU_MAX_FRAMES(n) to always get them all). Cost: one sp_step plus O(n).
+/// Cannot fail by contract.
+size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
+
+/// Encodes the frames of one output step from outputs y (SP_NY(n) values) and the
+/// current status, tagged with step index step, and clears the events reported in
+/// STATUS. sp_emu_step calls it; it is public so that tests and other schedulers can
+/// encode chosen values. Returns the number of frames written (at most out_len).
+size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_frame_t *out,
+                     size_t out_len);
+
+/// The caller reports missed deadlines (realtime pacing) and dropped transmit frames;
+/// both appear in the next STATUS and in counts.
+void sp_emu_overrun(sp_emu_t *emu, uint32_t missed);
+void sp_emu_tx_dropped(sp_emu_t *emu, uint32_t dropped);
+
+/// Command frames as a controller sends them (for tests and embedded controllers):
+/// CMD_TORQUE_<mass> (mass 1..n) with torque_nm as float32, CMD_W0, and CONTROL.
+/// FD is set on the frame when the profile is CAN FD.
+void sp_emu_encode_torque(const sp_emu_config_t *cfg, int mass, double torque_nm,
+                          uint8_t counter, sp_can_frame_t *frame);
+void sp_emu_encode_w0(const sp_emu_config_t *cfg, double w0_rad_s, uint8_t counter,
+                      sp_can_frame_t *frame);
+void sp_emu_encode_control(const sp_emu_config_t *cfg, int reset, int output,
+                           sp_can_frame_t *frame);
+
+/// A decoded STATUS frame.
+typedef struct {
+    uint32_t step;
+    unsigned flags;      ///< SP_EMU_ST_* bits
+    unsigned overruns;   ///< saturating 16-bit count
+} sp_emu_status_t;
+
+/// Decodes STATUS. Returns 0, or -1 when the frame is not this profile's STATUS.
+int sp_emu_decode_status(const sp_emu_config_t *cfg, const sp_can_frame_t *frame,
+                         sp_emu_status_t *status);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

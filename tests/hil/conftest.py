@@ -1,0 +1,22 @@
+"""HIL tests run under scripts/vcan-run; the fixtures vcan_channel, sixpole_build and
+emulator come from the sixpole_hil pytest plugin. This file adds the plant files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from sixpole_hil.plant import Plant, read_plant
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="session")
+def two_mass_path() -> Path:
+    """The default two-mass plant (examples/two-mass.yaml)."""
+    return REPO / "examples" / "two-mass.yaml"
+
+
+@pytest.fixture(scope="session")
+def two_mass(two_mass_path: Path) -> Plant:
+    return read_plant(two_mass_path)

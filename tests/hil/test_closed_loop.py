@@ -1,0 +1,139 @@
+"""Closed loops over a real vcan interface against sixpole-emu, judged by the offline model
+(sixpole_hil.offline: numpy/scipy, not the C library) and the plant's eigenvalues."""
+
+from __future__ import annotations
+
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import can
+import cantools
+import numpy as np
+import pytest
+from sixpole_hil.controllers import ActiveDampingController, PiSpeedController
+from sixpole_hil.emulator import RunningEmulator
+from sixpole_hil.loop import Profile, run_closed_loop
+from sixpole_hil.metrics import oscillation, summarise
+from sixpole_hil.offline import OfflinePlant
+from sixpole_hil.plant import Plant
+
+Start = Callable[..., RunningEmulator]
+
+
+def _profile(plant: Plant) -> Profile:
+    return Profile(
+        duration_s=0.8,
+        step_s=plant.step_s,
+        setpoint_rad_s=50.0,
+        setpoint_at_s=0.02,
+        load_nm=-5.0,
+        load_at_s=0.45,
+        load_mass=2,
+    )
+
+
+@pytest.mark.parametrize("kind", ["pi", "damped"])
+def test_closed_loop_reaches_the_setpoint_as_the_offline_run_predicts(
+    emulator: Start, two_mass_path: Path, two_mass: Plant, kind: str
+) -> None:
+    def controller() -> PiSpeedController | ActiveDampingController:
+        pi = PiSpeedController.tuned(0.042, 40.0, two_mass.step_s, 10.0)
+        return pi if kind == "pi" else ActiveDampingController.for_plant(two_mass, pi)
+
+    profile = _profile(two_mass)
+    emu = emulator(two_mass_path)
+    with emu.client() as client:
+        client.reset()
+        over_can = run_closed_loop(client, controller(), profile)
+    stats = emu.stop()
+    offline = run_closed_loop(OfflinePlant(two_mass), controller(), profile)
+
+    assert len(over_can.t) == profile.n_steps
+    np.testing.assert_array_equal(over_can.t, offline.t)
+    # Same float32 commands, same output rounding: only last-bit differences may remain.
+    assert np.max(np.abs(over_can.speeds - offline.speeds)) < 2e-4
+    assert np.max(np.abs(over_can.elastic - offline.elastic)) < 2e-4
+    assert np.max(np.abs(over_can.torque - offline.torque)) < 1e-3
+    summary = summarise(over_can, two_mass, profile)
+    assert abs(summary.final_error_rad_s) < 0.1
+    assert not np.any(over_can.watchdog[1:])
+    assert stats["steps"] == profile.n_steps
+    assert sum(stats["rejected"].values()) == 0
+
+
+def test_resonance_in_the_shaft_moment_over_can_matches_the_model(
+    emulator: Start, two_mass_path: Path, two_mass: Plant
+) -> None:
+    emu = emulator(two_mass_path)
+    with emu.client() as client:
+        client.reset()
+        elastic = np.array([client.step(2.0).elastic[1] for _ in range(400)])
+    emu.stop()
+    osc = oscillation(elastic[1:], two_mass.step_s)  # from the step on, the free response
+    mode = two_mass.modes()[0]
+    assert osc.frequency_rad_s == pytest.approx(mode.damped_rad_s, rel=5e-3)
+    assert osc.damping_ratio == pytest.approx(mode.damping_ratio, rel=0.1)
+    assert osc.frequency_rad_s == pytest.approx(two_mass.two_mass_resonance_rad_s(), rel=1e-2)
+
+
+def test_a_controller_that_stops_sending_trips_the_watchdog(
+    emulator: Start, two_mass_path: Path
+) -> None:
+    emu = emulator(two_mass_path, "--watchdog-timeout", "0.2", mode="realtime")
+    with emu.client(timeout_s=5.0) as client:
+        client.drain()
+        seen_clear = False
+        # Answer every STATUS for a while: the watchdog must clear.
+        deadline = time.monotonic() + 20.0
+        answered = 0
+        while answered < 300 and time.monotonic() < deadline:
+            client.read_sample()
+            client.send_torque(1, 0.1)
+            answered += 1
+            assert client.status is not None
+            seen_clear = seen_clear or not client.status.watchdog
+        assert seen_clear, "the watchdog never cleared while commands arrived"
+        # Then fall silent: it must trip, and the client must see it in STATUS.
+        deadline = time.monotonic() + 20.0
+        while not client.read_sample().status.watchdog:
+            assert time.monotonic() < deadline, "no STATUS with ST_WATCHDOG = 1 after 20 s"
+    stats = emu.stop()
+    assert stats["watchdog_trips"] >= 1
+
+
+def test_a_controller_with_only_python_can_and_the_dbc_drives_the_emulator(
+    emulator: Start, sixpole_build: Path, two_mass_path: Path, vcan_channel: str
+) -> None:
+    """What a user outside this repository has: the DBC sixpole-emu prints, and python-can."""
+    dbc_text = subprocess.run(
+        [str(sixpole_build / "bin" / "sixpole-emu"), "dbc", str(two_mass_path)],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    db = cantools.database.load_string(dbc_text, database_format="dbc")
+    cmd = db.get_message_by_name("CMD_TORQUE_1")
+    status = db.get_message_by_name("STATUS")
+    speeds = db.get_message_by_name("OUT_SPEED_1")
+    emulator(two_mass_path)
+
+    setpoint, kp, limit = 20.0, 0.5, 5.0
+    speed = 0.0
+    with can.Bus(interface="socketcan", channel=vcan_channel) as bus:
+        for k in range(600):
+            torque = max(-limit, min(limit, kp * (setpoint - speed)))
+            data = cmd.encode({"TORQUE_1": torque, "TORQUE_1_CNT": k % 256})
+            bus.send(can.Message(arbitration_id=cmd.frame_id, data=data, is_extended_id=False))
+            while True:
+                frame = bus.recv(timeout=5.0)
+                assert frame is not None, f"no reply to command {k}"
+                if frame.arbitration_id == speeds.frame_id:
+                    speed = speeds.decode(frame.data)["SPEED_1"]
+                elif frame.arbitration_id == status.frame_id:
+                    assert status.decode(frame.data)["STEP"] == k
+                    break
+    # A P controller on a plant with friction d settles where kp (r - w) balances the
+    # friction of both masses: w = kp r / (kp + d1 + d2).
+    assert speed == pytest.approx(kp * setpoint / (kp + 0.002 + 0.01), abs=0.05)
