@@ -33,6 +33,11 @@ if(SIXPOLE_BUILD_TOOLS)
   add_subdirectory(bench)
 endif()
 
+# The bare-metal firmware example is built for the microcontroller only.
+if(CMAKE_CROSSCOMPILING)
+  add_subdirectory(firmware)
+endif()
+
 if(SIXPOLE_BUILD_TESTS)
   include(CTest)
   add_subdirectory(tests)

@@ -19,9 +19,10 @@ find_program(SIXPOLE_M4_NM ${SIXPOLE_M4_TRIPLE}-nm)
 set(SIXPOLE_M4_CPU_FLAGS "-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard")
 set(CMAKE_C_FLAGS_INIT "${SIXPOLE_M4_CPU_FLAGS} -ffunction-sections -fdata-sections")
 set(CMAKE_ASM_FLAGS_INIT "${SIXPOLE_M4_CPU_FLAGS}")
-# Executables get newlib's semihosting runtime (rdimon); the vector table, reset handler
-# and memory map come from the target sixpole_m4_runtime (tests/m4) or the firmware's own.
-set(CMAKE_EXE_LINKER_FLAGS_INIT "--specs=rdimon.specs -Wl,--gc-sections")
+# Executables bring their own vector table, reset handler, memory map and C runtime: the
+# test programs through the target sixpole_m4_runtime (tests/m4: newlib with semihosting),
+# the firmware example its own (firmware/: no C library I/O at all).
+set(CMAKE_EXE_LINKER_FLAGS_INIT "-Wl,--gc-sections")
 # The library's set-up code calls libm. find_library would pick the sysroot's default
 # multilib (Arm state, soft float), which does not link here; "-lm" lets the compiler
 # driver choose the Cortex-M4F hard-float one.

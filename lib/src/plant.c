@@ -116,10 +116,10 @@ static int discretise_dense(const sp_chain_t *chain, double step_s, sp_method_t 
         }
         for (size_t r = 0; r < ux; ++r) {
             for (size_t c = 0; c < ux; ++c) {
-                coeff[r * ux + c] = f[r * un + c];
+                coeff[c * ux + r] = f[r * un + c];
             }
             for (size_t c = 0; c < uu; ++c) {
-                coeff[ux * ux + r * uu + c] = f[r * un + ux + c];
+                coeff[(ux + c) * ux + r] = f[r * un + ux + c];
             }
         }
         return SP_OK;
@@ -144,10 +144,10 @@ static int discretise_dense(const sp_chain_t *chain, double step_s, sp_method_t 
     }
     for (size_t r = 0; r < ux; ++r) {
         for (size_t c = 0; c < ux; ++c) {
-            coeff[r * ux + c] = rhs[r * ur + c];
+            coeff[c * ux + r] = rhs[r * ur + c];
         }
         for (size_t c = 0; c < uu; ++c) {
-            coeff[ux * ux + r * uu + c] = rhs[r * ur + ux + c];
+            coeff[(ux + c) * ux + r] = rhs[r * ur + ux + c];
         }
     }
     return SP_OK;
@@ -230,10 +230,10 @@ static void increment(const sp_plant_t *p, const double *x, const double *u, dou
         for (size_t r = 0; r < nx; ++r) {
             double acc = 0.0;
             for (size_t c = 0; c < nx; ++c) {
-                acc += (double)k[r * nx + c] * x[c];
+                acc += (double)k[c * nx + r] * x[c];
             }
             for (size_t c = 0; c < nu; ++c) {
-                acc += (double)k[nx * nx + r * nu + c] * u[c];
+                acc += (double)k[(nx + c) * nx + r] * u[c];
             }
             dx[r] = acc;
         }

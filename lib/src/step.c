@@ -49,21 +49,40 @@ void sp_step(const sp_plant_t *plant, sp_real_t *x, const sp_real_t *u, sp_real_
         }
         return;
     }
-    const sp_real_t *e = k;
-    const sp_real_t *f = k + nx * nx;
-    outputs(plant, f + nx * nu, x, u, y);
+    /* Column-major [E F]. Long chains: each column scales one state or input into every
+     * row, independent multiply-adds that vectorise. Short chains: one accumulator per
+     * row, where vector set-up would cost more than the arithmetic. */
+    const sp_real_t *g = k;
+    const int nc = nx + nu;
+    outputs(plant, g + nx * nc, x, u, y);
     sp_real_t dx[SP_NX_MAX(SP_MAX_MASSES)];
-    for (int r = 0; r < nx; ++r) {
-        const sp_real_t *er = e + r * nx;
-        const sp_real_t *fr = f + r * nu;
-        sp_real_t acc = (sp_real_t)0;
-        for (int c = 0; c < nx; ++c) {
-            acc += er[c] * x[c];
+    if (nx < 8) {
+        for (int r = 0; r < nx; ++r) {
+            sp_real_t acc = (sp_real_t)0;
+            for (int c = 0; c < nx; ++c) {
+                acc += g[c * nx + r] * x[c];
+            }
+            for (int c = 0; c < nu; ++c) {
+                acc += g[(nx + c) * nx + r] * u[c];
+            }
+            dx[r] = acc;
         }
-        for (int c = 0; c < nu; ++c) {
-            acc += fr[c] * u[c];
+    } else {
+        for (int r = 0; r < nx; ++r) {
+            dx[r] = (sp_real_t)0;
         }
-        dx[r] = acc;
+        for (int c = 0; c < nx; ++c, g += nx) {
+            const sp_real_t xc = x[c];
+            for (int r = 0; r < nx; ++r) {
+                dx[r] += g[r] * xc;
+            }
+        }
+        for (int c = 0; c < nu; ++c, g += nx) {
+            const sp_real_t uc = u[c];
+            for (int r = 0; r < nx; ++r) {
+                dx[r] += g[r] * uc;
+            }
+        }
     }
     for (int r = 0; r < nx; ++r) {
         x[r] += dx[r];

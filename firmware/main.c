@@ -1,0 +1,77 @@
+/* The firmware example: the plant of a sixpole-gen header behind the library's emulator
+ * core, stepped by the SysTick interrupt at the plant's step. Each step drains the CAN
+ * receive queue into the core (which holds the last valid commands, runs the watchdog and
+ * counts rejections), steps the plant and queues the output and status frames. Nothing
+ * here allocates, uses stdio or libm, or depends on the board beyond board.h and the CAN
+ * port. */
+#include <stdint.h>
+
+#include "board.h"
+#include "can_port.h"
+#include "plant_gen.h"
+#include "sixpole/emu.h"
+
+void fw_systick(void);
+int main(void);
+
+static sp_emu_t fw_emu;
+static sp_real_t fw_state[PLANT_STATE_LEN];
+static sp_can_frame_t fw_out[SP_EMU_MAX_FRAMES(PLANT_N_MASSES)];
+static volatile uint32_t fw_ticks;
+
+void fw_systick(void)
+{
+    fw_ticks = fw_ticks + 1u;
+}
+
+static int timer_start(long step_ns)
+{
+    const uint64_t reload = (uint64_t)FW_CORE_HZ * (uint64_t)step_ns / 1000000000u;
+    if (reload < 2u || reload - 1u > FW_SYST_RELOAD_MAX) {
+        return -1;
+    }
+    FW_SYST_RVR = (uint32_t)(reload - 1u);
+    FW_SYST_CVR = 0u;
+    FW_SYST_CSR = FW_SYST_CSR_CLKSOURCE | FW_SYST_CSR_TICKINT | FW_SYST_CSR_ENABLE;
+    return 0;
+}
+
+int main(void)
+{
+    sp_emu_config_t cfg;
+    sp_emu_config_default(&cfg);
+    if (sp_emu_init(&fw_emu, &plant, &cfg, fw_state, PLANT_STATE_LEN, NULL) != SP_OK ||
+        fw_can_init(&cfg, PLANT_STEP_NS) != 0 || timer_start(PLANT_STEP_NS) != 0) {
+        return 1;
+    }
+    uint32_t done = 0;
+    for (;;) {
+        /* Sleep until the next tick; a late step still runs (the plant does not skip
+         * time), and every tick it missed is reported as an overrun. */
+        while (fw_ticks == done) {
+            __asm__ volatile("wfi");
+        }
+        const uint32_t due = fw_ticks - done;
+        if (due > 1u) {
+            sp_emu_overrun(&fw_emu, due - 1u);
+        }
+        done += due;
+        for (uint32_t i = 0; i < due; ++i) {
+            sp_can_frame_t in;
+            while (fw_can_receive(fw_emu.step, &in)) {
+                (void)sp_emu_receive(&fw_emu, &in);
+            }
+            const size_t n = sp_emu_step(&fw_emu, fw_out, SP_EMU_MAX_FRAMES(PLANT_N_MASSES));
+            uint32_t dropped = 0;
+            for (size_t k = 0; k < n; ++k) {
+                dropped += fw_can_send(&fw_out[k]) != 0 ? 1u : 0u;
+            }
+            if (dropped > 0u) {
+                sp_emu_tx_dropped(&fw_emu, dropped);
+            }
+            if (!fw_can_continue(fw_emu.step)) {
+                return 0;
+            }
+        }
+    }
+}

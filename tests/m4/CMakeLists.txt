@@ -1,0 +1,142 @@
+# The library on a Cortex-M4F. In the cross build (cmake/arm-none-eabi.cmake) every test
+# program runs on QEMU's mps2-an386 through run-qemu, its exit status deciding; the host
+# build runs the long single-precision runs at full length and checks the host archives'
+# symbols the same way.
+
+# The portable library may not call the C runtime beyond libm and the compiler's helpers.
+if(CMAKE_CROSSCOMPILING)
+  set(_sixpole_nm ${SIXPOLE_M4_NM})
+else()
+  set(_sixpole_nm ${CMAKE_NM})
+endif()
+foreach(_variant sixpole sixpole_float)
+  add_test(NAME m4_symbols_${_variant}
+           COMMAND ${CMAKE_COMMAND} -DNM=${_sixpole_nm} -DARCHIVE=$<TARGET_FILE:${_variant}>
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check-symbols.cmake)
+endforeach()
+
+# Long runs in single precision against double, and the pole check on a plant that
+# rounding makes unstable. Each program links both variants through its own objects.
+foreach(_variant sixpole sixpole_float)
+  add_library(m4_precision_${_variant} OBJECT precision_kernel.c)
+  target_link_libraries(m4_precision_${_variant} PRIVATE sixpole::${_variant} sixpole_warnings)
+endforeach()
+target_compile_definitions(m4_precision_sixpole PRIVATE PK_NAME=pk_double)
+target_compile_definitions(m4_precision_sixpole_float PRIVATE PK_NAME=pk_float)
+
+add_executable(test_m4_longrun longrun.c)
+add_executable(test_m4_poles poles.c)
+foreach(_test test_m4_longrun test_m4_poles)
+  # The header's types only: the real-number variant is each kernel object's business.
+  target_include_directories(${_test} PRIVATE
+                             $<TARGET_PROPERTY:sixpole,INTERFACE_INCLUDE_DIRECTORIES>)
+  target_link_libraries(${_test} PRIVATE m4_precision_sixpole m4_precision_sixpole_float
+                        sixpole_warnings)
+endforeach()
+if(CMAKE_CROSSCOMPILING)
+  # Doubles are software on the M4: 10^5 steps there, 10^7 on the host.
+  add_test(NAME m4_longrun COMMAND test_m4_longrun 100000)
+else()
+  add_test(NAME m4_longrun COMMAND test_m4_longrun 10000000)
+endif()
+add_test(NAME m4_poles COMMAND test_m4_poles)
+
+if(NOT CMAKE_CROSSCOMPILING)
+  return()
+endif()
+
+# Vector table, reset handler and memory map of the test programs on mps2-an386.
+add_library(sixpole_m4_startup OBJECT startup.c)
+target_include_directories(sixpole_m4_startup PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(sixpole_m4_startup PRIVATE sixpole_warnings)
+add_library(sixpole_m4_runtime INTERFACE)
+target_link_libraries(sixpole_m4_runtime INTERFACE sixpole_m4_startup
+                      $<TARGET_OBJECTS:sixpole_m4_startup>)
+target_link_options(sixpole_m4_runtime INTERFACE --specs=rdimon.specs
+                    -T${CMAKE_CURRENT_SOURCE_DIR}/mps2-an386.ld)
+set_property(TARGET sixpole_m4_runtime APPEND PROPERTY
+             INTERFACE_LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mps2-an386.ld)
+
+# Host tools produce what the target is checked against: sixpole-gen headers and
+# sixpole-sim outputs (firmware/host-tools.cmake); the firmware example is part of it.
+include(${PROJECT_SOURCE_DIR}/firmware/host-tools.cmake)
+if(NOT TARGET sixpole-firmware)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/firmware ${CMAKE_BINARY_DIR}/firmware)
+endif()
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+set(_m4data ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py)
+
+# A generated header and a start-up discretisation, each stepped on the target and
+# compared with sixpole-sim, for both plants and both real-number variants.
+set(_rows 400)
+foreach(_plant two_mass:2 eight_mass:8)
+  string(REPLACE ":" ";" _plant ${_plant})
+  list(GET _plant 0 _name)
+  list(GET _plant 1 _n)
+  set(_yaml ${CMAKE_CURRENT_SOURCE_DIR}/plants/${_name}.yaml)
+  set(_dir ${CMAKE_CURRENT_BINARY_DIR}/${_name})
+  file(MAKE_DIRECTORY ${_dir})
+  add_custom_command(OUTPUT ${_dir}/inputs.csv ${_dir}/inputs.h
+    COMMAND ${_m4data} capture ${_dir}/inputs.csv inputs ${_n} ${_rows}
+    COMMAND ${_m4data} capture ${_dir}/inputs.h c-array inputs ${_dir}/inputs.csv
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py
+    COMMENT "M4 test inputs for ${_name}")
+  foreach(_real double float)
+    if(_real STREQUAL "float")
+      set(_variant sixpole_float)
+    else()
+      set(_variant sixpole)
+    endif()
+    set(_out ${_dir}/${_real})
+    file(MAKE_DIRECTORY ${_out})
+    add_custom_command(OUTPUT ${_out}/plant_gen.h ${_out}/expected.csv ${_out}/expected.h
+      COMMAND ${_m4data} capture ${_out}/plant_gen.h
+              ${SIXPOLE_HOST_GEN} ${_yaml} --real ${_real}
+      COMMAND ${_m4data} capture ${_out}/expected.csv
+              ${SIXPOLE_HOST_SIM} run ${_yaml} --input ${_dir}/inputs.csv --real ${_real}
+      COMMAND ${_m4data} capture ${_out}/expected.h c-array expected ${_out}/expected.csv
+      DEPENDS ${_yaml} ${_dir}/inputs.csv ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py
+              ${SIXPOLE_HOST_GEN} ${SIXPOLE_HOST_SIM} ${SIXPOLE_HOST_DEPENDS}
+      COMMENT "Host reference for ${_name} in ${_real}: sixpole-gen and sixpole-sim")
+    set(_target test_m4_plant_${_name}_${_real})
+    add_executable(${_target} plant_on_target.c ${_out}/plant_gen.h ${_out}/expected.h
+                   ${_dir}/inputs.h)
+    target_include_directories(${_target} PRIVATE ${_out} ${_dir})
+    target_link_libraries(${_target} PRIVATE sixpole::${_variant} sixpole_warnings)
+    add_test(NAME m4_plant_${_name}_${_real} COMMAND ${_target})
+  endforeach()
+endforeach()
+
+# The README's "Embedding in firmware" example, compiled as shown (strict warnings,
+# the firmware's library build, the default plant's header) and run.
+set(_readme_dir ${CMAKE_CURRENT_BINARY_DIR}/readme)
+file(MAKE_DIRECTORY ${_readme_dir})
+sixpole_firmware_plant(${_readme_dir}/plant_gen.h ${SIXPOLE_FIRMWARE_PLANT})
+add_executable(test_m4_readme readme/plant_task.c readme/plant_task_test.c
+               ${_readme_dir}/plant_gen.h)
+target_include_directories(test_m4_readme PRIVATE ${_readme_dir}
+                           ${CMAKE_CURRENT_SOURCE_DIR}/readme)
+target_link_libraries(test_m4_readme PRIVATE sixpole_firmware_lib sixpole_warnings)
+add_test(NAME m4_readme COMMAND test_m4_readme)
+
+# The firmware example driven through its CAN port on QEMU, against sixpole-sim.
+add_test(NAME m4_firmware
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_firmware.py
+                 ${CMAKE_CURRENT_SOURCE_DIR}/run-qemu $<TARGET_FILE:sixpole-firmware>
+                 ${SIXPOLE_FIRMWARE_PLANT} ${SIXPOLE_HOST_SIM}
+                 ${CMAKE_CURRENT_BINARY_DIR}/firmware-run)
+
+add_subdirectory(${PROJECT_SOURCE_DIR}/bench/m4 ${CMAKE_BINARY_DIR}/bench/m4)
+
+# Every test executable of the suite, here and in the library's test folders, runs on
+# the M4 with this runtime.
+foreach(_dir c component can m4)
+  get_property(_targets DIRECTORY ${PROJECT_SOURCE_DIR}/tests/${_dir}
+               PROPERTY BUILDSYSTEM_TARGETS)
+  foreach(_target IN LISTS _targets)
+    get_target_property(_type ${_target} TYPE)
+    if(_type STREQUAL "EXECUTABLE")
+      target_link_libraries(${_target} PRIVATE sixpole_m4_runtime)
+    endif()
+  endforeach()
+endforeach()

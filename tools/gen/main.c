@@ -1,0 +1,356 @@
+/* sixpole-gen: writes a plant file's discretised chain as a C header of constant data. */
+#include <ctype.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "discretise.h"
+#include "plantfile.h"
+
+#define GEN_NAME_MAX 48
+
+static void print_usage(FILE *out)
+{
+    fputs(
+        "usage: sixpole-gen PLANT.yaml [--real float|double] [--method zoh|tustin|component]\n"
+        "                   [--name PREFIX]\n"
+        "\n"
+        "Writes on stdout a C header with the plant of PLANT.yaml discretised as constant\n"
+        "data: the coefficients exactly as the library's sp_plant_init stores them (with\n"
+        "--real float, as the float variant rounds them from double) and a const sp_plant_t\n"
+        "pointing at them. A firmware steps it with sp_step and needs neither the matrix\n"
+        "exponential nor libm at run time.\n"
+        "\n"
+        "  --real float|double    real type of the coefficients (default float); the header\n"
+        "                         stops the build if compiled against the other variant\n"
+        "  --method zoh|tustin|component\n"
+        "                         discretisation method (default zoh)\n"
+        "  --name PREFIX          C identifier the header's names start with (default\n"
+        "                         plant): PREFIX (the sp_plant_t), PREFIX_coeff,\n"
+        "                         PREFIX_N_MASSES, PREFIX_STATE_LEN, PREFIX_NU, PREFIX_NY,\n"
+        "                         PREFIX_STEP_NS, PREFIX_STEP_S, PREFIX_COMPONENTS (macros\n"
+        "                         in upper case)\n"
+        "  -h, --help             this text\n"
+        "\n"
+        "The result of the pole check on the stored coefficients (sp_plant_check_poles) is\n"
+        "written in the header; a pole that rounding moved onto or outside the unit circle\n"
+        "is also a warning on stderr, and the header is still written.\n"
+        "Exit status: 0 on success (also with the warning), 1 for a plant that cannot be\n"
+        "read or discretised, 2 for bad usage.\n",
+        out);
+}
+
+static int usage_error(const char *fmt, const char *arg)
+{
+    fputs("sixpole-gen: ", stderr);
+    fprintf(stderr, fmt, arg);
+    fputs("\nTry 'sixpole-gen --help'.\n", stderr);
+    return 2;
+}
+
+static int is_identifier(const char *s)
+{
+    if (!(isalpha((unsigned char)s[0]) || s[0] == '_')) {
+        return 0;
+    }
+    for (const char *p = s; *p != '\0'; ++p) {
+        if (!(isalnum((unsigned char)*p) || *p == '_')) {
+            return 0;
+        }
+    }
+    return strlen(s) < GEN_NAME_MAX;
+}
+
+/* Text from the plant file goes into C comments: keep it from closing them. */
+static void print_comment_text(FILE *out, const char *s)
+{
+    for (const char *p = s; *p != '\0'; ++p) {
+        const unsigned char ch = (unsigned char)*p;
+        const int safe = isalnum(ch) || strchr(" ._-+:,=()[]", ch) != NULL || ch == '/';
+        const int closes = ch == '/' && p != s && p[-1] == '*';
+        fputc(safe && !closes ? ch : '?', out);
+    }
+}
+
+static const char *method_name(sp_method_t m)
+{
+    switch (m) {
+    case sp_method_zoh: return "zoh";
+    case sp_method_tustin: return "tustin";
+    case sp_method_component: return "component";
+    default: return "unknown";
+    }
+}
+
+/* What each coefficient is, for the reader of the header; the layout is sp_step's. */
+static void describe_coeff(const gen_plant_t *p, size_t i, char *buf, size_t len)
+{
+    const size_t n = (size_t)p->n_masses;
+    const size_t nx = (size_t)p->n_states;
+    const size_t nu = n + 1;
+    const size_t local = p->method == sp_method_component ? 10 * n : nx * (nx + nu);
+    if (i >= local) {
+        const size_t k = i - local;
+        snprintf(buf, len, "%s_%zu", k < n ? "c" : "b", (k % n) + 1);
+    } else if (p->method == sp_method_component) {
+        snprintf(buf, len, "component %zu [%zu]", i / 10 + 1, i % 10);
+    } else if (i < nx * nx) {
+        snprintf(buf, len, "E[%zu][%zu]", i % nx, i / nx);
+    } else {
+        const size_t k = i - nx * nx;
+        snprintf(buf, len, "F[%zu][%zu]", k % nx, k / nx);
+    }
+}
+
+/* The shortest of %.15g..%.17g that reads back as the same double: exact and readable. */
+static void print_double(FILE *out, double v)
+{
+    char buf[40];
+    for (int digits = 15; digits <= 17; ++digits) {
+        snprintf(buf, sizeof buf, "%.*g", digits, v);
+        const double back = strtod(buf, NULL);
+        if (memcmp(&back, &v, sizeof v) == 0) {
+            break;
+        }
+    }
+    fputs(buf, out);
+}
+
+static void print_real(FILE *out, double v, int real_float)
+{
+    /* Hexadecimal floating constants are exact, so the header round-trips bit for bit. */
+    fprintf(out, real_float ? "%af" : "%a", v);
+}
+
+/* rounding: the pole check fails for the stored reals but passes in double, so rounding
+ * (not the method or the step) is to blame. */
+static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
+                         const gen_plant_t *p, int real_float, int rounding, const char *name)
+{
+    char upper[GEN_NAME_MAX];
+    size_t k = 0;
+    for (; name[k] != '\0'; ++k) {
+        upper[k] = (char)toupper((unsigned char)name[k]);
+    }
+    upper[k] = '\0';
+    const char *real = real_float ? "float" : "double";
+    const int n = p->n_masses;
+
+    fputs("/* Generated by sixpole-gen from ", out);
+    print_comment_text(out, path);
+    fprintf(out, "; regenerate rather than edit:\n *   sixpole-gen ");
+    print_comment_text(out, path);
+    fprintf(out, " --real %s --method %s --name %s\n", real, method_name(p->method), name);
+    fprintf(out, " * %d masses (", n);
+    for (int i = 0; i < n; ++i) {
+        if (i > 0) {
+            fputs(", ", out);
+        }
+        print_comment_text(out, pf->names[i][0] != '\0' ? pf->names[i] : "unnamed");
+    }
+    fprintf(out, "), %d states, step %.17g s, method %s, real %s.\n", p->n_states, p->step_s,
+            method_name(p->method), real);
+    if (p->pole_status == SP_WARN_POLES && rounding) {
+        fprintf(out,
+                " * WARNING: the pole check of the stored coefficients failed: rounding to %s\n"
+                " * moved a pole onto or outside the unit circle (largest |lambda| - 1 =\n"
+                " * %.3e), so the stepped plant grows where the physical one does not.\n"
+                " * Use --real double, more damping or a shorter step.\n",
+                real, p->pole_excess);
+    } else if (p->pole_status == SP_WARN_POLES) {
+        fprintf(out,
+                " * WARNING: the pole check of the stored coefficients failed: the %s\n"
+                " * discretisation at this step has a pole onto or outside the unit circle\n"
+                " * (largest |lambda| - 1 = %.3e) before any rounding. Use zoh or a shorter\n"
+                " * step.\n",
+                method_name(p->method), p->pole_excess);
+    } else {
+        fprintf(out,
+                " * Pole check of the stored coefficients (sp_plant_check_poles): passed,\n"
+                " * largest |lambda| - 1 = %.3e.\n",
+                p->pole_excess);
+    }
+    fputs(" */\n", out);
+    fprintf(out, "#ifndef SIXPOLE_GEN_%s_H\n#define SIXPOLE_GEN_%s_H\n\n", upper, upper);
+    fputs("#include \"sixpole/sixpole.h\"\n\n", out);
+    fprintf(out, "#if %sSP_REAL_IS_FLOAT\n", real_float ? "!" : "");
+    fprintf(out,
+            "#error \"%s holds %s coefficients: build it with the library's %s variant%s\"\n",
+            name, real, real, real_float ? " (SP_REAL_FLOAT=1)" : "");
+    fputs("#endif\n", out);
+    fprintf(out, "#if SP_MAX_MASSES < %d\n", n);
+    fprintf(out, "#error \"%s has %d masses: build with SP_MAX_MASSES >= %d\"\n", name, n, n);
+    fputs("#endif\n\n", out);
+
+    const long step_ns = (long)(p->step_s * 1e9 + 0.5);
+    fprintf(out, "#define %s_N_MASSES %d\n", upper, n);
+    fprintf(out, "/** State buffer length (sp_real_t elements). */\n");
+    fprintf(out, "#define %s_STATE_LEN %d\n", upper, SP_STATE_LEN(n));
+    fprintf(out, "/** Inputs [tau_1 .. tau_n, w_0] and outputs [w, M, Mc] per step. */\n");
+    fprintf(out, "#define %s_NU %d\n#define %s_NY %d\n", upper, SP_NU(n), upper, SP_NY(n));
+    fprintf(out, "/** The step in nanoseconds, rounded, for timer set-up. */\n");
+    fprintf(out, "#define %s_STEP_NS %ldL\n", upper, step_ns);
+    fprintf(out, "/** The step and the chain's parameters, {inertia, stiffness, damping,\n"
+                 " *  friction} per mass (SI), for a firmware that discretises at start-up\n"
+                 " *  (sp_plant_init) after changing some of them. */\n");
+    fprintf(out, "#define %s_STEP_S ", upper);
+    print_double(out, p->step_s);
+    fputc('\n', out);
+    fprintf(out, "#define %s_COMPONENTS { \\\n", upper);
+    for (int i = 0; i < n; ++i) {
+        const sp_component_t *c = &pf->components[i];
+        const double v[4] = {c->inertia_kg_m2, c->stiffness_nm_rad, c->damping_nms_rad,
+                             c->friction_nms_rad};
+        for (int j = 0; j < 4; ++j) {
+            fputs(j == 0 ? "    {" : ", ", out);
+            print_double(out, v[j]);
+        }
+        fputs("}, /* ", out);
+        print_comment_text(out, pf->names[i][0] != '\0' ? pf->names[i] : "unnamed");
+        fputs(" */ \\\n", out);
+    }
+    fputs("}\n\n", out);
+
+    fprintf(out, "/** Coefficients in the layout sp_plant_init stores (increment form). */\n");
+    fprintf(out, "static const sp_real_t %s_coeff[%zu] = {\n", name, p->n_coeff);
+    for (size_t i = 0; i < p->n_coeff; ++i) {
+        char what[48];
+        describe_coeff(p, i, what, sizeof what);
+        fputs("    ", out);
+        print_real(out, p->coeff[i], real_float);
+        fprintf(out, ", /* %s = %.9g */\n", what, p->coeff[i]);
+    }
+    fputs("};\n\n", out);
+
+    fprintf(out, "static const sp_plant_t %s = {\n", name);
+    fprintf(out, "    .n_masses = %d,\n    .n_states = %d,\n", n, p->n_states);
+    fprintf(out, "    .method = sp_method_%s,\n", method_name(p->method));
+    fprintf(out, "    .step_s = %a, /* %.17g s */\n", p->step_s, p->step_s);
+    fprintf(out, "    .coeff = %s_coeff,\n    .twist = {", name);
+    for (int i = 0; i < n; ++i) {
+        fprintf(out, "%s%u", i > 0 ? ", " : "", (unsigned)p->twist[i]);
+    }
+    fputs("},\n};\n\n#endif\n", out);
+}
+
+int main(int argc, char **argv)
+{
+    const char *path = NULL;
+    const char *name = "plant";
+    int real_float = 1;
+    sp_method_t method = sp_method_zoh;
+    for (int i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            print_usage(stdout);
+            return 0;
+        }
+        if (strcmp(a, "--real") == 0 || strcmp(a, "--method") == 0 || strcmp(a, "--name") == 0) {
+            if (i + 1 >= argc) {
+                return usage_error("%s needs a value", a);
+            }
+            const char *v = argv[++i];
+            if (strcmp(a, "--real") == 0) {
+                if (strcmp(v, "float") == 0) {
+                    real_float = 1;
+                } else if (strcmp(v, "double") == 0) {
+                    real_float = 0;
+                } else {
+                    return usage_error("--real: expected float or double, got '%s'", v);
+                }
+            } else if (strcmp(a, "--method") == 0) {
+                if (strcmp(v, "zoh") == 0) {
+                    method = sp_method_zoh;
+                } else if (strcmp(v, "tustin") == 0) {
+                    method = sp_method_tustin;
+                } else if (strcmp(v, "component") == 0) {
+                    method = sp_method_component;
+                } else {
+                    return usage_error("--method: expected zoh, tustin or component, got '%s'", v);
+                }
+            } else {
+                if (!is_identifier(v)) {
+                    return usage_error("--name: '%s' is not a C identifier (letters, digits and "
+                                       "_, not starting with a digit, under 48 characters)",
+                                       v);
+                }
+                name = v;
+            }
+        } else if (a[0] == '-' && a[1] != '\0') {
+            return usage_error("unknown option '%s'", a);
+        } else if (path == NULL) {
+            path = a;
+        } else {
+            return usage_error("one plant file only (also got '%s')", a);
+        }
+    }
+    if (path == NULL) {
+        return usage_error("%s", "missing PLANT.yaml");
+    }
+
+    pf_doc_t doc;
+    pf_error_t err;
+    static pf_plant_t pf;
+    if (pf_open(&doc, path, &err) != 0) {
+        fprintf(stderr, "sixpole-gen: %s\n", err.text);
+        return 1;
+    }
+    /* Other tools' sections (the emulator's can:) may share the file. */
+    static const char *const others[] = {"can", NULL};
+    const int read = pf_read_plant(&doc, others, &pf, &err);
+    pf_close(&doc);
+    if (read != 0) {
+        fprintf(stderr, "sixpole-gen: %s\n", err.text);
+        return 1;
+    }
+
+    const sp_chain_t chain = {pf.components, pf.n_masses};
+    gen_plant_t plant;
+    plant.coeff = calloc((size_t)SP_COEFF_LEN(pf.n_masses), sizeof *plant.coeff);
+    if (plant.coeff == NULL) {
+        fprintf(stderr, "sixpole-gen: out of memory for %d masses\n", pf.n_masses);
+        return 1;
+    }
+    sp_diag_t diag = {0, sp_param_none};
+    const int status = real_float
+                           ? gen_discretise_float(&chain, pf.step_s, method, &plant, &diag)
+                           : gen_discretise_double(&chain, pf.step_s, method, &plant, &diag);
+    int rounding = 0;
+    if (status == SP_WARN_POLES && real_float) {
+        gen_plant_t exact = plant;
+        exact.coeff = calloc((size_t)SP_COEFF_LEN(pf.n_masses), sizeof *exact.coeff);
+        rounding = exact.coeff != NULL &&
+                   gen_discretise_double(&chain, pf.step_s, method, &exact, NULL) == SP_OK;
+        free(exact.coeff);
+    }
+    if (status < 0) {
+        fprintf(stderr, "sixpole-gen: %s: ", path);
+        if (diag.mass > 0) {
+            fprintf(stderr, "mass %d (%s): ", diag.mass, pf.names[diag.mass - 1]);
+        }
+        if (diag.param != sp_param_none) {
+            fprintf(stderr, "%s: ", sp_param_name(diag.param));
+        }
+        fprintf(stderr, "%s\n", sp_status_str(status));
+        free(plant.coeff);
+        return 1;
+    }
+    if (plant.pole_status == SP_WARN_POLES) {
+        fprintf(stderr, "sixpole-gen: %s: warning: ", path);
+        if (rounding) {
+            fprintf(stderr, "rounding to float moved a pole onto or outside the unit circle");
+        } else {
+            fprintf(stderr, "the %s discretisation has a pole onto or outside the unit circle",
+                    method_name(method));
+        }
+        fprintf(stderr, " (largest |lambda| - 1 = %.3e); the header says so\n",
+                plant.pole_excess);
+    }
+    write_header(stdout, path, &pf, &plant, real_float, rounding, name);
+    free(plant.coeff);
+    if (fflush(stdout) != 0 || ferror(stdout)) {
+        perror("sixpole-gen: stdout");
+        return 1;
+    }
+    return 0;
+}
