@@ -207,7 +207,14 @@ int sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
         if (!isfinite(coeff[i])) {
             return SP_ERR_NUMERIC;
         }
-        storage[i] = (sp_real_t)coeff[i];
+#if SP_REAL_IS_FLOAT
+        /* A coefficient below the smallest normal float is flushed to zero: it changes the
+         * step by less than 1e-38, and subnormal operands slow every step many times over
+         * on cores without hardware support for them. */
+        storage[i] = fabs(coeff[i]) < (double)FLT_MIN ? 0.0f : (sp_real_t)coeff[i];
+#else
+        storage[i] = coeff[i];
+#endif
     }
 #if SP_REAL_IS_FLOAT
     double excess = 0.0;
