@@ -1,8 +1,12 @@
 /* Matrix exponential of the component's realisation in double-double arithmetic.
  * The error-free transformations (Knuth's two-sum, Dekker's two-product by Veltkamp
  * splitting) need only correctly rounded double operations: fma is avoided because
- * some C libraries (newlib on a Cortex-M) compute it as an unfused x * y + z.
- * With them every dd operation is accurate to about 2^-104 relative. */
+ * some C libraries (newlib on a Cortex-M) compute it as an unfused x * y + z. There
+ * the product's low part would be lost, the reference would be only double precision,
+ * and squaring would amplify that to 1e-8 of scale at t = 6.4e14 ("c tiny"). The
+ * splitting itself must not be contracted into an fma either: GCC contracts nothing in
+ * ISO C mode (C_EXTENSIONS OFF). So built, every dd operation is accurate to about
+ * 2^-104 relative. */
 
 #include "reference.h"
 

@@ -511,12 +511,27 @@ int main(int argc, char **argv)
     size_t n = sizeof cases / sizeof cases[0];
     size_t i;
 
+    /* A grid that is not understood is an error rather than the full grid: on the M4 a
+     * silently ignored argument would cost three times the run time and hide the fact. */
     if (argc > 1) {
-        int asked = atoi(argv[1]);
-        grid = asked >= 3 && asked <= GRID_MAX ? asked : GRID_MAX;
+        char *end = NULL;
+        long asked = strtol(argv[1], &end, 10);
+        if (end == argv[1] || *end != '\0' || asked < 3 || asked > GRID_MAX) {
+            printf("usage: %s [SAMPLES]  (3 to %d samples per horizon, default %d)\n",
+                   argv[0], GRID_MAX, GRID_MAX);
+            return 2;
+        }
+        grid = (int)asked;
     }
     printf("variant: %s, %d samples per horizon\n", SP_REAL_IS_FLOAT ? "float" : "double",
            grid);
+    /* 1e-10 of scale. The closed forms inherit the rounding of t: an error of eps in
+     * w t, which reaches 1.6e4 on "small and stiff" (3.6e-12 of scale). Newlib's exp,
+     * expm1, sin and cos (the M4) are, like glibc's, within an ulp or so, and the
+     * reference uses only +, -, *, / and sqrt, so it is bit-identical on both. Measured
+     * against mpmath at the long horizons (t up to 6.4e14): closed forms within 5e-16 of
+     * scale on both platforms; largest error against the reference, printed below,
+     * 1.6e-13 with 21 samples and 8.5e-14 with 61, the same on both. */
     for (i = 0; i < n; ++i) {
         compare_case(&cases[i], 1e-10);
         check_limits(&cases[i]);
