@@ -1,0 +1,46 @@
+/* The emulator's configuration: the plant file with its `can:` section, and the plant
+ * discretised for the run. */
+#ifndef SIXPOLE_EMU_CONFIG_H
+#define SIXPOLE_EMU_CONFIG_H
+
+#include <stddef.h>
+
+#include "plantfile.h"
+#include "sixpole/emu.h"
+
+#define EMU_IFNAME_LEN 16
+
+typedef enum { emu_tx_drop = 0, emu_tx_retry } emu_tx_full_t;
+
+/* Lines of the `can:` keys that sp_emu_init checks, so its verdict can name them. */
+typedef struct {
+    int of_key[sp_emu_key_count];
+    int section;
+} emu_lines_t;
+
+typedef struct {
+    char path[256];
+    pf_plant_t plant_file;
+    sp_emu_config_t can;
+    char interface[EMU_IFNAME_LEN];
+    emu_tx_full_t tx_full;
+    emu_lines_t lines;
+    /* The discretised plant and its storage (malloc'd by emu_config_plant). */
+    sp_plant_t plant;
+    sp_real_t *coeff;
+} emu_config_t;
+
+/* Reads CONFIG (plant plus `can:`) with defaults for absent keys. Returns 0, or -1 with
+ * a "file:line: key: problem" message in err. */
+int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err);
+
+/* Discretises the plant (exact ZOH) and checks the profile against it with sp_emu_init's
+ * rules; `emu` and `state` (SP_STATE_LEN(n)) receive the initialised emulator. Returns 0,
+ * or -1 with a message naming the file, line and key in err. `override` names the
+ * command-line option a key came from when it was overridden (NULL otherwise). */
+int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t state_len,
+                     const char *const override[sp_emu_key_count], pf_error_t *err);
+
+void emu_config_free(emu_config_t *cfg);
+
+#endif

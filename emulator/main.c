@@ -1,0 +1,106 @@
+/* sixpole-emu: the plant emulator on SocketCAN. */
+#include <getopt.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "config.h"
+#include "dbc.h"
+#include "emu_main.h"
+
+static void print_usage(FILE *out)
+{
+    fprintf(out,
+            "Usage: sixpole-emu COMMAND CONFIG [options]\n"
+            "\n"
+            "Emulates a multi-mass machine with elastic shafts as a CAN node: a drive\n"
+            "controller sends torque commands, the emulator answers with the speeds and\n"
+            "moments of the masses. CONFIG is a plant file (step, masses) with a `can:`\n"
+            "section; emulator/PROTOCOL.md specifies the protocol and the keys.\n"
+            "\n"
+            "Commands:\n"
+            "  run   run the emulator on a SocketCAN interface (realtime or lockstep)\n"
+            "  dbc   print the DBC file of CONFIG's profile on stdout\n"
+            "\n"
+            "'sixpole-emu COMMAND --help' describes each command.\n"
+            "Exit status: 0 on success, 1 when CONFIG is invalid or CAN cannot be used,\n"
+            "2 on bad command-line arguments.\n");
+}
+
+static void print_dbc_usage(FILE *out)
+{
+    fprintf(out,
+            "Usage: sixpole-emu dbc CONFIG\n"
+            "\n"
+            "Prints the DBC file of the native profile that `sixpole-emu run CONFIG` speaks:\n"
+            "one message per command (CMD_TORQUE_<i> for every mass, CMD_W0, CONTROL), the\n"
+            "output frames selected by can.send_speed, can.send_elastic and can.send_shaft\n"
+            "(OUT_SPEED_<i>, OUT_ELASTIC_<i>, OUT_SHAFT_<i>, or OUT_ALL with can.fd), and\n"
+            "STATUS_COUNTS and STATUS, with the identifiers, factors and ranges of CONFIG.\n"
+            "Float32 commands are marked with SIG_VALTYPE_, CAN FD messages with the\n"
+            "VFrameFormat attribute. The file loads in cantools and in Vector tools.\n"
+            "\n"
+            "Options:\n"
+            "  -h, --help   this text\n"
+            "\n"
+            "Exit status: 0 on success, 1 when CONFIG is invalid, 2 on bad arguments.\n");
+}
+
+int emu_dbc(int argc, char **argv)
+{
+    static const struct option options[] = {
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    int opt;
+    optind = 1;
+    while ((opt = getopt_long(argc, argv, "h", options, NULL)) != -1) {
+        if (opt == 'h') {
+            print_dbc_usage(stdout);
+            return 0;
+        }
+        print_dbc_usage(stderr);
+        return 2;
+    }
+    if (optind != argc - 1) {
+        fprintf(stderr, "sixpole-emu dbc: expected one CONFIG file (see --help)\n");
+        return 2;
+    }
+    emu_config_t cfg;
+    pf_error_t err;
+    sp_emu_t emu;
+    sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
+    if (emu_config_load(argv[optind], &cfg, &err) != 0 ||
+        emu_config_setup(&cfg, &emu, x, sizeof x / sizeof x[0], NULL, &err) != 0) {
+        fprintf(stderr, "sixpole-emu: %s\n", err.text);
+        emu_config_free(&cfg);
+        return 1;
+    }
+    const int rc = emu_dbc_write(stdout, &cfg);
+    emu_config_free(&cfg);
+    if (rc != 0 || fflush(stdout) != 0) {
+        perror("sixpole-emu dbc: stdout");
+        return 1;
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        print_usage(stderr);
+        return 2;
+    }
+    const char *cmd = argv[1];
+    if (strcmp(cmd, "--help") == 0 || strcmp(cmd, "-h") == 0 || strcmp(cmd, "help") == 0) {
+        print_usage(stdout);
+        return 0;
+    }
+    if (strcmp(cmd, "run") == 0) {
+        return emu_run(argc - 1, argv + 1);
+    }
+    if (strcmp(cmd, "dbc") == 0) {
+        return emu_dbc(argc - 1, argv + 1);
+    }
+    fprintf(stderr, "sixpole-emu: unknown command '%s' (expected run or dbc; see --help)\n", cmd);
+    return 2;
+}

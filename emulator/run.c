@@ -1,0 +1,643 @@
+/* `sixpole-emu run`: the thin Linux shell around the portable core. It owns the socket,
+ * the clock, the command line and the statistics; the protocol itself (hold, counters,
+ * watchdog, status) is sp_emu_* in the library. */
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <poll.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/prctl.h>
+#include <time.h>
+
+#include "config.h"
+#include "emu_main.h"
+#include "socketcan.h"
+#include "stats.h"
+
+/* Frames read per step at most: a flood cannot hold a step hostage; what is left waits
+ * in the socket queue (which the kernel bounds) for the next step. */
+#define RX_BATCH 1024
+
+static volatile sig_atomic_t stop_requested;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    stop_requested = 1;
+}
+
+static void print_usage(FILE *out)
+{
+    fprintf(out,
+        "Usage: sixpole-emu run CONFIG [options]\n"
+        "\n"
+        "Runs the plant of CONFIG (a plant file with a `can:` section) as a CAN node on a\n"
+        "SocketCAN interface: it receives torque commands and sends the speeds and moments\n"
+        "of the masses, as specified in emulator/PROTOCOL.md (`sixpole-emu dbc CONFIG`\n"
+        "prints the same as a DBC file). The plant is discretised exactly under a zero-order\n"
+        "hold at the step of CONFIG. Stops on SIGINT or SIGTERM (or after --steps) and\n"
+        "prints a summary on stderr.\n"
+        "\n"
+        "Options:\n"
+        "  -m, --mode MODE          realtime (default): one step per period of\n"
+        "                           CLOCK_MONOTONIC on absolute deadlines (the grid is kept;\n"
+        "                           a step ending after the next deadline counts an overrun\n"
+        "                           and the late steps run at once);\n"
+        "                           lockstep: each accepted CMD_TORQUE_1 runs output_every\n"
+        "                           steps and is answered at once; no clock involved\n"
+        "  -i, --interface NAME     SocketCAN interface (overrides can.interface)\n"
+        "  -k, --output-every K     frames every K-th step (overrides can.output_every)\n"
+        "  -w, --watchdog-timeout S seconds without a valid CMD_TORQUE_1 before the\n"
+        "                           watchdog trips; 0 = off (overrides can.watchdog_timeout)\n"
+        "  -n, --steps N            stop after N steps (default: run until a signal)\n"
+        "  -p, --priority P         SCHED_FIFO priority 1..99 (realtime mode; needs\n"
+        "                           CAP_SYS_NICE)\n"
+        "  -c, --cpu N              pin the process to CPU N\n"
+        "  -M, --mlockall           lock all memory (mlockall) before the loop starts\n"
+        "  -l, --log FILE           write every frame sent and received to FILE in the\n"
+        "                           candump -L format\n"
+        "  -j, --stats-json FILE    write the stop summary to FILE as JSON\n"
+        "  -h, --help               this text\n"
+        "\n"
+        "When the socket is bound and the loop is about to start, one line beginning with\n"
+        "'sixpole-emu: ready' goes to stderr. In realtime mode the timer slack is set to\n"
+        "1 ns (prctl PR_SET_TIMERSLACK).\n"
+        "Exit status: 0 after a clean stop, 1 when CONFIG is invalid or CAN cannot be\n"
+        "used (the reason in one line), 2 on bad command-line arguments.\n");
+}
+
+typedef struct {
+    emu_config_t cfg;
+    sp_emu_t emu;
+    sp_real_t *x;
+    can_socket_t sock;
+    FILE *log;
+    int lockstep;
+    long long max_steps;
+    /* Frames kept for the next step under tx_full: retry. */
+    sp_can_frame_t pending[SP_EMU_MAX_FRAMES(SP_MAX_MASSES)];
+    size_t n_pending;
+    sp_can_frame_t out[SP_EMU_MAX_FRAMES(SP_MAX_MASSES)];
+    unsigned long long frames_out;
+    unsigned long long tx_retried;
+    int tx_error_reported;
+    int rx_error_reported;
+    emu_hist_t wake;
+    emu_hist_t step;
+} run_t;
+
+static int64_t now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+static struct timespec to_timespec(int64_t ns)
+{
+    struct timespec ts;
+    ts.tv_sec = (time_t)(ns / 1000000000LL);
+    ts.tv_nsec = (long)(ns % 1000000000LL);
+    return ts;
+}
+
+/* Sends frames[0..n); returns the index of the first frame not sent (n when all went).
+ * A full queue stops the sending; another error drops that frame, is counted and is
+ * reported once. */
+static size_t send_frames(run_t *r, const sp_can_frame_t *frames, size_t n)
+{
+    size_t i = 0;
+    while (i < n) {
+        int why = 0;
+        const size_t sent = can_socket_send(&r->sock, frames + i, n - i, &why);
+        for (size_t j = i; j < i + sent; ++j) {
+            r->frames_out++;
+            if (r->log != NULL) {
+                can_log_frame(r->log, r->sock.ifname, &frames[j], 0);
+            }
+        }
+        i += sent;
+        if (why == 1) {
+            return i;
+        }
+        if (why < 0) {
+            if (!r->tx_error_reported) {
+                fprintf(stderr, "sixpole-emu: send on %s: %s (frames dropped and counted)\n",
+                        r->sock.ifname, strerror(errno));
+                r->tx_error_reported = 1;
+            }
+            sp_emu_tx_dropped(&r->emu, 1u);
+            ++i;
+        }
+    }
+    return n;
+}
+
+/* Frames left over from the previous step go first; whatever of them still does not go
+ * is dropped, so the bus never carries outputs more than one step old. */
+static void flush_pending(run_t *r)
+{
+    if (r->n_pending == 0) {
+        return;
+    }
+    const size_t sent = send_frames(r, r->pending, r->n_pending);
+    r->tx_retried += sent;
+    if (sent < r->n_pending) {
+        sp_emu_tx_dropped(&r->emu, (uint32_t)(r->n_pending - sent));
+    }
+    r->n_pending = 0;
+}
+
+static void transmit(run_t *r, size_t n)
+{
+    const size_t sent = send_frames(r, r->out, n);
+    if (sent == n) {
+        return;
+    }
+    if (r->cfg.tx_full == emu_tx_retry) {
+        r->n_pending = n - sent;
+        memcpy(r->pending, r->out + sent, r->n_pending * sizeof r->out[0]);
+    } else {
+        sp_emu_tx_dropped(&r->emu, (uint32_t)(n - sent));
+    }
+}
+
+/* Reads one frame; returns 1 with its outcome and kernel receive stamp, 0 when the queue
+ * is empty, -1 when the socket reports an error (the interface went down, say). */
+static int receive_one(run_t *r, sp_rx_t *outcome, int64_t *stamp_ns)
+{
+    sp_can_frame_t f;
+    const int rc = can_socket_read(&r->sock, &f, stamp_ns);
+    if (rc < 0) {
+        if (!r->rx_error_reported) {
+            fprintf(stderr, "sixpole-emu: receive on %s: %s (still trying)\n", r->sock.ifname,
+                    strerror(errno));
+            r->rx_error_reported = 1;
+        }
+        return -1;
+    }
+    if (rc == 0) {
+        return 0;
+    }
+    if (r->log != NULL) {
+        can_log_frame(r->log, r->sock.ifname, &f, *stamp_ns);
+    }
+    *outcome = sp_emu_receive(&r->emu, &f);
+    return 1;
+}
+
+/* The first pass through the step code faults its pages in, slowly on any system and
+ * very slowly on an emulated one; a throw-away instance takes that hit before the clock
+ * starts, so it does not show as late steps. */
+static void warm_up(run_t *r)
+{
+    const size_t len = (size_t)SP_STATE_LEN(r->cfg.plant.n_masses);
+    sp_real_t *x = calloc(len, sizeof *x);
+    sp_emu_t *scratch = malloc(sizeof *scratch);
+    if (x != NULL && scratch != NULL &&
+        sp_emu_init(scratch, &r->cfg.plant, &r->cfg.can, x, len, NULL) == SP_OK) {
+        sp_can_frame_t f;
+        sp_emu_encode_torque(&r->cfg.can, 1, 0.0, 1u, &f);
+        (void)sp_emu_receive(scratch, &f);
+        (void)sp_emu_step(scratch, r->out, sizeof r->out / sizeof r->out[0]);
+    }
+    free(scratch);
+    free(x);
+    (void)now_ns();
+    (void)can_realtime_ns();
+}
+
+static int steps_done(const run_t *r)
+{
+    return r->max_steps > 0 && (long long)r->emu.counts.steps >= r->max_steps;
+}
+
+static void loop_realtime(run_t *r)
+{
+    const double step_ns = r->cfg.plant_file.step_s * 1e9;
+    /* The first deadline a little ahead, so the ready line is out before step 0. */
+    const int64_t t0 = now_ns() + 1000000LL;
+    long long k = 0;
+
+    while (!stop_requested && !steps_done(r)) {
+        const int64_t deadline = t0 + llround((double)k * step_ns);
+        const struct timespec ts = to_timespec(deadline);
+        const int rc = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL);
+        if (rc == EINTR) {
+            continue;
+        }
+        const int64_t woke = now_ns();
+        emu_hist_add(&r->wake, woke - deadline);
+
+        sp_rx_t outcome;
+        int64_t stamp;
+        for (int i = 0; i < RX_BATCH && receive_one(r, &outcome, &stamp) > 0; ++i) {
+        }
+        flush_pending(r);
+        transmit(r, sp_emu_step(&r->emu, r->out, sizeof r->out / sizeof r->out[0]));
+
+        const int64_t done = now_ns();
+        emu_hist_add(&r->step, done - woke);
+        ++k;
+        if (done > t0 + llround((double)k * step_ns)) {
+            sp_emu_overrun(&r->emu, 1u);
+        }
+    }
+}
+
+static void loop_lockstep(run_t *r)
+{
+    struct pollfd pfd = {r->sock.fd, POLLIN, 0};
+    const int per_command = r->cfg.can.output_every;
+
+    while (!stop_requested && !steps_done(r)) {
+        /* The timeout only bounds how long a stop request waits; it drives no steps. */
+        const int rc = poll(&pfd, 1, 200);
+        if (rc <= 0) {
+            continue;
+        }
+        sp_rx_t outcome;
+        int64_t stamp;
+        for (int i = 0; i < RX_BATCH && !steps_done(r); ++i) {
+            const int got = receive_one(r, &outcome, &stamp);
+            if (got < 0) {
+                /* poll keeps reporting the error at once: wait instead of spinning. */
+                (void)poll(NULL, 0, 10);
+            }
+            if (got <= 0) {
+                break;
+            }
+            if (outcome != sp_rx_motor) {
+                continue;
+            }
+            flush_pending(r);
+            for (int j = 0; j < per_command; ++j) {
+                transmit(r, sp_emu_step(&r->emu, r->out, sizeof r->out / sizeof r->out[0]));
+            }
+            /* From the frame's arrival (kernel stamp) to the reply handed to the socket;
+             * the clock is read after the reply so timing never delays it. */
+            if (stamp != 0) {
+                emu_hist_add(&r->step, can_realtime_ns() - stamp);
+            }
+        }
+    }
+}
+
+static void print_percentiles(FILE *out, const char *what, const emu_hist_t *h)
+{
+    fprintf(out, "  %-16s p50 %.1f  p90 %.1f  p99 %.1f  max %.1f us (%llu samples)\n", what,
+            emu_hist_quantile_us(h, 0.50), emu_hist_quantile_us(h, 0.90),
+            emu_hist_quantile_us(h, 0.99), (double)h->max_ns / 1000.0,
+            (unsigned long long)h->count);
+}
+
+static void json_percentiles(FILE *out, const char *key, const emu_hist_t *h, int present)
+{
+    if (!present) {
+        fprintf(out, "  \"%s\": null", key);
+        return;
+    }
+    fprintf(out, "  \"%s\": {\"p50\": %.3f, \"p90\": %.3f, \"p99\": %.3f, \"max\": %.3f}", key,
+            emu_hist_quantile_us(h, 0.50), emu_hist_quantile_us(h, 0.90),
+            emu_hist_quantile_us(h, 0.99), (double)h->max_ns / 1000.0);
+}
+
+static unsigned long long frames_in(const sp_emu_counts_t *c)
+{
+    unsigned long long sum = 0;
+    for (int i = 0; i < (int)sp_rx_count; ++i) {
+        sum += c->rx[i];
+    }
+    return sum;
+}
+
+static unsigned long long accepted(const sp_emu_counts_t *c)
+{
+    return (unsigned long long)c->rx[sp_rx_motor] + c->rx[sp_rx_command] + c->rx[sp_rx_control];
+}
+
+static void print_summary(const run_t *r)
+{
+    const sp_emu_counts_t *c = &r->emu.counts;
+    fprintf(stderr, "sixpole-emu: stopped after %lu steps (%s mode)\n", (unsigned long)c->steps,
+            r->lockstep ? "lockstep" : "realtime");
+    fprintf(stderr, "  frames in %llu (accepted %llu), frames out %llu\n", frames_in(c),
+            accepted(c), r->frames_out);
+    fprintf(stderr, "  rejected:");
+    for (int i = SP_RX_FIRST_REJECT; i < (int)sp_rx_count; ++i) {
+        fprintf(stderr, " %s %lu", sp_emu_rx_name((sp_rx_t)i), (unsigned long)c->rx[i]);
+    }
+    fprintf(stderr, "\n  overruns %lu, tx dropped %lu, tx retried %llu, saturations %lu, "
+                    "watchdog trips %lu\n",
+            (unsigned long)c->overruns, (unsigned long)c->tx_dropped, r->tx_retried,
+            (unsigned long)c->saturations, (unsigned long)c->watchdog_trips);
+    if (!r->lockstep) {
+        print_percentiles(stderr, "wake latency", &r->wake);
+    }
+    print_percentiles(stderr, "step time", &r->step);
+}
+
+static int write_json(const run_t *r, const char *path)
+{
+    FILE *out = fopen(path, "w");
+    if (out == NULL) {
+        fprintf(stderr, "sixpole-emu: %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    const sp_emu_counts_t *c = &r->emu.counts;
+    fprintf(out, "{\n  \"mode\": \"%s\",\n", r->lockstep ? "lockstep" : "realtime");
+    fprintf(out, "  \"steps\": %lu,\n  \"overruns\": %lu,\n", (unsigned long)c->steps,
+            (unsigned long)c->overruns);
+    fprintf(out, "  \"frames_in\": %llu,\n  \"frames_out\": %llu,\n  \"accepted\": %llu,\n",
+            frames_in(c), r->frames_out, accepted(c));
+    fprintf(out, "  \"rejected\": {");
+    for (int i = SP_RX_FIRST_REJECT; i < (int)sp_rx_count; ++i) {
+        fprintf(out, "%s\"%s\": %lu", i > SP_RX_FIRST_REJECT ? ", " : "",
+                sp_emu_rx_name((sp_rx_t)i), (unsigned long)c->rx[i]);
+    }
+    fprintf(out, "},\n");
+    fprintf(out, "  \"tx_dropped\": %lu,\n  \"tx_retried\": %llu,\n  \"saturations\": %lu,\n",
+            (unsigned long)c->tx_dropped, r->tx_retried, (unsigned long)c->saturations);
+    fprintf(out, "  \"watchdog_trips\": %lu,\n", (unsigned long)c->watchdog_trips);
+    json_percentiles(out, "wake_latency_us", &r->wake, !r->lockstep);
+    fprintf(out, ",\n");
+    json_percentiles(out, "step_time_us", &r->step, 1);
+    fprintf(out, "\n}\n");
+    if (fclose(out) != 0) {
+        fprintf(stderr, "sixpole-emu: %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+static int parse_number(const char *s, double *out)
+{
+    char *end = NULL;
+    errno = 0;
+    const double v = strtod(s, &end);
+    if (end == s || *end != '\0' || errno == ERANGE || !isfinite(v)) {
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+static int parse_integer(const char *s, long long *out)
+{
+    char *end = NULL;
+    errno = 0;
+    const long long v = strtoll(s, &end, 10);
+    if (end == s || *end != '\0' || errno == ERANGE) {
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+static int setup_realtime(int priority, int cpu, int lock)
+{
+    if (cpu >= 0) {
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET((size_t)cpu, &set);
+        if (sched_setaffinity(0, sizeof set, &set) != 0) {
+            fprintf(stderr, "sixpole-emu: --cpu %d: %s\n", cpu, strerror(errno));
+            return -1;
+        }
+    }
+    if (lock && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+        fprintf(stderr, "sixpole-emu: --mlockall: %s (raise RLIMIT_MEMLOCK or run with "
+                        "CAP_IPC_LOCK)\n",
+                strerror(errno));
+        return -1;
+    }
+    if (priority > 0) {
+        struct sched_param sp;
+        memset(&sp, 0, sizeof sp);
+        sp.sched_priority = priority;
+        if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+            fprintf(stderr, "sixpole-emu: --priority %d: SCHED_FIFO: %s (needs CAP_SYS_NICE "
+                            "or an rtprio limit)\n",
+                    priority, strerror(errno));
+            return -1;
+        }
+    }
+    return 0;
+}
+
+int emu_run(int argc, char **argv)
+{
+    static const struct option options[] = {
+        {"mode", required_argument, NULL, 'm'},
+        {"interface", required_argument, NULL, 'i'},
+        {"output-every", required_argument, NULL, 'k'},
+        {"watchdog-timeout", required_argument, NULL, 'w'},
+        {"steps", required_argument, NULL, 'n'},
+        {"priority", required_argument, NULL, 'p'},
+        {"cpu", required_argument, NULL, 'c'},
+        {"mlockall", no_argument, NULL, 'M'},
+        {"log", required_argument, NULL, 'l'},
+        {"stats-json", required_argument, NULL, 'j'},
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    const char *interface = NULL;
+    const char *log_path = NULL;
+    const char *json_path = NULL;
+    long long output_every = 0;
+    double watchdog_timeout = -1.0;
+    long long max_steps = 0;
+    long long priority = 0;
+    long long cpu = -1;
+    int lock = 0;
+    int lockstep = 0;
+    int opt;
+
+    optind = 1;
+    while ((opt = getopt_long(argc, argv, "m:i:k:w:n:p:c:Ml:j:h", options, NULL)) != -1) {
+        switch (opt) {
+        case 'm':
+            if (strcmp(optarg, "realtime") == 0) {
+                lockstep = 0;
+            } else if (strcmp(optarg, "lockstep") == 0) {
+                lockstep = 1;
+            } else {
+                fprintf(stderr, "sixpole-emu run: --mode must be realtime or lockstep (got '%s')\n",
+                        optarg);
+                return 2;
+            }
+            break;
+        case 'i':
+            if (optarg[0] == '\0' || strlen(optarg) >= EMU_IFNAME_LEN) {
+                fprintf(stderr, "sixpole-emu run: --interface '%s' is not an interface name\n",
+                        optarg);
+                return 2;
+            }
+            interface = optarg;
+            break;
+        case 'k':
+            if (parse_integer(optarg, &output_every) != 0 || output_every < 1 ||
+                output_every > 1000000) {
+                fprintf(stderr, "sixpole-emu run: --output-every must be 1 to 1000000 (got '%s')\n",
+                        optarg);
+                return 2;
+            }
+            break;
+        case 'w':
+            if (parse_number(optarg, &watchdog_timeout) != 0 || watchdog_timeout < 0.0) {
+                fprintf(stderr, "sixpole-emu run: --watchdog-timeout must be a time >= 0 in s "
+                                "(got '%s')\n",
+                        optarg);
+                return 2;
+            }
+            break;
+        case 'n':
+            if (parse_integer(optarg, &max_steps) != 0 || max_steps < 1 ||
+                max_steps > 4294967295LL) {
+                fprintf(stderr, "sixpole-emu run: --steps must be 1 to 4294967295 (got '%s')\n",
+                        optarg);
+                return 2;
+            }
+            break;
+        case 'p':
+            if (parse_integer(optarg, &priority) != 0 || priority < 1 || priority > 99) {
+                fprintf(stderr, "sixpole-emu run: --priority must be 1 to 99 (got '%s')\n",
+                        optarg);
+                return 2;
+            }
+            break;
+        case 'c':
+            if (parse_integer(optarg, &cpu) != 0 || cpu < 0 || cpu >= CPU_SETSIZE) {
+                fprintf(stderr, "sixpole-emu run: --cpu must be a CPU number (got '%s')\n",
+                        optarg);
+                return 2;
+            }
+            break;
+        case 'M':
+            lock = 1;
+            break;
+        case 'l':
+            log_path = optarg;
+            break;
+        case 'j':
+            json_path = optarg;
+            break;
+        case 'h':
+            print_usage(stdout);
+            return 0;
+        default:
+            print_usage(stderr);
+            return 2;
+        }
+    }
+    if (optind != argc - 1) {
+        fprintf(stderr, "sixpole-emu run: expected one CONFIG file (see --help)\n");
+        return 2;
+    }
+
+    run_t *r = calloc(1, sizeof *r);
+    if (r == NULL) {
+        fprintf(stderr, "sixpole-emu: out of memory\n");
+        return 1;
+    }
+    r->sock.fd = -1;
+    int status = 1;
+    pf_error_t err;
+    if (emu_config_load(argv[optind], &r->cfg, &err) != 0) {
+        fprintf(stderr, "sixpole-emu: %s\n", err.text);
+        free(r);
+        return 1;
+    }
+    const char *override[sp_emu_key_count] = {NULL};
+    if (interface != NULL) {
+        snprintf(r->cfg.interface, sizeof r->cfg.interface, "%s", interface);
+    }
+    if (output_every > 0) {
+        r->cfg.can.output_every = (int)output_every;
+        override[sp_emu_key_output_every] = "--output-every";
+    }
+    if (watchdog_timeout >= 0.0) {
+        r->cfg.can.watchdog_timeout_s = watchdog_timeout;
+        override[sp_emu_key_watchdog_timeout] = "--watchdog-timeout";
+    }
+    r->cfg.can.lockstep = lockstep;
+    r->lockstep = lockstep;
+    r->max_steps = max_steps;
+
+    const int n = r->cfg.plant_file.n_masses;
+    const size_t state_len = (size_t)SP_STATE_LEN(n);
+    r->x = calloc(state_len, sizeof *r->x);
+    char why[256];
+    if (r->x == NULL || emu_hist_init(&r->wake) != 0 || emu_hist_init(&r->step) != 0) {
+        fprintf(stderr, "sixpole-emu: out of memory\n");
+        goto done;
+    }
+    if (emu_config_setup(&r->cfg, &r->emu, r->x, state_len, override, &err) != 0) {
+        fprintf(stderr, "sixpole-emu: %s\n", err.text);
+        goto done;
+    }
+    if (can_socket_open(&r->sock, r->cfg.interface, r->cfg.can.fd, why, sizeof why) != 0) {
+        fprintf(stderr, "sixpole-emu: %s\n", why);
+        goto done;
+    }
+    if (log_path != NULL) {
+        r->log = fopen(log_path, "w");
+        if (r->log == NULL) {
+            fprintf(stderr, "sixpole-emu: --log %s: %s\n", log_path, strerror(errno));
+            goto done;
+        }
+        setvbuf(r->log, NULL, _IOFBF, 1 << 20);
+    }
+    if (!lockstep) {
+        (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+    }
+    if (setup_realtime((int)priority, (int)cpu, lock) != 0) {
+        goto done;
+    }
+
+    warm_up(r);
+
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+
+    fprintf(stderr,
+            "sixpole-emu: ready on %s: %s mode, %d masses, step %g s, base 0x%lX (%s%s), "
+            "frames every %d steps\n",
+            r->cfg.interface, lockstep ? "lockstep" : "realtime", n, r->cfg.plant_file.step_s,
+            (unsigned long)r->cfg.can.base_id, r->cfg.can.extended ? "29-bit" : "11-bit",
+            r->cfg.can.fd ? ", CAN FD" : "", r->cfg.can.output_every);
+
+    if (lockstep) {
+        loop_lockstep(r);
+    } else {
+        loop_realtime(r);
+    }
+
+    print_summary(r);
+    status = 0;
+    if (json_path != NULL && write_json(r, json_path) != 0) {
+        status = 1;
+    }
+
+done:
+    if (r->log != NULL && fclose(r->log) != 0) {
+        fprintf(stderr, "sixpole-emu: --log %s: %s\n", log_path, strerror(errno));
+        status = 1;
+    }
+    can_socket_close(&r->sock);
+    emu_hist_free(&r->wake);
+    emu_hist_free(&r->step);
+    emu_config_free(&r->cfg);
+    free(r->x);
+    free(r);
+    return status;
+}
