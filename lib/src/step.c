@@ -11,8 +11,9 @@ void sp_state_zero(const sp_plant_t *plant, sp_real_t *x)
 }
 
 /* y = [w, M, Mc] from the state at the start of the step and the input's w_0. */
-static void outputs(const sp_plant_t *p, const sp_real_t *kc, const sp_real_t *x,
-                    const sp_real_t *u, sp_real_t *y)
+static void outputs(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
+                    const sp_real_t *restrict x, const sp_real_t *restrict u,
+                    sp_real_t *restrict y)
 {
     const int n = p->n_masses;
     sp_real_t wp = u[n];
@@ -26,12 +27,42 @@ static void outputs(const sp_plant_t *p, const sp_real_t *kc, const sp_real_t *x
     }
 }
 
-void sp_step(const sp_plant_t *plant, sp_real_t *x, const sp_real_t *u, sp_real_t *y)
+/* x += E x + F u with [E F] stored column by column: each column scales one state or
+ * input into every row, independent multiply-adds that vectorise on long chains. */
+static inline void increment(const sp_real_t *restrict g, sp_real_t *restrict x,
+                             const sp_real_t *restrict u, const int nx, const int nu)
+{
+    sp_real_t dx[SP_NX_MAX(SP_MAX_MASSES)];
+    for (int r = 0; r < nx; ++r) {
+        dx[r] = g[r] * x[0];
+    }
+    g += nx;
+    for (int c = 1; c < nx; ++c, g += nx) {
+        const sp_real_t xc = x[c];
+        for (int r = 0; r < nx; ++r) {
+            dx[r] += g[r] * xc;
+        }
+    }
+    for (int c = 0; c < nu; ++c, g += nx) {
+        const sp_real_t uc = u[c];
+        for (int r = 0; r < nx; ++r) {
+            dx[r] += g[r] * uc;
+        }
+    }
+    for (int r = 0; r < nx; ++r) {
+        x[r] += dx[r];
+    }
+}
+
+/* restrict here only (C++ callers include the header): x, u, y and the coefficients
+ * never overlap, which lets the compiler keep values in registers across stores. */
+void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
+             const sp_real_t *restrict u, sp_real_t *restrict y)
 {
     const int n = plant->n_masses;
     const int nx = plant->n_states;
     const int nu = n + 1;
-    const sp_real_t *k = plant->coeff;
+    const sp_real_t *restrict k = plant->coeff;
     if (plant->method == sp_method_component) {
         const sp_real_t *kc = k + 10 * n;
         outputs(plant, kc, x, u, y);
@@ -49,42 +80,15 @@ void sp_step(const sp_plant_t *plant, sp_real_t *x, const sp_real_t *u, sp_real_
         }
         return;
     }
-    /* Column-major [E F]. Long chains: each column scales one state or input into every
-     * row, independent multiply-adds that vectorise. Short chains: one accumulator per
-     * row, where vector set-up would cost more than the arithmetic. */
-    const sp_real_t *g = k;
-    const int nc = nx + nu;
-    outputs(plant, g + nx * nc, x, u, y);
-    sp_real_t dx[SP_NX_MAX(SP_MAX_MASSES)];
-    if (nx < 8) {
-        for (int r = 0; r < nx; ++r) {
-            sp_real_t acc = (sp_real_t)0;
-            for (int c = 0; c < nx; ++c) {
-                acc += g[c * nx + r] * x[c];
-            }
-            for (int c = 0; c < nu; ++c) {
-                acc += g[(nx + c) * nx + r] * u[c];
-            }
-            dx[r] = acc;
-        }
-    } else {
-        for (int r = 0; r < nx; ++r) {
-            dx[r] = (sp_real_t)0;
-        }
-        for (int c = 0; c < nx; ++c, g += nx) {
-            const sp_real_t xc = x[c];
-            for (int r = 0; r < nx; ++r) {
-                dx[r] += g[r] * xc;
-            }
-        }
-        for (int c = 0; c < nu; ++c, g += nx) {
-            const sp_real_t uc = u[c];
-            for (int r = 0; r < nx; ++r) {
-                dx[r] += g[r] * uc;
-            }
-        }
-    }
-    for (int r = 0; r < nx; ++r) {
-        x[r] += dx[r];
+    const sp_real_t *restrict g = k;
+    outputs(plant, g + nx * (nx + nu), x, u, y);
+    /* The common short chains get the same arithmetic with nx known at compile time, so
+     * the increment stays in registers; the summation order is the same everywhere. */
+    switch (nx) {
+    case 1: increment(g, x, u, 1, nu); break;
+    case 2: increment(g, x, u, 2, nu); break;
+    case 3: increment(g, x, u, 3, nu); break;
+    case 4: increment(g, x, u, 4, nu); break;
+    default: increment(g, x, u, nx, nu); break;
     }
 }

@@ -222,8 +222,8 @@ def plot_trace(
             ax.plot(t, trace.elastic[:, i], lw=0.9, label=f"elastic moment $M_{{c{i + 1}}}$")
     ax.set_ylabel("shaft moment (N m)")
     ax.set_xlabel("time (s)")
-    title = None if resonance_hz is None else f"rings at {resonance_hz:.1f} Hz at the torque limit"
-    ax.legend(loc="upper right", fontsize=8, title=title, title_fontsize=8)
+    note = None if resonance_hz is None else f"rings at {resonance_hz:.1f} Hz at the torque limit"
+    ax.legend(loc="upper right", fontsize=8, title=note, title_fontsize=8)
     for ax in axes:
         ax.grid(True, alpha=0.3)
     fig.suptitle(title)
