@@ -216,13 +216,14 @@ int sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
         storage[i] = coeff[i];
 #endif
     }
-#if SP_REAL_IS_FLOAT
-    double excess = 0.0;
-    status = sp_plant_check_poles(plant, &excess, work, work_len);
-    if (status != SP_OK) {
+    if (method == sp_method_component || SP_REAL_IS_FLOAT) {
+        double excess = 0.0;
+        status = sp_plant_check_poles(plant, &excess, work, work_len);
+        if (status == SP_WARN_POLES && method == sp_method_component) {
+            return SP_WARN_UNSTABLE;
+        }
         return status;
     }
-#endif
     return SP_OK;
 }
 

@@ -5,6 +5,7 @@ const char *sp_status_str(int status)
     switch (status) {
     case SP_OK: return "ok";
     case SP_WARN_POLES: return "rounding moved a pole of the plant onto or outside the unit circle";
+    case SP_WARN_UNSTABLE: return "the component-wise scheme is unstable at this step";
     case SP_ERR_ARGUMENT: return "invalid argument";
     case SP_ERR_COUNT: return "number of masses out of range";
     case SP_ERR_STORAGE: return "buffer too short for this chain";

@@ -217,6 +217,38 @@ static void test_component_order(void)
     CHECK(err[1] / err[2] > 1.7 && err[1] / err[2] < 2.3);
 }
 
+/* Holding the neighbour's shaft moment over a step feeds energy into the shaft mode: on
+ * the default plant (50 Hz mode) the seed's scheme is unstable at 1 ms, which init
+ * reports, and the growth is real; at 0.1 ms it is stable like the exact chain. */
+static void test_component_stability(void)
+{
+    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002}, {0.030, 850.0, 0.35, 0.01}};
+    sp_plant_t p;
+    CHECK(init(&p, k, 2, 1e-3, sp_method_component, NULL) == SP_WARN_UNSTABLE);
+    double excess = 0.0;
+    CHECK(sp_plant_check_poles(&p, &excess, work, SP_WORK_LEN(NMAX)) == SP_WARN_POLES);
+    CHECK(excess > 1e-3);
+    sp_real_t x[SP_STATE_LEN(2)], y[SP_NY(2)];
+    const sp_real_t kick[3] = {(sp_real_t)1, (sp_real_t)0, (sp_real_t)0};
+    const sp_real_t none[3] = {(sp_real_t)0, (sp_real_t)0, (sp_real_t)0};
+    sp_state_zero(&p, x);
+    sp_step(&p, x, kick, y);
+    double early = 0.0, late = 0.0;
+    for (int i = 1; i <= 1000; ++i) {
+        sp_step(&p, x, none, y);
+        const double m = fabs((double)y[SP_Y_ELASTIC(2, 2)]);
+        if (i <= 100) {
+            early = m > early ? m : early;
+        } else if (i > 900) {
+            late = m > late ? m : late;
+        }
+    }
+    /* 800 steps at |lambda| = 1 + excess multiply the mode by about (1 + excess)^800. */
+    CHECK(late > 10.0 * early);
+    CHECK(init(&p, k, 2, 1e-4, sp_method_component, NULL) == SP_OK);
+    CHECK(init(&p, k, 2, 1e-3, sp_method_zoh, NULL) == SP_OK);
+}
+
 /* sp_plant_discrete gives I + E and F; Ad must equal exp(A T) computed directly. */
 static void test_discrete_matches_expm(void)
 {
@@ -295,6 +327,7 @@ int main(void)
     test_momentum();
     test_state_carried();
     test_component_order();
+    test_component_stability();
     test_discrete_matches_expm();
     test_expm_closed_forms();
     test_pole_check();

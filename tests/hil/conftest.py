@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+
 from sixpole_hil.plant import Plant, read_plant
 
 REPO = Path(__file__).resolve().parents[2]

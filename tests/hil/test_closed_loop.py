@@ -12,6 +12,7 @@ import can
 import cantools
 import numpy as np
 import pytest
+
 from sixpole_hil.controllers import ActiveDampingController, PiSpeedController
 from sixpole_hil.emulator import RunningEmulator
 from sixpole_hil.loop import Profile, run_closed_loop

@@ -20,6 +20,7 @@ import can
 import cantools
 import numpy as np
 import pytest
+
 from sixpole_hil.emulator import RunningEmulator
 
 Start = Callable[..., RunningEmulator]
@@ -58,9 +59,7 @@ masses:
 """
 
 
-def write_config(
-    tmp_path: Path, plant: str, can_keys: Mapping[str, object], name: str
-) -> Path:
+def write_config(tmp_path: Path, plant: str, can_keys: Mapping[str, object], name: str) -> Path:
     lines = [plant.rstrip("\n"), "can:"]
     for key, value in can_keys.items():
         text = ("true" if value else "false") if isinstance(value, bool) else str(value)
@@ -117,9 +116,7 @@ class Peer:
         self.counters: dict[str, int] = {}
         self.status = db.get_message_by_name("STATUS")
 
-    def send(
-        self, name: str, signals: Mapping[str, float], counter: int | None = None
-    ) -> None:
+    def send(self, name: str, signals: Mapping[str, float], counter: int | None = None) -> None:
         msg = self.db.get_message_by_name(name)
         values: dict[str, float] = dict(signals)
         cnt = [s.name for s in msg.signals if s.name.endswith("_CNT")]
@@ -155,9 +152,7 @@ class Peer:
         deadline = time.monotonic() + timeout_s
         while True:
             left = deadline - time.monotonic()
-            assert left > 0, (
-                f"no STATUS for step {step} within {timeout_s} s (got {got})"
-            )
+            assert left > 0, f"no STATUS for step {step} within {timeout_s} s (got {got})"
             m = self.bus.recv(timeout=left)
             if m is None:
                 continue
@@ -208,9 +203,7 @@ def compare_with_sim(
     assert any(abs(float(r["SPEED_1"])) > 1.0 for r in replies), "the plant never moved"
 
 
-def test_lockstep_equals_sixpole_sim(
-    emulator: Start, sixpole_build: Path, tmp_path: Path
-) -> None:
+def test_lockstep_equals_sixpole_sim(emulator: Start, sixpole_build: Path, tmp_path: Path) -> None:
     """Two masses, one step per command, motor and load torques: every speed, shaft and
     elastic moment over CAN equals `sixpole-sim run` to half a bit."""
     config = write_config(
@@ -232,9 +225,7 @@ def test_lockstep_equals_sixpole_sim(
             assert reply["ST_WATCHDOG"] == 0 and reply["ST_LOCKSTEP"] == 1
             replies.append(reply)
     stats = emu.stop()
-    sim = sixpole_sim_run(
-        sixpole_build, tmp_path, TWO_MASS, {"tau_1": tau1, "tau_2": tau2}
-    )
+    sim = sixpole_sim_run(sixpole_build, tmp_path, TWO_MASS, {"tau_1": tau1, "tau_2": tau2})
     compare_with_sim(replies, sim, 2, emu.dbc, range(steps), shaft=True)
     assert stats["steps"] == steps and stats["mode"] == "lockstep"
     assert sum(stats["rejected"].values()) == 0
@@ -283,9 +274,7 @@ def test_lockstep_fd_k_steps_per_command_with_w0(
         "w0": [v for v in w0 for _ in range(per)],
     }
     sim = sixpole_sim_run(sixpole_build, tmp_path, THREE_MASS, columns)
-    compare_with_sim(
-        replies, sim, 3, emu.dbc, range(0, commands * per, per), shaft=True
-    )
+    compare_with_sim(replies, sim, 3, emu.dbc, range(0, commands * per, per), shaft=True)
     assert stats["steps"] == commands * per
 
 
@@ -320,9 +309,7 @@ def test_realtime_rate_seen_by_candump(emulator: Start, tmp_path: Path) -> None:
     frames = candump(emu.channel, 4.0, "1FF:7FF,180:7FF,1A0:7FF")
     stats = emu.stop()
     status = [
-        (t, int.from_bytes(bytes.fromhex(d)[:4], "little"))
-        for t, i, d in frames
-        if i == 0x1FF
+        (t, int.from_bytes(bytes.fromhex(d)[:4], "little")) for t, i, d in frames if i == 0x1FF
     ]
     speeds = [f for f in frames if f[1] == 0x180]
     elastic = [f for f in frames if f[1] == 0x1A0]
@@ -349,9 +336,7 @@ def cangen(channel: str, *args: str) -> None:
     assert proc.returncode == 0, f"cangen {' '.join(args)}: {proc.stderr}"
 
 
-def test_cangen_flood_neither_crashes_nor_moves_the_plant(
-    emulator: Start, tmp_path: Path
-) -> None:
+def test_cangen_flood_neither_crashes_nor_moves_the_plant(emulator: Start, tmp_path: Path) -> None:
     """Random frames of every kind, and frames aimed at the motor command with the wrong
     length, NaN or remote requests: the emulator keeps running and stepping, nothing is
     accepted, and the plant stays at rest (speeds zero with zero command)."""
@@ -403,9 +388,7 @@ def test_cangen_flood_neither_crashes_nor_moves_the_plant(
     assert stats["steps"] > 0
 
 
-def test_bad_frames_rejected_and_counted_by_cause(
-    emulator: Start, tmp_path: Path
-) -> None:
+def test_bad_frames_rejected_and_counted_by_cause(emulator: Start, tmp_path: Path) -> None:
     """In lockstep: every kind of bad frame is rejected, causes no step and is counted
     under its cause in STATUS_COUNTS and the summary; the next good command still works."""
     config = write_config(tmp_path, TWO_MASS, {"torque_limit": 5.0}, "bad.yaml")
@@ -419,9 +402,7 @@ def test_bad_frames_rejected_and_counted_by_cause(
         peer.until_status(0)
 
         def raw(ident: int, data: bytes, **kw: Any) -> None:
-            bus.send(
-                can.Message(arbitration_id=ident, is_extended_id=False, data=data, **kw)
-            )
+            bus.send(can.Message(arbitration_id=ident, is_extended_id=False, data=data, **kw))
 
         nan = bytes.fromhex("0000C07F0B000000")
         inf = bytes.fromhex("0000807F0B000000")
@@ -494,26 +475,20 @@ def test_watchdog_trips_and_clears(emulator: Start, tmp_path: Path) -> None:
                     cur = {}
                     if "SPEED_1" in out[-1] and until(out[-1]):
                         return out
-            raise AssertionError(
-                f"condition not met within {seconds} s: last {out[-1:]}"
-            )
+            raise AssertionError(f"condition not met within {seconds} s: last {out[-1:]}")
 
         def momentum(s: dict[str, Any]) -> float:
             return inertia[0] * s["SPEED_1"] + inertia[1] * s["SPEED_2"]
 
         start = statuses(lambda s: s["STEP"] >= 20)
-        assert all(s["ST_WATCHDOG"] == 1 for s in start), (
-            "not tripped before any command"
-        )
+        assert all(s["ST_WATCHDOG"] == 1 for s in start), "not tripped before any command"
 
         driven: list[dict[str, Any]] = []
         for _ in range(50):
             peer.send("CMD_TORQUE_1", {"TORQUE_1": 0.5})
             driven += statuses(lambda s: True, seconds=20.0)
             time.sleep(0.01)
-        assert any(s["ST_WATCHDOG"] == 0 for s in driven), (
-            "steady commands left it tripped"
-        )
+        assert any(s["ST_WATCHDOG"] == 0 for s in driven), "steady commands left it tripped"
         assert max(s["SPEED_1"] for s in driven) > 0.5, "0.5 N m did not move the motor"
 
         tripped = statuses(lambda s: s["ST_WATCHDOG"] == 1)[-1]
@@ -523,15 +498,11 @@ def test_watchdog_trips_and_clears(emulator: Start, tmp_path: Path) -> None:
             "(0 N m) should leave only friction"
         )
 
-        peer.send(
-            "CMD_TORQUE_1", {"TORQUE_1": 0.5}, counter=3
-        )  # any counter after a trip
+        peer.send("CMD_TORQUE_1", {"TORQUE_1": 0.5}, counter=3)  # any counter after a trip
         clear = statuses(lambda s: s["ST_WATCHDOG"] == 0)[-1]
         again = statuses(lambda s: s["ST_WATCHDOG"] == 1)[-1]
         held = again["STEP"] - clear["STEP"]
-        assert 98 <= held <= 102, (
-            f"one command held the watchdog clear for {held} steps, not 100"
-        )
+        assert 98 <= held <= 102, f"one command held the watchdog clear for {held} steps, not 100"
     stats = emu.stop()
     assert stats["watchdog_trips"] >= 2
     assert sum(stats["rejected"].values()) == 0
@@ -553,11 +524,7 @@ def test_log_is_candump_format(emulator: Start, tmp_path: Path, fd: bool) -> Non
     emu.stop()
     messages = list(can.CanutilsLogReader(str(log)))
     status = emu.dbc.get_message_by_name("STATUS")
-    steps = [
-        status.decode(m.data)["STEP"]
-        for m in messages
-        if m.arbitration_id == status.frame_id
-    ]
+    steps = [status.decode(m.data)["STEP"] for m in messages if m.arbitration_id == status.frame_id]
     assert steps == list(range(5))
     assert (
         sum(

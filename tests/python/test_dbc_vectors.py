@@ -131,9 +131,7 @@ def test_vectors_cover_every_message(
     """Every message of each profile's DBC has a vector (so 'every frame the emulator
     sends' is really every kind), and every vector's message is in the DBC."""
     for name, db in databases.items():
-        named = {
-            v.message for v in VECTOR_LIST if v.profile == name and v.kind != "reject"
-        }
+        named = {v.message for v in VECTOR_LIST if v.profile == name and v.kind != "reject"}
         assert {m.name for m in db.messages} == named, name
 
 
@@ -145,15 +143,11 @@ def tolerance(signal: cantools.database.can.Signal, value: float) -> float:
 
 def frame_format(db: cantools.database.can.Database, v: Vector) -> None:
     msg = db.get_message_by_frame_id(v.frame_id)
-    assert msg.name == v.message, (
-        f"{v}: identifier 0x{v.frame_id:X} is {msg.name} in the DBC"
-    )
+    assert msg.name == v.message, f"{v}: identifier 0x{v.frame_id:X} is {msg.name} in the DBC"
     assert msg.is_extended_frame == ("E" in v.flags), str(v)
     if v.kind == "tx" or "F" in v.flags:
         assert msg.is_fd == ("F" in v.flags), f"{v}: is_fd {msg.is_fd}"
-    assert msg.length == len(v.data), (
-        f"{v}: DBC length {msg.length}, frame {len(v.data)}"
-    )
+    assert msg.length == len(v.data), f"{v}: DBC length {msg.length}, frame {len(v.data)}"
 
 
 @pytest.mark.parametrize("vector", [v for v in VECTOR_LIST if v.kind == "tx"], ids=str)
@@ -185,15 +179,11 @@ def test_commands_encode(
         for name, value in vector.signals.items()
     }
     encoded = msg.encode(values, strict=True)
-    assert encoded == vector.data, (
-        f"{vector}: cantools {encoded.hex()} != {vector.data.hex()}"
-    )
+    assert encoded == vector.data, f"{vector}: cantools {encoded.hex()} != {vector.data.hex()}"
     decoded = msg.decode(vector.data, decode_choices=False)
     for name, want in vector.signals.items():
         got = float(decoded[name])  # type: ignore[arg-type]
-        assert math.isclose(got, want, rel_tol=2.0**-24, abs_tol=1e-45), (
-            f"{vector}: {name}"
-        )
+        assert math.isclose(got, want, rel_tol=2.0**-24, abs_tol=1e-45), f"{vector}: {name}"
 
 
 @pytest.mark.parametrize(
@@ -223,8 +213,6 @@ def test_no_dbc_message_for_rejected_identifiers(
         if v.kind == "reject" and v.cause == "unknown_id":
             db = databases[v.profile]
             ids = {
-                (m.frame_id, m.is_extended_frame)
-                for m in db.messages
-                if "CONTROLLER" in m.senders
+                (m.frame_id, m.is_extended_frame) for m in db.messages if "CONTROLLER" in m.senders
             }
             assert (v.frame_id, "E" in v.flags) not in ids, str(v)

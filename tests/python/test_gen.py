@@ -57,9 +57,7 @@ def parse_header(text: str) -> tuple[np.ndarray, list[int], int]:
         float.fromhex(m.group(1))
         for m in re.finditer(r"^\s+(-?0x[0-9a-f.]+p[-+]\d+)f?, /\*", body, re.MULTILINE)
     ]
-    twist = [
-        int(v) for v in re.search(r"\.twist = \{([^}]*)\}", text).group(1).split(",")
-    ]
+    twist = [int(v) for v in re.search(r"\.twist = \{([^}]*)\}", text).group(1).split(",")]
     n_states = int(re.search(r"\.n_states = (\d+)", text).group(1))
     return np.array(coeff), twist, n_states
 
@@ -102,9 +100,7 @@ def test_float_header_is_the_double_one_rounded_once(
     plant = write_plant(GROUNDED.step, chain_masses(GROUNDED))
     double = run_gen(sixpole_gen, plant, "--real", "double", "--method", method)
     single = run_gen(sixpole_gen, plant, "--real", "float", "--method", method)
-    assert double.returncode == 0 and single.returncode == 0, (
-        double.stderr + single.stderr
-    )
+    assert double.returncode == 0 and single.returncode == 0, double.stderr + single.stderr
     cd, td, _ = parse_header(double.stdout)
     cf, tf, _ = parse_header(single.stdout)
     assert td == tf
@@ -176,23 +172,16 @@ def test_pole_check_warns_for_a_plant_rounding_makes_unstable(
     # whose poles rounding to float pushes outside the unit circle.
     c = 62500.0 * (1.0 + 24.0 / 97.0)
     b = 2.0 * 4e-9 * math.sqrt(c * 0.01)
-    plant = write_plant(
-        1e-3, [{"name": "m", "inertia": 0.01, "stiffness": c, "damping": b}]
-    )
+    plant = write_plant(1e-3, [{"name": "m", "inertia": 0.01, "stiffness": c, "damping": b}])
     single = run_gen(sixpole_gen, plant, "--real", "float")
     assert single.returncode == 0
     assert "warning: rounding to float moved a pole" in single.stderr
     assert "WARNING: the pole check of the stored coefficients failed" in single.stdout
-    excess = float(
-        re.search(r"\|lambda\| - 1 =\s+\*?\s*([-0-9.e+]+)", single.stdout).group(1)
-    )
+    excess = float(re.search(r"\|lambda\| - 1 =\s+\*?\s*([-0-9.e+]+)", single.stdout).group(1))
     assert excess > 0.0
     double = run_gen(sixpole_gen, plant, "--real", "double")
     assert double.returncode == 0 and double.stderr == ""
-    assert (
-        "Pole check of the stored coefficients (sp_plant_check_poles): passed"
-        in double.stdout
-    )
+    assert "Pole check of the stored coefficients (sp_plant_check_poles): passed" in double.stdout
 
 
 def test_bad_input_is_reported(sixpole_gen: Path, write_plant: PlantWriter) -> None:

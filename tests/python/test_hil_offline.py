@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from sixpole_hil.controllers import ActiveDampingController, PiSpeedController
 from sixpole_hil.loop import Profile, run_closed_loop
 from sixpole_hil.metrics import oscillation, summarise

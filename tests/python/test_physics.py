@@ -9,6 +9,7 @@ from collections.abc import Callable
 import numpy as np
 import opentorsion as ot
 import pytest
+
 import reference as ref
 
 RunChain = Callable[..., np.ndarray]

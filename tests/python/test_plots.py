@@ -7,6 +7,7 @@ from pathlib import Path
 
 import can
 import numpy as np
+
 from sixpole_hil.client import dbc_from_string
 from sixpole_hil.offline import OfflinePlant
 from sixpole_hil.plant import read_plant

@@ -6,6 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+
 import reference as ref
 
 RunChain = Callable[..., np.ndarray]

@@ -66,12 +66,14 @@ def test_python_can_binds_a_raw_socket_on_vcan0_and_frames_go_round(
 
 def test_time_limit_stops_the_command_with_124(tmp_path: Path) -> None:
     start = time.monotonic()
-    proc = run("--timeout", "3", "--", "bash", "-c", "echo started; sleep 60", cwd=tmp_path)
+    # The limit covers the sandbox's boot (about 2 s, more on a loaded machine), so it is
+    # long enough for the command to start but far shorter than the command.
+    proc = run("--timeout", "12", "--", "bash", "-c", "echo started; sleep 600", cwd=tmp_path)
     elapsed = time.monotonic() - start
     assert proc.returncode == 124
     assert "started" in proc.stdout
-    assert "time limit of 3 s" in proc.stderr
-    assert elapsed < 30
+    assert "time limit of 12 s" in proc.stderr
+    assert elapsed < 60
 
 
 def test_output_streams_while_the_command_runs(tmp_path: Path) -> None:

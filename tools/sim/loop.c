@@ -32,7 +32,13 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method,
         }
         return 1;
     }
-    if (status == SP_WARN_POLES) {
+    if (status == SP_WARN_UNSTABLE) {
+        fprintf(stderr,
+                "%s: warning: the component-wise scheme is unstable at this step (holding the "
+                "neighbours' shaft moments over a step adds energy); the run will grow: use "
+                "--method zoh or a smaller step\n",
+                plant_path);
+    } else if (status == SP_WARN_POLES) {
         fprintf(stderr,
                 "%s: warning: in single precision a pole of this plant lies on or outside "
                 "the unit circle; long runs may grow (use --real double or a smaller step)\n",

@@ -93,6 +93,7 @@ typedef double sp_real_t;
 typedef enum {
     SP_OK = 0,
     SP_WARN_POLES = 1,        ///< rounding to sp_real_t moved a pole onto or outside the unit circle
+    SP_WARN_UNSTABLE = 2,     ///< the component-wise scheme is unstable at this step (its coupling)
     SP_ERR_ARGUMENT = -1,     ///< a null pointer or an out-of-range enum or index
     SP_ERR_COUNT = -2,        ///< number of masses below 1 or above SP_MAX_MASSES
     SP_ERR_STORAGE = -3,      ///< a caller buffer is too short for this chain
@@ -218,8 +219,11 @@ typedef struct {
 /// doubles, used only during the call). Coefficients are computed in double and stored
 /// in increment form x[k+1] = x[k] + E x[k] + F u[k] (E = Ad - I formed without
 /// cancellation). In the float variant the rounded plant is checked for poles that left
-/// the unit disc: SP_WARN_POLES says so and the plant is still initialised.
-/// Returns SP_OK, SP_WARN_POLES or a negative status with diag (may be NULL) naming the
+/// the unit disc: SP_WARN_POLES says so and the plant is still initialised. The
+/// component-wise scheme is checked in both variants: holding the neighbours' moments
+/// over a step can make it unstable where the exact chain is not (the default two-mass
+/// plant at 1 ms is), which SP_WARN_UNSTABLE reports.
+/// Returns SP_OK, a positive warning or a negative status with diag (may be NULL) naming the
 /// mass and parameter at fault. Cost: O(n^3) for zoh and tustin, O(n) for component.
 int sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
                   sp_method_t method, sp_real_t *storage, size_t storage_len, double *work,
