@@ -1,5 +1,6 @@
-"""The demo: the PI controller closes the loop over CAN around the emulated two-mass drive
-for a speed step and then a load step, beside its offline prediction.
+"""The demo: a speed controller closes the loop over CAN around the emulated two-mass drive
+for a speed step and then a load step, beside its offline prediction. The PI controller by
+default; `--controller damped` adds feedback of the twist rate that damps the shaft mode.
 
     python -m sixpole_hil.demo --build build --config examples/two-mass.yaml --out out/demo.png
 
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from sixpole_hil.controllers import PiSpeedController
+from sixpole_hil.controllers.damped import ActiveDampingController
 from sixpole_hil.emulator import start_emulator
 from sixpole_hil.errors import SixpoleHilError
 from sixpole_hil.loop import Profile, run_closed_loop
@@ -40,6 +42,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--load", type=float, default=-5.0, help="load torque step, N m")
     p.add_argument("--torque-limit", type=float, default=10.0, help="N m")
     p.add_argument("--bandwidth", type=float, default=40.0, help="speed loop crossover, rad/s")
+    p.add_argument(
+        "--controller",
+        choices=("pi", "damped"),
+        default="pi",
+        help="pi (default), or damped: PI plus twist-rate feedback for the shaft mode",
+    )
+    p.add_argument(
+        "--zeta", type=float, default=0.5, help="shaft-mode damping ratio for --controller damped"
+    )
     args = p.parse_args(argv)
 
     try:
@@ -55,8 +66,11 @@ def main(argv: list[str] | None = None) -> int:
         )
         inertia = sum(m.inertia for m in plant.masses)
 
-        def controller() -> PiSpeedController:
-            return PiSpeedController.tuned(inertia, args.bandwidth, plant.step_s, args.torque_limit)
+        def controller() -> PiSpeedController | ActiveDampingController:
+            pi = PiSpeedController.tuned(inertia, args.bandwidth, plant.step_s, args.torque_limit)
+            if args.controller == "damped":
+                return ActiveDampingController.for_plant(plant, pi, args.zeta)
+            return pi
 
         with tempfile.TemporaryDirectory(prefix="sixpole-demo-") as tmp:
             emu = start_emulator(
@@ -77,10 +91,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"demo: {exc}", file=sys.stderr)
         return 1
 
+    name = "PI speed control" if args.controller == "pi" else "PI with active damping"
     summary = summarise(trace, plant, profile)
     dev = float(np.nanmax(np.abs(trace.speeds[:, 0] - offline.speeds[:, 0])))
     print(
-        f"sixpole demo: {plant.path}, PI speed control over CAN ({args.channel}, lockstep), "
+        f"sixpole demo: {plant.path}, {name} over CAN ({args.channel}, lockstep), "
         f"{profile.n_steps} steps of {1e3 * plant.step_s:g} ms"
     )
     print(
@@ -96,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     hz = summary.resonance.frequency_hz if summary.resonance else None
     title = (
-        f"{plant.path.name if plant.path else 'plant'}: PI speed control over CAN, "
+        f"{plant.path.name if plant.path else 'plant'}: {name} over CAN, "
         f"speed step then load step (shaft resonance {summary.model_rad_s / (2 * math.pi):.1f} Hz)"
     )
     print(f"plot:              {save(plot_trace(trace, title, offline, hz), args.out)}")
