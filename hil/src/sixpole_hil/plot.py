@@ -118,9 +118,12 @@ def plot_candump(log_path: str | Path, dbc: object) -> Figure:
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(9, 6), constrained_layout=True)
     for name, t, v in pick("SPEED"):
         ax1.plot(t, v, label=name)
-    for name, t, v in pick("ELASTIC") + pick("SHAFT"):
-        if np.any(v):
-            ax2.plot(t, v, label=name, lw=1.0)
+    moments = pick("ELASTIC") + pick("SHAFT")
+    # A free first mass sends ELASTIC_1 = 0 throughout: leave such lines out, unless the
+    # whole log is at rest.
+    moving = [m for m in moments if np.any(m[2])] or moments
+    for name, t, v in moving:
+        ax2.plot(t, v, label=name, lw=1.0)
     ax1.set_ylabel("speed (rad/s)")
     ax2.set_ylabel("moment (N m)")
     ax2.set_xlabel("time since the first output frame (s)")
