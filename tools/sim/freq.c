@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "plantfile.h"
+#include "cli.h"
 #include "sim.h"
 #include "sixpole/sixpole.h"
 
@@ -56,32 +57,6 @@ static void print_usage(FILE *out)
         "Numbers are printed with %%.17g.\n"
         "Exit status: 0 on success, 1 for an invalid plant file, 2 for bad arguments.\n",
         FREQ_POINTS_MAX, FREQ_POINTS_DEFAULT);
-}
-
-static int parse_long(const char *s, long *out)
-{
-    char *end = NULL;
-    long v;
-    errno = 0;
-    v = strtol(s, &end, 10);
-    if (end == s || *end != '\0' || errno == ERANGE) {
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
-static int parse_positive(const char *s, double *out)
-{
-    char *end = NULL;
-    double v;
-    errno = 0;
-    v = strtod(s, &end);
-    if (end == s || *end != '\0' || errno == ERANGE || !isfinite(v) || !(v > 0.0)) {
-        return -1;
-    }
-    *out = v;
-    return 0;
 }
 
 /* The frequency, Hz, around which the component's response changes. */
@@ -164,8 +139,6 @@ int sim_freq(int argc, char **argv)
     double f_min = 0.0;
     double f_max = 0.0;
     long points = FREQ_POINTS_DEFAULT;
-    pf_doc_t doc;
-    pf_error_t err;
     pf_plant_t plant;
     const sp_component_t *comp;
     int status;
@@ -177,7 +150,7 @@ int sim_freq(int argc, char **argv)
         switch (c) {
         case 'm':
             mass_arg = optarg;
-            if (parse_long(optarg, &mass) != 0 || mass < 1) {
+            if (cli_parse_long(optarg, &mass) != 0 || mass < 1) {
                 fprintf(stderr, "sixpole-sim freq: --mass %s: expected a mass number, "
                                 "1..n for a plant of n masses\n", optarg);
                 return 2;
@@ -185,7 +158,7 @@ int sim_freq(int argc, char **argv)
             break;
         case opt_f_min:
             f_min_arg = optarg;
-            if (parse_positive(optarg, &f_min) != 0) {
+            if (cli_parse_positive(optarg, &f_min) != 0) {
                 fprintf(stderr, "sixpole-sim freq: --f-min %s: expected a positive, finite "
                                 "frequency in Hz\n", optarg);
                 return 2;
@@ -193,14 +166,14 @@ int sim_freq(int argc, char **argv)
             break;
         case opt_f_max:
             f_max_arg = optarg;
-            if (parse_positive(optarg, &f_max) != 0) {
+            if (cli_parse_positive(optarg, &f_max) != 0) {
                 fprintf(stderr, "sixpole-sim freq: --f-max %s: expected a positive, finite "
                                 "frequency in Hz\n", optarg);
                 return 2;
             }
             break;
         case 'p':
-            if (parse_long(optarg, &points) != 0 || points < 2 || points > FREQ_POINTS_MAX) {
+            if (cli_parse_long(optarg, &points) != 0 || points < 2 || points > FREQ_POINTS_MAX) {
                 fprintf(stderr, "sixpole-sim freq: --points %s: expected a whole number "
                                 "2..%ld\n", optarg, FREQ_POINTS_MAX);
                 return 2;
@@ -234,23 +207,12 @@ int sim_freq(int argc, char **argv)
         return 2;
     }
 
-    if (pf_open(&doc, argv[optind], &err) != 0) {
-        fprintf(stderr, "sixpole-sim freq: %s\n", err.text);
+    if (cli_read_plant("freq", argv[optind], &plant) != 0) {
         return 1;
     }
-    status = pf_read_plant(&doc, NULL, &plant, &err);
-    pf_close(&doc);
-    if (status != 0) {
-        fprintf(stderr, "sixpole-sim freq: %s\n", err.text);
-        return 1;
-    }
-    if (mass > plant.n_masses) {
-        fprintf(stderr, "sixpole-sim freq: --mass %s: the plant has %d mass%s "
-                        "(expected 1..%d)\n", mass_arg, plant.n_masses,
-                plant.n_masses == 1 ? "" : "es", plant.n_masses);
+    if (cli_component("freq", mass_arg, mass, &plant, &comp) != 0) {
         return 2;
     }
-    comp = &plant.components[mass - 1];
 
     if (f_min_arg == NULL && f_max_arg == NULL) {
         double f0 = natural_hz(comp);

@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cli.h"
 #include "loop.h"
 #include "sim.h"
 
@@ -39,18 +40,6 @@ static void print_usage(FILE *out)
         "Numbers are printed with full precision (%%.17g in double, %%.9g in float).\n"
         "Exit status: 0 on success, 1 for an invalid plant or input file, 2 for bad\n"
         "arguments.\n");
-}
-
-static int parse_long(const char *s, long *out)
-{
-    char *end = NULL;
-    errno = 0;
-    const long v = strtol(s, &end, 10);
-    if (end == s || *end != '\0' || errno == ERANGE) {
-        return -1;
-    }
-    *out = v;
-    return 0;
 }
 
 /* Reads U.csv into rows of SP_NU(n) values. Returns the row count or -1 (message
@@ -96,7 +85,7 @@ static long read_inputs(const char *path, int n, double **out)
                     target = SP_U_W0(n);
                 } else if (strcmp(tok, "t") == 0) {
                     target = -1;
-                } else if (strncmp(tok, "tau_", 4) == 0 && parse_long(tok + 4, &idx) == 0 &&
+                } else if (strncmp(tok, "tau_", 4) == 0 && cli_parse_long(tok + 4, &idx) == 0 &&
                            idx >= 1 && idx <= n) {
                     target = (int)idx - 1;
                 }
@@ -220,7 +209,7 @@ int sim_run(int argc, char **argv)
             input = optarg;
             break;
         case 'n':
-            if (parse_long(optarg, &steps) != 0 || steps < 0) {
+            if (cli_parse_long(optarg, &steps) != 0 || steps < 0) {
                 fprintf(stderr, "sixpole-sim run: --steps %s: expected a whole number >= 0\n",
                         optarg);
                 return 2;
@@ -266,17 +255,8 @@ int sim_run(int argc, char **argv)
         fprintf(stderr, "sixpole-sim run: give --steps N, or --input U.csv\n");
         return 2;
     }
-    pf_doc_t doc;
-    pf_error_t err;
     pf_plant_t plant;
-    if (pf_open(&doc, plant_path, &err) != 0) {
-        fprintf(stderr, "sixpole-sim run: %s\n", err.text);
-        return 1;
-    }
-    const int rc = pf_read_plant(&doc, NULL, &plant, &err);
-    pf_close(&doc);
-    if (rc != 0) {
-        fprintf(stderr, "sixpole-sim run: %s\n", err.text);
+    if (cli_read_plant("run", plant_path, &plant) != 0) {
         return 1;
     }
     double *inputs = NULL;

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "plantfile.h"
+#include "cli.h"
 #include "sim.h"
 #include "sixpole/sixpole.h"
 
@@ -56,32 +57,6 @@ static void print_usage(FILE *out)
         "Numbers are printed with %%.17g.\n"
         "Exit status: 0 on success, 1 for an invalid plant file, 2 for bad arguments.\n",
         TRANSIENT_POINTS_MAX, TRANSIENT_POINTS_DEFAULT);
-}
-
-static int parse_long(const char *s, long *out)
-{
-    char *end = NULL;
-    long v;
-    errno = 0;
-    v = strtol(s, &end, 10);
-    if (end == s || *end != '\0' || errno == ERANGE) {
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
-static int parse_positive(const char *s, double *out)
-{
-    char *end = NULL;
-    double v;
-    errno = 0;
-    v = strtod(s, &end);
-    if (end == s || *end != '\0' || errno == ERANGE || !isfinite(v) || !(v > 0.0)) {
-        return -1;
-    }
-    *out = v;
-    return 0;
 }
 
 /* A span that shows the whole transient: oscillations for a few periods, decays for
@@ -161,8 +136,6 @@ int sim_transient(int argc, char **argv)
     int t_end_given = 0;
     long points = TRANSIENT_POINTS_DEFAULT;
     int direct = 0;
-    pf_doc_t doc;
-    pf_error_t err;
     pf_plant_t plant;
     const sp_component_t *comp;
     int status;
@@ -174,7 +147,7 @@ int sim_transient(int argc, char **argv)
         switch (c) {
         case 'm':
             mass_arg = optarg;
-            if (parse_long(optarg, &mass) != 0 || mass < 1) {
+            if (cli_parse_long(optarg, &mass) != 0 || mass < 1) {
                 fprintf(stderr, "sixpole-sim transient: --mass %s: expected a mass number, "
                                 "1..n for a plant of n masses\n", optarg);
                 return 2;
@@ -192,7 +165,7 @@ int sim_transient(int argc, char **argv)
             }
             break;
         case 't':
-            if (parse_positive(optarg, &t_end) != 0) {
+            if (cli_parse_positive(optarg, &t_end) != 0) {
                 fprintf(stderr, "sixpole-sim transient: --t-end %s: expected a positive, "
                                 "finite time in s\n", optarg);
                 return 2;
@@ -200,7 +173,7 @@ int sim_transient(int argc, char **argv)
             t_end_given = 1;
             break;
         case 'p':
-            if (parse_long(optarg, &points) != 0 || points < 2 ||
+            if (cli_parse_long(optarg, &points) != 0 || points < 2 ||
                 points > TRANSIENT_POINTS_MAX) {
                 fprintf(stderr, "sixpole-sim transient: --points %s: expected a whole number "
                                 "2..%ld\n", optarg, TRANSIENT_POINTS_MAX);
@@ -233,23 +206,12 @@ int sim_transient(int argc, char **argv)
         return 2;
     }
 
-    if (pf_open(&doc, argv[optind], &err) != 0) {
-        fprintf(stderr, "sixpole-sim transient: %s\n", err.text);
+    if (cli_read_plant("transient", argv[optind], &plant) != 0) {
         return 1;
     }
-    status = pf_read_plant(&doc, NULL, &plant, &err);
-    pf_close(&doc);
-    if (status != 0) {
-        fprintf(stderr, "sixpole-sim transient: %s\n", err.text);
-        return 1;
-    }
-    if (mass > plant.n_masses) {
-        fprintf(stderr, "sixpole-sim transient: --mass %s: the plant has %d mass%s "
-                        "(expected 1..%d)\n", mass_arg, plant.n_masses,
-                plant.n_masses == 1 ? "" : "es", plant.n_masses);
+    if (cli_component("transient", mass_arg, mass, &plant, &comp) != 0) {
         return 2;
     }
-    comp = &plant.components[mass - 1];
 
     if (direct) {
         status = print_direct(comp);

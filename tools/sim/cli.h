@@ -1,0 +1,22 @@
+/* Argument and plant-file handling shared by the sixpole-sim subcommands. */
+#ifndef SIXPOLE_SIM_CLI_H
+#define SIXPOLE_SIM_CLI_H
+
+#include "plantfile.h"
+
+/* A whole decimal number; 0 or -1. */
+int cli_parse_long(const char *s, long *out);
+
+/* A finite number above zero; 0 or -1. */
+int cli_parse_positive(const char *s, double *out);
+
+/* Reads the plant part of `path`. Returns 0, or 1 after printing
+ * "sixpole-sim CMD: file:line: key: problem" on stderr. */
+int cli_read_plant(const char *cmd, const char *path, pf_plant_t *plant);
+
+/* The component that --mass `mass_arg` (parsed as `mass`, >= 1) names. Returns 0, or 2
+ * after printing which masses the plant has. */
+int cli_component(const char *cmd, const char *mass_arg, long mass, const pf_plant_t *plant,
+                  const sp_component_t **component);
+
+#endif
