@@ -69,7 +69,7 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
                      path, fields[f_interface].line, interface, EMU_IFNAME_LEN - 1);
             rc = -1;
         } else {
-            snprintf(cfg->interface, sizeof cfg->interface, "%s", interface);
+            memcpy(cfg->interface, interface, strlen(interface) + 1); /* length checked above */
         }
     }
     if (rc == 0 && fields[f_tx_full].seen) {
