@@ -92,7 +92,8 @@ typedef double sp_real_t;
 /// the result is usable but deserves attention.
 typedef enum {
     SP_OK = 0,
-    SP_WARN_POLES = 1,        ///< rounding to sp_real_t moved a pole onto or outside the unit circle
+    SP_WARN_POLES = 1,        ///< a pole lies onto or outside the unit circle (from
+                              ///< sp_plant_init: rounding to sp_real_t put it there)
     SP_WARN_UNSTABLE = 2,     ///< the component-wise scheme is unstable at this step (its coupling)
     SP_ERR_ARGUMENT = -1,     ///< a null pointer or an out-of-range enum or index
     SP_ERR_COUNT = -2,        ///< number of masses below 1 or above SP_MAX_MASSES
@@ -223,8 +224,9 @@ typedef struct {
 /// component-wise scheme is checked in both variants: holding the neighbours' moments
 /// over a step can make it unstable where the exact chain is not (the default two-mass
 /// plant at 1 ms is), which SP_WARN_UNSTABLE reports.
-/// Returns SP_OK, a positive warning or a negative status with diag (may be NULL) naming the
-/// mass and parameter at fault. Cost: O(n^3) for zoh and tustin, O(n) for component.
+/// Returns SP_OK, a positive warning or a negative status with diag (may be NULL) naming
+/// the mass and parameter at fault. Cost: O(n^3) for zoh and tustin, O(n) for component
+/// (plus an O(n^3) eigenvalue computation for the checks above).
 int sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
                   sp_method_t method, sp_real_t *storage, size_t storage_len, double *work,
                   size_t work_len, sp_diag_t *diag);
