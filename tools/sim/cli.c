@@ -37,7 +37,10 @@ int cli_read_plant(const char *cmd, const char *path, pf_plant_t *plant)
         fprintf(stderr, "sixpole-sim %s: %s\n", cmd, err.text);
         return 1;
     }
-    const int status = pf_read_plant(&doc, NULL, plant, &err);
+    /* An emulator configuration is a plant file too: its can: section is the emulator's
+     * to check, so the same file reproduces an emulator run offline. */
+    static const char *const others[] = {"can", NULL};
+    const int status = pf_read_plant(&doc, others, plant, &err);
     pf_close(&doc);
     if (status != 0) {
         fprintf(stderr, "sixpole-sim %s: %s\n", cmd, err.text);

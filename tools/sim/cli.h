@@ -10,7 +10,8 @@ int cli_parse_long(const char *s, long *out);
 /* A finite number above zero; 0 or -1. */
 int cli_parse_positive(const char *s, double *out);
 
-/* Reads the plant part of `path`. Returns 0, or 1 after printing
+/* Reads the plant part of `path` (a `can:` section is allowed and left to sixpole-emu).
+ * Returns 0, or 1 after printing
  * "sixpole-sim CMD: file:line: key: problem" on stderr. */
 int cli_read_plant(const char *cmd, const char *path, pf_plant_t *plant);
 
