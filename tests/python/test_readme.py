@@ -101,6 +101,7 @@ def test_shell_commands_run_as_written(command: str, sixpole_build: Path) -> Non
         text=True,
     )
     assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == "", "a README example should run without warnings"
     target = ROOT / command.split("> ")[1]
     header = target.read_text().splitlines()[0]
     assert header.startswith(("t,", "f,", "VERSION")), header
