@@ -119,11 +119,10 @@ static pair_t quantiles(const emu_hist_t *h)
     return p;
 }
 
-/* The bare loop: the emulator's realtime loop without the emulator. Runs in a child so
- * its scheduling changes do not stay with the bench. */
-static int bare_sleep_loop(const options_t *o, pair_t *out)
+/* A child with a pipe back to the parent: fds[1] is the child's end. Returns the pid in
+ * the parent, 0 in the child, -1 (reported, nothing left open) on failure. */
+static pid_t fork_with_pipe(int fds[2])
 {
-    int fds[2];
     if (pipe(fds) != 0) {
         perror("pipe");
         return -1;
@@ -131,6 +130,19 @@ static int bare_sleep_loop(const options_t *o, pair_t *out)
     const pid_t pid = fork();
     if (pid < 0) {
         perror("fork");
+        close(fds[0]);
+        close(fds[1]);
+    }
+    return pid;
+}
+
+/* The bare loop: the emulator's realtime loop without the emulator. Runs in a child so
+ * its scheduling changes do not stay with the bench. */
+static int bare_sleep_loop(const options_t *o, pair_t *out)
+{
+    int fds[2];
+    const pid_t pid = fork_with_pipe(fds);
+    if (pid < 0) {
         return -1;
     }
     if (pid == 0) {
@@ -170,13 +182,8 @@ static pid_t start_emulator(const options_t *o, const char *mode, long steps,
                             const char *json, FILE **err_out)
 {
     int fds[2];
-    if (pipe(fds) != 0) {
-        perror("pipe");
-        return -1;
-    }
-    const pid_t pid = fork();
+    const pid_t pid = fork_with_pipe(fds);
     if (pid < 0) {
-        perror("fork");
         return -1;
     }
     if (pid == 0) {
@@ -328,13 +335,8 @@ static int open_can(const char *ifname)
 static pid_t start_echo(const options_t *o, int frames)
 {
     int fds[2];
-    if (pipe(fds) != 0) {
-        perror("pipe");
-        return -1;
-    }
-    const pid_t pid = fork();
+    const pid_t pid = fork_with_pipe(fds);
     if (pid < 0) {
-        perror("fork");
         return -1;
     }
     if (pid == 0) {
