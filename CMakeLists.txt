@@ -28,6 +28,7 @@ include(cmake/warnings.cmake)
 add_subdirectory(lib)
 
 if(SIXPOLE_BUILD_TOOLS)
+  add_subdirectory(plantfile)
   add_subdirectory(tools)
   add_subdirectory(emulator)
   add_subdirectory(bench)

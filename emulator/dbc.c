@@ -1,5 +1,5 @@
 /* DBC writer. Message and signal names, positions, factors and ranges follow
- * emulator/PROTOCOL.md; tests/python/test_dbc_vectors.py decodes the shared test vectors
+ * lib/src/emu/PROTOCOL.md; tests/python/test_dbc_vectors.py decodes the shared test vectors
  * through this output, so a drift between it and the core shows up there. */
 #include <math.h>
 #include <stdio.h>
@@ -172,7 +172,7 @@ int emu_dbc_write(FILE *out, const emu_config_t *cfg)
 
     fprintf(out, "\n");
     fprintf(out, "CM_ \"sixpole-emu native profile for %s: %d masses, step %.17g s, base 0x%lX "
-                 "(%s), %s, frames every %d steps. See emulator/PROTOCOL.md.\";\n",
+                 "(%s), %s, frames every %d steps. See lib/src/emu/PROTOCOL.md.\";\n",
             cfg->path, n, cfg->plant_file.step_s, (unsigned long)c->base_id,
             c->extended ? "29-bit" : "11-bit", c->fd ? "CAN FD" : "classic CAN", c->output_every);
     fprintf(out, "CM_ BO_ %lu \"Drive torque on mass 1 (motor); feeds the watchdog; a lockstep "

@@ -1,6 +1,6 @@
 # The default two-mass plant as a CAN node: a motor driving a load through an elastic
 # shaft (torsional resonance 315 rad/s = 50 Hz), stepped at 1 kHz, every output sent every
-# step. emulator/PROTOCOL.md lists every key of the `can:` section; all are optional.
+# step. lib/src/emu/PROTOCOL.md lists every key of the `can:` section; all are optional.
 step: 0.001            # s
 masses:
   - name: motor

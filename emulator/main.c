@@ -15,7 +15,7 @@ static void print_usage(FILE *out)
             "Emulates a multi-mass machine with elastic shafts as a CAN node: a drive\n"
             "controller sends torque commands, the emulator answers with the speeds and\n"
             "moments of the masses. CONFIG is a plant file (step, masses) with a `can:`\n"
-            "section; emulator/PROTOCOL.md specifies the protocol and the keys.\n"
+            "section; lib/src/emu/PROTOCOL.md specifies the protocol and the keys.\n"
             "\n"
             "Commands:\n"
             "  run   run the emulator on a SocketCAN interface (realtime or lockstep)\n"

@@ -38,7 +38,7 @@ static void print_usage(FILE *out)
         "\n"
         "Runs the plant of CONFIG (a plant file with a `can:` section) as a CAN node on a\n"
         "SocketCAN interface: it receives torque commands and sends the speeds and moments\n"
-        "of the masses, as specified in emulator/PROTOCOL.md (`sixpole-emu dbc CONFIG`\n"
+        "of the masses, as specified in lib/src/emu/PROTOCOL.md (`sixpole-emu dbc CONFIG`\n"
         "prints the same as a DBC file). The plant is discretised exactly under a zero-order\n"
         "hold at the step of CONFIG. Stops on SIGINT or SIGTERM (or after --steps) and\n"
         "prints a summary on stderr.\n"

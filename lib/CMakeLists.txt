@@ -1,14 +1,14 @@
 # The portable library, built twice: double (sixpole::sixpole) and float
 # (sixpole::sixpole_float, SP_REAL_FLOAT=1). Both are tested in every run.
 set(SIXPOLE_LIB_SOURCES
-  src/status.c
-  src/linalg.c
-  src/chain.c
-  src/plant.c
-  src/step.c
-  src/component.c
-  src/emu_codec.c
-  src/emu_core.c
+  src/model/status.c
+  src/model/linalg.c
+  src/model/chain.c
+  src/model/plant.c
+  src/model/step.c
+  src/model/component.c
+  src/emu/emu_codec.c
+  src/emu/emu_core.c
 )
 
 find_library(SIXPOLE_LIBM m)

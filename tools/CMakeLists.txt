@@ -1,19 +1,11 @@
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
-
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 add_compile_definitions(_POSIX_C_SOURCE=200809L)
-
-add_library(sixpole_plantfile STATIC plantfile/plantfile.c)
-target_include_directories(sixpole_plantfile PUBLIC plantfile)
-target_link_libraries(sixpole_plantfile PUBLIC sixpole::sixpole PkgConfig::YAML
-                      PRIVATE sixpole_warnings)
 
 # The run loop is compiled once per real-number variant and both go into one program:
 # --real picks the kernel at run time. The float variant's symbols carry an _f suffix;
 # linking its archive by file keeps its SP_REAL_FLOAT=1 away from the double sources.
 add_library(sixpole_sim_loop_float OBJECT sim/loop.c)
-target_include_directories(sixpole_sim_loop_float PRIVATE plantfile)
+target_include_directories(sixpole_sim_loop_float PRIVATE ${PROJECT_SOURCE_DIR}/plantfile)
 target_link_libraries(sixpole_sim_loop_float PRIVATE sixpole::sixpole_float PkgConfig::YAML
                       sixpole_warnings)
 add_executable(sixpole-sim sim/main.c sim/cli.c sim/run.c sim/loop.c sim/transient.c sim/freq.c

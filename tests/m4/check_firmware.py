@@ -3,7 +3,7 @@ checked against the host's sixpole-sim.
 
     check_firmware.py RUNNER FIRMWARE.elf PLANT.yaml SIXPOLE-SIM WORKDIR
 
-Writes a candump -L script of command frames (encoded here from emulator/PROTOCOL.md,
+Writes a candump -L script of command frames (encoded here from lib/src/emu/PROTOCOL.md,
 independently of the library's codec): CONTROL (reset, output on), then every step a load
 torque CMD_TORQUE_2 and the motor torque CMD_TORQUE_1 with rolling counters, and a few
 frames the core must reject (unknown identifier, NaN torque, repeated counter) which must

@@ -1,7 +1,7 @@
 """A client for a running sixpole-emu, built on the DBC the emulator exports.
 
 Names come from the DBC (`CMD_TORQUE_<i>`, `OUT_SPEED_<i>`, `STATUS`, ...; see
-emulator/PROTOCOL.md), never hard-coded identifiers, so a plant file with another
+lib/src/emu/PROTOCOL.md), never hard-coded identifiers, so a plant file with another
 `can.base_id`, 29-bit identifiers or CAN FD needs no change here.
 
     with EmulatorClient(load_dbc("examples/two-mass.yaml"), "vcan0") as emu:

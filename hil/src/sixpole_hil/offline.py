@@ -2,7 +2,7 @@
 same timing and the same number formats as a lockstep emulator, so a controller's offline
 run predicts its run over CAN.
 
-Timing (emulator/PROTOCOL.md, lockstep): command j holds its torques over step j; the reply
+Timing (lib/src/emu/PROTOCOL.md, lockstep): command j holds its torques over step j; the reply
 to it is y[j] = C x[j] + D u[j], the outputs at the start of that step. A controller that
 answers reply j with command j+1 therefore acts one step late, as a digital drive does.
 """

@@ -1,6 +1,6 @@
 /// sixpole emulator core: the CAN side of a plant emulator, with no operating system.
 ///
-/// The native protocol is specified in emulator/PROTOCOL.md; this header implements it:
+/// The native protocol is specified in lib/src/emu/PROTOCOL.md; this header implements it:
 /// a frame type that does not depend on any CAN driver, the codec (explicit little-endian
 /// serialisation, float32 commands, saturating 32-bit outputs), the command hold (the
 /// zero-order hold the discretisation assumes), the command watchdog, the status frames and

@@ -1,5 +1,5 @@
 /* The emulator's protocol state machine: command hold, counters, watchdog and the frames
- * of an output step (emulator/PROTOCOL.md is the specification). */
+ * of an output step (lib/src/emu/PROTOCOL.md is the specification). */
 #include <math.h>
 
 #include "sixpole/emu.h"
