@@ -4,7 +4,7 @@
 #   cmake -S . -B build-m4 -G Ninja -DCMAKE_TOOLCHAIN_FILE=cmake/arm-none-eabi.cmake
 #
 # Test programs run on QEMU's Cortex-M4 board (mps2-an386) through semihosting, with
-# tests/m4/run-qemu as the emulator CMake puts in front of every add_test command; their
+# firmware/bsp/mps2-an386/run-qemu as the emulator CMake puts in front of every add_test command; their
 # exit status is the program's. Doubles are computed in software on this FPU.
 set(CMAKE_SYSTEM_NAME Generic)
 set(CMAKE_SYSTEM_PROCESSOR arm)
@@ -20,7 +20,7 @@ set(SIXPOLE_M4_CPU_FLAGS "-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=
 set(CMAKE_C_FLAGS_INIT "${SIXPOLE_M4_CPU_FLAGS} -ffunction-sections -fdata-sections")
 set(CMAKE_ASM_FLAGS_INIT "${SIXPOLE_M4_CPU_FLAGS}")
 # Executables bring their own vector table, reset handler, memory map and C runtime: the
-# test programs through the target sixpole_m4_runtime (tests/m4: newlib with semihosting),
+# test programs through the target sixpole_m4_runtime (tests/target: newlib with semihosting),
 # the firmware example its own (firmware/: no C library I/O at all).
 set(CMAKE_EXE_LINKER_FLAGS_INIT "-Wl,--gc-sections")
 # The library's set-up code calls libm. find_library would pick the sysroot's default
@@ -37,4 +37,4 @@ set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)
 set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE ONLY)
 set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE ONLY)
 
-set(CMAKE_CROSSCOMPILING_EMULATOR ${CMAKE_CURRENT_LIST_DIR}/../tests/m4/run-qemu)
+set(CMAKE_CROSSCOMPILING_EMULATOR ${CMAKE_CURRENT_LIST_DIR}/../firmware/bsp/mps2-an386/run-qemu)

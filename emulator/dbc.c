@@ -1,5 +1,5 @@
 /* DBC writer. Message and signal names, positions, factors and ranges follow
- * lib/src/emu/PROTOCOL.md; tests/python/test_dbc_vectors.py decodes the shared test vectors
+ * lib/src/emu/PROTOCOL.md; tests/system/test_dbc_vectors.py decodes the shared test vectors
  * through this output, so a drift between it and the core shows up there. */
 #include <math.h>
 #include <stdio.h>

@@ -1,9 +1,9 @@
-# The firmware example for a Cortex-M4F (cross build only): the plant of plant.yaml as
+# The firmware example for a Cortex-M4F (cross build only): the default plant as
 # constant data from sixpole-gen, the library's emulator core, a SysTick-paced step loop
 # and a CAN port (can_qemu.c for QEMU's mps2-an386).
 include(${CMAKE_CURRENT_SOURCE_DIR}/host-tools.cmake)
 
-set(SIXPOLE_FIRMWARE_PLANT ${CMAKE_CURRENT_SOURCE_DIR}/plant.yaml CACHE FILEPATH
+set(SIXPOLE_FIRMWARE_PLANT ${PROJECT_SOURCE_DIR}/examples/two-mass.yaml CACHE FILEPATH
     "Plant file the firmware example is generated from")
 set(SIXPOLE_FIRMWARE_MAX_MASSES 8 CACHE STRING
     "SP_MAX_MASSES of the firmware's library build (sizes sp_plant_t and the step's stack)")
@@ -25,7 +25,7 @@ set(SIXPOLE_FIRMWARE_DIR ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "")
 # sixpole_firmware_plant(HEADER YAML): HEADER is sixpole-gen's float header for YAML.
 function(sixpole_firmware_plant header yaml)
   add_custom_command(OUTPUT ${header}
-    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/m4/m4data.py capture
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/target/m4data.py capture
             ${header} ${SIXPOLE_HOST_GEN} ${yaml} --real float
     DEPENDS ${yaml} ${SIXPOLE_HOST_GEN} ${SIXPOLE_HOST_DEPENDS}
     COMMENT "sixpole-gen: ${yaml}")
@@ -38,16 +38,17 @@ function(sixpole_add_firmware target yaml)
   file(MAKE_DIRECTORY ${gen_dir})
   sixpole_firmware_plant(${gen_dir}/plant_gen.h ${yaml})
   set(src ${SIXPOLE_FIRMWARE_DIR})
-  add_executable(${target} ${src}/main.c ${src}/startup.c ${src}/can_qemu.c
-                 ${src}/semihost.c ${src}/halt_qemu.c ${gen_dir}/plant_gen.h)
+  set(bsp ${src}/bsp/mps2-an386)
+  add_executable(${target} ${src}/main.c ${bsp}/startup.c ${bsp}/can_qemu.c
+                 ${bsp}/semihost.c ${bsp}/halt_qemu.c ${gen_dir}/plant_gen.h)
   set_target_properties(${target} PROPERTIES SUFFIX .elf)
-  target_include_directories(${target} PRIVATE ${gen_dir} ${src})
+  target_include_directories(${target} PRIVATE ${gen_dir} ${src} ${bsp})
   target_link_libraries(${target} PRIVATE sixpole_firmware_lib sixpole_warnings)
   # No C library start-up or I/O: only what the compiler may call (memcpy, memset,
   # libgcc's helpers).
   target_link_options(${target} PRIVATE -nostartfiles --specs=nano.specs --specs=nosys.specs
-                      -T${src}/mps2-an386.ld -Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/${target}.map)
-  set_property(TARGET ${target} APPEND PROPERTY LINK_DEPENDS ${src}/mps2-an386.ld)
+                      -T${bsp}/mps2-an386.ld -Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/${target}.map)
+  set_property(TARGET ${target} APPEND PROPERTY LINK_DEPENDS ${bsp}/mps2-an386.ld)
 endfunction()
 
 sixpole_add_firmware(sixpole-firmware ${SIXPOLE_FIRMWARE_PLANT})

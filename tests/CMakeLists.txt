@@ -1,8 +1,3 @@
-# Each area of the design keeps its tests in its own folder.
-add_subdirectory(c)
-add_subdirectory(component)
-if(NOT CMAKE_CROSSCOMPILING)
-  add_subdirectory(eigen)
-endif()
-add_subdirectory(can)
-add_subdirectory(m4)
+# Grouped by level, one folder per stage of scripts/test (tests/README.md).
+add_subdirectory(unit)
+add_subdirectory(target)

@@ -2,7 +2,8 @@
 # two-mass and eight-mass plant under the test runtime, and the firmware example for both
 # plants (the firmware library build, SP_MAX_MASSES = SIXPOLE_FIRMWARE_MAX_MASSES).
 foreach(_plant two_mass eight_mass)
-  set(_yaml ${PROJECT_SOURCE_DIR}/tests/m4/plants/${_plant}.yaml)
+  string(REPLACE "_" "-" _file ${_plant})
+  set(_yaml ${PROJECT_SOURCE_DIR}/examples/${_file}.yaml)
   set(_dir ${CMAKE_CURRENT_BINARY_DIR}/${_plant})
   file(MAKE_DIRECTORY ${_dir})
   sixpole_firmware_plant(${_dir}/plant_gen.h ${_yaml})

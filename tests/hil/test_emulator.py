@@ -25,18 +25,9 @@ from sixpole_hil.emulator import RunningEmulator
 
 Start = Callable[..., RunningEmulator]
 
-TWO_MASS = """\
-step: 0.001
-masses:
-  - name: motor
-    inertia: 0.012
-    friction: 0.002
-  - name: load
-    inertia: 0.030
-    stiffness: 850.0
-    damping: 0.35
-    friction: 0.01
-"""
+# The default plant without its can: section; each test writes the keys it needs.
+DEFAULT_PLANT = Path(__file__).resolve().parents[2] / "examples" / "two-mass.yaml"
+TWO_MASS = DEFAULT_PLANT.read_text().split("\ncan:\n", 1)[0] + "\n"
 
 # A three-mass bench: the motor tied to a speed source w0 through shaft 1, then two loads.
 THREE_MASS = """\

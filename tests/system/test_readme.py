@@ -28,13 +28,15 @@ def blocks(text: str, lang: str) -> list[str]:
 
 def test_plant_file_is_the_shipped_example() -> None:
     (shown,) = blocks(section("The plant file"), "yaml")
-    shipped = (ROOT / "examples" / "two-mass.yaml").read_text()
-    assert yaml.safe_load(shown) == yaml.safe_load(shipped)
+    shipped = yaml.safe_load((ROOT / "examples" / "two-mass.yaml").read_text())
+    # The README shows the plant; the emulator's can: section is described further on.
+    assert set(shipped) == {"step", "masses", "can"}
+    assert yaml.safe_load(shown) == {"step": shipped["step"], "masses": shipped["masses"]}
 
 
 def test_firmware_snippet_is_the_file_the_m4_test_builds() -> None:
     shown = blocks(section("Embedding in firmware"), "c")[-1]
-    assert shown == (ROOT / "tests" / "m4" / "readme" / "plant_task.c").read_text()
+    assert shown == (ROOT / "tests" / "target" / "readme" / "plant_task.c").read_text()
 
 
 def test_library_example_builds_and_matches_the_simulator(

@@ -1,5 +1,5 @@
 # The portable emulator core, with frames only (no sockets), in both real-number variants.
-# Both read the protocol's shared test vectors, which tests/python/test_dbc_vectors.py
+# Both read the protocol's shared test vectors, which tests/system/test_dbc_vectors.py
 # checks against the DBC as well.
 foreach(variant sixpole sixpole_float)
   add_executable(test_emu_${variant} test_emu.c)

@@ -1,5 +1,5 @@
 """The DBC that `sixpole-emu dbc` prints, checked with cantools against the protocol's
-shared test vectors (tests/can/vectors.csv, which the C core is checked against too):
+shared test vectors (tests/unit/emu/vectors.csv, which the C core is checked against too):
 every frame the emulator sends decodes to the intended values, every command encodes to
 the bytes the emulator accepts, and the ranges reject what the emulator rejects."""
 
@@ -14,7 +14,7 @@ import cantools
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-VECTORS = REPO / "tests" / "can" / "vectors.csv"
+VECTORS = REPO / "tests" / "unit" / "emu" / "vectors.csv"
 
 
 @dataclass

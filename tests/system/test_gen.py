@@ -168,7 +168,7 @@ def test_header_builds_only_with_its_variant(
 def test_pole_check_warns_for_a_plant_rounding_makes_unstable(
     sixpole_gen: Path, write_plant: PlantWriter
 ) -> None:
-    # tests/m4/poles.c's construction: a clamped mass at w T = 2.8, damping ratio 4e-9,
+    # tests/target/poles.c's construction: a clamped mass at w T = 2.8, damping ratio 4e-9,
     # whose poles rounding to float pushes outside the unit circle.
     c = 62500.0 * (1.0 + 24.0 / 97.0)
     b = 2.0 * 4e-9 * math.sqrt(c * 0.01)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-from conftest import REPO
+from conftest import DEFAULT_PLANT, plant_part
 
 
 def run(sim: Path, plant: Path, *args: str) -> subprocess.CompletedProcess[str]:
@@ -15,9 +15,11 @@ def run(sim: Path, plant: Path, *args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_emulator_config_runs_as_its_plant(sixpole_sim: Path) -> None:
-    config = REPO / "emulator" / "default.yaml"
-    plant = REPO / "examples" / "two-mass.yaml"
+def test_emulator_config_runs_as_its_plant(sixpole_sim: Path, tmp_path: Path) -> None:
+    config = DEFAULT_PLANT
+    assert "\ncan:\n" in config.read_text()
+    plant = tmp_path / "plant-only.yaml"
+    plant.write_text(plant_part(config))
     for args in (("run", "--steps", "200"), ("transient", "--mass", "2"), ("freq", "--mass", "2")):
         with_can = run(sixpole_sim, config, *args)
         assert with_can.returncode == 0, with_can.stderr
@@ -26,10 +28,12 @@ def test_emulator_config_runs_as_its_plant(sixpole_sim: Path) -> None:
 
 def test_other_unknown_sections_are_still_errors(sixpole_sim: Path, tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
-    bad.write_text((REPO / "examples" / "two-mass.yaml").read_text() + "cann:\n  fd: true\n")
+    text = plant_part(DEFAULT_PLANT) + "cann:\n  fd: true\n"
+    bad.write_text(text)
+    line = text.count("\n") - 1  # the cann: line, second from the end
     proc = run(sixpole_sim, bad, "run", "--steps", "1")
     assert proc.returncode == 1
     assert proc.stdout == ""
-    assert "bad.yaml:13: cann: unknown top-level key (expected one of: step, masses, can)" in (
+    assert f"bad.yaml:{line}: cann: unknown top-level key (expected one of: step, masses, can)" in (
         proc.stderr
     )

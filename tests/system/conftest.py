@@ -14,6 +14,12 @@ import pytest
 from reference import Chain
 
 REPO = Path(__file__).resolve().parents[2]
+DEFAULT_PLANT = REPO / "examples" / "two-mass.yaml"
+
+
+def plant_part(path: Path) -> str:
+    """The text of plant file `path` without its emulator `can:` section."""
+    return path.read_text().split("\ncan:\n", 1)[0] + "\n"
 
 
 @pytest.fixture(scope="session")

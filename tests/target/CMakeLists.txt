@@ -73,7 +73,8 @@ foreach(_plant two_mass:2 eight_mass:8)
   string(REPLACE ":" ";" _plant ${_plant})
   list(GET _plant 0 _name)
   list(GET _plant 1 _n)
-  set(_yaml ${CMAKE_CURRENT_SOURCE_DIR}/plants/${_name}.yaml)
+  string(REPLACE "_" "-" _file ${_name})
+  set(_yaml ${PROJECT_SOURCE_DIR}/examples/${_file}.yaml)
   set(_dir ${CMAKE_CURRENT_BINARY_DIR}/${_name})
   file(MAKE_DIRECTORY ${_dir})
   add_custom_command(OUTPUT ${_dir}/inputs.csv ${_dir}/inputs.h
@@ -122,7 +123,7 @@ add_test(NAME m4_readme COMMAND test_m4_readme)
 # The firmware example driven through its CAN port on QEMU, against sixpole-sim.
 add_test(NAME m4_firmware
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_firmware.py
-                 ${CMAKE_CURRENT_SOURCE_DIR}/run-qemu $<TARGET_FILE:sixpole-firmware>
+                 ${PROJECT_SOURCE_DIR}/firmware/bsp/mps2-an386/run-qemu $<TARGET_FILE:sixpole-firmware>
                  ${SIXPOLE_FIRMWARE_PLANT} ${SIXPOLE_HOST_SIM}
                  ${CMAKE_CURRENT_BINARY_DIR}/firmware-run)
 
@@ -130,7 +131,7 @@ add_subdirectory(${PROJECT_SOURCE_DIR}/bench/m4 ${CMAKE_BINARY_DIR}/bench/m4)
 
 # Every test executable of the suite, here and in the library's test folders, runs on
 # the M4 with this runtime.
-foreach(_dir c component can m4)
+foreach(_dir unit/plant unit/component unit/emu target)
   get_property(_targets DIRECTORY ${PROJECT_SOURCE_DIR}/tests/${_dir}
                PROPERTY BUILDSYSTEM_TARGETS)
   foreach(_target IN LISTS _targets)
