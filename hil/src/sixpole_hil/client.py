@@ -14,116 +14,100 @@ from __future__ import annotations
 
 import logging
 import math
-import os
-import re
-import shutil
-import subprocess
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Union
 
 import can
-import cantools
 import numpy as np
 from cantools.database.can import Database, Message
 
-from sixpole_hil.errors import DbcError, EmulatorTimeout
+from sixpole_hil.dbc import (
+    Layout,
+    dbc_from_string,
+    find_emulator,
+    load_dbc,
+    message,
+)
+from sixpole_hil.errors import BusError, ClientStateError, EmulatorTimeout
+
+__all__ = [
+    "EmulatorClient",
+    "Sample",
+    "Status",
+    "dbc_from_string",
+    "find_emulator",
+    "load_dbc",
+]
 
 log = logging.getLogger(__name__)
-
-_OUTPUT_SIGNAL = re.compile(r"^(SPEED|ELASTIC|SHAFT)_(\d+)$")
-_TORQUE_MESSAGE = re.compile(r"^CMD_TORQUE_(\d+)$")
-_STATUS_FLAGS = {
-    "ST_WATCHDOG": "watchdog",
-    "ST_OVERRUN": "overrun",
-    "ST_SATURATED": "saturated",
-    "ST_REJECTED": "rejected",
-    "ST_TX_DROPPED": "tx_dropped",
-    "ST_OUTPUT": "output",
-    "ST_LOCKSTEP": "lockstep",
-}
-
-PathLike = Union[str, "os.PathLike[str]"]
-
-
-def find_emulator(build_dir: PathLike | None = None) -> Path:
-    """The sixpole-emu executable: <build_dir>/bin, else $SIXPOLE_BUILD_DIR/bin, else PATH,
-    else <repo>/build/bin of the checkout this package lives in."""
-    candidates = []
-    if build_dir is not None:
-        candidates.append(Path(build_dir) / "bin" / "sixpole-emu")
-    if os.environ.get("SIXPOLE_BUILD_DIR"):
-        candidates.append(Path(os.environ["SIXPOLE_BUILD_DIR"]) / "bin" / "sixpole-emu")
-    on_path = shutil.which("sixpole-emu")
-    if on_path:
-        candidates.append(Path(on_path))
-    candidates.append(Path(__file__).resolve().parents[3] / "build" / "bin" / "sixpole-emu")
-    for path in candidates:
-        if path.is_file() and os.access(path, os.X_OK):
-            return path
-    raise DbcError(
-        "sixpole-emu not found (looked in "
-        + ", ".join(str(p) for p in candidates)
-        + "): build it (cmake --build build) or set SIXPOLE_BUILD_DIR"
-    )
-
-
-def load_dbc(config: PathLike, emulator: PathLike | None = None) -> Database:
-    """The DBC for a plant file, as `sixpole-emu dbc CONFIG` prints it, parsed by cantools.
-    Raises DbcError with the emulator's message when the file is rejected."""
-    emu = Path(emulator) if emulator is not None else find_emulator()
-    proc = subprocess.run(
-        [str(emu), "dbc", str(config)], capture_output=True, text=True, check=False
-    )
-    if proc.returncode != 0:
-        raise DbcError(f"{emu} dbc {config} failed (exit {proc.returncode}): {proc.stderr.strip()}")
-    return dbc_from_string(proc.stdout, f"{emu} dbc {config}")
-
-
-def dbc_from_string(text: str, origin: str = "DBC") -> Database:
-    """Parses DBC text; raises DbcError naming `origin` when it is not a valid DBC."""
-    try:
-        db = cantools.database.load_string(text, database_format="dbc", strict=True)
-    except Exception as exc:  # cantools raises several unrelated types for bad input
-        raise DbcError(f"{origin}: not a valid DBC: {exc}") from exc
-    assert isinstance(db, Database)
-    return db
 
 
 @dataclass(frozen=True)
 class Status:
-    """The emulator's STATUS frame, with the latest STATUS_COUNTS."""
+    """The emulator's STATUS frame (every signal by its DBC name in `signals`), with the
+    latest STATUS_COUNTS in `counts`. The one-bit `ST_<FLAG>` signals are also in `flags`
+    as {"<flag>": bool} (lower case, e.g. flags["saturated"])."""
 
     step: int
-    watchdog: bool
-    overrun: bool
-    saturated: bool
-    rejected: bool
-    tx_dropped: bool
-    output: bool
-    lockstep: bool
-    overruns: int
+    signals: Mapping[str, int] = field(default_factory=dict)
     counts: Mapping[str, int] = field(default_factory=dict)
+
+    @property
+    def flags(self) -> dict[str, bool]:
+        return {k[3:].lower(): bool(v) for k, v in self.signals.items() if k.startswith("ST_")}
+
+    @property
+    def watchdog(self) -> bool:
+        """ST_WATCHDOG: the watchdog is tripped (the motor torque is the safe value)."""
+        return bool(self.signals.get("ST_WATCHDOG", 0))
+
+    @property
+    def lockstep(self) -> bool:
+        """ST_LOCKSTEP: the emulator runs in lockstep mode."""
+        return bool(self.signals.get("ST_LOCKSTEP", 0))
+
+    @property
+    def overruns(self) -> int:
+        """OVERRUNS: missed deadlines since the emulator started."""
+        return int(self.signals.get("OVERRUNS", 0))
 
 
 @dataclass(frozen=True)
 class Sample:
-    """The outputs of one emulator step. Arrays are indexed by mass number - 1; values the
-    emulator does not send (per its `can:` section) are NaN. Units: rad/s and N m."""
+    """The outputs of one emulator step: `outputs` maps each output kind of the DBC
+    ("SPEED", "ELASTIC", ...) to an array indexed by mass number - 1, in the DBC's units.
+    Values the emulator did not send, and NaN outputs (a diverged plant), are NaN; a kind
+    the DBC does not have reads as all NaN. `speeds`, `elastic` and `shaft` are the kinds
+    SPEED, ELASTIC and SHAFT."""
 
     step: int
-    speeds: np.ndarray
-    elastic: np.ndarray
-    shaft: np.ndarray
+    outputs: Mapping[str, np.ndarray]
     status: Status
+    n_masses: int
     received_s: float = 0.0  # time.monotonic() when STATUS arrived
+
+    def __getitem__(self, kind: str) -> np.ndarray:
+        got = self.outputs.get(kind)
+        return got if got is not None else np.full(self.n_masses, math.nan)
+
+    @property
+    def speeds(self) -> np.ndarray:
+        return self["SPEED"]
+
+    @property
+    def elastic(self) -> np.ndarray:
+        return self["ELASTIC"]
+
+    @property
+    def shaft(self) -> np.ndarray:
+        return self["SHAFT"]
 
 
 class EmulatorClient:
     """Talks to one sixpole-emu over a SocketCAN interface. Use as a context manager, or
-    pass an open python-can bus (which the client then does not close)."""
+    pass an open python-can bus (which the client then does not close). Everything it
+    knows of the protocol comes from `dbc` (see sixpole_hil.dbc.Layout)."""
 
     def __init__(
         self,
@@ -134,6 +118,7 @@ class EmulatorClient:
         bus: can.BusABC | None = None,
     ) -> None:
         self.dbc = dbc
+        self.layout = Layout.from_dbc(dbc)
         self.channel = channel
         self.timeout_s = timeout_s
         self._bus = bus
@@ -142,35 +127,17 @@ class EmulatorClient:
         self._last_step: int | None = None
         self._counts: dict[str, int] = {}
         self.status: Status | None = None
-
-        torque_masses = sorted(
-            int(m.group(1)) for m in (_TORQUE_MESSAGE.match(x.name) for x in dbc.messages) if m
-        )
-        if not torque_masses or torque_masses != list(range(1, len(torque_masses) + 1)):
-            raise DbcError(
-                "the DBC has no CMD_TORQUE_1..CMD_TORQUE_<n> messages: is it a sixpole-emu DBC?"
-            )
-        self.n_masses = len(torque_masses)
-        self._status_msg = self._message("STATUS")
-        self._control_msg = self._message("CONTROL")
-        self._inbound = {
-            m.frame_id: m
-            for m in dbc.messages
-            if m.name.startswith("OUT_") or m.name.startswith("STATUS")
-        }
+        self.n_masses = self.layout.n_masses
+        self._status_msg = message(dbc, "STATUS")
+        self._control_msg = message(dbc, "CONTROL")
+        self._inbound = {m.frame_id: m for m in self.layout.emulator_messages()}
         self.fd = any(m.is_fd for m in dbc.messages)
 
     # -- set-up -------------------------------------------------------------------------
-    def _message(self, name: str) -> Message:
-        try:
-            return self.dbc.get_message_by_name(name)
-        except KeyError:
-            raise DbcError(f"the DBC has no message {name}: is it a sixpole-emu DBC?") from None
-
     def open(self) -> EmulatorClient:
-        """Opens the bus (done by `with`). Raises can.CanError when the interface is absent."""
+        """Opens the bus (done by `with`). Raises BusError when the interface is absent."""
         if self._bus is None:
-            filters = [
+            filters: list[can.typechecking.CanFilter] = [
                 {
                     "can_id": m.frame_id,
                     "can_mask": 0x1FFFFFFF if m.is_extended_frame else 0x7FF,
@@ -178,9 +145,15 @@ class EmulatorClient:
                 }
                 for m in self._inbound.values()
             ]
-            self._bus = can.Bus(
-                interface="socketcan", channel=self.channel, fd=self.fd, can_filters=filters
-            )
+            try:
+                self._bus = can.Bus(
+                    interface="socketcan", channel=self.channel, fd=self.fd, can_filters=filters
+                )
+            except (can.CanError, OSError) as exc:
+                raise BusError(
+                    f"cannot open SocketCAN interface {self.channel}: {exc} (does it exist and "
+                    "is it up? Without kernel CAN, run under scripts/vcan-run)"
+                ) from exc
             self._own_bus = True
         return self
 
@@ -198,10 +171,23 @@ class EmulatorClient:
     @property
     def bus(self) -> can.BusABC:
         if self._bus is None:
-            raise RuntimeError("EmulatorClient is not open: use it in a with block")
+            raise ClientStateError(
+                "EmulatorClient is not open: use it in a with block or call open() first"
+            )
         return self._bus
 
     # -- commands -----------------------------------------------------------------------
+    def send(self, name: str, values: Mapping[str, float]) -> None:
+        """Sends the command message `name` of the DBC with the given signal values; its
+        rolling counter (the signal ending in _CNT), if any, is filled in with the next
+        value unless given."""
+        msg = message(self.dbc, name)
+        data = dict(values)
+        for sig in msg.signals:
+            if sig.name.endswith("_CNT") and sig.name not in data:
+                data[sig.name] = self._next_count(name)
+        self._send(msg, data)
+
     def _send(self, msg: Message, values: Mapping[str, float]) -> None:
         data = msg.encode(dict(values), scaling=True, padding=False, strict=True)
         frame = can.Message(
@@ -211,7 +197,10 @@ class EmulatorClient:
             bitrate_switch=msg.is_fd,
             data=data,
         )
-        self.bus.send(frame, timeout=self.timeout_s)
+        try:
+            self.bus.send(frame, timeout=self.timeout_s)
+        except can.CanError as exc:
+            raise BusError(f"sending {msg.name} on {self.channel} failed: {exc}") from exc
 
     def _next_count(self, name: str) -> int:
         count = (self._counters.get(name, -1) + 1) % 256
@@ -223,17 +212,11 @@ class EmulatorClient:
         rolling counter. In lockstep mode a CMD_TORQUE_1 makes the emulator step."""
         if not 1 <= mass <= self.n_masses:
             raise ValueError(f"mass {mass} is not in 1..{self.n_masses}")
-        name = f"CMD_TORQUE_{mass}"
-        self._send(
-            self._message(name),
-            {f"TORQUE_{mass}": float(torque_nm), f"TORQUE_{mass}_CNT": self._next_count(name)},
-        )
+        self.send(f"CMD_TORQUE_{mass}", {f"TORQUE_{mass}": float(torque_nm)})
 
     def send_w0(self, w0_rad_s: float) -> None:
         """Sends the speed source w_0 of shaft 1 (rad/s)."""
-        self._send(
-            self._message("CMD_W0"), {"W0": float(w0_rad_s), "W0_CNT": self._next_count("CMD_W0")}
-        )
+        self.send("CMD_W0", {"W0": float(w0_rad_s)})
 
     def control(self, *, reset: bool = False, output: bool = True) -> None:
         """Sends CONTROL: `reset` puts the plant back to its start state, `output` turns
@@ -256,14 +239,8 @@ class EmulatorClient:
         self.control(reset=True, output=True)
 
     # -- replies ------------------------------------------------------------------------
-    def _decode_status(self, values: Mapping[str, float]) -> Status:
-        flags = {attr: bool(values.get(sig, 0)) for sig, attr in _STATUS_FLAGS.items()}
-        return Status(
-            step=int(values["STEP"]),
-            overruns=int(values.get("OVERRUNS", 0)),
-            counts=dict(self._counts),
-            **flags,
-        )
+    def _empty_outputs(self) -> dict[str, np.ndarray]:
+        return {kind: np.full(self.n_masses, math.nan) for kind in self.layout.kinds}
 
     def read_sample(self, timeout_s: float | None = None) -> Sample:
         """Collects output frames up to the next STATUS and returns them as one Sample.
@@ -271,15 +248,11 @@ class EmulatorClient:
         in the queue are skipped). Raises EmulatorTimeout when no STATUS arrives."""
         timeout = self.timeout_s if timeout_s is None else timeout_s
         deadline = time.monotonic() + timeout
-        n = self.n_masses
-        values = {
-            "SPEED": np.full(n, math.nan),
-            "ELASTIC": np.full(n, math.nan),
-            "SHAFT": np.full(n, math.nan),
-        }
+        outputs = self._empty_outputs()
+        signals = self.layout.by_name
         while True:
             remaining = deadline - time.monotonic()
-            frame = self.bus.recv(timeout=max(remaining, 0.0)) if remaining > 0 else None
+            frame = self.bus.recv(timeout=remaining) if remaining > 0 else None
             if frame is None:
                 raise EmulatorTimeout(
                     f"no STATUS from sixpole-emu on {self.channel} within {timeout:g} s "
@@ -289,37 +262,37 @@ class EmulatorClient:
             if msg is None or frame.is_extended_id != msg.is_extended_frame:
                 continue
             try:
-                decoded = msg.decode(
-                    bytes(frame.data), decode_choices=False, scaling=True, allow_truncated=True
-                )
+                decoded = self.layout.decode(msg, bytes(frame.data))
             except Exception as exc:  # a frame that does not match the DBC is skipped
                 log.warning("cannot decode %s (%s): %s", msg.name, frame, exc)
                 continue
             if msg is self._status_msg:
-                status = self._decode_status(decoded)  # type: ignore[arg-type]
+                status = Status(
+                    step=int(decoded["STEP"]),
+                    signals={k: int(v) for k, v in decoded.items()},
+                    counts=dict(self._counts),
+                )
                 stale = self._last_step is not None and status.step <= self._last_step
                 if stale and status.lockstep:
                     log.debug("skipping stale STATUS %d", status.step)
-                    for arr in values.values():
-                        arr.fill(math.nan)
+                    outputs = self._empty_outputs()
                     continue
                 self._last_step = status.step
                 self.status = status
                 return Sample(
                     step=status.step,
-                    speeds=values["SPEED"],
-                    elastic=values["ELASTIC"],
-                    shaft=values["SHAFT"],
+                    outputs=outputs,
                     status=status,
+                    n_masses=self.n_masses,
                     received_s=time.monotonic(),
                 )
             if msg.name == "STATUS_COUNTS":
-                self._counts = {k: int(v) for k, v in decoded.items()}  # type: ignore[arg-type]
+                self._counts = {k: int(v) for k, v in decoded.items()}
                 continue
             for name, value in decoded.items():
-                m = _OUTPUT_SIGNAL.match(name)
-                if m and 1 <= int(m.group(2)) <= n:
-                    values[m.group(1)][int(m.group(2)) - 1] = float(value)  # type: ignore[arg-type]
+                out = signals.get(name)
+                if out is not None:
+                    outputs[out.kind][out.mass - 1] = value
 
     def step(
         self,

@@ -20,7 +20,7 @@ import numpy as np
 from sixpole_hil.controllers import PiSpeedController
 from sixpole_hil.controllers.damped import ActiveDampingController
 from sixpole_hil.emulator import start_emulator
-from sixpole_hil.errors import SixpoleHilError
+from sixpole_hil.errors import SixpoleError
 from sixpole_hil.loop import Profile, run_closed_loop
 from sixpole_hil.metrics import summarise
 from sixpole_hil.offline import OfflinePlant
@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
             finally:
                 stats = emu.stop()
         offline = run_closed_loop(OfflinePlant(plant), controller(), profile)
-    except SixpoleHilError as exc:
+    except SixpoleError as exc:
         print(f"demo: {exc}", file=sys.stderr)
         return 1
 

@@ -15,7 +15,8 @@ from typing import Any
 
 from cantools.database.can import Database
 
-from sixpole_hil.client import EmulatorClient, load_dbc
+from sixpole_hil.client import EmulatorClient
+from sixpole_hil.dbc import check_emulator, load_dbc
 from sixpole_hil.errors import EmulatorStartError
 
 READY_PREFIX = "sixpole-emu: ready"
@@ -136,11 +137,10 @@ def start_emulator(
 ) -> RunningEmulator:
     """Starts `sixpole-emu run CONFIG --mode MODE --stats-json FILE --interface CHANNEL
     EXTRA...` (no --interface when EXTRA has one) and returns once it is ready. Raises
+    EmulatorNotFoundError when `binary` is missing, DbcError when it rejects CONFIG, and
     EmulatorStartError with its stderr when it exits first or takes too long. `on_start`
     sees the process before the wait, so a caller can still clean up after a failure."""
-    binary = Path(binary)
-    if not binary.is_file():
-        raise EmulatorStartError(f"{binary} is missing: build the sixpole-emu target")
+    binary = check_emulator(binary)
     config = Path(config)
     dbc = load_dbc(config, binary)
     command = [str(binary), "run", str(config), "--mode", mode, "--stats-json", str(stats_path)]

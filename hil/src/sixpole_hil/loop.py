@@ -8,6 +8,7 @@ Both give the same Trace, so a test can put the run over CAN beside the offline 
 from __future__ import annotations
 
 import csv
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,6 +17,7 @@ from typing import Protocol
 import numpy as np
 
 from sixpole_hil.client import Sample
+from sixpole_hil.errors import DataFileError
 
 
 class Stepper(Protocol):
@@ -57,66 +59,111 @@ class Profile:
         return self.load_nm if active else 0.0
 
 
+_PER_MASS_COLUMN = re.compile(r"^(?P<kind>[A-Z][A-Z0-9_]*)_(?P<mass>[1-9][0-9]*)$")
+
+
 @dataclass
 class Trace:
     """A closed-loop run, one row per step: time (s), setpoint (rad/s), the motor torque
-    command and the load torque (N m), and the outputs (rad/s, N m; NaN where not sent)."""
+    command and the load torque (N m), the watchdog flag, and `outputs`: every output kind
+    the samples carried (the DBC's, e.g. "SPEED") as an array of steps x masses (NaN where
+    not sent). `speeds`, `elastic` and `shaft` are the kinds SPEED, ELASTIC and SHAFT."""
 
     t: np.ndarray
     setpoint: np.ndarray
     torque: np.ndarray
     load: np.ndarray
-    speeds: np.ndarray
-    elastic: np.ndarray
-    shaft: np.ndarray
+    outputs: dict[str, np.ndarray]
+    n_masses: int
     watchdog: np.ndarray
     meta: dict[str, float] = field(default_factory=dict)
 
+    def __getitem__(self, kind: str) -> np.ndarray:
+        got = self.outputs.get(kind)
+        return got if got is not None else np.full((len(self.t), self.n_masses), np.nan)
+
+    @property
+    def speeds(self) -> np.ndarray:
+        return self["SPEED"]
+
+    @property
+    def elastic(self) -> np.ndarray:
+        return self["ELASTIC"]
+
+    @property
+    def shaft(self) -> np.ndarray:
+        return self["SHAFT"]
+
     def write_csv(self, path: str | Path) -> None:
-        n = self.speeds.shape[1]
+        """Columns t, setpoint, torque, load, then <KIND>_<i> for every kind and mass (the
+        DBC's signal names), then watchdog."""
+        kinds = list(self.outputs)
         header = ["t", "setpoint", "torque", "load"]
-        header += [f"w_{i}" for i in range(1, n + 1)]
-        header += [f"M_{i}" for i in range(1, n + 1)]
-        header += [f"Mc_{i}" for i in range(1, n + 1)]
+        header += [f"{kind}_{i}" for kind in kinds for i in range(1, self.n_masses + 1)]
         header += ["watchdog"]
         with open(path, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(header)
             for k in range(len(self.t)):
-                w.writerow(
-                    [
-                        f"{self.t[k]:.6f}",
-                        repr(self.setpoint[k]),
-                        repr(self.torque[k]),
-                        repr(self.load[k]),
-                    ]
-                    + [repr(float(v)) for v in self.speeds[k]]
-                    + [repr(float(v)) for v in self.shaft[k]]
-                    + [repr(float(v)) for v in self.elastic[k]]
-                    + [int(self.watchdog[k])]
-                )
+                row: list[str | int] = [
+                    f"{self.t[k]:.6f}",
+                    repr(float(self.setpoint[k])),
+                    repr(float(self.torque[k])),
+                    repr(float(self.load[k])),
+                ]
+                for kind in kinds:
+                    row += [repr(float(v)) for v in self.outputs[kind][k]]
+                row.append(int(self.watchdog[k]))
+                w.writerow(row)
 
     @classmethod
     def read_csv(cls, path: str | Path) -> Trace:
+        """Reads what write_csv wrote; DataFileError names the file and line of a bad row."""
         with open(path, newline="") as f:
             rows = list(csv.reader(f))
-        header, data = rows[0], np.array([[float(x) for x in r] for r in rows[1:]])
+        if len(rows) < 2:
+            raise DataFileError(f"{path}: no data rows (is it a trace written by write_csv?)")
+        header = rows[0]
+        missing = [c for c in ("t", "setpoint", "torque", "load", "watchdog") if c not in header]
+        if missing:
+            raise DataFileError(f"{path}:1: no column {missing[0]} (not a closed-loop trace)")
+        try:
+            data = np.array([[float(x) for x in r] for r in rows[1:]])
+        except ValueError as exc:
+            bad = next(i for i, r in enumerate(rows[1:], 2) if not _numeric(r))
+            raise DataFileError(f"{path}:{bad}: not a number ({exc})") from None
+        if data.ndim != 2 or data.shape[1] != len(header):
+            raise DataFileError(f"{path}: rows do not all have the {len(header)} header columns")
         col = {name: i for i, name in enumerate(header)}
-        n = sum(1 for h in header if h.startswith("w_"))
-
-        def block(prefix: str) -> np.ndarray:
-            return data[:, [col[f"{prefix}_{i}"] for i in range(1, n + 1)]]
-
+        per_kind: dict[str, dict[int, int]] = {}
+        for name, i in col.items():
+            m = _PER_MASS_COLUMN.match(name)
+            if m:
+                per_kind.setdefault(m.group("kind"), {})[int(m.group("mass"))] = i
+        n = max((max(masses) for masses in per_kind.values()), default=0)
+        outputs = {}
+        for kind, masses in per_kind.items():
+            block = np.full((len(data), n), np.nan)
+            for mass, i in masses.items():
+                block[:, mass - 1] = data[:, i]
+            outputs[kind] = block
         return cls(
             t=data[:, col["t"]],
             setpoint=data[:, col["setpoint"]],
             torque=data[:, col["torque"]],
             load=data[:, col["load"]],
-            speeds=block("w"),
-            shaft=block("M"),
-            elastic=block("Mc"),
+            outputs=outputs,
+            n_masses=n,
             watchdog=data[:, col["watchdog"]].astype(bool),
         )
+
+
+def _numeric(row: Sequence[str]) -> bool:
+    try:
+        [float(x) for x in row]
+    except ValueError:
+        return False
+    return True
 
 
 def run_closed_loop(
@@ -146,13 +193,14 @@ def run_closed_loop(
 
 def _trace(rows: Sequence[tuple[float, float, float, Sample]], step_s: float) -> Trace:
     samples = [r[3] for r in rows]
+    kinds = list(dict.fromkeys(kind for s in samples for kind in s.outputs))
+    n = samples[0].n_masses if samples else 0
     return Trace(
         t=np.array([s.step * step_s for s in samples]),
         setpoint=np.array([r[0] for r in rows]),
         torque=np.array([r[1] for r in rows]),
         load=np.array([r[2] for r in rows]),
-        speeds=np.array([s.speeds for s in samples]),
-        elastic=np.array([s.elastic for s in samples]),
-        shaft=np.array([s.shaft for s in samples]),
+        outputs={kind: np.array([s[kind] for s in samples]).reshape(-1, n) for kind in kinds},
+        n_masses=n,
         watchdog=np.array([s.status.watchdog for s in samples]),
     )

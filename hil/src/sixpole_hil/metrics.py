@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sixpole_hil.errors import NoOscillationError
 from sixpole_hil.loop import Profile, Trace
 from sixpole_hil.plant import Plant
 
@@ -25,16 +26,18 @@ def oscillation(signal: np.ndarray, step_s: float) -> Oscillation:
     """The dominant damped oscillation of `signal` (sampled every step_s): a second-order
     linear predictor is fitted by least squares to its first difference (which removes the
     offset and most of a slow drift), and its poles give frequency and damping.
-    Raises ValueError when the signal holds no oscillation."""
+    Raises NoOscillationError (a ValueError) when the signal holds no oscillation."""
     x = np.diff(np.asarray(signal, dtype=float))
     if len(x) < 8 or not np.all(np.isfinite(x)) or np.ptp(x) == 0:
-        raise ValueError("no oscillation to measure (signal too short, constant or not finite)")
+        raise NoOscillationError(
+            "no oscillation to measure (signal too short, constant or not finite)"
+        )
     a = np.column_stack([x[1:-1], x[:-2]])
     coef, *_ = np.linalg.lstsq(a, x[2:], rcond=None)
     poles = np.roots([1.0, -coef[0], -coef[1]])
     z = poles[np.argmax(poles.imag)]
     if z.imag <= 0:
-        raise ValueError("no oscillation to measure (the fitted poles are real)")
+        raise NoOscillationError("no oscillation to measure (the fitted poles are real)")
     s = np.log(z) / step_s
     wn = abs(s)
     return Oscillation(frequency_rad_s=float(s.imag), damping_ratio=float(-s.real / wn))
@@ -117,7 +120,7 @@ def summarise(trace: Trace, plant: Plant, profile: Profile) -> Summary:
         window = moment[idx[0] + 1 : run_end + 1]
         try:
             resonance = oscillation(window, plant.step_s)
-        except ValueError:
+        except NoOscillationError:
             resonance = None
     model = plant.two_mass_resonance_rad_s() if plant.n == 2 else plant.modes()[0].natural_rad_s
     return Summary(

@@ -5,6 +5,9 @@ run predicts its run over CAN.
 Timing (lib/src/emu/PROTOCOL.md, lockstep): command j holds its torques over step j; the reply
 to it is y[j] = C x[j] + D u[j], the outputs at the start of that step. A controller that
 answers reply j with command j+1 therefore acts one step late, as a digital drive does.
+
+Which outputs exist, and their factors, come from the emulator's DBC for the same plant
+file (sixpole_hil.dbc.Layout); the values come from the Python model (sixpole_hil.plant).
 """
 
 from __future__ import annotations
@@ -13,35 +16,61 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
+from cantools.database.can import Database
 
 from sixpole_hil.client import Sample, Status
-from sixpole_hil.plant import Plant
-
-
-def _round_half_away(x: np.ndarray, factor: float) -> np.ndarray:
-    q = x / factor
-    return np.where(np.isnan(q), np.nan, np.sign(q) * np.floor(np.abs(q) + 0.5) * factor)
+from sixpole_hil.dbc import Layout, load_dbc
+from sixpole_hil.errors import DbcError
+from sixpole_hil.plant import QUANTITIES, Plant
 
 
 class OfflinePlant:
-    """A plant with the EmulatorClient's step() and reset(). With `quantize` the torques
-    travel as float32 and the outputs are rounded to the CAN factors, as over CAN; outputs
-    the emulator would not send (its can.send_* keys) are NaN unless `all_outputs`. Every
-    step() is a command, so the watchdog never trips here."""
+    """A plant with the EmulatorClient's step() and reset(). The outputs are those of the
+    DBC `dbc` (default: what `sixpole-emu dbc` prints for the plant's file), each kind
+    computed by the model. With `quantize` the torques travel as float32 and every output
+    is rounded, saturated and NaN-marked as its DBC signal is on the bus. With
+    `all_outputs` every quantity of the model is given, sent or not (those the DBC does not
+    carry unrounded; the DBC is not needed unless `quantize`; angles only when the DBC
+    has them). Every step() is a command, so the watchdog never trips."""
 
-    def __init__(self, plant: Plant, *, quantize: bool = True, all_outputs: bool = False) -> None:
+    def __init__(
+        self,
+        plant: Plant,
+        dbc: Database | None = None,
+        *,
+        quantize: bool = True,
+        all_outputs: bool = False,
+    ) -> None:
         self.plant = plant
         self.quantize = quantize
-        self.ad, self.bd, self.c, self.d = plant.discretise()
         self.n = plant.n
-        self.speed_factor = float(plant.can.get("speed_factor", 1e-4))
-        self.moment_factor = float(plant.can.get("moment_factor", 1e-4))
         self.every = int(plant.can.get("output_every", 1))
-        self.send = {
-            "speed": all_outputs or bool(plant.can.get("send_speed", True)),
-            "elastic": all_outputs or bool(plant.can.get("send_elastic", True)),
-            "shaft": all_outputs or bool(plant.can.get("send_shaft", False)),
-        }
+        self.layout: Layout | None = None
+        if dbc is None and (quantize or not all_outputs):
+            if plant.path is None:
+                raise DbcError(
+                    "OfflinePlant needs the emulator's DBC: pass dbc=, or read the plant "
+                    "from a file so that `sixpole-emu dbc FILE` can export it"
+                )
+            dbc = load_dbc(plant.path)
+        if dbc is not None:
+            self.layout = Layout.from_dbc(dbc)
+            if self.layout.n_masses != self.n:
+                raise DbcError(
+                    f"the DBC has {self.layout.n_masses} masses, the plant {self.n}: "
+                    "export it from the same plant file"
+                )
+            unknown = [k for k in self.layout.kinds if k not in QUANTITIES]
+            if unknown:
+                raise DbcError(
+                    f"the DBC has output kind {unknown[0]}, which the Python model "
+                    f"(sixpole_hil.plant.QUANTITIES: {', '.join(QUANTITIES)}) cannot compute"
+                )
+        sent = list(self.layout.kinds) if self.layout is not None else []
+        # The angle states cost n more states: only when the DBC carries angles.
+        self.angles = "ANGLE" in sent
+        self.kinds = [k for k in QUANTITIES if k != "ANGLE" or self.angles] if all_outputs else sent
+        self.ad, self.bd, self.c, self.d = plant.discretise(angles=self.angles)
         self.reset()
 
     def reset(self) -> None:
@@ -51,6 +80,17 @@ class OfflinePlant:
 
     def _input(self, value: float) -> float:
         return float(np.float32(value)) if self.quantize else float(value)
+
+    def _output(self, kind: str, y: np.ndarray) -> np.ndarray:
+        n = self.n
+        block = y[QUANTITIES[kind] * n : (QUANTITIES[kind] + 1) * n].copy()
+        signals = self.layout.signals(kind) if self.layout is not None else []
+        if not self.quantize or not signals:
+            return block
+        out = np.full(n, math.nan)
+        for sig in signals:
+            out[sig.mass - 1] = sig.quantize(float(block[sig.mass - 1]))
+        return out
 
     def step(
         self,
@@ -66,30 +106,12 @@ class OfflinePlant:
         y = self.c @ self.x + self.d @ self.u
         for _ in range(self.every):
             self.x = self.ad @ self.x + self.bd @ self.u
-        n = self.n
-        speeds, shaft, elastic = y[:n], y[n : 2 * n], y[2 * n :]
-        if self.quantize:
-            speeds = _round_half_away(speeds, self.speed_factor)
-            shaft = _round_half_away(shaft, self.moment_factor)
-            elastic = _round_half_away(elastic, self.moment_factor)
-        nan = np.full(n, math.nan)
-        status = Status(
-            step=self.k,
-            watchdog=False,
-            overrun=False,
-            saturated=False,
-            rejected=False,
-            tx_dropped=False,
-            output=True,
-            lockstep=True,
-            overruns=0,
-        )
+        status = Status(step=self.k, signals={"STEP": self.k, "ST_OUTPUT": 1, "ST_LOCKSTEP": 1})
         sample = Sample(
             step=self.k,
-            speeds=speeds if self.send["speed"] else nan,
-            elastic=elastic if self.send["elastic"] else nan.copy(),
-            shaft=shaft if self.send["shaft"] else nan.copy(),
+            outputs={kind: self._output(kind, y) for kind in self.kinds},
             status=status,
+            n_masses=self.n,
         )
         self.k += self.every
         return sample

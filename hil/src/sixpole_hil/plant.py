@@ -6,9 +6,10 @@ The model follows the conventions of lib/include/sixpole/sixpole.h:
     M_i  = c_i phi_i + b_i (w_{i-1} - w_i),   Mc_i = c_i phi_i,   phi_i' = w_{i-1} - w_i
 
 inputs u = [tau_1..tau_n, w_0], outputs y = [w_1..w_n, M_1..M_n, Mc_1..Mc_n], states the
-speeds and the twist of every shaft with c_i > 0. It is written from those equations alone
-(numpy and scipy's matrix exponential), so comparing it with the emulator or sixpole-sim
-checks them rather than repeats them.
+speeds and the twist of every shaft with c_i > 0; with `angles` also the angle theta_i of
+every mass (theta_i' = w_i, rad), as outputs after the others and states after the twists.
+It is written from those equations alone (numpy and scipy's matrix exponential), so
+comparing it with the emulator or sixpole-sim checks them rather than repeats them.
 """
 
 from __future__ import annotations
@@ -22,6 +23,12 @@ import numpy as np
 import yaml
 
 from sixpole_hil.errors import PlantFileError
+
+QUANTITIES = {"SPEED": 0, "SHAFT": 1, "ELASTIC": 2, "ANGLE": 3}
+"""The model's outputs by the name the emulator's DBC gives their signals (`<KIND>_<i>`,
+PROTOCOL.md): block b of y holds y[b n : (b + 1) n], i.e. w_i (rad/s), M_i and Mc_i (N m),
+and theta_i (rad, only with angles). Which of them go over CAN, with which factor and unit,
+is the DBC's business, not this model's."""
 
 
 @dataclass(frozen=True)
@@ -75,12 +82,16 @@ class Plant:
                 slots.append(None)
         return slots
 
-    def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Continuous A, B, C, D (x' = A x + B u, y = C x + D u)."""
+    def state_space(
+        self, angles: bool = False
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Continuous A, B, C, D (x' = A x + B u, y = C x + D u); with `angles` the angles
+        of the masses are states and outputs too (see QUANTITIES)."""
         n = self.n
         slots = self.twist_slots()
-        nx = n + sum(s is not None for s in slots)
-        nu, ny = n + 1, 3 * n
+        n_twist = n + sum(s is not None for s in slots)
+        nx = n_twist + (n if angles else 0)
+        nu, ny = n + 1, (4 if angles else 3) * n
         # Shaft moments as rows over [x, u]: M_i = c_i phi_i + b_i (w_{i-1} - w_i).
         shaft = np.zeros((n, nx + nu))
         elastic = np.zeros((n, nx + nu))
@@ -114,17 +125,21 @@ class Plant:
         c[:n, :n] = np.eye(n)
         c[n : 2 * n] = shaft[:, :nx]
         d[n : 2 * n] = shaft[:, nx:]
-        c[2 * n :] = elastic[:, :nx]
+        c[2 * n : 3 * n] = elastic[:, :nx]
+        if angles:
+            for i in range(n):
+                a[n_twist + i, i] = 1.0
+                c[3 * n + i, n_twist + i] = 1.0
         return a, b, c, d
 
     def discretise(
-        self, step_s: float | None = None
+        self, step_s: float | None = None, angles: bool = False
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Exact zero-order-hold Ad, Bd (and C, D) from one matrix exponential."""
-        from scipy.linalg import expm
+        from scipy.linalg import expm  # type: ignore[import-untyped]
 
         t = self.step_s if step_s is None else step_s
-        a, b, c, d = self.state_space()
+        a, b, c, d = self.state_space(angles)
         nx, nu = b.shape
         aug = np.zeros((nx + nu, nx + nu))
         aug[:nx, :nx] = a

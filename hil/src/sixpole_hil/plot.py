@@ -22,31 +22,36 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from cantools.database.can import Database
 from matplotlib.figure import Figure
 
-from sixpole_hil.errors import SixpoleHilError
+from sixpole_hil.dbc import Layout, dbc_from_string, is_output_message, load_dbc
+from sixpole_hil.errors import DataFileError, SixpoleError
 from sixpole_hil.loop import Trace
+
+# Axis words for units a reader knows; any other unit of the DBC is drawn as "value (unit)".
+_QUANTITY = {"rad/s": "speed", "N m": "moment", "rad": "angle"}
 
 INPUTS = ("w_{i-1}", "M_{i,i+1}", "M_i")
 OUTPUTS = ("w_i", "M_{i-1,i}", "M_{ic}")
 
 
 def read_columns(path: str | Path) -> dict[str, np.ndarray]:
-    """A CSV with a header row, as {column name: values}. Raises SixpoleHilError naming
+    """A CSV with a header row, as {column name: values}. Raises DataFileError naming
     the file and line of the first row that is not numeric."""
     with open(path, newline="") as f:
         rows = [r for r in csv.reader(f) if r and not r[0].startswith("#")]
     if len(rows) < 2:
-        raise SixpoleHilError(f"{path}: no data rows")
+        raise DataFileError(f"{path}: no data rows")
     header = [h.strip() for h in rows[0]]
     data = []
     for line, row in enumerate(rows[1:], start=2):
         try:
             data.append([float(x) for x in row])
         except ValueError:
-            raise SixpoleHilError(f"{path}:{line}: not a number in {row!r}") from None
+            raise DataFileError(f"{path}:{line}: not a number in {row!r}") from None
         if len(row) != len(header):
-            raise SixpoleHilError(f"{path}:{line}: {len(row)} columns, header has {len(header)}")
+            raise DataFileError(f"{path}:{line}: {len(row)} columns, header has {len(header)}")
     arr = np.array(data)
     return {name: arr[:, i] for i, name in enumerate(header)}
 
@@ -87,49 +92,56 @@ def plot_sim(path: str | Path) -> Figure:
     return _speeds_and_moments(cols["t"], _numbered(cols, "w"), moments, f"sixpole-sim: {path}")
 
 
-def plot_candump(log_path: str | Path, dbc: object) -> Figure:
+def plot_candump(log_path: str | Path, dbc: Database) -> Figure:
     """A `candump -L` log (e.g. sixpole-emu --log) decoded through the emulator's DBC:
-    every SPEED_i, ELASTIC_i and SHAFT_i against the log's time stamps."""
+    every output signal of the DBC against the log's time stamps, one panel per unit
+    (in the order the DBC first names them), NaN outputs as gaps."""
     import can
 
+    layout = Layout.from_dbc(dbc)
+    by_id = {m.frame_id: m for m in dbc.messages if is_output_message(m)}
     series: dict[str, list[tuple[float, float]]] = {}
-    by_id = {m.frame_id: m for m in dbc.messages}  # type: ignore[attr-defined]
     t0 = None
-    for frame in can.LogReader(str(log_path)):
+    try:
+        frames = list(can.LogReader(str(log_path)))
+    except (ValueError, IndexError) as exc:
+        raise DataFileError(f"{log_path}: not a candump -L log: {exc}") from exc
+    for frame in frames:
         msg = by_id.get(frame.arbitration_id)
-        if msg is None or not re.match(r"^OUT_", msg.name):
+        if msg is None or frame.is_extended_id != msg.is_extended_frame:
             continue
         t0 = frame.timestamp if t0 is None else t0
-        for name, value in msg.decode(
-            bytes(frame.data), decode_choices=False, allow_truncated=True
-        ).items():
+        for name, value in layout.decode(msg, bytes(frame.data)).items():
             series.setdefault(name, []).append((frame.timestamp - t0, float(value)))
     if not series:
-        raise SixpoleHilError(f"{log_path}: no OUT_* frames of this DBC in the log")
+        raise DataFileError(f"{log_path}: no output (OUT_*) frames of this DBC in the log")
 
-    def pick(prefix: str) -> list[tuple[str, np.ndarray, np.ndarray]]:
-        out = []
-        for name in sorted(series, key=lambda s: (len(s), s)):
-            if re.match(rf"^{prefix}_\d+$", name):
-                arr = np.array(series[name])
-                out.append((name, arr[:, 0], arr[:, 1]))
-        return out
-
-    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(9, 6), constrained_layout=True)
-    for name, t, v in pick("SPEED"):
-        ax1.plot(t, v, label=name)
-    moments = pick("ELASTIC") + pick("SHAFT")
-    # A free first mass sends ELASTIC_1 = 0 throughout: leave such lines out, unless the
-    # whole log is at rest.
-    moving = [m for m in moments if np.any(m[2])] or moments
-    for name, t, v in moving:
-        ax2.plot(t, v, label=name, lw=1.0)
-    ax1.set_ylabel("speed (rad/s)")
-    ax2.set_ylabel("moment (N m)")
-    ax2.set_xlabel("time since the first output frame (s)")
-    for ax in (ax1, ax2):
+    units = list(dict.fromkeys(layout.unit(k) for k in layout.kinds))
+    panels: dict[str, list[tuple[str, np.ndarray, np.ndarray]]] = {u: [] for u in units}
+    for kind in layout.kinds:
+        for sig in layout.signals(kind):
+            if sig.name in series:
+                arr = np.array(series[sig.name])
+                panels[sig.unit].append((sig.name, arr[:, 0], arr[:, 1]))
+    panels = {u: lines for u, lines in panels.items() if lines}
+    fig, axes = plt.subplots(
+        len(panels),
+        1,
+        sharex=True,
+        figsize=(9, 3 * len(panels)),
+        constrained_layout=True,
+        squeeze=False,
+    )
+    for ax, (unit, lines) in zip(axes[:, 0], panels.items(), strict=True):
+        # A free first mass sends ELASTIC_1 = 0 throughout: leave such lines out, unless
+        # the whole panel is at rest.
+        moving = [line for line in lines if np.any(np.nan_to_num(line[2]))] or lines
+        for name, t, v in moving:
+            ax.plot(t, v, label=name, lw=1.0)
+        ax.set_ylabel(f"{_QUANTITY.get(unit, 'value')} ({unit})" if unit else "value")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best")
+    axes[-1, 0].set_xlabel("time since the first output frame (s)")
     fig.suptitle(f"CAN log {log_path}")
     return fig
 
@@ -275,8 +287,6 @@ def main(argv: list[str] | None = None) -> int:
         elif args.what == "trace":
             fig = plot_trace(Trace.read_csv(args.csv), title=f"closed loop: {args.csv}")
         else:
-            from sixpole_hil.client import dbc_from_string, load_dbc
-
             dbc = (
                 dbc_from_string(args.dbc.read_text(), str(args.dbc))
                 if args.dbc
@@ -284,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
             )
             fig = plot_candump(args.log, dbc)
         print(save(fig, args.out))
-    except (SixpoleHilError, OSError, KeyError) as exc:
+    except (SixpoleError, OSError, KeyError) as exc:
         what = f"missing column {exc}" if isinstance(exc, KeyError) else str(exc)
         print(f"sixpole_hil.plot: {what}", file=sys.stderr)
         return 1

@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator, Iterator
 from pathlib import Path
 
 import pytest
@@ -99,11 +99,13 @@ def emulator(
         emu._reader.join(timeout=2)
 
 
-@pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Iterator[None]:
-    outcome = yield
-    report = outcome.get_result()
-    for i, emu in enumerate(item.stash.get(_EMULATORS, [])):
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(
+    item: pytest.Item, call: pytest.CallInfo[None]
+) -> Generator[None, pytest.TestReport, pytest.TestReport]:
+    report = yield
+    started: list[RunningEmulator] = item.stash.get(_EMULATORS, [])
+    for i, emu in enumerate(started):
         if (report.failed or emu.died) and not emu.reported:
             emu.reported = True
             state = (
@@ -119,3 +121,4 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) ->
                     emu.stderr or "(nothing)",
                 )
             )
+    return report

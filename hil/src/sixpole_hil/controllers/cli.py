@@ -11,7 +11,7 @@ from pathlib import Path
 from sixpole_hil.client import EmulatorClient, dbc_from_string, load_dbc
 from sixpole_hil.controllers.damped import ActiveDampingController
 from sixpole_hil.controllers.pi import PiSpeedController
-from sixpole_hil.errors import SixpoleHilError
+from sixpole_hil.errors import SixpoleError
 from sixpole_hil.loop import Controller, Profile, Trace, run_closed_loop
 from sixpole_hil.metrics import summarise
 from sixpole_hil.plant import read_plant
@@ -142,7 +142,7 @@ def run_cli(kind: str, argv: list[str] | None = None) -> int:
                 trace = run_closed_loop(client, controller, profile)
             else:
                 trace = run_realtime(client, controller, profile)
-    except (SixpoleHilError, OSError) as exc:
+    except (SixpoleError, OSError) as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
         return 1
     if args.csv is not None:
