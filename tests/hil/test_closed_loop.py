@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import subprocess
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -14,6 +13,7 @@ import numpy as np
 import pytest
 
 from sixpole_hil.controllers import ActiveDampingController, PiSpeedController
+from sixpole_hil.dbc import Layout
 from sixpole_hil.emulator import RunningEmulator
 from sixpole_hil.loop import Profile, run_closed_loop
 from sixpole_hil.metrics import oscillation, summarise
@@ -79,29 +79,51 @@ def test_resonance_in_the_shaft_moment_over_can_matches_the_model(
     assert osc.frequency_rad_s == pytest.approx(two_mass.two_mass_resonance_rad_s(), rel=1e-2)
 
 
-def test_a_controller_that_stops_sending_trips_the_watchdog(
-    emulator: Start, two_mass_path: Path
+def test_the_watchdog_cuts_the_motor_torque_a_timeout_after_each_command(
+    emulator: Start, two_mass_path: Path, two_mass: Plant, tmp_path: Path
 ) -> None:
-    emu = emulator(two_mass_path, "--watchdog-timeout", "0.2", mode="realtime")
-    with emu.client(timeout_s=5.0) as client:
-        client.drain()
-        seen_clear = False
-        # Answer every STATUS for a while: the watchdog must clear.
-        deadline = time.monotonic() + 20.0
-        answered = 0
-        while answered < 300 and time.monotonic() < deadline:
-            client.read_sample()
-            client.send_torque(1, 0.1)
-            answered += 1
-            assert client.status is not None
-            seen_clear = seen_clear or not client.status.watchdog
-        assert seen_clear, "the watchdog never cleared while commands arrived"
-        # Then fall silent: it must trip, and the client must see it in STATUS.
-        deadline = time.monotonic() + 20.0
-        while not client.read_sample().status.watchdog:
-            assert time.monotonic() < deadline, "no STATUS with ST_WATCHDOG = 1 after 20 s"
+    """Lockstep, so judged by step index and never by the sandbox's clock: with ten plant
+    steps per command and a watchdog of 4.5 ms (five steps at 1 ms), each command drives
+    the motor for five steps and the watchdog then holds the safe torque (0 N m) for the
+    other five (PROTOCOL.md, Watchdog: the timeout counts steps without a CMD_TORQUE_1).
+    The replies equal the Python model stepped with exactly that torque, to the DBC's
+    resolution; the emulator counts one trip per command, and every reply, taken just
+    after a command, shows the watchdog clear."""
+    per, cut = 10, 5
+    config = tmp_path / "watchdog.yaml"
+    config.write_text(
+        two_mass_path.read_text().split("\ncan:\n", 1)[0]
+        + "\ncan:\n  output_every: 10\n  watchdog_timeout: 0.0045\n  send_shaft: true\n"
+    )
+    commands = [0.0] * 2 + [3.0] * 30 + [-1.5] * 28
+    emu = emulator(config)
+    with emu.client() as client:
+        client.reset()
+        samples = [client.step(tau) for tau in commands]
     stats = emu.stop()
-    assert stats["watchdog_trips"] >= 1
+
+    ad, bd, c, d = two_mass.discretise()
+    layout = Layout.from_dbc(emu.dbc)
+    x = np.zeros(ad.shape[0])
+    u = np.zeros(two_mass.n + 1)
+    n = two_mass.n
+    for j, (tau, sample) in enumerate(zip(commands, samples, strict=True)):
+        assert sample.step == j * per and not sample.status.watchdog
+        for k in range(per):
+            u[0] = tau if k < cut else 0.0
+            y = c @ x + d @ u
+            if k == 0:
+                for kind, block in (("SPEED", 0), ("SHAFT", 1), ("ELASTIC", 2)):
+                    for sig in layout.signals(kind):
+                        want = y[block * n + sig.mass - 1]
+                        got = sample[kind][sig.mass - 1]
+                        assert abs(got - want) <= 0.5 * sig.scale * (1 + 1e-9) + 1e-9 * abs(want), (
+                            f"reply {j}: {sig.name} {got} over CAN, {want} from the model"
+                        )
+            x = ad @ x + bd @ u
+    assert max(abs(s.speeds[0]) for s in samples) > 1.0, "the motor never moved"
+    assert stats["watchdog_trips"] == len(commands)
+    assert stats["steps"] == per * len(commands)
 
 
 def test_a_controller_with_only_python_can_and_the_dbc_drives_the_emulator(

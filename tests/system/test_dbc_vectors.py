@@ -13,6 +13,8 @@ from pathlib import Path
 import cantools
 import pytest
 
+from sixpole_hil.dbc import Layout
+
 REPO = Path(__file__).resolve().parents[2]
 VECTORS = REPO / "tests" / "unit" / "emu" / "vectors.csv"
 
@@ -34,6 +36,7 @@ class Vector:
     flags: str
     data: bytes
     signals: dict[str, float] = field(default_factory=dict)
+    inputs: dict[str, float] = field(default_factory=dict)
 
     def __str__(self) -> str:
         return f"vectors.csv:{self.line} {self.kind} {self.message or self.cause}"
@@ -69,6 +72,7 @@ def read_vectors() -> tuple[dict[str, Profile], list[Vector]]:
                 flags=fields[5],
                 data=bytes.fromhex(fields[6]),
                 signals=_signals(fields[7]) if len(fields) > 7 else {},
+                inputs=_signals(fields[8]) if len(fields) > 8 else {},
             )
         )
     return profiles, vectors
@@ -216,3 +220,58 @@ def test_no_dbc_message_for_rejected_identifiers(
                 (m.frame_id, m.is_extended_frame) for m in db.messages if "CONTROLLER" in m.senders
             }
             assert (v.frame_id, "E" in v.flags) not in ids, str(v)
+
+
+@pytest.mark.parametrize(
+    "vector",
+    [v for v in VECTOR_LIST if v.kind == "tx" and v.message.startswith("OUT_")],
+    ids=str,
+)
+def test_the_package_reads_output_frames_as_the_emulator_meant_them(
+    vector: Vector, databases: dict[str, cantools.database.can.Database]
+) -> None:
+    """sixpole_hil's Layout, which knows only the DBC: every output frame decodes to the
+    value the emulator was given, NaN included (raw -2^31, which cantools alone reads as
+    -214748.3648), saturated values to the range limit; and OutputSignal.raw, which the
+    offline plant rounds with, encodes the given values to the very bytes of the vector."""
+    db = databases[vector.profile]
+    layout = Layout.from_dbc(db)
+    msg = db.get_message_by_frame_id(vector.frame_id)
+    decoded = layout.decode(msg, vector.data)
+    assert set(decoded) == set(vector.signals), str(vector)
+    raw: dict[str, int] = {}
+    for name, signal_value in vector.signals.items():
+        given = vector.inputs.get(name, signal_value)
+        want = given if math.isnan(given) else signal_value
+        got = decoded[name]
+        if math.isnan(want):
+            assert math.isnan(got), f"{vector}: {name} reads {got!r}, the emulator sent NaN"
+        else:
+            sig = msg.get_signal_by_name(name)
+            assert math.isclose(got, want, rel_tol=0.0, abs_tol=tolerance(sig, want)), (
+                f"{vector}: {name} reads {got!r}, expected {want!r}"
+            )
+        raw[name] = layout.by_name[name].raw(given)
+    encoded = msg.encode(raw, scaling=False, strict=False, padding=False)
+    assert encoded == vector.data, f"{vector}: {encoded.hex()} != {vector.data.hex()}"
+
+
+def test_every_32_bit_output_signal_has_the_nan_marker(
+    databases: dict[str, cantools.database.can.Database],
+) -> None:
+    """For every profile and every output signal (wherever it sits in its frame, classic
+    or OUT_ALL), a raw -2^31 in that signal alone reads as NaN and its neighbours as
+    their values."""
+    for name, db in databases.items():
+        layout = Layout.from_dbc(db)
+        assert layout.outputs, name
+        for sig in layout.outputs:
+            msg = db.get_message_by_name(sig.message)
+            raw = {s.name: 1 for s in msg.signals}
+            raw[sig.name] = -(2**31)
+            data = msg.encode(raw, scaling=False, strict=False)
+            decoded = layout.decode(msg, data)
+            assert math.isnan(decoded[sig.name]), f"{name}: {sig.name} reads {decoded[sig.name]}"
+            for other in msg.signals:
+                if other.name != sig.name:
+                    assert decoded[other.name] == pytest.approx(float(other.scale)), other.name

@@ -83,7 +83,7 @@ class OfflinePlant:
 
     def _output(self, kind: str, y: np.ndarray) -> np.ndarray:
         n = self.n
-        block = y[QUANTITIES[kind] * n : (QUANTITIES[kind] + 1) * n].copy()
+        block = np.array(y[QUANTITIES[kind] * n : (QUANTITIES[kind] + 1) * n], dtype=float)
         signals = self.layout.signals(kind) if self.layout is not None else []
         if not self.quantize or not signals:
             return block
