@@ -21,6 +21,7 @@ import shutil
 import subprocess
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Union
 
@@ -221,8 +222,9 @@ class Layout:
                 return s.unit
         raise KeyError(kind)
 
-    @property
+    @cached_property
     def by_name(self) -> dict[str, OutputSignal]:
+        """The output signals by DBC name."""
         return {s.name: s for s in self.outputs}
 
     def emulator_messages(self) -> list[Message]:

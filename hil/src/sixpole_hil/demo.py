@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
                     trace = run_closed_loop(client, controller(), profile)
             finally:
                 stats = emu.stop()
-        offline = run_closed_loop(OfflinePlant(plant), controller(), profile)
+        offline = run_closed_loop(OfflinePlant(plant, emu.dbc), controller(), profile)
     except SixpoleError as exc:
         print(f"demo: {exc}", file=sys.stderr)
         return 1
