@@ -32,6 +32,8 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
 
     char interface[64] = "";
     char tx_full[16] = "";
+    char profile[16] = "";
+    long node_id = (long)cfg->can.node_id;
     long base_id = (long)cfg->can.base_id;
     long output_every = cfg->can.output_every;
     int extended = 0, fd = 0, send_speed = 1, send_elastic = 1, send_shaft = 0;
@@ -42,7 +44,8 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
     enum {
         f_interface, f_base_id, f_extended, f_fd, f_output_every, f_send_speed,
         f_send_elastic, f_send_shaft, f_speed_factor, f_moment_factor, f_torque_limit,
-        f_w0_limit, f_watchdog_timeout, f_watchdog_torque, f_tx_full, f_count
+        f_w0_limit, f_watchdog_timeout, f_watchdog_torque, f_tx_full, f_profile, f_node_id,
+        f_count
     };
     pf_field_t fields[f_count] = {
         {"interface", pf_string, interface, sizeof interface, 0, 0, 0},
@@ -60,6 +63,8 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         {"watchdog_timeout", pf_double, &watchdog_timeout, 0, 0, 0, 0},
         {"watchdog_torque", pf_double, &watchdog_torque, 0, 0, 0, 0},
         {"tx_full", pf_string, tx_full, sizeof tx_full, 0, 0, 0},
+        {"profile", pf_string, profile, sizeof profile, 0, 0, 0},
+        {"node_id", pf_int, &node_id, 0, 0, 0, 0},
     };
     int rc = pf_map_read(&doc, can, "can", fields, f_count, err);
     if (rc == 0 && fields[f_interface].seen) {
@@ -84,6 +89,26 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
             rc = -1;
         }
     }
+    if (rc == 0 && fields[f_profile].seen) {
+        int p = 0;
+        while (p < (int)sp_profile_count &&
+               strcmp(profile, sp_emu_profile_name((sp_emu_profile_t)p)) != 0) {
+            ++p;
+        }
+        if (p == (int)sp_profile_count) {
+            snprintf(err->text, sizeof err->text,
+                     "%s:%d: can.profile: must be native, odrive or cia402 (got '%s')", path,
+                     fields[f_profile].line, profile);
+            rc = -1;
+        } else {
+            cfg->can.profile = (sp_emu_profile_t)p;
+        }
+    }
+    if (rc == 0 && (node_id < 0 || node_id > 127L)) {
+        snprintf(err->text, sizeof err->text, "%s:%d: can.node_id: must be 0 to 127 (got %ld)",
+                 path, fields[f_node_id].line, node_id);
+        rc = -1;
+    }
     /* Ranges that do not fit the core's types are caught here; everything else is left
      * to sp_emu_init, the single authority on what a profile may be. */
     if (rc == 0 && (base_id < 0 || base_id > 0x1FFFFFFFL)) {
@@ -98,6 +123,7 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         rc = -1;
     }
     if (rc == 0) {
+        cfg->can.node_id = (unsigned)node_id;
         cfg->can.base_id = (uint32_t)base_id;
         cfg->can.extended = extended;
         cfg->can.fd = fd;
@@ -127,6 +153,8 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         cfg->lines.of_key[sp_emu_key_w0_limit] = fields[f_w0_limit].line;
         cfg->lines.of_key[sp_emu_key_watchdog_timeout] = fields[f_watchdog_timeout].line;
         cfg->lines.of_key[sp_emu_key_watchdog_torque] = fields[f_watchdog_torque].line;
+        cfg->lines.of_key[sp_emu_key_profile] = fields[f_profile].line;
+        cfg->lines.of_key[sp_emu_key_node_id] = fields[f_node_id].line;
     }
     pf_close(&doc);
     return rc;
@@ -175,6 +203,19 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
     case sp_emu_key_plant:
         snprintf(text, len, "%d masses: the identifier block holds at most 64",
                  cfg->plant_file.n_masses);
+        break;
+    case sp_emu_key_profile:
+        snprintf(text, len, "profile %s is not built into this library yet",
+                 sp_emu_profile_name(c->profile));
+        break;
+    case sp_emu_key_node_id:
+        snprintf(text, len, "%u is not a node id of profile %s", c->node_id,
+                 sp_emu_profile_name(c->profile));
+        break;
+    case sp_emu_key_odrive_version:
+    case sp_emu_key_rated_torque:
+    case sp_emu_key_increments_per_rev:
+        snprintf(text, len, "invalid for profile %s", sp_emu_profile_name(c->profile));
         break;
     case sp_emu_key_none:
     case sp_emu_key_count:

@@ -48,8 +48,9 @@ static void print_usage(FILE *out)
         "                           CLOCK_MONOTONIC on absolute deadlines (the grid is kept;\n"
         "                           a step ending after the next deadline counts an overrun\n"
         "                           and the late steps run at once);\n"
-        "                           lockstep: each accepted CMD_TORQUE_1 runs output_every\n"
-        "                           steps and is answered at once; no clock involved\n"
+        "                           lockstep: each step trigger of the profile (native: an\n"
+        "                           accepted CMD_TORQUE_1) runs output_every steps and is\n"
+        "                           answered at once; no clock involved\n"
         "  -i, --interface NAME     SocketCAN interface (overrides can.interface)\n"
         "  -k, --output-every K     frames every K-th step (overrides can.output_every)\n"
         "  -w, --watchdog-timeout S seconds without a valid CMD_TORQUE_1 before the\n"
@@ -167,6 +168,20 @@ static void transmit(run_t *r, size_t n)
     }
 }
 
+/* A profile's immediate answers (polls, SDO responses) go out right after the frame
+ * that asked, ahead of any step's frames. */
+static void send_replies(run_t *r)
+{
+    sp_can_frame_t replies[SP_EMU_REPLY_MAX];
+    const size_t n = sp_emu_take_replies(&r->emu, replies, SP_EMU_REPLY_MAX);
+    if (n > 0) {
+        const size_t sent = send_frames(r, replies, n);
+        if (sent < n) {
+            sp_emu_tx_dropped(&r->emu, (uint32_t)(n - sent));
+        }
+    }
+}
+
 /* Reads one frame; returns 1 with its outcome and kernel receive stamp, 0 when the queue
  * is empty, -1 when the socket reports an error (the interface went down, say). */
 static int receive_one(run_t *r, sp_rx_t *outcome, int64_t *stamp_ns)
@@ -188,6 +203,7 @@ static int receive_one(run_t *r, sp_rx_t *outcome, int64_t *stamp_ns)
         can_log_frame(r->log, r->sock.ifname, &f, *stamp_ns);
     }
     *outcome = sp_emu_receive(&r->emu, &f);
+    send_replies(r);
     return 1;
 }
 
@@ -272,7 +288,7 @@ static void loop_lockstep(run_t *r)
             if (got <= 0) {
                 break;
             }
-            if (outcome != sp_rx_motor) {
+            if (!sp_emu_rx_triggers(&r->emu, outcome)) {
                 continue;
             }
             flush_pending(r);
@@ -318,7 +334,13 @@ static unsigned long long frames_in(const sp_emu_counts_t *c)
 
 static unsigned long long accepted(const sp_emu_counts_t *c)
 {
-    return (unsigned long long)c->rx[sp_rx_motor] + c->rx[sp_rx_command] + c->rx[sp_rx_control];
+    unsigned long long sum = 0;
+    for (int i = 0; i < (int)sp_rx_count; ++i) {
+        if (!sp_emu_rx_rejected((sp_rx_t)i)) {
+            sum += c->rx[i];
+        }
+    }
+    return sum;
 }
 
 static void print_summary(const run_t *r)
@@ -329,8 +351,10 @@ static void print_summary(const run_t *r)
     fprintf(stderr, "  frames in %llu (accepted %llu), frames out %llu\n", frames_in(c),
             accepted(c), r->frames_out);
     fprintf(stderr, "  rejected:");
-    for (int i = SP_RX_FIRST_REJECT; i < (int)sp_rx_count; ++i) {
-        fprintf(stderr, " %s %lu", sp_emu_rx_name((sp_rx_t)i), (unsigned long)c->rx[i]);
+    for (int i = 0; i < (int)sp_rx_count; ++i) {
+        if (sp_emu_rx_rejected((sp_rx_t)i)) {
+            fprintf(stderr, " %s %lu", sp_emu_rx_name((sp_rx_t)i), (unsigned long)c->rx[i]);
+        }
     }
     fprintf(stderr, "\n  overruns %lu, tx dropped %lu, tx retried %llu, saturations %lu, "
                     "watchdog trips %lu\n",
@@ -356,9 +380,13 @@ static int write_json(const run_t *r, const char *path)
     fprintf(out, "  \"frames_in\": %llu,\n  \"frames_out\": %llu,\n  \"accepted\": %llu,\n",
             frames_in(c), r->frames_out, accepted(c));
     fprintf(out, "  \"rejected\": {");
-    for (int i = SP_RX_FIRST_REJECT; i < (int)sp_rx_count; ++i) {
-        fprintf(out, "%s\"%s\": %lu", i > SP_RX_FIRST_REJECT ? ", " : "",
-                sp_emu_rx_name((sp_rx_t)i), (unsigned long)c->rx[i]);
+    const char *sep = "";
+    for (int i = 0; i < (int)sp_rx_count; ++i) {
+        if (sp_emu_rx_rejected((sp_rx_t)i)) {
+            fprintf(out, "%s\"%s\": %lu", sep, sp_emu_rx_name((sp_rx_t)i),
+                    (unsigned long)c->rx[i]);
+            sep = ", ";
+        }
     }
     fprintf(out, "},\n");
     fprintf(out, "  \"tx_dropped\": %lu,\n  \"tx_retried\": %llu,\n  \"saturations\": %lu,\n",

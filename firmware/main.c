@@ -1,7 +1,8 @@
 /* The firmware example: the plant of a sixpole-gen header behind the library's emulator
  * core, stepped by the SysTick interrupt at the plant's step. Each step drains the CAN
  * receive queue into the core (which holds the last valid commands, runs the watchdog and
- * counts rejections), steps the plant and queues the output and status frames. Nothing
+ * counts rejections), sends the replies the profile queued for each frame at once, steps
+ * the plant and queues the output and status frames. Nothing
  * here allocates, uses stdio or libm, or depends on the board beyond board.h and the CAN
  * port. */
 #include <stdint.h>
@@ -17,11 +18,24 @@ int main(void);
 static sp_emu_t fw_emu;
 static sp_real_t fw_state[PLANT_STATE_LEN];
 static sp_can_frame_t fw_out[SP_EMU_MAX_FRAMES(PLANT_N_MASSES)];
+static sp_can_frame_t fw_replies[SP_EMU_REPLY_MAX];
 static volatile uint32_t fw_ticks;
 
 void fw_systick(void)
 {
     fw_ticks = fw_ticks + 1u;
+}
+
+/* Frames the port could not take are counted in the next STATUS. */
+static void send_all(const sp_can_frame_t *frames, size_t n)
+{
+    uint32_t dropped = 0;
+    for (size_t k = 0; k < n; ++k) {
+        dropped += fw_can_send(&frames[k]) != 0 ? 1u : 0u;
+    }
+    if (dropped > 0u) {
+        sp_emu_tx_dropped(&fw_emu, dropped);
+    }
 }
 
 static int timer_start(long step_ns)
@@ -60,15 +74,9 @@ int main(void)
             sp_can_frame_t in;
             while (fw_can_receive(fw_emu.step, &in)) {
                 (void)sp_emu_receive(&fw_emu, &in);
+                send_all(fw_replies, sp_emu_take_replies(&fw_emu, fw_replies, SP_EMU_REPLY_MAX));
             }
-            const size_t n = sp_emu_step(&fw_emu, fw_out, SP_EMU_MAX_FRAMES(PLANT_N_MASSES));
-            uint32_t dropped = 0;
-            for (size_t k = 0; k < n; ++k) {
-                dropped += fw_can_send(&fw_out[k]) != 0 ? 1u : 0u;
-            }
-            if (dropped > 0u) {
-                sp_emu_tx_dropped(&fw_emu, dropped);
-            }
+            send_all(fw_out, sp_emu_step(&fw_emu, fw_out, SP_EMU_MAX_FRAMES(PLANT_N_MASSES)));
             if (!fw_can_continue(fw_emu.step)) {
                 return 0;
             }

@@ -427,8 +427,8 @@ static void vector_rx(const profile_t *p, const char *message, const sp_can_fram
 static sp_rx_t cause_of(const char *name)
 {
     int r;
-    for (r = SP_RX_FIRST_REJECT; r < (int)sp_rx_count; ++r) {
-        if (strcmp(sp_emu_rx_name((sp_rx_t)r), name) == 0) {
+    for (r = 0; r < (int)sp_rx_count; ++r) {
+        if (sp_emu_rx_rejected((sp_rx_t)r) && strcmp(sp_emu_rx_name((sp_rx_t)r), name) == 0) {
             return (sp_rx_t)r;
         }
     }
@@ -938,6 +938,7 @@ static void test_init_errors(void)
     EXPECT_KEY(cfg.watchdog_timeout_s = 1e9, SP_ERR_ARGUMENT, sp_emu_key_watchdog_timeout);
     EXPECT_KEY((cfg.torque_limit_nm = 1.0, cfg.watchdog_torque_nm = 1.5), SP_ERR_ARGUMENT,
                sp_emu_key_watchdog_torque);
+    EXPECT_KEY(cfg.profile = sp_profile_count, SP_ERR_ARGUMENT, sp_emu_key_profile);
 #undef EXPECT_KEY
     sp_emu_config_default(&cfg);
     CHECK(sp_emu_init(&emu, &tp.plant, &cfg, tp.x, (size_t)SP_STATE_LEN(4) - 1u, &key) ==
@@ -987,6 +988,52 @@ static void test_fd_too_many(void)
     }
 }
 
+/* The generic outcomes: every name distinct, the rejections exactly those that STATUS
+ * counts plus bad_state and bad_command, and the native profile queues no replies (its
+ * answers are the cyclic frames), whatever it receives. */
+static void test_outcomes_and_replies(void)
+{
+    test_plant_t tp;
+    sp_emu_t emu;
+    sp_emu_config_t cfg;
+    sp_can_frame_t f;
+    sp_can_frame_t replies[SP_EMU_REPLY_MAX];
+    int a;
+    int b;
+    int rejections = 0;
+
+    for (a = 0; a < (int)sp_rx_count; ++a) {
+        for (b = a + 1; b < (int)sp_rx_count; ++b) {
+            CHECK(strcmp(sp_emu_rx_name((sp_rx_t)a), sp_emu_rx_name((sp_rx_t)b)) != 0,
+                  "outcomes %d and %d share a name", a, b);
+        }
+        rejections += sp_emu_rx_rejected((sp_rx_t)a);
+        CHECK(sp_emu_rx_triggers(NULL, (sp_rx_t)a) ==
+                  (a == (int)sp_rx_motor || a == (int)sp_rx_trigger),
+              "%s triggers", sp_emu_rx_name((sp_rx_t)a));
+    }
+    CHECK(rejections == 8, "%d rejection outcomes", rejections);
+    CHECK(!sp_emu_rx_rejected(sp_rx_request) && sp_emu_rx_rejected(sp_rx_bad_state) &&
+              sp_emu_rx_rejected(sp_rx_bad_command) && sp_emu_rx_rejected(sp_rx_counter_stale),
+          "classification");
+    CHECK(strcmp(sp_emu_profile_name(sp_profile_cia402), "cia402") == 0, "profile name");
+
+    make_plant(&tp, 2, 1e-3);
+    sp_emu_config_default(&cfg);
+    CHECK(sp_emu_init(&emu, &tp.plant, &cfg, tp.x, SP_STATE_LEN(2), NULL) == SP_OK, "init");
+    sp_emu_encode_torque(&cfg, 1, 0.5, 1u, &f);
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_motor, "torque");
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_counter_repeat, "repeat");
+    f.flags = SP_CAN_REMOTE;
+    f.len = 0;
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_wrong_length, "remote frame");
+    sp_emu_encode_control(&cfg, 0, 1, &f);
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_control, "control");
+    CHECK(sp_emu_take_replies(&emu, replies, SP_EMU_REPLY_MAX) == 0u, "native replies");
+    CHECK(emu.counts.rx[sp_rx_counter_repeat] == 1u && emu.counts.rx[sp_rx_wrong_length] == 1u,
+          "counted by cause");
+}
+
 int main(int argc, char **argv)
 {
     int vectors;
@@ -1006,6 +1053,7 @@ int main(int argc, char **argv)
     test_output_every();
     test_init_errors();
     test_fd_too_many();
+    test_outcomes_and_replies();
     printf("%s: %d vectors, %d checks, %d failures (%s kernel)\n", argv[0], vectors, checks,
            failures, SP_REAL_IS_FLOAT ? "float" : "double");
     return failures == 0 ? 0 : 1;

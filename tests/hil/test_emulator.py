@@ -426,6 +426,8 @@ def test_bad_frames_rejected_and_counted_by_cause(emulator: Start, tmp_path: Pat
         "out_of_range": 1,
         "counter_repeat": 1,
         "counter_stale": 1,
+        "bad_state": 0,
+        "bad_command": 0,
     }
     assert stats["steps"] == 2
     assert reply["ST_REJECTED"] == 1

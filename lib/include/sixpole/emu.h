@@ -1,6 +1,9 @@
 /// sixpole emulator core: the CAN side of a plant emulator, with no operating system.
 ///
-/// The native protocol is specified in lib/src/emu/PROTOCOL.md; this header implements it:
+/// One emulator speaks one profile (sp_emu_config_t.profile): sixpole's native protocol,
+/// a virtual ODrive (odrive.h) or a CiA 402 servo drive over CANopen (cia402.h). The
+/// protocols are specified in lib/src/emu/PROTOCOL.md. For the native profile this header
+/// implements
 /// a frame type that does not depend on any CAN driver, the codec (explicit little-endian
 /// serialisation, float32 commands, saturating 32-bit outputs), the command hold (the
 /// zero-order hold the discretisation assumes), the command watchdog, the status frames and
@@ -19,6 +22,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "sixpole/cia402.h"
+#include "sixpole/odrive.h"
 #include "sixpole/sixpole.h"
 
 #ifdef __cplusplus
@@ -36,6 +41,10 @@ extern "C" {
 #define sp_emu_config_default sp_emu_config_default_f
 #define sp_emu_key_name sp_emu_key_name_f
 #define sp_emu_rx_name sp_emu_rx_name_f
+#define sp_emu_profile_name sp_emu_profile_name_f
+#define sp_emu_rx_rejected sp_emu_rx_rejected_f
+#define sp_emu_rx_triggers sp_emu_rx_triggers_f
+#define sp_emu_take_replies sp_emu_take_replies_f
 #define sp_emu_id sp_emu_id_f
 #define sp_emu_frames_per_output sp_emu_frames_per_output_f
 #define sp_emu_all_values sp_emu_all_values_f
@@ -89,9 +98,17 @@ typedef struct {
 #define SP_EMU_FRAME_LEN 8
 /// Largest number of values in OUT_ALL (64 bytes of 32-bit values).
 #define SP_EMU_ALL_MAX_VALUES 16
-/// Largest number of frames one output step produces for an n-mass plant (classic CAN
-/// with every output selected, plus the two status frames). Size sp_emu_step's buffer so.
-#define SP_EMU_MAX_FRAMES(n) (3 * (((n) + 1) / 2) + 2)
+/// Frames a drive profile (odrive, cia402) sends in one step at most.
+#define SP_EMU_PROFILE_MAX_FRAMES 8
+/// Largest number of frames one step produces for an n-mass plant in any profile (the
+/// native profile on classic CAN with every output selected, plus the two status frames;
+/// at least SP_EMU_PROFILE_MAX_FRAMES). Size sp_emu_step's buffer so.
+#define SP_EMU_MAX_FRAMES(n)                                                                \
+    ((3 * (((n) + 1) / 2) + 2) > SP_EMU_PROFILE_MAX_FRAMES ? (3 * (((n) + 1) / 2) + 2)       \
+                                                           : SP_EMU_PROFILE_MAX_FRAMES)
+/// Depth of the reply queue: frames a profile answers at once to one received frame
+/// (a remote-frame poll, an SDO response, an NMT boot-up), taken with sp_emu_take_replies.
+#define SP_EMU_REPLY_MAX 8
 
 /// Bits of the STATUS flags byte (byte 4); signal ST_<name> is bit 32 + its position.
 #define SP_EMU_ST_WATCHDOG 0x01u
@@ -111,13 +128,25 @@ typedef struct {
 #define SP_CAN_RAW_MAX 2147483647L
 #define SP_CAN_RAW_INVALID (-SP_CAN_RAW_MAX - 1L)
 
-/// The profile, one per emulator: the `can:` section of the configuration file without
-/// the parts that only a host program has (interface name, transmit policy).
+/// The protocol an emulator speaks (`can.profile`).
+typedef enum {
+    sp_profile_native = 0,  ///< sixpole's own protocol (PROTOCOL.md, native profile)
+    sp_profile_odrive,      ///< ODrive CANSimple (odrive.h)
+    sp_profile_cia402,      ///< CANopen CiA 301 slave with the CiA 402 drive profile (cia402.h)
+    sp_profile_count
+} sp_emu_profile_t;
+
+/// The configuration of one emulator: the `can:` section of the configuration file
+/// without the parts that only a host program has (interface name, transmit policy).
+/// Members marked native apply to the native profile only; output_every and lockstep
+/// apply to every profile.
 typedef struct {
-    uint32_t base_id;           ///< identifier of offset 0
+    sp_emu_profile_t profile;   ///< which protocol
+    unsigned node_id;           ///< node of the drive profiles (odrive 0..62, cia402 1..127)
+    uint32_t base_id;           ///< native: identifier of offset 0
     int extended;               ///< 1: 29-bit identifiers
     int fd;                     ///< 1: CAN FD, outputs in OUT_ALL
-    int output_every;           ///< K >= 1: frames every K-th step
+    int output_every;           ///< K >= 1: native frames every K-th step; steps per trigger
     int send_speed;             ///< 1: send SPEED_<i>
     int send_elastic;           ///< 1: send ELASTIC_<i>
     int send_shaft;             ///< 1: send SHAFT_<i>
@@ -128,6 +157,8 @@ typedef struct {
     double w0_limit_rad_s;      ///< > 0; larger CMD_W0 is rejected
     double watchdog_timeout_s;  ///< >= 0; 0 turns the watchdog off
     double watchdog_torque_nm;  ///< motor torque while tripped, abs <= torque_limit_nm
+    sp_odrive_config_t odrive;  ///< odrive profile
+    sp_cia402_config_t cia402;  ///< cia402 profile
 } sp_emu_config_t;
 
 /// Which configuration key sp_emu_init found at fault.
@@ -142,27 +173,38 @@ typedef enum {
     sp_emu_key_w0_limit,
     sp_emu_key_watchdog_timeout,
     sp_emu_key_watchdog_torque,
+    sp_emu_key_profile,          ///< an unknown profile, or one not built into the library
+    sp_emu_key_node_id,
+    /* ODrive profile keys */
+    sp_emu_key_odrive_version,
+    /* CiA 402 profile keys */
+    sp_emu_key_rated_torque,
+    sp_emu_key_increments_per_rev,
     sp_emu_key_plant,            ///< the plant (null, or more masses than fit the block)
     sp_emu_key_count
 } sp_emu_key_t;
 
-/// The outcome of one received frame. The first three are accepted frames, the rest are
-/// rejections in the order they are checked (PROTOCOL.md, STATUS_COUNTS).
+/// The outcome of one received frame. sp_rx_motor .. sp_rx_counter_stale are the native
+/// profile's, with its rejections in the order they are checked (PROTOCOL.md,
+/// STATUS_COUNTS); the generic outcomes after them serve every profile. Profile-specific
+/// detail (SDO abort codes, ODrive error bits) lives in the profile's state.
+/// sp_emu_rx_rejected tells rejections from accepted frames.
 typedef enum {
     sp_rx_motor = 0,         ///< accepted CMD_TORQUE_1 (feeds the watchdog; a lockstep trigger)
-    sp_rx_command,           ///< accepted CMD_TORQUE_<i>, i > 1, or CMD_W0
+    sp_rx_command,           ///< accepted frame that changes held values or settings
     sp_rx_control,           ///< accepted CONTROL
-    sp_rx_unknown_id,        ///< identifier (or its 11/29-bit kind) not a command
+    sp_rx_unknown_id,        ///< identifier (or its 11/29-bit kind) not for this emulator
     sp_rx_wrong_length,      ///< wrong length, a remote frame, or FD in a classic profile
     sp_rx_not_finite,        ///< NaN or infinite value
-    sp_rx_out_of_range,      ///< beyond torque_limit_nm or w0_limit_rad_s
+    sp_rx_out_of_range,      ///< beyond a configured limit
     sp_rx_counter_repeat,    ///< counter equal to the last accepted one
     sp_rx_counter_stale,     ///< counter went backwards
+    sp_rx_trigger,           ///< accepted frame that in lockstep runs output_every steps
+    sp_rx_request,           ///< accepted frame answered by a reply (sp_emu_take_replies)
+    sp_rx_bad_state,         ///< not allowed in the current state
+    sp_rx_bad_command,       ///< unknown command or specifier
     sp_rx_count
 } sp_rx_t;
-
-/// First rejection outcome: r is a rejection when r >= SP_RX_FIRST_REJECT.
-#define SP_RX_FIRST_REJECT sp_rx_unknown_id
 
 /// Counters since sp_emu_init; every one saturates at UINT32_MAX instead of wrapping.
 typedef struct {
@@ -175,7 +217,8 @@ typedef struct {
 } sp_emu_counts_t;
 
 /// One emulator instance. The caller owns it; every field is read-only for the caller
-/// (sp_emu_* functions keep them consistent).
+/// (sp_emu_* functions keep them consistent). The native profile's state is at the top
+/// level; a drive profile's is in drive.
 typedef struct {
     const sp_plant_t *plant;
     sp_real_t *x;                               ///< caller's state, SP_STATE_LEN(n)
@@ -191,6 +234,12 @@ typedef struct {
     int output_on;                              ///< CTRL_OUTPUT
     unsigned pending;                           ///< SP_EMU_ST_* events since the last STATUS
     sp_emu_counts_t counts;
+    sp_can_frame_t replies[SP_EMU_REPLY_MAX];   ///< queued answers, oldest first
+    size_t n_replies;                           ///< frames in replies
+    union {
+        sp_odrive_t odrive;                     ///< profile odrive
+        sp_cia402_t cia402;                     ///< profile cia402
+    } drive;
 } sp_emu_t;
 
 /// Writes v to p[0..3], least significant byte first.
@@ -215,15 +264,25 @@ int32_t sp_can_quantize(double v, double factor, uint32_t *saturated);
 /// 64 for len > 64.
 uint8_t sp_can_fd_length(size_t len);
 
-/// Fills cfg with the defaults of PROTOCOL.md (base 0x100, 11-bit, classic, K = 1, speed
-/// and elastic moments, factors 1e-4, limits at the encoding range, watchdog 0.1 s to
-/// 0 N m, realtime).
+/// Fills cfg with the defaults of PROTOCOL.md (native profile, node 1, base 0x100,
+/// 11-bit, classic, K = 1, speed and elastic moments, factors 1e-4, limits at the encoding
+/// range, watchdog 0.1 s to 0 N m, realtime; each drive profile's defaults in its member).
 void sp_emu_config_default(sp_emu_config_t *cfg);
 
 /// Static names: the configuration key as written in the `can:` section ("base_id"),
-/// and the snake_case name of an outcome ("counter_stale"). Never NULL.
+/// the snake_case name of an outcome ("counter_stale") and of a profile ("native", as
+/// `can.profile` spells it). Never NULL.
 const char *sp_emu_key_name(sp_emu_key_t key);
 const char *sp_emu_rx_name(sp_rx_t r);
+const char *sp_emu_profile_name(sp_emu_profile_t profile);
+
+/// 1 when the outcome is a rejection (the frame changed nothing), else 0.
+int sp_emu_rx_rejected(sp_rx_t r);
+
+/// 1 when, in lockstep, the outcome of a received frame runs output_every steps
+/// (sp_rx_motor, sp_rx_trigger), else 0. emu may be NULL (the answer does not depend on
+/// it today; profiles may make it).
+int sp_emu_rx_triggers(const sp_emu_t *emu, sp_rx_t r);
 
 /// The identifier of an offset (SP_EMU_OFS_*) in this profile.
 uint32_t sp_emu_id(const sp_emu_config_t *cfg, unsigned offset);
@@ -251,15 +310,23 @@ void sp_emu_reset(sp_emu_t *emu);
 
 /// Decodes, checks and applies one received frame (PROTOCOL.md: hold, counters,
 /// watchdog, CONTROL). Returns the outcome and counts it in counts.rx; a rejected frame
-/// changes nothing else. Cost: O(1). Cannot fail by contract.
+/// changes nothing else. Frames the profile answers at once are queued: take them with
+/// sp_emu_take_replies after every call. Cost: O(1). Cannot fail by contract.
 sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame);
 
-/// Runs step k = emu->step: advances the watchdog, steps the plant with the held inputs
-/// (outputs y[k] to emu->y), and when k is a multiple of output_every encodes that step's
-/// frames into out, in the protocol's order (STATUS last). Returns the number of frames
-/// written: 0 or sp_emu_frames_per_output (never more than out_len; pass
-/// SP_EMU_MAX_FRAMES(n) to always get them all). Cost: one sp_step plus O(n).
-/// Cannot fail by contract.
+/// Moves the queued replies (oldest first, at most out_len) to out and returns their
+/// number; replies that did not fit stay queued. A reply queued while the queue holds
+/// SP_EMU_REPLY_MAX frames is dropped and counted in counts.tx_dropped. Cost: O(queued).
+size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
+
+/// Runs step k = emu->step: the profile sets the held inputs (native: advances the
+/// watchdog; a drive: its controller and state machine), the plant steps (outputs y[k] to
+/// emu->y), and the profile writes step k's cyclic frames into out (native: when k is a
+/// multiple of output_every, in the protocol's order, STATUS last; a drive: each cyclic
+/// message on the steps that are multiples of its period in steps, counted from step 0).
+/// Returns the number of frames written, never more than out_len (pass
+/// SP_EMU_MAX_FRAMES(n) to always get them all; native: 0 or sp_emu_frames_per_output).
+/// Cost: one sp_step plus O(n). Cannot fail by contract.
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 
 /// Encodes the frames of one output step from outputs y (SP_NY(n) values) and the

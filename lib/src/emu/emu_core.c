@@ -1,28 +1,42 @@
-/* The emulator's protocol state machine: command hold, counters, watchdog and the frames
- * of an output step (lib/src/emu/PROTOCOL.md is the specification). */
+/* The emulator core: what every profile shares (the plant and its held inputs, the step
+ * index, the counts, the reply queue) and the dispatch to the profile of the
+ * configuration (lib/src/emu/PROTOCOL.md is the specification of each). */
 #include <math.h>
 
-#include "sixpole/emu.h"
-#include "emu_frame.h"
+#include "emu_internal.h"
 
-/* Mass numbers that fit the identifier block: CMD_TORQUE_<i> uses offsets 0x00..0x3F and
- * every output kind has 32 two-mass slots. */
-#define EMU_BLOCK_MASSES 64
-/* Counter slot of CMD_W0, after those of the torques. */
-#define W0_SLOT SP_MAX_MASSES
-
-static void add_saturating(uint32_t *count, uint32_t n)
+void emu_add_saturating(uint32_t *count, uint32_t n)
 {
     *count = (UINT32_MAX - *count < n) ? UINT32_MAX : *count + n;
 }
 
-static uint8_t clamp_u8(uint32_t v)
+uint32_t emu_period_steps(const sp_plant_t *plant, double period_s)
 {
-    return (uint8_t)(v > 255u ? 255u : v);
+    double steps;
+
+    if (!(period_s > 0.0)) {
+        return 0u;
+    }
+    steps = floor(period_s / plant->step_s + 0.5);
+    if (steps < 1.0) {
+        return 1u;
+    }
+    return steps < (double)UINT32_MAX ? (uint32_t)steps : UINT32_MAX;
+}
+
+void emu_queue_reply(sp_emu_t *emu, const sp_can_frame_t *f)
+{
+    if (emu->n_replies >= SP_EMU_REPLY_MAX) {
+        sp_emu_tx_dropped(emu, 1u);
+        return;
+    }
+    emu->replies[emu->n_replies++] = *f;
 }
 
 void sp_emu_config_default(sp_emu_config_t *cfg)
 {
+    cfg->profile = sp_profile_native;
+    cfg->node_id = 1u;
     cfg->base_id = 0x100u;
     cfg->extended = 0;
     cfg->fd = 0;
@@ -37,6 +51,8 @@ void sp_emu_config_default(sp_emu_config_t *cfg)
     cfg->w0_limit_rad_s = (double)SP_CAN_RAW_MAX * cfg->speed_factor;
     cfg->watchdog_timeout_s = 0.1;
     cfg->watchdog_torque_nm = 0.0;
+    emu_odrive_config_default(&cfg->odrive);
+    emu_cia402_config_default(&cfg->cia402);
 }
 
 const char *sp_emu_key_name(sp_emu_key_t key)
@@ -52,6 +68,11 @@ const char *sp_emu_key_name(sp_emu_key_t key)
     case sp_emu_key_w0_limit: return "w0_limit";
     case sp_emu_key_watchdog_timeout: return "watchdog_timeout";
     case sp_emu_key_watchdog_torque: return "watchdog_torque";
+    case sp_emu_key_profile: return "profile";
+    case sp_emu_key_node_id: return "node_id";
+    case sp_emu_key_odrive_version: return "odrive_version";
+    case sp_emu_key_rated_torque: return "rated_torque";
+    case sp_emu_key_increments_per_rev: return "increments_per_rev";
     case sp_emu_key_plant: return "masses";
     case sp_emu_key_count: break;
     }
@@ -70,58 +91,84 @@ const char *sp_emu_rx_name(sp_rx_t r)
     case sp_rx_out_of_range: return "out_of_range";
     case sp_rx_counter_repeat: return "counter_repeat";
     case sp_rx_counter_stale: return "counter_stale";
+    case sp_rx_trigger: return "trigger";
+    case sp_rx_request: return "request";
+    case sp_rx_bad_state: return "bad_state";
+    case sp_rx_bad_command: return "bad_command";
     case sp_rx_count: break;
     }
     return "unknown outcome";
 }
 
-uint32_t sp_emu_id(const sp_emu_config_t *cfg, unsigned offset)
+const char *sp_emu_profile_name(sp_emu_profile_t profile)
 {
-    return cfg->base_id + (uint32_t)offset;
-}
-
-int sp_emu_all_values(const sp_emu_config_t *cfg, int n_masses)
-{
-    return n_masses * ((cfg->send_speed ? 1 : 0) + (cfg->send_elastic ? 1 : 0) +
-                       (cfg->send_shaft ? 1 : 0));
-}
-
-size_t sp_emu_frames_per_output(const sp_emu_config_t *cfg, int n_masses)
-{
-    size_t slots = (size_t)(n_masses + 1) / 2u;
-    size_t kinds = (size_t)((cfg->send_speed ? 1 : 0) + (cfg->send_elastic ? 1 : 0) +
-                            (cfg->send_shaft ? 1 : 0));
-
-    if (cfg->fd) {
-        return (kinds > 0u ? 1u : 0u) + 2u;
+    switch (profile) {
+    case sp_profile_native: return "native";
+    case sp_profile_odrive: return "odrive";
+    case sp_profile_cia402: return "cia402";
+    case sp_profile_count: break;
     }
-    return kinds * slots + 2u;
+    return "unknown profile";
 }
 
-static int positive_finite(double v)
+int sp_emu_rx_rejected(sp_rx_t r)
 {
-    return isfinite(v) && v > 0.0;
+    switch (r) {
+    case sp_rx_motor:
+    case sp_rx_command:
+    case sp_rx_control:
+    case sp_rx_trigger:
+    case sp_rx_request:
+        return 0;
+    case sp_rx_unknown_id:
+    case sp_rx_wrong_length:
+    case sp_rx_not_finite:
+    case sp_rx_out_of_range:
+    case sp_rx_counter_repeat:
+    case sp_rx_counter_stale:
+    case sp_rx_bad_state:
+    case sp_rx_bad_command:
+    case sp_rx_count:
+        break;
+    }
+    return 1;
+}
+
+int sp_emu_rx_triggers(const sp_emu_t *emu, sp_rx_t r)
+{
+    (void)emu;
+    return r == sp_rx_motor || r == sp_rx_trigger;
 }
 
 static int fail(sp_emu_key_t *key, sp_emu_key_t which, int status)
 {
-    if (key != NULL) {
-        *key = which;
-    }
+    *key = which;
     return status;
+}
+
+static int check_profile(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key)
+{
+    switch (cfg->profile) {
+    case sp_profile_native: return emu_native_check(cfg, plant, key);
+    case sp_profile_odrive: return emu_odrive_check(cfg, plant, key);
+    case sp_profile_cia402: return emu_cia402_check(cfg, plant, key);
+    case sp_profile_count: break;
+    }
+    return fail(key, sp_emu_key_profile, SP_ERR_ARGUMENT);
 }
 
 int sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
                 sp_real_t *state, size_t state_len, sp_emu_key_t *key)
 {
-    uint32_t id_max;
-    double limit_steps;
+    sp_emu_key_t ignored = sp_emu_key_none;
     int n;
     int i;
+    int status;
 
-    if (key != NULL) {
-        *key = sp_emu_key_none;
+    if (key == NULL) {
+        key = &ignored;
     }
+    *key = sp_emu_key_none;
     if (emu == NULL || cfg == NULL || state == NULL) {
         return SP_ERR_ARGUMENT;
     }
@@ -129,52 +176,23 @@ int sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *c
         return fail(key, sp_emu_key_plant, SP_ERR_ARGUMENT);
     }
     n = plant->n_masses;
-    if (n < 1 || n > SP_MAX_MASSES || n > EMU_BLOCK_MASSES) {
+    if (n < 1 || n > SP_MAX_MASSES) {
         return fail(key, sp_emu_key_plant, SP_ERR_COUNT);
     }
     if (state_len < (size_t)SP_STATE_LEN(n)) {
         return SP_ERR_STORAGE;
     }
-    id_max = cfg->extended ? 0x1FFFFFFFu : 0x7FFu;
-    if (cfg->base_id > id_max - (SP_EMU_ID_SPAN - 1u)) {
-        return fail(key, sp_emu_key_base_id, SP_ERR_ARGUMENT);
-    }
     if (cfg->output_every < 1) {
         return fail(key, sp_emu_key_output_every, SP_ERR_ARGUMENT);
     }
-    if (cfg->fd && sp_emu_all_values(cfg, n) > SP_EMU_ALL_MAX_VALUES) {
-        return fail(key, sp_emu_key_outputs, SP_ERR_ARGUMENT);
-    }
-    if (!positive_finite(cfg->speed_factor)) {
-        return fail(key, sp_emu_key_speed_factor, SP_ERR_ARGUMENT);
-    }
-    if (!positive_finite(cfg->moment_factor)) {
-        return fail(key, sp_emu_key_moment_factor, SP_ERR_ARGUMENT);
-    }
-    if (!positive_finite(cfg->torque_limit_nm)) {
-        return fail(key, sp_emu_key_torque_limit, SP_ERR_ARGUMENT);
-    }
-    if (!positive_finite(cfg->w0_limit_rad_s)) {
-        return fail(key, sp_emu_key_w0_limit, SP_ERR_ARGUMENT);
-    }
-    if (!isfinite(cfg->watchdog_timeout_s) || cfg->watchdog_timeout_s < 0.0) {
-        return fail(key, sp_emu_key_watchdog_timeout, SP_ERR_ARGUMENT);
-    }
-    /* A timeout is valid for whole steps: a command is honoured for at least the
-     * configured time, never less. */
-    limit_steps = ceil(cfg->watchdog_timeout_s / plant->step_s);
-    if (!(limit_steps < (double)UINT32_MAX)) {
-        return fail(key, sp_emu_key_watchdog_timeout, SP_ERR_ARGUMENT);
-    }
-    if (!isfinite(cfg->watchdog_torque_nm) ||
-        fabs(cfg->watchdog_torque_nm) > cfg->torque_limit_nm) {
-        return fail(key, sp_emu_key_watchdog_torque, SP_ERR_ARGUMENT);
+    status = check_profile(cfg, plant, key);
+    if (status != SP_OK) {
+        return status;
     }
 
     emu->plant = plant;
     emu->x = state;
     emu->cfg = *cfg;
-    emu->watchdog_limit = (uint32_t)limit_steps;
     emu->output_on = 1;
     emu->pending = 0u;
     emu->counts.tx_dropped = 0u;
@@ -200,261 +218,74 @@ void sp_emu_reset(sp_emu_t *emu)
     for (i = 0; i < SP_NU(SP_MAX_MASSES); ++i) {
         emu->u[i] = (sp_real_t)0;
     }
-    for (i = 0; i <= SP_MAX_MASSES; ++i) {
-        emu->synced[i] = 0u;
-        emu->last_counter[i] = 0u;
-    }
-    emu->tripped = emu->watchdog_limit > 0u;
-    if (emu->tripped) {
-        emu->u[SP_U_TORQUE(1)] = (sp_real_t)emu->cfg.watchdog_torque_nm;
-    }
-    emu->watchdog_age = 0u;
     emu->step = 0u;
+    emu->n_replies = 0u;
+    switch (emu->cfg.profile) {
+    case sp_profile_native: emu_native_reset(emu); break;
+    case sp_profile_odrive: emu_odrive_reset(emu); break;
+    case sp_profile_cia402: emu_cia402_reset(emu); break;
+    case sp_profile_count: break;
+    }
 }
 
-static sp_rx_t count_rx(sp_emu_t *emu, sp_rx_t r)
+sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
 {
-    add_saturating(&emu->counts.rx[r], 1u);
-    if (r >= SP_RX_FIRST_REJECT) {
+    sp_rx_t r = sp_rx_unknown_id;
+
+    switch (emu->cfg.profile) {
+    case sp_profile_native: r = emu_native_receive(emu, frame); break;
+    case sp_profile_odrive: r = emu_odrive_receive(emu, frame); break;
+    case sp_profile_cia402: r = emu_cia402_receive(emu, frame); break;
+    case sp_profile_count: break;
+    }
+    emu_add_saturating(&emu->counts.rx[r], 1u);
+    if (sp_emu_rx_rejected(r)) {
         emu->pending |= SP_EMU_ST_REJECTED;
     }
     return r;
 }
 
-sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
+size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
 {
-    const sp_emu_config_t *cfg = &emu->cfg;
-    int n = emu->plant->n_masses;
-    int extended = (frame->flags & SP_CAN_EXTENDED) != 0u;
-    uint32_t offset;
-    int slot;
-    double value;
-    double limit;
-    uint8_t counter;
+    size_t taken = emu->n_replies < out_len ? emu->n_replies : out_len;
+    size_t i;
 
-    if (extended != (cfg->extended != 0) || frame->id < cfg->base_id ||
-        frame->id - cfg->base_id >= SP_EMU_ID_SPAN) {
-        return count_rx(emu, sp_rx_unknown_id);
+    for (i = 0; i < taken; ++i) {
+        out[i] = emu->replies[i];
     }
-    offset = frame->id - cfg->base_id;
-    if (offset < (uint32_t)n) {
-        slot = (int)offset;
-        limit = cfg->torque_limit_nm;
-    } else if (offset == SP_EMU_OFS_W0) {
-        slot = W0_SLOT;
-        limit = cfg->w0_limit_rad_s;
-    } else if (offset == SP_EMU_OFS_CONTROL) {
-        slot = -1;
-        limit = 0.0;
-    } else {
-        return count_rx(emu, sp_rx_unknown_id);
+    for (i = taken; i < emu->n_replies; ++i) {
+        emu->replies[i - taken] = emu->replies[i];
     }
-    if ((frame->flags & SP_CAN_REMOTE) != 0u || ((frame->flags & SP_CAN_FD) != 0u && !cfg->fd) ||
-        frame->len != SP_EMU_FRAME_LEN) {
-        return count_rx(emu, sp_rx_wrong_length);
-    }
-
-    if (slot < 0) {
-        emu->output_on = (frame->data[0] & SP_EMU_CTRL_OUTPUT) != 0u;
-        if ((frame->data[0] & SP_EMU_CTRL_RESET) != 0u) {
-            sp_emu_reset(emu);
-        }
-        return count_rx(emu, sp_rx_control);
-    }
-
-    if (sp_can_f32_value(sp_can_get_u32(frame->data), &value) != 0) {
-        return count_rx(emu, sp_rx_not_finite);
-    }
-    if (fabs(value) > limit) {
-        return count_rx(emu, sp_rx_out_of_range);
-    }
-    counter = frame->data[4];
-    if (emu->synced[slot]) {
-        uint8_t d = (uint8_t)(counter - emu->last_counter[slot]);
-        if (d == 0u) {
-            return count_rx(emu, sp_rx_counter_repeat);
-        }
-        if (d >= 128u) {
-            return count_rx(emu, sp_rx_counter_stale);
-        }
-    }
-    emu->synced[slot] = 1u;
-    emu->last_counter[slot] = counter;
-
-    if (slot == W0_SLOT) {
-        emu->u[SP_U_W0(n)] = (sp_real_t)value;
-        return count_rx(emu, sp_rx_command);
-    }
-    emu->u[slot] = (sp_real_t)value;
-    if (slot == 0) {
-        emu->tripped = 0;
-        emu->watchdog_age = 0u;
-        return count_rx(emu, sp_rx_motor);
-    }
-    return count_rx(emu, sp_rx_command);
+    emu->n_replies -= taken;
+    return taken;
 }
 
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
 {
     uint32_t k = emu->step;
 
-    if (emu->watchdog_limit > 0u && !emu->tripped) {
-        if (emu->watchdog_age >= emu->watchdog_limit) {
-            emu->tripped = 1;
-            emu->u[SP_U_TORQUE(1)] = (sp_real_t)emu->cfg.watchdog_torque_nm;
-            emu->synced[0] = 0u;
-            add_saturating(&emu->counts.watchdog_trips, 1u);
-        } else {
-            emu->watchdog_age += 1u;
-        }
+    switch (emu->cfg.profile) {
+    case sp_profile_native: emu_native_before_step(emu); break;
+    case sp_profile_odrive: emu_odrive_before_step(emu); break;
+    case sp_profile_cia402: emu_cia402_before_step(emu); break;
+    case sp_profile_count: break;
     }
     sp_step(emu->plant, emu->x, emu->u, emu->y);
     emu->step = k + 1u;
-    add_saturating(&emu->counts.steps, 1u);
-    if (k % (uint32_t)emu->cfg.output_every != 0u) {
-        return 0u;
+    emu_add_saturating(&emu->counts.steps, 1u);
+    switch (emu->cfg.profile) {
+    case sp_profile_native: return emu_native_after_step(emu, k, out, out_len);
+    case sp_profile_odrive: return emu_odrive_after_step(emu, k, out, out_len);
+    case sp_profile_cia402: return emu_cia402_after_step(emu, k, out, out_len);
+    case sp_profile_count: break;
     }
-    return sp_emu_encode(emu, emu->y, k, out, out_len);
-}
-
-/* Writes the raw values of one output kind (first index in y) as two-mass frames. */
-static size_t put_pairs(sp_emu_t *emu, const sp_real_t *y, int first, unsigned offset,
-                        double factor, sp_can_frame_t *out, size_t count, size_t out_len)
-{
-    int n = emu->plant->n_masses;
-    uint32_t saturated = 0u;
-    int i;
-
-    for (i = 0; i < n; i += 2) {
-        sp_can_frame_t *f;
-        if (count >= out_len) {
-            break;
-        }
-        f = &out[count++];
-        emu_frame_start(&emu->cfg, offset + (unsigned)(i / 2), f);
-        sp_can_put_u32(f->data,
-                       (uint32_t)sp_can_quantize((double)y[first + i], factor, &saturated));
-        if (i + 1 < n) {
-            sp_can_put_u32(f->data + 4, (uint32_t)sp_can_quantize((double)y[first + i + 1],
-                                                                  factor, &saturated));
-        }
-    }
-    if (saturated > 0u) {
-        add_saturating(&emu->counts.saturations, saturated);
-        emu->pending |= SP_EMU_ST_SATURATED;
-    }
-    return count;
-}
-
-static size_t put_all(sp_emu_t *emu, const sp_real_t *y, sp_can_frame_t *out, size_t count,
-                      size_t out_len)
-{
-    const sp_emu_config_t *cfg = &emu->cfg;
-    int n = emu->plant->n_masses;
-    int values = sp_emu_all_values(cfg, n);
-    int kind_first[3];
-    double kind_factor[3];
-    int kinds = 0;
-    uint32_t saturated = 0u;
-    sp_can_frame_t *f;
-    int k;
-    int i;
-    size_t at = 0u;
-
-    if (values == 0 || count >= out_len) {
-        return count;
-    }
-    if (cfg->send_speed) {
-        kind_first[kinds] = SP_Y_SPEED(n, 1);
-        kind_factor[kinds++] = cfg->speed_factor;
-    }
-    if (cfg->send_elastic) {
-        kind_first[kinds] = SP_Y_ELASTIC(n, 1);
-        kind_factor[kinds++] = cfg->moment_factor;
-    }
-    if (cfg->send_shaft) {
-        kind_first[kinds] = SP_Y_SHAFT(n, 1);
-        kind_factor[kinds++] = cfg->moment_factor;
-    }
-    f = &out[count++];
-    emu_frame_start(cfg, SP_EMU_OFS_ALL, f);
-    f->len = sp_can_fd_length((size_t)values * 4u);
-    for (k = 0; k < kinds; ++k) {
-        for (i = 0; i < n; ++i) {
-            sp_can_put_u32(f->data + at, (uint32_t)sp_can_quantize((double)y[kind_first[k] + i],
-                                                                   kind_factor[k], &saturated));
-            at += 4u;
-        }
-    }
-    if (saturated > 0u) {
-        add_saturating(&emu->counts.saturations, saturated);
-        emu->pending |= SP_EMU_ST_SATURATED;
-    }
-    return count;
-}
-
-size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_frame_t *out,
-                     size_t out_len)
-{
-    const sp_emu_config_t *cfg = &emu->cfg;
-    const sp_emu_counts_t *c = &emu->counts;
-    int n = emu->plant->n_masses;
-    size_t count = 0u;
-    unsigned flags;
-    uint32_t overruns;
-    sp_can_frame_t *f;
-
-    if (emu->output_on) {
-        if (cfg->fd) {
-            count = put_all(emu, y, out, count, out_len);
-        } else {
-            if (cfg->send_speed) {
-                count = put_pairs(emu, y, SP_Y_SPEED(n, 1), SP_EMU_OFS_SPEED, cfg->speed_factor,
-                                  out, count, out_len);
-            }
-            if (cfg->send_elastic) {
-                count = put_pairs(emu, y, SP_Y_ELASTIC(n, 1), SP_EMU_OFS_ELASTIC,
-                                  cfg->moment_factor, out, count, out_len);
-            }
-            if (cfg->send_shaft) {
-                count = put_pairs(emu, y, SP_Y_SHAFT(n, 1), SP_EMU_OFS_SHAFT,
-                                  cfg->moment_factor, out, count, out_len);
-            }
-        }
-    }
-
-    if (count < out_len) {
-        f = &out[count++];
-        emu_frame_start(cfg, SP_EMU_OFS_COUNTS, f);
-        f->data[0] = clamp_u8(c->rx[sp_rx_unknown_id]);
-        f->data[1] = clamp_u8(c->rx[sp_rx_wrong_length]);
-        f->data[2] = clamp_u8(c->rx[sp_rx_not_finite]);
-        f->data[3] = clamp_u8(c->rx[sp_rx_out_of_range]);
-        f->data[4] = clamp_u8(c->rx[sp_rx_counter_repeat]);
-        f->data[5] = clamp_u8(c->rx[sp_rx_counter_stale]);
-        f->data[6] = clamp_u8(c->tx_dropped);
-        f->data[7] = clamp_u8(c->saturations);
-    }
-    if (count < out_len) {
-        f = &out[count++];
-        emu_frame_start(cfg, SP_EMU_OFS_STATUS, f);
-        flags = emu->pending | (emu->tripped ? SP_EMU_ST_WATCHDOG : 0u) |
-                (emu->output_on ? SP_EMU_ST_OUTPUT : 0u) |
-                (cfg->lockstep ? SP_EMU_ST_LOCKSTEP : 0u);
-        overruns = c->overruns > 65535u ? 65535u : c->overruns;
-        sp_can_put_u32(f->data, step);
-        f->data[4] = (uint8_t)flags;
-        f->data[5] = (uint8_t)(overruns & 0xFFu);
-        f->data[6] = (uint8_t)(overruns >> 8);
-        emu->pending = 0u;
-    }
-    return count;
+    return 0u;
 }
 
 void sp_emu_overrun(sp_emu_t *emu, uint32_t missed)
 {
     if (missed > 0u) {
-        add_saturating(&emu->counts.overruns, missed);
+        emu_add_saturating(&emu->counts.overruns, missed);
         emu->pending |= SP_EMU_ST_OVERRUN;
     }
 }
@@ -462,7 +293,7 @@ void sp_emu_overrun(sp_emu_t *emu, uint32_t missed)
 void sp_emu_tx_dropped(sp_emu_t *emu, uint32_t dropped)
 {
     if (dropped > 0u) {
-        add_saturating(&emu->counts.tx_dropped, dropped);
+        emu_add_saturating(&emu->counts.tx_dropped, dropped);
         emu->pending |= SP_EMU_ST_TX_DROPPED;
     }
 }

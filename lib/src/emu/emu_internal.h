@@ -1,0 +1,56 @@
+/* What the emulator core and its profiles share. emu_core.c owns sp_emu_t's generic part
+ * (plant, held inputs, step index, counts, reply queue) and dispatches with a switch on
+ * cfg.profile to the functions below, one set per profile. */
+#ifndef SIXPOLE_EMU_INTERNAL_H
+#define SIXPOLE_EMU_INTERNAL_H
+
+#include "sixpole/emu.h"
+#include "emu_frame.h"
+
+/* Validates the profile's part of cfg for this plant (the generic part is checked
+ * already). Returns SP_OK, or a negative status with *key naming the key (key is never
+ * NULL here). */
+int emu_native_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key);
+int emu_odrive_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key);
+int emu_cia402_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key);
+
+/* The profile's start state (power-on), after the core has zeroed the plant state, the
+ * held inputs, the step index and the reply queue. */
+void emu_native_reset(sp_emu_t *emu);
+void emu_odrive_reset(sp_emu_t *emu);
+void emu_cia402_reset(sp_emu_t *emu);
+
+/* Applies one received frame; may queue replies with emu_queue_reply. The core counts
+ * the outcome. */
+sp_rx_t emu_native_receive(sp_emu_t *emu, const sp_can_frame_t *f);
+sp_rx_t emu_odrive_receive(sp_emu_t *emu, const sp_can_frame_t *f);
+sp_rx_t emu_cia402_receive(sp_emu_t *emu, const sp_can_frame_t *f);
+
+/* Sets emu->u for the coming step (the drive's controller, state machine, watchdog). */
+void emu_native_before_step(sp_emu_t *emu);
+void emu_odrive_before_step(sp_emu_t *emu);
+void emu_cia402_before_step(sp_emu_t *emu);
+
+/* The cyclic frames of step k (emu->y holds y[k]), at most n of them into out. */
+size_t emu_native_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n);
+size_t emu_odrive_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n);
+size_t emu_cia402_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n);
+
+/* Each profile's defaults for its member of sp_emu_config_t. */
+void emu_odrive_config_default(sp_odrive_config_t *cfg);
+void emu_cia402_config_default(sp_cia402_config_t *cfg);
+
+/* Queues a reply for sp_emu_take_replies; a full queue drops it and counts it as a
+ * dropped transmit frame. */
+void emu_queue_reply(sp_emu_t *emu, const sp_can_frame_t *f);
+
+/* Adds n to a counter that saturates at UINT32_MAX. */
+void emu_add_saturating(uint32_t *count, uint32_t n);
+
+/* The period of a cyclic message in steps: period_s / step_s rounded to the nearest
+ * whole step, at least 1; 0 for period_s <= 0 (off). A message with period P steps goes
+ * out on the steps k with k % P == 0, counted from step 0, so every frame of a log
+ * belongs to a known step. */
+uint32_t emu_period_steps(const sp_plant_t *plant, double period_s);
+
+#endif
