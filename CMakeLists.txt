@@ -34,9 +34,15 @@ if(SIXPOLE_BUILD_TOOLS)
   add_subdirectory(bench)
 endif()
 
-# The bare-metal firmware example is built for the microcontroller only.
+# For the microcontroller only: the board support package (QEMU's mps2-an386), the
+# bare-metal firmware example and the M4 benchmark's programs; the tests on the target
+# (tests/target) link the same board support.
 if(CMAKE_CROSSCOMPILING)
+  # Generated headers and test data are written by Python scripts in every folder below.
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  add_subdirectory(firmware/bsp/mps2-an386)
   add_subdirectory(firmware)
+  add_subdirectory(bench/m4)
 endif()
 
 if(SIXPOLE_BUILD_TESTS)

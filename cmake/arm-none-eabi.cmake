@@ -3,9 +3,9 @@
 #
 #   cmake -S . -B build-m4 -G Ninja -DCMAKE_TOOLCHAIN_FILE=cmake/arm-none-eabi.cmake
 #
-# Test programs run on QEMU's Cortex-M4 board (mps2-an386) through semihosting, with
-# firmware/bsp/mps2-an386/run-qemu as the emulator CMake puts in front of every add_test command; their
-# exit status is the program's. Doubles are computed in software on this FPU.
+# Test programs run on QEMU's Cortex-M4 board (mps2-an386) through semihosting, with the
+# board support's run-qemu (firmware/bsp/mps2-an386) as the emulator CMake puts in front
+# of every add_test command; their exit status is the program's. Doubles are computed in software on this FPU.
 set(CMAKE_SYSTEM_NAME Generic)
 set(CMAKE_SYSTEM_PROCESSOR arm)
 
@@ -19,9 +19,10 @@ find_program(SIXPOLE_M4_NM ${SIXPOLE_M4_TRIPLE}-nm)
 set(SIXPOLE_M4_CPU_FLAGS "-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard")
 set(CMAKE_C_FLAGS_INIT "${SIXPOLE_M4_CPU_FLAGS} -ffunction-sections -fdata-sections")
 set(CMAKE_ASM_FLAGS_INIT "${SIXPOLE_M4_CPU_FLAGS}")
-# Executables bring their own vector table, reset handler, memory map and C runtime: the
-# test programs through the target sixpole_m4_runtime (tests/target: newlib with semihosting),
-# the firmware example its own (firmware/: no C library I/O at all).
+# Executables take the vector table, reset handler and memory map from the board support
+# (firmware/bsp/mps2-an386) with one of its two runtimes: sixpole_bsp_newlib (newlib with
+# semihosting: the test programs, bench/m4) or sixpole_bsp_bare (no C library I/O at all:
+# the firmware example).
 set(CMAKE_EXE_LINKER_FLAGS_INIT "-Wl,--gc-sections")
 # The library's set-up code calls libm. find_library would pick the sysroot's default
 # multilib (Arm state, soft float), which does not link here; "-lm" lets the compiler

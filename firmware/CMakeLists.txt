@@ -1,6 +1,6 @@
 # The firmware example for a Cortex-M4F (cross build only): the default plant as
 # constant data from sixpole-gen, the library's emulator core, a SysTick-paced step loop
-# and a CAN port (can_qemu.c for QEMU's mps2-an386).
+# and a CAN port (can_port.h; bsp/mps2-an386/can_qemu.c for QEMU).
 include(${CMAKE_CURRENT_SOURCE_DIR}/host-tools.cmake)
 
 set(SIXPOLE_FIRMWARE_PLANT ${PROJECT_SOURCE_DIR}/examples/two-mass.yaml CACHE FILEPATH
@@ -38,17 +38,11 @@ function(sixpole_add_firmware target yaml)
   file(MAKE_DIRECTORY ${gen_dir})
   sixpole_firmware_plant(${gen_dir}/plant_gen.h ${yaml})
   set(src ${SIXPOLE_FIRMWARE_DIR})
-  set(bsp ${src}/bsp/mps2-an386)
-  add_executable(${target} ${src}/main.c ${bsp}/startup.c ${bsp}/can_qemu.c
-                 ${bsp}/semihost.c ${bsp}/halt_qemu.c ${gen_dir}/plant_gen.h)
+  add_executable(${target} ${src}/main.c ${SIXPOLE_BSP_DIR}/can_qemu.c ${gen_dir}/plant_gen.h)
   set_target_properties(${target} PROPERTIES SUFFIX .elf)
-  target_include_directories(${target} PRIVATE ${gen_dir} ${src} ${bsp})
-  target_link_libraries(${target} PRIVATE sixpole_firmware_lib sixpole_warnings)
-  # No C library start-up or I/O: only what the compiler may call (memcpy, memset,
-  # libgcc's helpers).
-  target_link_options(${target} PRIVATE -nostartfiles --specs=nano.specs --specs=nosys.specs
-                      -T${bsp}/mps2-an386.ld -Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/${target}.map)
-  set_property(TARGET ${target} APPEND PROPERTY LINK_DEPENDS ${bsp}/mps2-an386.ld)
+  target_include_directories(${target} PRIVATE ${gen_dir} ${src})
+  target_link_libraries(${target} PRIVATE sixpole_firmware_lib sixpole_bsp_bare sixpole_warnings)
+  target_link_options(${target} PRIVATE -Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/${target}.map)
 endfunction()
 
 sixpole_add_firmware(sixpole-firmware ${SIXPOLE_FIRMWARE_PLANT})

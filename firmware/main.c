@@ -3,7 +3,7 @@
  * receive queue into the core (which holds the last valid commands, runs the watchdog and
  * counts rejections), steps the plant and queues the output and status frames. Nothing
  * here allocates, uses stdio or libm, or depends on the board beyond board.h and the CAN
- * port. */
+ * port (firmware/bsp/mps2-an386 for QEMU). */
 #include <stdint.h>
 
 #include "board.h"
@@ -11,7 +11,6 @@
 #include "plant_gen.h"
 #include "sixpole/emu.h"
 
-void fw_systick(void);
 int main(void);
 
 static sp_emu_t fw_emu;
@@ -19,20 +18,20 @@ static sp_real_t fw_state[PLANT_STATE_LEN];
 static sp_can_frame_t fw_out[SP_EMU_MAX_FRAMES(PLANT_N_MASSES)];
 static volatile uint32_t fw_ticks;
 
-void fw_systick(void)
+void bsp_systick(void)
 {
     fw_ticks = fw_ticks + 1u;
 }
 
 static int timer_start(long step_ns)
 {
-    const uint64_t reload = (uint64_t)FW_CORE_HZ * (uint64_t)step_ns / 1000000000u;
-    if (reload < 2u || reload - 1u > FW_SYST_RELOAD_MAX) {
+    const uint64_t reload = (uint64_t)BSP_CORE_HZ * (uint64_t)step_ns / 1000000000u;
+    if (reload < 2u || reload - 1u > BSP_SYST_RELOAD_MAX) {
         return -1;
     }
-    FW_SYST_RVR = (uint32_t)(reload - 1u);
-    FW_SYST_CVR = 0u;
-    FW_SYST_CSR = FW_SYST_CSR_CLKSOURCE | FW_SYST_CSR_TICKINT | FW_SYST_CSR_ENABLE;
+    BSP_SYST_RVR = (uint32_t)(reload - 1u);
+    BSP_SYST_CVR = 0u;
+    BSP_SYST_CSR = BSP_SYST_CSR_CLKSOURCE | BSP_SYST_CSR_TICKINT | BSP_SYST_CSR_ENABLE;
     return 0;
 }
 

@@ -7,18 +7,15 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "m4_runtime.h"
+#include "board.h"
 #include "plant_gen.h"
 
-#define SB_SYST_CSR (*(volatile uint32_t *)0xE000E010u)
-#define SB_SYST_RVR (*(volatile uint32_t *)0xE000E014u)
-#define SB_SYST_CVR (*(volatile uint32_t *)0xE000E018u)
-#define SB_RELOAD 0x00FFFFFFu
+#define SB_RELOAD BSP_SYST_RELOAD_MAX
 #define SB_CALIBRATION 100000u
 
 static volatile uint32_t sb_wraps;
 
-void sp_m4_systick(void)
+void bsp_systick(void)
 {
     sb_wraps = sb_wraps + 1u;
 }
@@ -30,7 +27,7 @@ static uint64_t now(void)
     uint32_t v;
     do {
         w = sb_wraps;
-        v = SB_SYST_CVR;
+        v = BSP_SYST_CVR;
     } while (w != sb_wraps);
     return (uint64_t)w * (SB_RELOAD + 1u) + (SB_RELOAD - v);
 }
@@ -42,9 +39,9 @@ static sp_real_t sb_y[PLANT_NY];
 int main(int argc, char **argv)
 {
     const long steps = argc > 1 ? strtol(argv[1], NULL, 10) : 0;
-    SB_SYST_RVR = SB_RELOAD;
-    SB_SYST_CVR = 0u;
-    SB_SYST_CSR = 0x7u;
+    BSP_SYST_RVR = SB_RELOAD;
+    BSP_SYST_CVR = 0u;
+    BSP_SYST_CSR = BSP_SYST_CSR_CLKSOURCE | BSP_SYST_CSR_TICKINT | BSP_SYST_CSR_ENABLE;
     sp_state_zero(&plant, sb_x);
     for (int i = 0; i < PLANT_NU; ++i) {
         sb_u[i] = (sp_real_t)0.25;

@@ -45,24 +45,7 @@ if(NOT CMAKE_CROSSCOMPILING)
   return()
 endif()
 
-# Vector table, reset handler and memory map of the test programs on mps2-an386.
-add_library(sixpole_m4_startup OBJECT startup.c)
-target_include_directories(sixpole_m4_startup PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(sixpole_m4_startup PRIVATE sixpole_warnings)
-add_library(sixpole_m4_runtime INTERFACE)
-target_link_libraries(sixpole_m4_runtime INTERFACE sixpole_m4_startup
-                      $<TARGET_OBJECTS:sixpole_m4_startup>)
-target_link_options(sixpole_m4_runtime INTERFACE --specs=rdimon.specs
-                    -T${CMAKE_CURRENT_SOURCE_DIR}/mps2-an386.ld)
-set_property(TARGET sixpole_m4_runtime APPEND PROPERTY
-             INTERFACE_LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mps2-an386.ld)
-
-# Host tools produce what the target is checked against: sixpole-gen headers and
-# sixpole-sim outputs (firmware/host-tools.cmake); the firmware example is part of it.
-include(${PROJECT_SOURCE_DIR}/firmware/host-tools.cmake)
-if(NOT TARGET sixpole-firmware)
-  add_subdirectory(${PROJECT_SOURCE_DIR}/firmware ${CMAKE_BINARY_DIR}/firmware)
-endif()
+# The firmware example and the board support come from the root project (firmware/).
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(_m4data ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py)
 
@@ -127,17 +110,15 @@ add_test(NAME m4_firmware
                  ${SIXPOLE_FIRMWARE_PLANT} ${SIXPOLE_HOST_SIM}
                  ${CMAKE_CURRENT_BINARY_DIR}/firmware-run)
 
-add_subdirectory(${PROJECT_SOURCE_DIR}/bench/m4 ${CMAKE_BINARY_DIR}/bench/m4)
-
-# Every test executable of the suite, here and in the library's test folders, runs on
-# the M4 with this runtime.
+# Every test executable of the suite, here and in the unit tests' folders, runs on the M4
+# with the board support's newlib runtime (firmware/bsp/mps2-an386).
 foreach(_dir unit/plant unit/component unit/emu target)
   get_property(_targets DIRECTORY ${PROJECT_SOURCE_DIR}/tests/${_dir}
                PROPERTY BUILDSYSTEM_TARGETS)
   foreach(_target IN LISTS _targets)
     get_target_property(_type ${_target} TYPE)
     if(_type STREQUAL "EXECUTABLE")
-      target_link_libraries(${_target} PRIVATE sixpole_m4_runtime)
+      target_link_libraries(${_target} PRIVATE sixpole_bsp_newlib)
     endif()
   endforeach()
 endforeach()

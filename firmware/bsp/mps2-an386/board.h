@@ -1,22 +1,36 @@
-/// The board the firmware example runs on: Arm's MPS2 with the AN386 Cortex-M4 image, as
-/// QEMU models it (qemu-system-arm -M mps2-an386). A port to another board changes this
-/// file, the linker script and the CAN port.
-#ifndef SIXPOLE_FIRMWARE_BOARD_H
-#define SIXPOLE_FIRMWARE_BOARD_H
+/// Board support for Arm's MPS2 with the AN386 Cortex-M4 image as QEMU models it
+/// (qemu-system-arm -M mps2-an386): one package for the firmware example, the test
+/// programs of tests/target and bench/m4. A port to another board replaces this folder
+/// (this file, the linker script, the start-up, the exit and the CAN port).
+#ifndef SIXPOLE_BSP_BOARD_H
+#define SIXPOLE_BSP_BOARD_H
 
 #include <stdint.h>
 
 /// Core clock, which also drives SysTick (CLKSOURCE = processor clock), in Hz.
-#define FW_CORE_HZ 25000000u
+#define BSP_CORE_HZ 25000000u
 
 /// SysTick registers (Armv7-M architecture, the same on every Cortex-M4).
-#define FW_SYST_CSR (*(volatile uint32_t *)0xE000E010u)
-#define FW_SYST_RVR (*(volatile uint32_t *)0xE000E014u)
-#define FW_SYST_CVR (*(volatile uint32_t *)0xE000E018u)
-#define FW_SYST_CSR_ENABLE 0x1u
-#define FW_SYST_CSR_TICKINT 0x2u
-#define FW_SYST_CSR_CLKSOURCE 0x4u
+#define BSP_SYST_CSR (*(volatile uint32_t *)0xE000E010u)
+#define BSP_SYST_RVR (*(volatile uint32_t *)0xE000E014u)
+#define BSP_SYST_CVR (*(volatile uint32_t *)0xE000E018u)
+#define BSP_SYST_CSR_ENABLE 0x1u
+#define BSP_SYST_CSR_TICKINT 0x2u
+#define BSP_SYST_CSR_CLKSOURCE 0x4u
 /// Largest SysTick reload value (24 bits).
-#define FW_SYST_RELOAD_MAX 0x00FFFFFFu
+#define BSP_SYST_RELOAD_MAX 0x00FFFFFFu
+
+/// Exit status of a program ended by a fault (HardFault, MemManage, BusFault, UsageFault,
+/// NMI), so that a crashing test fails instead of hanging.
+#define BSP_FAULT_STATUS 70
+
+/// SysTick's interrupt handler: weak in startup.c, doing nothing unless a program defines
+/// it.
+void bsp_systick(void);
+
+/// Ends the program with `status`: on QEMU the emulation ends with it as the exit status
+/// (semihosting SYS_EXIT_EXTENDED); a board would reset or light a fault LED. Does not
+/// return.
+void bsp_exit(int status);
 
 #endif

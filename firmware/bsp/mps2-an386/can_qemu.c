@@ -138,7 +138,7 @@ static void advance(void)
             continue;
         }
         if (parse_line(line, line + m, &qp_next_ns, &qp_next) != 0) {
-            fw_sh_exit(QP_BAD_SCRIPT);
+            bsp_sh_exit(QP_BAD_SCRIPT);
         }
         qp_have_next = 1;
         qp_last_ns = qp_next_ns;
@@ -148,8 +148,8 @@ static void advance(void)
 
 static void flush(void)
 {
-    if (qp_outlen > 0 && fw_sh_write(qp_out, qp_outbuf, qp_outlen) != 0) {
-        fw_sh_exit(QP_BAD_SCRIPT);
+    if (qp_outlen > 0 && bsp_sh_write(qp_out, qp_outbuf, qp_outlen) != 0) {
+        bsp_sh_exit(QP_BAD_SCRIPT);
     }
     qp_outlen = 0;
 }
@@ -216,29 +216,29 @@ int fw_can_init(const sp_emu_config_t *cfg, long step_ns)
     static char cmd[512];
     char *in = NULL;
     char *out = NULL;
-    if (step_ns <= 0 || fw_sh_cmdline(cmd, sizeof cmd) != 0 ||
+    if (step_ns <= 0 || bsp_sh_cmdline(cmd, sizeof cmd) != 0 ||
         split_cmdline(cmd, &in, &out) != 0) {
         return -1;
     }
     qp_step_ns = (uint64_t)step_ns;
-    const int h = fw_sh_open(in, "r");
+    const int h = bsp_sh_open(in, "r");
     if (h < 0) {
         return -1;
     }
     long got;
-    while ((got = fw_sh_read(h, qp_script + qp_script_len,
+    while ((got = bsp_sh_read(h, qp_script + qp_script_len,
                              QP_SCRIPT_MAX - qp_script_len)) > 0) {
         qp_script_len += (size_t)got;
         if (qp_script_len == QP_SCRIPT_MAX) {
-            fw_sh_close(h);
+            bsp_sh_close(h);
             return -1;
         }
     }
-    fw_sh_close(h);
+    bsp_sh_close(h);
     if (got < 0) {
         return -1;
     }
-    qp_out = fw_sh_open(out, "w");
+    qp_out = bsp_sh_open(out, "w");
     if (qp_out < 0) {
         return -1;
     }
@@ -284,6 +284,6 @@ int fw_can_continue(uint32_t next_step)
         return 1;
     }
     flush();
-    fw_sh_close(qp_out);
+    bsp_sh_close(qp_out);
     return 0;
 }

@@ -1,8 +1,10 @@
-/* Memory map of the firmware example on QEMU's mps2-an386: code and constant data
- * (the generated plant coefficients) in the 4 MiB SSRAM1 at 0, which stands in for
- * flash; data, bss and the stack in SSRAM2/3 at 0x20000000. A port to a board changes
- * the two MEMORY lines. */
-ENTRY(fw_reset)
+/* Memory map of QEMU's mps2-an386 (Arm MPS2 with the AN386 Cortex-M4 image) for every
+ * program of the tree, with or without newlib: code and constants (the generated plant
+ * coefficients) in the 4 MiB SSRAM1 at 0, which stands in for flash; data, heap and stack
+ * in the 4 MiB SSRAM2/3 at 0x20000000. Newlib's crt0 (rdimon) needs the constructor
+ * arrays, __bss_start__/__bss_end__ and end (the start of its heap); a program without a
+ * C runtime leaves them unused. A port to a board changes the two MEMORY lines. */
+ENTRY(bsp_reset)
 
 MEMORY
 {
@@ -11,6 +13,7 @@ MEMORY
 }
 
 __stack = ORIGIN(RAM) + LENGTH(RAM);
+__heap_limit = __stack - 64K;
 
 SECTIONS
 {
@@ -18,13 +21,29 @@ SECTIONS
     {
         KEEP(*(.isr_vector))
         *(.text .text.*)
+        KEEP(*(.init))
+        KEEP(*(.fini))
         *(.rodata .rodata.*)
         . = ALIGN(4);
+        __preinit_array_start = .;
+        KEEP(*(.preinit_array))
+        __preinit_array_end = .;
+        __init_array_start = .;
+        KEEP(*(SORT(.init_array.*)))
+        KEEP(*(.init_array))
+        __init_array_end = .;
+        __fini_array_start = .;
+        KEEP(*(SORT(.fini_array.*)))
+        KEEP(*(.fini_array))
+        __fini_array_end = .;
+        *(.eh_frame)
     } > FLASH
 
     .ARM.exidx :
     {
+        __exidx_start = .;
         *(.ARM.exidx* .gnu.linkonce.armexidx.*)
+        __exidx_end = .;
     } > FLASH
 
     . = ALIGN(4);
@@ -42,7 +61,10 @@ SECTIONS
         __bss_start__ = .;
         *(.bss .bss.*)
         *(COMMON)
-        . = ALIGN(4);
+        . = ALIGN(8);
         __bss_end__ = .;
     } > RAM
+
+    __end__ = .;
+    end = __end__;
 }

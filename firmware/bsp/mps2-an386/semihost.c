@@ -20,7 +20,7 @@ static long call(uint32_t op, void *block)
     return (long)(int32_t)r0;
 }
 
-int fw_sh_open(const char *path, const char *mode)
+int bsp_sh_open(const char *path, const char *mode)
 {
     /* Semihosting modes index fopen's table: 0 is "r", 4 is "w". */
     uint32_t block[3] = {(uint32_t)(uintptr_t)path, mode[0] == 'w' ? 4u : 0u,
@@ -28,7 +28,7 @@ int fw_sh_open(const char *path, const char *mode)
     return (int)call(sh_open, block);
 }
 
-long fw_sh_read(int handle, void *buf, size_t len)
+long bsp_sh_read(int handle, void *buf, size_t len)
 {
     uint32_t block[3] = {(uint32_t)handle, (uint32_t)(uintptr_t)buf, (uint32_t)len};
     const long left = call(sh_read, block);
@@ -36,25 +36,25 @@ long fw_sh_read(int handle, void *buf, size_t len)
     return left < 0 || (size_t)left > len ? -1 : (long)len - left;
 }
 
-int fw_sh_write(int handle, const void *buf, size_t len)
+int bsp_sh_write(int handle, const void *buf, size_t len)
 {
     uint32_t block[3] = {(uint32_t)handle, (uint32_t)(uintptr_t)buf, (uint32_t)len};
     return call(sh_write, block) == 0 ? 0 : -1;
 }
 
-void fw_sh_close(int handle)
+void bsp_sh_close(int handle)
 {
     uint32_t block[1] = {(uint32_t)handle};
     (void)call(sh_close, block);
 }
 
-int fw_sh_cmdline(char *buf, size_t len)
+int bsp_sh_cmdline(char *buf, size_t len)
 {
     uint32_t block[2] = {(uint32_t)(uintptr_t)buf, (uint32_t)len};
     return call(sh_get_cmdline, block) == 0 ? 0 : -1;
 }
 
-void fw_sh_exit(int status)
+void bsp_sh_exit(int status)
 {
     uint32_t block[2] = {0x20026u, (uint32_t)status};
     (void)call(sh_exit_extended, block);
