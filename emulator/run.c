@@ -16,6 +16,7 @@
 
 #include "config.h"
 #include "emu_main.h"
+#include "sixpole/pace.h"
 #include "socketcan.h"
 #include "stats.h"
 
@@ -46,7 +47,7 @@ static void print_usage(FILE *out)
         "Options:\n"
         "  -m, --mode MODE          realtime (default): one step per period of\n"
         "                           CLOCK_MONOTONIC on absolute deadlines (the grid is kept;\n"
-        "                           a step ending after the next deadline counts an overrun\n"
+        "                           a step not ending before the next deadline is an overrun\n"
         "                           and the late steps run at once);\n"
         "                           lockstep: each accepted CMD_TORQUE_1 runs output_every\n"
         "                           steps and is answered at once; no clock involved\n"
@@ -219,14 +220,20 @@ static int steps_done(const run_t *r)
 
 static void loop_realtime(run_t *r)
 {
-    const double step_ns = r->cfg.plant_file.step_s * 1e9;
+    /* Ticks are nanoseconds from the deadline of step 0; sixpole/pace.h decides when a
+     * step is due and which steps overran, as in the firmware example. A step that is not
+     * a whole number of nanoseconds is rounded to one (under 0.5 ns a step); one shorter
+     * than half a nanosecond keeps the period of 1 ns it starts with. */
+    sp_pace_t pace = {1u};
+    (void)sp_pace_init(&pace, (uint64_t)llround(r->cfg.plant_file.step_s * 1e9));
     /* The first deadline a little ahead, so the ready line is out before step 0. */
     const int64_t t0 = now_ns() + 1000000LL;
-    long long k = 0;
+    uint64_t k = 0;
 
     while (!stop_requested && !steps_done(r)) {
-        const int64_t deadline = t0 + llround((double)k * step_ns);
+        const int64_t deadline = t0 + (int64_t)sp_pace_deadline(&pace, k);
         const struct timespec ts = to_timespec(deadline);
+        /* A late step is due at once: the sleep returns immediately. */
         const int rc = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL);
         if (rc == EINTR) {
             continue;
@@ -244,7 +251,7 @@ static void loop_realtime(run_t *r)
         const int64_t done = now_ns();
         emu_hist_add(&r->step, done - woke);
         ++k;
-        if (done > t0 + llround((double)k * step_ns)) {
+        if (sp_pace_overran(&pace, k, (uint64_t)(done - t0))) {
             sp_emu_overrun(&r->emu, 1u);
         }
     }

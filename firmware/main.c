@@ -10,6 +10,7 @@
 #include "can_port.h"
 #include "plant_gen.h"
 #include "sixpole/emu.h"
+#include "sixpole/pace.h"
 
 int main(void);
 
@@ -21,6 +22,20 @@ static volatile uint32_t fw_ticks;
 void bsp_systick(void)
 {
     fw_ticks = fw_ticks + 1u;
+}
+
+/* The tick count in 64 bits: the interrupt's 32-bit counter (a 64-bit one could not be
+ * read atomically) wraps after 2^32 steps, 50 days at 1 kHz, and this is read every step. */
+static uint64_t ticks_now(void)
+{
+    static uint32_t last;
+    static uint64_t wraps;
+    const uint32_t now = fw_ticks;
+    if (now < last) {
+        wraps += 1u;
+    }
+    last = now;
+    return (wraps << 32) | now;
 }
 
 static int timer_start(long step_ns)
@@ -43,34 +58,35 @@ int main(void)
         fw_can_init(&cfg, PLANT_STEP_NS) != 0 || timer_start(PLANT_STEP_NS) != 0) {
         return 1;
     }
-    uint32_t done = 0;
+    /* Ticks are SysTick periods: one per step, step 0 due at the timer's start. */
+    sp_pace_t pace;
+    (void)sp_pace_init(&pace, 1u);
+    uint64_t done = 0;
     for (;;) {
-        /* Sleep until the next tick; a late step still runs (the plant does not skip
-         * time), and every tick it missed is reported as an overrun. */
-        while (fw_ticks == done) {
+        /* Sleep until the next step is due; late steps run at once and a step that ends
+         * after the next deadline is an overrun, as sixpole-emu counts them
+         * (sixpole/pace.h). */
+        while (!sp_pace_due(&pace, done, ticks_now())) {
             __asm__ volatile("wfi");
         }
-        const uint32_t due = fw_ticks - done;
-        if (due > 1u) {
-            sp_emu_overrun(&fw_emu, due - 1u);
+        sp_can_frame_t in;
+        while (fw_can_receive(fw_emu.step, &in)) {
+            (void)sp_emu_receive(&fw_emu, &in);
         }
-        done += due;
-        for (uint32_t i = 0; i < due; ++i) {
-            sp_can_frame_t in;
-            while (fw_can_receive(fw_emu.step, &in)) {
-                (void)sp_emu_receive(&fw_emu, &in);
-            }
-            const size_t n = sp_emu_step(&fw_emu, fw_out, SP_EMU_MAX_FRAMES(PLANT_N_MASSES));
-            uint32_t dropped = 0;
-            for (size_t k = 0; k < n; ++k) {
-                dropped += fw_can_send(&fw_out[k]) != 0 ? 1u : 0u;
-            }
-            if (dropped > 0u) {
-                sp_emu_tx_dropped(&fw_emu, dropped);
-            }
-            if (!fw_can_continue(fw_emu.step)) {
-                return 0;
-            }
+        const size_t n = sp_emu_step(&fw_emu, fw_out, SP_EMU_MAX_FRAMES(PLANT_N_MASSES));
+        uint32_t dropped = 0;
+        for (size_t k = 0; k < n; ++k) {
+            dropped += fw_can_send(&fw_out[k]) != 0 ? 1u : 0u;
+        }
+        if (dropped > 0u) {
+            sp_emu_tx_dropped(&fw_emu, dropped);
+        }
+        ++done;
+        if (sp_pace_overran(&pace, done, ticks_now())) {
+            sp_emu_overrun(&fw_emu, 1u);
+        }
+        if (!fw_can_continue(fw_emu.step)) {
+            return 0;
         }
     }
 }

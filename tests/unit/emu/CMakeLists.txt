@@ -7,3 +7,10 @@ foreach(variant sixpole sixpole_float)
   add_test(NAME emu_core_${variant}
            COMMAND test_emu_${variant} ${CMAKE_CURRENT_SOURCE_DIR}/vectors.csv)
 endforeach()
+
+# The realtime pacing policy that sixpole-emu and the firmware share.
+foreach(variant sixpole sixpole_float)
+  add_executable(test_pace_${variant} test_pace.c)
+  target_link_libraries(test_pace_${variant} PRIVATE sixpole::${variant} sixpole_warnings)
+  add_test(NAME pace_${variant} COMMAND test_pace_${variant})
+endforeach()
