@@ -4,15 +4,15 @@
  * counts rejections), sends the replies the profile queued for each frame at once, steps
  * the plant and queues the output and status frames. Nothing
  * here allocates, uses stdio or libm, or depends on the board beyond board.h and the CAN
- * port. */
+ * port (firmware/bsp/mps2-an386 for QEMU). */
 #include <stdint.h>
 
 #include "board.h"
 #include "can_port.h"
 #include "plant_gen.h"
 #include "sixpole/emu.h"
+#include "sixpole/pace.h"
 
-void fw_systick(void);
 int main(void);
 
 static sp_emu_t fw_emu;
@@ -21,7 +21,7 @@ static sp_can_frame_t fw_out[SP_EMU_MAX_FRAMES(PLANT_N_MASSES)];
 static sp_can_frame_t fw_replies[SP_EMU_REPLY_MAX];
 static volatile uint32_t fw_ticks;
 
-void fw_systick(void)
+void bsp_systick(void)
 {
     fw_ticks = fw_ticks + 1u;
 }
@@ -38,15 +38,29 @@ static void send_all(const sp_can_frame_t *frames, size_t n)
     }
 }
 
+/* The tick count in 64 bits: the interrupt's 32-bit counter (a 64-bit one could not be
+ * read atomically) wraps after 2^32 steps, 50 days at 1 kHz, and this is read every step. */
+static uint64_t ticks_now(void)
+{
+    static uint32_t last;
+    static uint64_t wraps;
+    const uint32_t now = fw_ticks;
+    if (now < last) {
+        wraps += 1u;
+    }
+    last = now;
+    return (wraps << 32) | now;
+}
+
 static int timer_start(long step_ns)
 {
-    const uint64_t reload = (uint64_t)FW_CORE_HZ * (uint64_t)step_ns / 1000000000u;
-    if (reload < 2u || reload - 1u > FW_SYST_RELOAD_MAX) {
+    const uint64_t reload = (uint64_t)BSP_CORE_HZ * (uint64_t)step_ns / 1000000000u;
+    if (reload < 2u || reload - 1u > BSP_SYST_RELOAD_MAX) {
         return -1;
     }
-    FW_SYST_RVR = (uint32_t)(reload - 1u);
-    FW_SYST_CVR = 0u;
-    FW_SYST_CSR = FW_SYST_CSR_CLKSOURCE | FW_SYST_CSR_TICKINT | FW_SYST_CSR_ENABLE;
+    BSP_SYST_RVR = (uint32_t)(reload - 1u);
+    BSP_SYST_CVR = 0u;
+    BSP_SYST_CSR = BSP_SYST_CSR_CLKSOURCE | BSP_SYST_CSR_TICKINT | BSP_SYST_CSR_ENABLE;
     return 0;
 }
 
@@ -58,28 +72,29 @@ int main(void)
         fw_can_init(&cfg, PLANT_STEP_NS) != 0 || timer_start(PLANT_STEP_NS) != 0) {
         return 1;
     }
-    uint32_t done = 0;
+    /* Ticks are SysTick periods: one per step, step 0 due at the timer's start. */
+    sp_pace_t pace;
+    (void)sp_pace_init(&pace, 1u);
+    uint64_t done = 0;
     for (;;) {
-        /* Sleep until the next tick; a late step still runs (the plant does not skip
-         * time), and every tick it missed is reported as an overrun. */
-        while (fw_ticks == done) {
+        /* Sleep until the next step is due; late steps run at once and a step that ends
+         * after the next deadline is an overrun, as sixpole-emu counts them
+         * (sixpole/pace.h). */
+        while (!sp_pace_due(&pace, done, ticks_now())) {
             __asm__ volatile("wfi");
         }
-        const uint32_t due = fw_ticks - done;
-        if (due > 1u) {
-            sp_emu_overrun(&fw_emu, due - 1u);
+        sp_can_frame_t in;
+        while (fw_can_receive(fw_emu.step, &in)) {
+            (void)sp_emu_receive(&fw_emu, &in);
+            send_all(fw_replies, sp_emu_take_replies(&fw_emu, fw_replies, SP_EMU_REPLY_MAX));
         }
-        done += due;
-        for (uint32_t i = 0; i < due; ++i) {
-            sp_can_frame_t in;
-            while (fw_can_receive(fw_emu.step, &in)) {
-                (void)sp_emu_receive(&fw_emu, &in);
-                send_all(fw_replies, sp_emu_take_replies(&fw_emu, fw_replies, SP_EMU_REPLY_MAX));
-            }
-            send_all(fw_out, sp_emu_step(&fw_emu, fw_out, SP_EMU_MAX_FRAMES(PLANT_N_MASSES)));
-            if (!fw_can_continue(fw_emu.step)) {
-                return 0;
-            }
+        send_all(fw_out, sp_emu_step(&fw_emu, fw_out, SP_EMU_MAX_FRAMES(PLANT_N_MASSES)));
+        ++done;
+        if (sp_pace_overran(&pace, done, ticks_now())) {
+            sp_emu_overrun(&fw_emu, 1u);
+        }
+        if (!fw_can_continue(fw_emu.step)) {
+            return 0;
         }
     }
 }
