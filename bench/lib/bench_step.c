@@ -119,7 +119,7 @@ int main(int argc, char **argv)
             break;
         }
         make_chain(n, k);
-        const sp_chain_t chain = {k, n};
+        const sp_chain_t chain = {k, n, 0};
         for (int m = 0; m < 2; ++m) {
             sp_plant_t p;
             if (init(&p, &chain, methods[m]) < 0) {

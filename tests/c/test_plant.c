@@ -18,7 +18,7 @@ static const double tol = SP_REAL_IS_FLOAT ? 2e-5 : 1e-11;
 static int init(sp_plant_t *p, const sp_component_t *k, int n, double step, sp_method_t m,
                 sp_diag_t *diag)
 {
-    const sp_chain_t chain = {k, n};
+    const sp_chain_t chain = {k, n, 0};
     return sp_plant_init(p, &chain, step, m, coeff, SP_COEFF_LEN(NMAX), work,
                          SP_WORK_LEN(NMAX), diag);
 }
@@ -59,9 +59,9 @@ static void test_validation(void)
     }
     CHECK(init(&p, k, 0, 1e-3, sp_method_zoh, &d) == SP_ERR_COUNT);
     CHECK(d.param == sp_param_count);
-    const sp_chain_t big = {k, SP_MAX_MASSES + 1};
+    const sp_chain_t big = {k, SP_MAX_MASSES + 1, 0};
     CHECK(sp_chain_validate(&big, &d) == SP_ERR_COUNT);
-    const sp_chain_t chain = {k, 2};
+    const sp_chain_t chain = {k, 2, 0};
     CHECK(sp_plant_init(&p, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(2) - 1, work,
                         SP_WORK_LEN(2), &d) == SP_ERR_STORAGE);
     CHECK(sp_plant_init(&p, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(2), work,
@@ -195,7 +195,7 @@ static void test_component_order(void)
         const int steps = (int)(0.05 / step + 0.5);
         sp_plant_t pz, pc;
         static sp_real_t coeff2[SP_COEFF_LEN(2)];
-        const sp_chain_t chain = {k, 2};
+        const sp_chain_t chain = {k, 2, 0};
         CHECK(init(&pz, k, 2, step, sp_method_zoh, NULL) == SP_OK);
         CHECK(sp_plant_init(&pc, &chain, step, sp_method_component, coeff2, SP_COEFF_LEN(2),
                             work, SP_WORK_LEN(2), NULL) == SP_OK);
@@ -254,7 +254,7 @@ static void test_discrete_matches_expm(void)
 {
     const sp_component_t k[3] = {
         {0.012, 100.0, 0.01, 0.002}, {0.030, 850.0, 0.35, 0.01}, {0.02, 0.0, 0.1, 0.0}};
-    const sp_chain_t chain = {k, 3};
+    const sp_chain_t chain = {k, 3, 0};
     sp_plant_t p;
     CHECK(init(&p, k, 3, 1e-3, sp_method_zoh, NULL) == SP_OK);
     const int nx = sp_chain_states(&chain);

@@ -60,6 +60,7 @@ static void make_plant(test_plant_t *tp, int n, double step_s)
     }
     chain.components = tp->comp;
     chain.n_masses = n;
+    chain.angles = 0;
     status = sp_plant_init(&tp->plant, &chain, step_s, sp_method_zoh, tp->coeff,
                            sizeof tp->coeff / sizeof tp->coeff[0], tp->work,
                            sizeof tp->work / sizeof tp->work[0], &diag);
@@ -977,6 +978,8 @@ static void test_fd_too_many(void)
     for (n = 5; n <= 6; ++n) {
         chain.components = comp;
         chain.n_masses = n;
+        chain.angles = 0;
+    chain.angles = 0;
         CHECK(sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(6), work,
                             SP_WORK_LEN(6), NULL) >= 0,
               "%d-mass plant", n);

@@ -166,6 +166,7 @@ inline sp_chain_t as_chain(const Case &cs)
     sp_chain_t ch;
     ch.components = cs.k.data();
     ch.n_masses = static_cast<int>(cs.k.size());
+    ch.angles = 0;
     return ch;
 }
 

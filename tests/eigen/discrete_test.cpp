@@ -327,7 +327,8 @@ void run_case(const Case &cs)
     sp_state_zero(&pl.p, xs.data());
     std::vector<sp_real_t> state(xs.buf.begin(), xs.buf.begin() + static_cast<long>(xs.len));
     const MatD got = run_kernel(pl.p, state, u);
-    run_err.add(columnwise_error(got, want), cs.name);
+    run_err.add(columnwise_error(got.leftCols(3 * n), want), cs.name);
+    check(got.rightCols(n).isZero(0.0), cs.name + ": a plant without angles output angles");
 
     // Split in two: the first part, the state carried into a fresh buffer, the rest on a
     // second plant sharing the same coefficients. Same arithmetic, so equal bit for bit.
@@ -338,7 +339,7 @@ void run_case(const Case &cs)
     std::vector<sp_real_t> s2(s1);
     sp_plant_t shared = pl.p;
     const MatD y2 = run_kernel(shared, s2, u.bottomRows(steps - first));
-    MatD joined(steps, 3 * n);
+    MatD joined(steps, SP_NY(n));
     joined << y1, y2;
     check(joined == got, cs.name + ": a run split in two differs from one run");
     check(s2 == state, cs.name + ": final state of the split run differs");
@@ -365,11 +366,11 @@ void halves_case(const Case &cs)
     sp_state_zero(&fine.p, xf.data());
     const MatD yc = run_kernel(coarse.p, xc, uc);
     const MatD yf = run_kernel(fine.p, xf, uf);
-    MatD picked(steps, 3 * n);
+    MatD picked(steps, SP_NY(n));
     for (int k = 0; k < steps; ++k) {
         picked.row(k) = yf.row(2 * k);
     }
-    halves_err.add(columnwise_error(yc, picked.cast<ld>()), cs.name);
+    halves_err.add(columnwise_error(yc.leftCols(3 * n), picked.leftCols(3 * n).cast<ld>()), cs.name);
 }
 
 void errors()
@@ -394,7 +395,7 @@ void errors()
     for (const Bad &b : bad) {
         std::vector<sp_component_t> k(5, good);
         k[3] = b.k;
-        const sp_chain_t ch = {k.data(), 5};
+        const sp_chain_t ch = {k.data(), 5, 0};
         std::vector<sp_real_t> storage(static_cast<size_t>(SP_COEFF_LEN(5)));
         std::vector<double> work(static_cast<size_t>(SP_WORK_LEN(5)));
         sp_plant_t p;
@@ -411,7 +412,7 @@ void errors()
     std::vector<double> work(static_cast<size_t>(SP_WORK_LEN(SP_MAX_MASSES + 1)));
     sp_plant_t p;
     sp_diag_t diag;
-    sp_chain_t ch = {k.data(), SP_MAX_MASSES + 1};
+    sp_chain_t ch = {k.data(), SP_MAX_MASSES + 1, 0};
     check(sp_plant_init(&p, &ch, 1e-3, sp_method_zoh, storage.data(), storage.size(),
                         work.data(), work.size(), &diag) == SP_ERR_COUNT,
           "too many masses is not SP_ERR_COUNT");

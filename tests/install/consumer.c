@@ -13,7 +13,7 @@ int main(void)
     };
     static sp_real_t coeff[SP_COEFF_LEN(2)];
     static double work[SP_WORK_LEN(2)];
-    const sp_chain_t chain = {masses, 2};
+    const sp_chain_t chain = {masses, 2, 0};
     sp_plant_t plant;
     sp_diag_t diag;
     const int status = sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(2),

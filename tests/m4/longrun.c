@@ -104,8 +104,8 @@ int main(int argc, char **argv)
         {0.020, 850.0, 4e-5, 0.0},
         {0.030, 1200.0, 4e-5, 0.0},
     };
-    const sp_chain_t a = {undamped, 3};
-    const sp_chain_t b = {light, 3};
+    const sp_chain_t a = {undamped, 3, 0};
+    const sp_chain_t b = {light, 3, 0};
     run_case("undamped", &a, 1e-4, steps, 0);
     run_case("lightly damped", &b, 1e-4, steps, 1);
     return failures == 0 ? 0 : 1;

@@ -78,7 +78,7 @@ int main(void)
     }
     int ok = run(&plant, "generated header", 0.0);
 
-    const sp_chain_t chain = {pt_components, PLANT_N_MASSES};
+    const sp_chain_t chain = {pt_components, PLANT_N_MASSES, 0};
     sp_plant_t startup;
     sp_diag_t diag;
     const int status = sp_plant_init(&startup, &chain, PLANT_STEP_S, plant.method, pt_coeff,

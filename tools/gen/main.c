@@ -304,7 +304,7 @@ int main(int argc, char **argv)
         return 1;
     }
 
-    const sp_chain_t chain = {pf.components, pf.n_masses};
+    const sp_chain_t chain = {pf.components, pf.n_masses, 0};
     gen_plant_t plant;
     plant.coeff = calloc((size_t)SP_COEFF_LEN(pf.n_masses), sizeof *plant.coeff);
     if (plant.coeff == NULL) {

@@ -13,10 +13,10 @@
 static sp_real_t coeff[SP_COEFF_LEN(SP_MAX_MASSES)];
 static double work[SP_WORK_LEN(SP_MAX_MASSES)];
 
-int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method,
+int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int angles,
              const double *inputs, long rows, long steps, FILE *out)
 {
-    const sp_chain_t chain = {plant->components, plant->n_masses};
+    const sp_chain_t chain = {plant->components, plant->n_masses, angles};
     sp_plant_t p;
     sp_diag_t diag;
     const int status = sp_plant_init(&p, &chain, plant->step_s, (sp_method_t)method, coeff,
@@ -63,6 +63,9 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method,
     for (int j = 1; j <= n; ++j) {
         fprintf(out, ",Mc_%d", j);
     }
+    for (int j = 1; angles && j <= n; ++j) {
+        fprintf(out, ",theta_%d", j);
+    }
     fputc('\n', out);
     for (long k = 0; k <= steps; ++k) {
         if (rows > 0) {
@@ -73,7 +76,7 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method,
         }
         sp_step(&p, x, u, y);
         fprintf(out, "%.17g", (double)k * plant->step_s);
-        for (int j = 0; j < SP_NY(n); ++j) {
+        for (int j = 0; j < SP_Y_ANGLE(n, 1) + (angles ? n : 0); ++j) {
             fprintf(out, "," SIM_FORMAT, (double)y[j]);
         }
         fputc('\n', out);

@@ -7,11 +7,12 @@
 #include "plantfile.h"
 
 /* Inputs are `rows` rows of SP_NU(n) doubles; row k is held over step k, the last row
- * over any later step. Prints steps + 1 output rows. Returns 0, or 1 with a message on
+ * over any later step. Prints steps + 1 output rows; angles (0 or 1) adds theta_1..theta_n
+ * (rad) after the other columns. Returns 0, or 1 with a message on
  * stderr when the plant cannot be discretised. */
 int sim_loop_double(const pf_plant_t *plant, const char *plant_path, int method,
-                    const double *inputs, long rows, long steps, FILE *out);
+                    int angles, const double *inputs, long rows, long steps, FILE *out);
 int sim_loop_float(const pf_plant_t *plant, const char *plant_path, int method,
-                   const double *inputs, long rows, long steps, FILE *out);
+                   int angles, const double *inputs, long rows, long steps, FILE *out);
 
 #endif

@@ -14,6 +14,7 @@ static void print_usage(FILE *out)
     fprintf(out,
         "Usage: sixpole-sim run PLANT.yaml [--input U.csv] [--steps N]\n"
         "                      [--method zoh|tustin|component] [--real double|float]\n"
+        "                      [--angles]\n"
         "\n"
         "Simulates the chain of PLANT.yaml from the zero state at its fixed step T and\n"
         "prints CSV on stdout with the header\n"
@@ -35,6 +36,9 @@ static void print_usage(FILE *out)
         "                      tustin: trapezoidal rule; component: the seed's\n"
         "                      component-wise scheme (neighbours held over a step)\n"
         "  -r, --real R        double (default) or float: the kernel's number type\n"
+        "  -a, --angles        also integrate the absolute angle of every mass and append\n"
+        "                      the columns theta_1,...,theta_n (rad, from 0 at t = 0; row\n"
+        "                      k is the angle at t = kT, like the other columns)\n"
         "  -h, --help          this text\n"
         "\n"
         "Numbers are printed with full precision (%%.17g in double, %%.9g in float).\n"
@@ -195,15 +199,17 @@ int sim_run(int argc, char **argv)
     static const struct option opts[] = {
         {"input", required_argument, NULL, 'i'},  {"steps", required_argument, NULL, 'n'},
         {"method", required_argument, NULL, 'm'}, {"real", required_argument, NULL, 'r'},
-        {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0},
+        {"angles", no_argument, NULL, 'a'},       {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
     };
     const char *input = NULL;
     long steps = -1;
     int method = sp_method_zoh;
     int use_float = 0;
+    int angles = 0;
     int c;
     optind = 1;
-    while ((c = getopt_long(argc, argv, "i:n:m:r:h", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "i:n:m:r:ah", opts, NULL)) != -1) {
         switch (c) {
         case 'i':
             input = optarg;
@@ -237,6 +243,9 @@ int sim_run(int argc, char **argv)
                 fprintf(stderr, "sixpole-sim run: --real %s: expected double or float\n", optarg);
                 return 2;
             }
+            break;
+        case 'a':
+            angles = 1;
             break;
         case 'h':
             print_usage(stdout);
@@ -275,9 +284,10 @@ int sim_run(int argc, char **argv)
             return 2;
         }
     }
-    const int status = use_float
-                           ? sim_loop_float(&plant, plant_path, method, inputs, rows, steps, stdout)
-                           : sim_loop_double(&plant, plant_path, method, inputs, rows, steps, stdout);
+    const int status =
+        use_float ? sim_loop_float(&plant, plant_path, method, angles, inputs, rows, steps, stdout)
+                  : sim_loop_double(&plant, plant_path, method, angles, inputs, rows, steps,
+                                    stdout);
     free(inputs);
     if (fflush(stdout) != 0 || ferror(stdout)) {
         fprintf(stderr, "sixpole-sim run: error writing the output\n");

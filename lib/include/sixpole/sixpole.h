@@ -15,8 +15,12 @@
 /// seed's load torque is M_i = -tau_i.
 ///
 /// Inputs   u = [tau_1 .. tau_n, w_0]                          (SP_NU(n) values)
-/// Outputs  y = [w_1 .. w_n, M_1 .. M_n, Mc_1 .. Mc_n]          (SP_NY(n) values)
-/// States   x = [w_1 .. w_n, phi_i for every shaft with c_i > 0] (SP_STATE_LEN(n) slots)
+/// Outputs  y = [w_1 .. w_n, M_1 .. M_n, Mc_1 .. Mc_n, theta_1 .. theta_n]
+///                                                              (SP_NY(n) values)
+/// States   x = [w_1 .. w_n, phi_i for every shaft with c_i > 0, a slot that stays 0,
+///               ..., angle fractions, angle turn counts]       (SP_STATE_LEN(n) slots)
+/// The angles theta_i' = w_i are integrated only by plants made with sp_chain_t.angles
+/// set; otherwise their outputs and state slots stay 0.
 #ifndef SIXPOLE_SIXPOLE_H
 #define SIXPOLE_SIXPOLE_H
 
@@ -53,6 +57,7 @@ typedef double sp_real_t;
 #define sp_plant_discrete sp_plant_discrete_f
 #define sp_plant_coeff_used sp_plant_coeff_used_f
 #define sp_plant_check_poles sp_plant_check_poles_f
+#define sp_plant_angle sp_plant_angle_f
 #define sp_state_zero sp_state_zero_f
 #define sp_step sp_step_f
 #define sp_expm sp_expm_f
@@ -67,11 +72,12 @@ typedef double sp_real_t;
 
 /// Number of inputs, outputs and states of an n-mass chain.
 #define SP_NU(n) ((n) + 1)
-#define SP_NY(n) (3 * (n))
+#define SP_NY(n) (4 * (n))
 #define SP_NX_MAX(n) (2 * (n))
-/// Length of a state buffer: the states plus one slot that stays zero (it stands in for
-/// the twist of a shaft without stiffness, so the kernel needs no branch for it).
-#define SP_STATE_LEN(n) (SP_NX_MAX(n) + 1)
+/// Length of a state buffer: the states, one slot that stays zero (it stands in for the
+/// twist of a shaft without stiffness, so the kernel needs no branch for it), then the
+/// angle slots SP_X_FRACTION and SP_X_TURNS.
+#define SP_STATE_LEN(n) (4 * (n) + 1)
 
 /// Index helpers (mass and shaft numbers i are 1-based, as in the paper).
 #define SP_U_TORQUE(i) ((i) - 1)
@@ -79,12 +85,28 @@ typedef double sp_real_t;
 #define SP_Y_SPEED(n, i) ((i) - 1)
 #define SP_Y_SHAFT(n, i) ((n) + (i) - 1)
 #define SP_Y_ELASTIC(n, i) (2 * (n) + (i) - 1)
+/// theta_i in rad, 2 pi (turns + fraction) rounded to sp_real_t: in float it loses
+/// resolution as the turns grow (at 10^6 turns a float resolves 0.5 rad); the state keeps
+/// full resolution, read it with sp_plant_angle. 0 when the plant has no angles.
+#define SP_Y_ANGLE(n, i) (3 * (n) + (i) - 1)
+
+/// State slots of the angle of mass i (1-based), in turns: the fraction (|fraction| < 1 after every
+/// step) and the whole-turn count (a whole number held in sp_real_t). theta_i =
+/// 2 pi (turns + fraction). The kernel renormalises them every step, so the fraction's
+/// resolution (2^-24 turn in float, 2^-53 in double, near a whole turn) does not decay
+/// with run time. The count is exact while |turns| <= 2^24 (16 777 216 revolutions) in
+/// float and 2^53 in double; beyond that it loses whole turns. A caller may write any
+/// start angle there (fraction in (-1, 1), a whole number of turns).
+#define SP_X_FRACTION(n, i) (2 * (n) + (i))
+#define SP_X_TURNS(n, i) (3 * (n) + (i))
 
 /// Coefficient storage of an n-mass plant, in sp_real_t elements (enough for any method;
 /// sp_plant_coeff_used tells how many a given plant uses).
-#define SP_COEFF_LEN(n) (SP_NX_MAX(n) * (SP_NX_MAX(n) + SP_NU(n)) + 4 * (n))
-/// Workspace for sp_plant_init and sp_plant_check_poles, in doubles.
-#define SP_WORK_LEN(n) (11 * (SP_NX_MAX(n) + SP_NU(n)) * (SP_NX_MAX(n) + SP_NU(n)))
+/// The angle rows add n (SP_NX_MAX(n) + SP_NU(n)).
+#define SP_COEFF_LEN(n) (((n) + SP_NX_MAX(n)) * (SP_NX_MAX(n) + SP_NU(n)) + 4 * (n))
+/// Workspace for sp_plant_init and sp_plant_check_poles, in doubles (sized for the
+/// exponential of the chain augmented with its angles and inputs).
+#define SP_WORK_LEN(n) (11 * (SP_NX_MAX(n) + SP_NU(n) + (n)) * (SP_NX_MAX(n) + SP_NU(n) + (n)))
 /// Workspace for sp_expm on an n-by-n matrix, in doubles.
 #define SP_EXPM_WORK_LEN(n) (7 * (n) * (n))
 
@@ -178,14 +200,18 @@ typedef enum {
     sp_method_component = 2  ///< the seed's component-wise scheme, O(n) per step
 } sp_method_t;
 
-/// A chain: n_masses components, component 0 being mass 1.
+/// A chain: n_masses components, component 0 being mass 1. angles = 1 makes the plant
+/// also integrate the absolute angle of every mass (theta_i' = w_i); 0 (the default of a
+/// {components, n} initialiser) leaves the plant as it was without them, bit for bit and
+/// at the same cost per step.
 typedef struct {
     const sp_component_t *components;
     int n_masses;
+    int angles;
 } sp_chain_t;
 
-/// Checks a chain. Returns SP_OK, SP_ERR_COUNT or SP_ERR_PARAMETER, with diag naming
-/// the mass and parameter at fault (diag may be NULL).
+/// Checks a chain. Returns SP_OK, SP_ERR_COUNT, SP_ERR_PARAMETER (diag naming the mass
+/// and parameter at fault; diag may be NULL) or SP_ERR_ARGUMENT (angles neither 0 nor 1).
 int sp_chain_validate(const sp_chain_t *chain, sp_diag_t *diag);
 
 /// Number of states of a valid chain: n plus one per shaft with c_i > 0.
@@ -205,11 +231,20 @@ int sp_chain_model(const sp_chain_t *chain, double *a, double *b, sp_diag_t *dia
 ///  - component: for each component i, ten values [E_ww E_wp F_w(w_{i-1}) F_w(M_{i+1})
 ///    F_w(tau_i) E_pw E_pp F_p(w_{i-1}) F_p(M_{i+1}) F_p(tau_i)] of its own increment form
 ///    (w = w_i, p = phi_i), then the output map;
-///  - output map: c_1..c_n, then b_1..b_n.
+///  - output map: c_1..c_n, then b_1..b_n;
+///  - with angles, the angle block: the increment of every angle over the step in turns,
+///    a linear map of the state and the input at the start of the step. zoh and tustin:
+///    [G H] column by column (n rows; G's nx columns, then H's nu), from the exact
+///    integral of w over the step under the zero-order hold (the exponential of the chain
+///    augmented with the angles, in double) or from the trapezoidal rule; component: five
+///    values per component [w_i phi_i w_{i-1} M_{i+1} tau_i], the same rule as the
+///    scheme's speeds (the component's own exponential with its angle as a third state,
+///    its neighbours' w_{i-1} and M_{i+1} held over the step).
 typedef struct {
     int n_masses;
     int n_states;
     sp_method_t method;
+    int angles;                           ///< 1: the plant integrates the angles
     double step_s;
     const sp_real_t *coeff;               ///< SP_COEFF_LEN(n_masses) elements
     unsigned char twist[SP_MAX_MASSES];   ///< state slot of phi_i, or n_states if c_i = 0
@@ -247,14 +282,27 @@ int sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd);
 int sp_plant_check_poles(const sp_plant_t *plant, double *excess, double *work,
                          size_t work_len);
 
-/// Sets a state buffer (SP_STATE_LEN(n) elements) to the zero state.
+/// Sets a state buffer (SP_STATE_LEN(n) elements) to the zero state (all angles 0).
 void sp_state_zero(const sp_plant_t *plant, sp_real_t *x);
+
+/// The angle of mass (1-based) in state x of a plant with angles: the whole-turn count in
+/// *turns and the fraction of a turn in *fraction, so theta = 2 pi (*turns + *fraction)
+/// rad with the full resolution of the state. |fraction| < 1 and it may have either sign
+/// whatever the count's: the count moves only when the fraction reaches a whole turn
+/// (truncation), so an angle swinging about a whole turn does not toggle it. Returns SP_OK; SP_ERR_ARGUMENT for a null pointer, a plant
+/// without angles or a mass outside 1..n; SP_ERR_NUMERIC when the count does not fit a
+/// long (possible only in double, beyond 2^31 turns where long has 32 bits) or the state
+/// is not finite. Cost: O(1).
+int sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass, long *turns,
+                   double *fraction);
 
 /// One fixed step: writes the outputs at the current instant (with the direct terms of
 /// input u) to y[SP_NY(n)], then advances x by one step with u held over it.
 /// u has SP_NU(n) elements. No allocation, no branch on data; cannot fail by contract.
 /// Cost: (n_states) * (n_states + n + 1) multiply-adds for zoh and tustin, O(n) for
-/// component. Reentrant for distinct states.
+/// component; with angles, n (n_states + n + 1) more for zoh and tustin (5 n for
+/// component) and a truncating conversion per mass that moves whole turns from the
+/// fraction to the count. Reentrant for distinct states.
 void sp_step(const sp_plant_t *plant, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
 
 /// exp(a) of an n-by-n row-major matrix by scaling and squaring with a Pade approximant

@@ -20,7 +20,7 @@ int sp_chain_validate(const sp_chain_t *chain, sp_diag_t *diag)
         set_diag(diag, 0, sp_param_count);
         return SP_ERR_COUNT;
     }
-    if (chain->components == NULL) {
+    if (chain->components == NULL || (chain->angles != 0 && chain->angles != 1)) {
         return SP_ERR_ARGUMENT;
     }
     for (int i = 0; i < chain->n_masses; ++i) {

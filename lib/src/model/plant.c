@@ -5,6 +5,8 @@
 #include "internal.h"
 
 #define SP_COMPONENT_COEFFS 10
+#define SP_COMPONENT_ANGLE_COEFFS 5
+#define SP_TURNS_PER_RAD 0.15915494309189533577
 
 static void set_diag(sp_diag_t *diag, int mass, sp_param_t param)
 {
@@ -24,9 +26,27 @@ static size_t out_offset(const sp_plant_t *p)
     return nx * (nx + n + 1);
 }
 
+/* The angle block follows the output map. */
+static size_t angle_offset(const sp_plant_t *p)
+{
+    return out_offset(p) + 2 * (size_t)p->n_masses;
+}
+
+static size_t angle_coeffs(const sp_plant_t *p)
+{
+    const size_t n = (size_t)p->n_masses;
+    if (!p->angles) {
+        return 0;
+    }
+    if (p->method == sp_method_component) {
+        return SP_COMPONENT_ANGLE_COEFFS * n;
+    }
+    return n * ((size_t)p->n_states + n + 1);
+}
+
 size_t sp_plant_coeff_used(const sp_plant_t *plant)
 {
-    return out_offset(plant) + 2 * (size_t)plant->n_masses;
+    return angle_offset(plant) + angle_coeffs(plant);
 }
 
 /* The seed's component-wise scheme: each component sees its neighbours' w_{i-1} and
@@ -72,6 +92,111 @@ static int discretise_components(const sp_chain_t *chain, double step_s, double 
             for (int c = 5; c < 10; ++c) {
                 dst[c] = 0.0;
             }
+        }
+    }
+    return SP_OK;
+}
+
+/* The component's angle over the step under the scheme's own rule: theta_i is a third
+ * local state (theta_i' = w_i) of the component's exponential, its neighbours held. Its
+ * speed and twist rows are taken from the two-state exponential above, so turning angles
+ * on leaves them bit for bit as they were. */
+static int discretise_component_angles(const sp_chain_t *chain, double step_s, double *angle,
+                                       double *work)
+{
+    enum { nl = 6 };
+    double *z = work;
+    double *f = work + nl * nl;
+    double *w = work + 2 * nl * nl;
+    for (int i = 0; i < chain->n_masses; ++i) {
+        const sp_component_t *k = &chain->components[i];
+        const double inv = 1.0 / k->inertia_kg_m2;
+        /* Local states (w_i, phi_i, theta_i), inputs (w_{i-1}, M_{i+1}, tau_i). */
+        for (int r = 0; r < nl * nl; ++r) {
+            z[r] = 0.0;
+        }
+        z[0] = -(k->damping_nms_rad + k->friction_nms_rad) * inv * step_s;
+        z[1] = k->stiffness_nm_rad * inv * step_s;
+        z[3] = k->damping_nms_rad * inv * step_s;
+        z[4] = -inv * step_s;
+        z[5] = inv * step_s;
+        z[nl + 0] = -step_s;
+        z[nl + 3] = step_s;
+        z[2 * nl + 0] = step_s;
+        const int status = sp_expm_minus_identity(nl, z, f, w, (size_t)SP_EXPM_WORK_LEN(nl));
+        if (status != SP_OK) {
+            return status;
+        }
+        const double *row = f + 2 * nl;
+        double *dst = angle + SP_COMPONENT_ANGLE_COEFFS * i;
+        dst[0] = row[0] * SP_TURNS_PER_RAD;
+        dst[1] = k->stiffness_nm_rad > 0.0 ? row[1] * SP_TURNS_PER_RAD : 0.0;
+        dst[2] = row[3] * SP_TURNS_PER_RAD;
+        dst[3] = row[4] * SP_TURNS_PER_RAD;
+        dst[4] = row[5] * SP_TURNS_PER_RAD;
+    }
+    return SP_OK;
+}
+
+/* Angle rows of the dense methods, [G H] column by column in turns. zoh: the exact
+ * integral of w over the step, from the exponential of [[A 0 B] [S 0 0] [0 0 0]] T (S
+ * picks the speeds out of the state; no inverse of A, so the rigid-body mode is fine).
+ * tustin: the trapezoidal rule theta += T/2 (w[k] + w[k+1]) with w[k+1] from the
+ * plant's own increment e (E then F, column by column, as stored). */
+static int discretise_dense_angles(const sp_chain_t *chain, double step_s, sp_method_t method,
+                                   const double *e, double *angle, double *work)
+{
+    const int n = chain->n_masses;
+    const int nx = sp_chain_states(chain);
+    const int nu = SP_NU(n);
+    const size_t un = (size_t)n;
+    const size_t ux = (size_t)nx;
+    const size_t uu = (size_t)nu;
+    if (method == sp_method_tustin) {
+        for (size_t c = 0; c < ux + uu; ++c) {
+            for (size_t r = 0; r < un; ++r) {
+                const double own = c == r ? step_s : 0.0;
+                angle[c * un + r] = (own + 0.5 * step_s * e[c * ux + r]) * SP_TURNS_PER_RAD;
+            }
+        }
+        return SP_OK;
+    }
+    double *a = work;
+    double *b = a + ux * ux;
+    const int got = sp_chain_model(chain, a, b, NULL);
+    if (got < 0) {
+        return got;
+    }
+    const int na = nx + n + nu;
+    const size_t ua = (size_t)na;
+    double *z = b + ux * uu;
+    double *f = z + ua * ua;
+    double *w = f + ua * ua;
+    for (size_t i = 0; i < ua * ua; ++i) {
+        z[i] = 0.0;
+    }
+    for (size_t r = 0; r < ux; ++r) {
+        for (size_t c = 0; c < ux; ++c) {
+            z[r * ua + c] = a[r * ux + c] * step_s;
+        }
+        for (size_t c = 0; c < uu; ++c) {
+            z[r * ua + ux + un + c] = b[r * uu + c] * step_s;
+        }
+    }
+    for (size_t r = 0; r < un; ++r) {
+        z[(ux + r) * ua + r] = step_s;
+    }
+    const int status = sp_expm_minus_identity(na, z, f, w, (size_t)SP_EXPM_WORK_LEN(ua));
+    if (status != SP_OK) {
+        return status;
+    }
+    for (size_t r = 0; r < un; ++r) {
+        const double *row = f + (ux + r) * ua;
+        for (size_t c = 0; c < ux; ++c) {
+            angle[c * un + r] = row[c] * SP_TURNS_PER_RAD;
+        }
+        for (size_t c = 0; c < uu; ++c) {
+            angle[(ux + c) * un + r] = row[ux + un + c] * SP_TURNS_PER_RAD;
         }
     }
     return SP_OK;
@@ -182,6 +307,7 @@ int sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
     plant->n_masses = n;
     plant->n_states = nx;
     plant->method = method;
+    plant->angles = chain->angles;
     plant->step_s = step_s;
     plant->coeff = storage;
 
@@ -192,6 +318,12 @@ int sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
     status = method == sp_method_component
                  ? discretise_components(chain, step_s, coeff, scratch)
                  : discretise_dense(chain, step_s, method, coeff, scratch);
+    if (status == SP_OK && plant->angles) {
+        double *angle = coeff + angle_offset(plant);
+        status = method == sp_method_component
+                     ? discretise_component_angles(chain, step_s, angle, scratch)
+                     : discretise_dense_angles(chain, step_s, method, coeff, angle, scratch);
+    }
     if (status != SP_OK) {
         return status;
     }

@@ -24,7 +24,7 @@ int plant_retune(double load_inertia_kg_m2)
 {
     sp_component_t c[PLANT_N_MASSES] = PLANT_COMPONENTS;
     c[PLANT_N_MASSES - 1].inertia_kg_m2 = load_inertia_kg_m2;
-    const sp_chain_t chain = {c, PLANT_N_MASSES};
+    const sp_chain_t chain = {c, PLANT_N_MASSES, 0};
     /* SP_OK, SP_WARN_POLES (float rounding made a mode grow) or a negative error. */
     const int status = sp_plant_init(&retuned, &chain, PLANT_STEP_S, sp_method_zoh, coeff,
                                      SP_COEFF_LEN(PLANT_N_MASSES), work,
