@@ -22,21 +22,23 @@ target_link_libraries(sixpole_firmware_lib PRIVATE sixpole_warnings)
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(SIXPOLE_FIRMWARE_DIR ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "")
 
-# sixpole_firmware_plant(HEADER YAML): HEADER is sixpole-gen's float header for YAML.
+# sixpole_firmware_plant(HEADER YAML [OPTION...]): HEADER is sixpole-gen's float header
+# for YAML, with further sixpole-gen options (--angles).
 function(sixpole_firmware_plant header yaml)
   add_custom_command(OUTPUT ${header}
     COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/m4/m4data.py capture
-            ${header} ${SIXPOLE_HOST_GEN} ${yaml} --real float
+            ${header} ${SIXPOLE_HOST_GEN} ${yaml} --real float ${ARGN}
     DEPENDS ${yaml} ${SIXPOLE_HOST_GEN} ${SIXPOLE_HOST_DEPENDS}
     COMMENT "sixpole-gen: ${yaml}")
 endfunction()
 
 # sixpole_add_firmware(TARGET YAML): the firmware example for the plant of YAML, as
-# TARGET.elf with its link map TARGET.map.
+# TARGET.elf with its link map TARGET.map. The plant integrates the angles of its masses
+# (sixpole-gen --angles), so the core has them for the controller.
 function(sixpole_add_firmware target yaml)
   set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/${target}-generated)
   file(MAKE_DIRECTORY ${gen_dir})
-  sixpole_firmware_plant(${gen_dir}/plant_gen.h ${yaml})
+  sixpole_firmware_plant(${gen_dir}/plant_gen.h ${yaml} --angles)
   set(src ${SIXPOLE_FIRMWARE_DIR})
   add_executable(${target} ${src}/main.c ${src}/startup.c ${src}/can_qemu.c
                  ${src}/semihost.c ${src}/halt_qemu.c ${gen_dir}/plant_gen.h)

@@ -81,29 +81,40 @@ foreach(_plant two_mass:2 eight_mass:8)
     COMMAND ${_m4data} capture ${_dir}/inputs.h c-array inputs ${_dir}/inputs.csv
     DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py
     COMMENT "M4 test inputs for ${_name}")
-  foreach(_real double float)
+  # Each variant without and with angles (sixpole-gen and sixpole-sim --angles).
+  foreach(_config double float double:angles float:angles)
+    string(REPLACE ":" ";" _config ${_config})
+    list(GET _config 0 _real)
+    set(_suffix ${_real})
+    set(_angles)
+    list(LENGTH _config _parts)
+    if(_parts GREATER 1)
+      set(_suffix ${_real}_angles)
+      set(_angles --angles)
+    endif()
     if(_real STREQUAL "float")
       set(_variant sixpole_float)
     else()
       set(_variant sixpole)
     endif()
-    set(_out ${_dir}/${_real})
+    set(_out ${_dir}/${_suffix})
     file(MAKE_DIRECTORY ${_out})
     add_custom_command(OUTPUT ${_out}/plant_gen.h ${_out}/expected.csv ${_out}/expected.h
       COMMAND ${_m4data} capture ${_out}/plant_gen.h
-              ${SIXPOLE_HOST_GEN} ${_yaml} --real ${_real}
+              ${SIXPOLE_HOST_GEN} ${_yaml} --real ${_real} ${_angles}
       COMMAND ${_m4data} capture ${_out}/expected.csv
               ${SIXPOLE_HOST_SIM} run ${_yaml} --input ${_dir}/inputs.csv --real ${_real}
+              ${_angles}
       COMMAND ${_m4data} capture ${_out}/expected.h c-array expected ${_out}/expected.csv
       DEPENDS ${_yaml} ${_dir}/inputs.csv ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py
               ${SIXPOLE_HOST_GEN} ${SIXPOLE_HOST_SIM} ${SIXPOLE_HOST_DEPENDS}
-      COMMENT "Host reference for ${_name} in ${_real}: sixpole-gen and sixpole-sim")
-    set(_target test_m4_plant_${_name}_${_real})
+      COMMENT "Host reference for ${_name} in ${_suffix}: sixpole-gen and sixpole-sim")
+    set(_target test_m4_plant_${_name}_${_suffix})
     add_executable(${_target} plant_on_target.c ${_out}/plant_gen.h ${_out}/expected.h
                    ${_dir}/inputs.h)
     target_include_directories(${_target} PRIVATE ${_out} ${_dir})
     target_link_libraries(${_target} PRIVATE sixpole::${_variant} sixpole_warnings)
-    add_test(NAME m4_plant_${_name}_${_real} COMMAND ${_target})
+    add_test(NAME m4_plant_${_name}_${_suffix} COMMAND ${_target})
   endforeach()
 endforeach()
 

@@ -1,7 +1,8 @@
 /* Both ways a firmware gets its plant, run on the emulated M4 and checked against the
  * host: the constant coefficients of a sixpole-gen header, and sp_plant_init at start-up
  * from the header's parameters. Outputs are compared at every step with the host's
- * `sixpole-sim run --real <this variant>` for the same inputs (generated at build time). */
+ * `sixpole-sim run --real <this variant>` for the same inputs (generated at build time),
+ * the angles included when the header was generated with --angles. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -28,6 +29,9 @@ static sp_real_t pt_coeff[SP_COEFF_LEN(PLANT_N_MASSES)];
 static double pt_work[SP_WORK_LEN(PLANT_N_MASSES)];
 static double pt_scale[PLANT_NY];
 
+/* sixpole-sim prints the angle columns only with --angles, as the header was made. */
+#define PT_COMPARED (PLANT_ANGLES ? PLANT_NY : 3 * PLANT_N_MASSES)
+
 static int run(const sp_plant_t *p, const char *what, double tolerance)
 {
     sp_real_t x[PLANT_STATE_LEN];
@@ -44,7 +48,7 @@ static int run(const sp_plant_t *p, const char *what, double tolerance)
             u[i] = (sp_real_t)inputs[row][i];
         }
         sp_step(p, x, u, y);
-        for (int i = 0; i < PLANT_NY; ++i) {
+        for (int i = 0; i < PT_COMPARED; ++i) {
             const double want = (double)(sp_real_t)expected[k][i + 1];
             const double err = fabs((double)y[i] - want) / pt_scale[i];
             if (!(err <= worst)) {
@@ -63,13 +67,13 @@ static int run(const sp_plant_t *p, const char *what, double tolerance)
 
 int main(void)
 {
-    if (INPUTS_COLS != PLANT_NU || EXPECTED_COLS != PLANT_NY + 1 ||
+    if (INPUTS_COLS != PLANT_NU || EXPECTED_COLS != PT_COMPARED + 1 ||
         EXPECTED_ROWS != INPUTS_ROWS + 1) {
         printf("FAIL: inputs (%d x %d) and expected outputs (%d x %d) do not fit the plant\n",
                INPUTS_ROWS, INPUTS_COLS, EXPECTED_ROWS, EXPECTED_COLS);
         return 1;
     }
-    for (int i = 0; i < PLANT_NY; ++i) {
+    for (int i = 0; i < PT_COMPARED; ++i) {
         double s = 0.0;
         for (int k = 0; k < EXPECTED_ROWS; ++k) {
             s = fabs(expected[k][i + 1]) > s ? fabs(expected[k][i + 1]) : s;
@@ -78,7 +82,7 @@ int main(void)
     }
     int ok = run(&plant, "generated header", 0.0);
 
-    const sp_chain_t chain = {pt_components, PLANT_N_MASSES, 0};
+    const sp_chain_t chain = {pt_components, PLANT_N_MASSES, PLANT_ANGLES};
     sp_plant_t startup;
     sp_diag_t diag;
     const int status = sp_plant_init(&startup, &chain, PLANT_STEP_S, plant.method, pt_coeff,

@@ -26,6 +26,7 @@ int GEN_DISCRETISE(const sp_chain_t *chain, double step_s, sp_method_t method,
             out->n_masses = plant.n_masses;
             out->n_states = plant.n_states;
             out->method = plant.method;
+            out->angles = plant.angles;
             out->step_s = plant.step_s;
             for (int i = 0; i < SP_MAX_MASSES; ++i) {
                 out->twist[i] = i < n ? plant.twist[i] : 0;

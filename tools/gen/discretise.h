@@ -12,6 +12,7 @@ typedef struct {
     int n_masses;
     int n_states;
     sp_method_t method;
+    int angles;            ///< the plant integrates the angles (sp_chain_t.angles)
     double step_s;
     unsigned char twist[SP_MAX_MASSES];
     size_t n_coeff;        ///< sp_plant_coeff_used of the plant

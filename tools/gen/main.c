@@ -13,7 +13,7 @@ static void print_usage(FILE *out)
 {
     fputs(
         "usage: sixpole-gen PLANT.yaml [--real float|double] [--method zoh|tustin|component]\n"
-        "                   [--name PREFIX]\n"
+        "                   [--angles] [--name PREFIX]\n"
         "\n"
         "Writes on stdout a C header with the plant of PLANT.yaml discretised as constant\n"
         "data: the coefficients exactly as the library's sp_plant_init stores them (with\n"
@@ -25,11 +25,15 @@ static void print_usage(FILE *out)
         "                         stops the build if compiled against the other variant\n"
         "  --method zoh|tustin|component\n"
         "                         discretisation method (default zoh)\n"
+        "  --angles               the plant also integrates the angle of every mass\n"
+        "                         (sp_chain_t.angles): the header gains the angle\n"
+        "                         coefficients and the sp_plant_t says .angles = 1;\n"
+        "                         read an angle with sp_plant_angle or SP_Y_ANGLE\n"
         "  --name PREFIX          C identifier the header's names start with (default\n"
         "                         plant): PREFIX (the sp_plant_t), PREFIX_coeff,\n"
         "                         PREFIX_N_MASSES, PREFIX_STATE_LEN, PREFIX_NU, PREFIX_NY,\n"
-        "                         PREFIX_STEP_NS, PREFIX_STEP_S, PREFIX_COMPONENTS (macros\n"
-        "                         in upper case)\n"
+        "                         PREFIX_ANGLES, PREFIX_STEP_NS, PREFIX_STEP_S,\n"
+        "                         PREFIX_COMPONENTS (macros in upper case)\n"
         "  -h, --help             this text\n"
         "\n"
         "The result of the pole check on the stored coefficients (sp_plant_check_poles) is\n"
@@ -89,7 +93,16 @@ static void describe_coeff(const gen_plant_t *p, size_t i, char *buf, size_t len
     const size_t nx = (size_t)p->n_states;
     const size_t nu = n + 1;
     const size_t local = p->method == sp_method_component ? 10 * n : nx * (nx + nu);
-    if (i >= local) {
+    if (i >= local + 2 * n) {
+        const size_t k = i - local - 2 * n;
+        if (p->method == sp_method_component) {
+            snprintf(buf, len, "angle %zu [%zu], turns", k / 5 + 1, k % 5);
+        } else if (k < n * nx) {
+            snprintf(buf, len, "G[%zu][%zu], turns", k % n, k / n);
+        } else {
+            snprintf(buf, len, "H[%zu][%zu], turns", (k - n * nx) % n, (k - n * nx) / n);
+        }
+    } else if (i >= local) {
         const size_t k = i - local;
         snprintf(buf, len, "%s_%zu", k < n ? "c" : "b", (k % n) + 1);
     } else if (p->method == sp_method_component) {
@@ -140,7 +153,8 @@ static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
     print_comment_text(out, path);
     fprintf(out, "; regenerate rather than edit:\n *   sixpole-gen ");
     print_comment_text(out, path);
-    fprintf(out, " --real %s --method %s --name %s\n", real, method_name(p->method), name);
+    fprintf(out, " --real %s --method %s%s --name %s\n", real, method_name(p->method),
+            p->angles ? " --angles" : "", name);
     fprintf(out, " * %d masses (", n);
     for (int i = 0; i < n; ++i) {
         if (i > 0) {
@@ -148,8 +162,8 @@ static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
         }
         print_comment_text(out, pf->names[i][0] != '\0' ? pf->names[i] : "unnamed");
     }
-    fprintf(out, "), %d states, step %.17g s, method %s, real %s.\n", p->n_states, p->step_s,
-            method_name(p->method), real);
+    fprintf(out, "), %d states, step %.17g s, method %s, real %s%s.\n", p->n_states,
+            p->step_s, method_name(p->method), real, p->angles ? ", with angles" : "");
     if (p->pole_status == SP_WARN_POLES && rounding) {
         fprintf(out,
                 " * WARNING: the pole check of the stored coefficients failed: rounding to %s\n"
@@ -184,9 +198,12 @@ static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
 
     const long step_ns = (long)(p->step_s * 1e9 + 0.5);
     fprintf(out, "#define %s_N_MASSES %d\n", upper, n);
-    fprintf(out, "/** State buffer length (sp_real_t elements). */\n");
+    fprintf(out, "/** State buffer length (sp_real_t elements; the angle slots included). */\n");
     fprintf(out, "#define %s_STATE_LEN %d\n", upper, SP_STATE_LEN(n));
-    fprintf(out, "/** Inputs [tau_1 .. tau_n, w_0] and outputs [w, M, Mc] per step. */\n");
+    fprintf(out, "/** Inputs [tau_1 .. tau_n, w_0] and outputs [w, M, Mc, theta] per step%s. */\n",
+            p->angles ? "" : " (theta stays 0: generated without --angles)");
+    fprintf(out, "/** 1: the plant integrates the angles (sp_plant_angle reads them). */\n");
+    fprintf(out, "#define %s_ANGLES %d\n", upper, p->angles);
     fprintf(out, "#define %s_NU %d\n#define %s_NY %d\n", upper, SP_NU(n), upper, SP_NY(n));
     fprintf(out, "/** The step in nanoseconds, rounded, for timer set-up. */\n");
     fprintf(out, "#define %s_STEP_NS %ldL\n", upper, step_ns);
@@ -214,7 +231,7 @@ static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
     fprintf(out, "/** Coefficients in the layout sp_plant_init stores (increment form). */\n");
     fprintf(out, "static const sp_real_t %s_coeff[%zu] = {\n", name, p->n_coeff);
     for (size_t i = 0; i < p->n_coeff; ++i) {
-        char what[48];
+        char what[64];
         describe_coeff(p, i, what, sizeof what);
         fputs("    ", out);
         print_real(out, p->coeff[i], real_float);
@@ -225,6 +242,7 @@ static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
     fprintf(out, "static const sp_plant_t %s = {\n", name);
     fprintf(out, "    .n_masses = %d,\n    .n_states = %d,\n", n, p->n_states);
     fprintf(out, "    .method = sp_method_%s,\n", method_name(p->method));
+    fprintf(out, "    .angles = %d,\n", p->angles);
     fprintf(out, "    .step_s = %a, /* %.17g s */\n", p->step_s, p->step_s);
     fprintf(out, "    .coeff = %s_coeff,\n    .twist = {", name);
     for (int i = 0; i < n; ++i) {
@@ -239,11 +257,16 @@ int main(int argc, char **argv)
     const char *name = "plant";
     int real_float = 1;
     sp_method_t method = sp_method_zoh;
+    int angles = 0;
     for (int i = 1; i < argc; ++i) {
         const char *a = argv[i];
         if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
             print_usage(stdout);
             return 0;
+        }
+        if (strcmp(a, "--angles") == 0) {
+            angles = 1;
+            continue;
         }
         if (strcmp(a, "--real") == 0 || strcmp(a, "--method") == 0 || strcmp(a, "--name") == 0) {
             if (i + 1 >= argc) {
@@ -304,7 +327,7 @@ int main(int argc, char **argv)
         return 1;
     }
 
-    const sp_chain_t chain = {pf.components, pf.n_masses, 0};
+    const sp_chain_t chain = {pf.components, pf.n_masses, angles};
     gen_plant_t plant;
     plant.coeff = calloc((size_t)SP_COEFF_LEN(pf.n_masses), sizeof *plant.coeff);
     if (plant.coeff == NULL) {

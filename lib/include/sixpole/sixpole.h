@@ -292,7 +292,8 @@ void sp_state_zero(const sp_plant_t *plant, sp_real_t *x);
 /// (truncation), so an angle swinging about a whole turn does not toggle it. Returns SP_OK; SP_ERR_ARGUMENT for a null pointer, a plant
 /// without angles or a mass outside 1..n; SP_ERR_NUMERIC when the count does not fit a
 /// long (possible only in double, beyond 2^31 turns where long has 32 bits) or the state
-/// is not finite. Cost: O(1).
+/// is not a valid angle (not finite, or a fraction of a whole turn or more, which only a
+/// diverged run leaves). Cost: O(1).
 int sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass, long *turns,
                    double *fraction);
 

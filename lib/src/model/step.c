@@ -199,7 +199,7 @@ int sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass, long *
     const double frac = (double)x[SP_X_FRACTION(n, mass)];
     /* LONG_MAX + 1 is a power of two, exact in double, unlike LONG_MAX itself. */
     const double limit = -(double)LONG_MIN;
-    if (!isfinite(frac) || !(count >= -limit && count < limit)) {
+    if (!(fabs(frac) < 1.0) || !(count >= -limit && count < limit)) {
         return SP_ERR_NUMERIC;
     }
     *turns = (long)count;
