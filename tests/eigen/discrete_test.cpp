@@ -6,6 +6,10 @@
 // - sp_plant_check_poles against Eigen's EigenSolver on the stored step matrix;
 // - the kernel's outputs against C x + D u simulated by Eigen, a run split in two, and
 //   two steps of T against one step of 2T;
+// - angles: zoh against exp([[A, 0, B], [S, 0, 0], [0, 0, 0]] T) (S picks the speeds),
+//   tustin against the trapezoidal rule on the chain augmented with theta' = w (Eigen's
+//   LU solve), component against each component's own exponential with its angle as a
+//   third state, applied to the signals the kernel held over each step;
 // - every caller buffer sized by the published macros and fenced by guard values.
 #include <algorithm>
 #include <cmath>
@@ -72,13 +76,14 @@ struct Plant {
     int status;
     bool work_intact;
 
-    Plant(const Case &cs, double step, sp_method_t method)
+    Plant(const Case &cs, double step, sp_method_t method, int angles = 0)
         : p(), storage(static_cast<size_t>(SP_COEFF_LEN(static_cast<int>(cs.k.size())))),
           status(0), work_intact(true)
     {
         const int n = static_cast<int>(cs.k.size());
         Fenced<double> work(static_cast<size_t>(SP_WORK_LEN(n)));
-        const sp_chain_t ch = as_chain(cs);
+        sp_chain_t ch = as_chain(cs);
+        ch.angles = angles;
         sp_diag_t diag;
         status = sp_plant_init(&p, &ch, step, method, storage.data(), storage.len, work.data(),
                                work.len, &diag);
@@ -98,6 +103,9 @@ Worst tus_bd_err("tustin Bd vs Eigen solve", tol_coeff);
 Worst pole_err("check_poles excess vs EigenSolver", 1e-9);
 Worst run_err("kernel outputs vs Eigen C x + D u", tol_run);
 Worst halves_err("2 steps of T vs 1 step of 2T", SP_REAL_IS_FLOAT ? 1e-4 : 1e-10);
+Worst zoh_angle_err("zoh angles vs Eigen augmented exp", tol_run);
+Worst tus_angle_err("tustin angles vs Eigen augmented trapezoid", tol_run);
+Worst comp_angle_err("component angle increments vs Eigen local exp", tol_run);
 
 struct Discrete {
     MatD ad, bd;
@@ -111,6 +119,13 @@ Discrete lib_discrete(const Plant &pl)
     const int st = sp_plant_discrete(&pl.p, d.ad.data(), d.bd.data());
     check(st == SP_OK, "sp_plant_discrete status " + std::to_string(st));
     return d;
+}
+
+void check_init_component(const Plant &pl, const std::string &name)
+{
+    check(pl.status >= 0, name + ": sp_plant_init status " + std::to_string(pl.status));
+    check(pl.work_intact, name + ": sp_plant_init wrote past SP_WORK_LEN(n) of work");
+    check(pl.storage.intact(), name + ": sp_plant_init wrote past SP_COEFF_LEN(n) of storage");
 }
 
 void check_init(const Plant &pl, const std::string &name)
@@ -345,6 +360,152 @@ void run_case(const Case &cs)
     check(s2 == state, cs.name + ": final state of the split run differs");
 }
 
+// The angle of every mass in turns, count and fraction added in long double.
+Eigen::Matrix<ld, Eigen::Dynamic, 1> lib_turns(const sp_plant_t &p, const std::vector<sp_real_t> &x)
+{
+    const int n = p.n_masses;
+    Eigen::Matrix<ld, Eigen::Dynamic, 1> t(n);
+    for (int i = 1; i <= n; ++i) {
+        long turns = 0;
+        double fraction = 0.0;
+        const int st = sp_plant_angle(&p, x.data(), i, &turns, &fraction);
+        check(st == SP_OK && std::abs(fraction) < 1.0, "sp_plant_angle of a running plant");
+        t(i - 1) = static_cast<ld>(turns) + static_cast<ld>(fraction);
+    }
+    return t;
+}
+
+// zoh and tustin plants with angles: the angles after every step against the augmented
+// system [x; theta] stepped by Eigen; the speeds, moments and twists unchanged.
+void angle_case(const Case &cs, sp_method_t method)
+{
+    const int n = static_cast<int>(cs.k.size());
+    const std::string name = cs.name + (method == sp_method_zoh ? " zoh" : " tustin") + " angles";
+    const Plant pl(cs, cs.step, method, 1);
+    check_init(pl, name);
+    if (pl.status < 0) {
+        return;
+    }
+    const Model own = own_model(cs.k);
+    const int nx = static_cast<int>(own.a.rows());
+    const int nu = n + 1;
+    const int na = nx + n;
+    MatL a_aug = MatL::Zero(na, na);
+    MatL b_aug = MatL::Zero(na, nu);
+    a_aug.topLeftCorner(nx, nx) = own.a;
+    b_aug.topRows(nx) = own.b;
+    for (int i = 0; i < n; ++i) {
+        a_aug(nx + i, i) = 1;  // theta_i' = w_i
+    }
+    const ld t = static_cast<ld>(cs.step);
+    MatL ad, bd;
+    if (method == sp_method_zoh) {
+        MatL z = MatL::Zero(na + nu, na + nu);
+        z.topLeftCorner(na, na) = a_aug * t;
+        z.topRightCorner(na, nu) = b_aug * t;
+        const MatL ex = z.exp();
+        ad = ex.topLeftCorner(na, na);
+        bd = ex.topRightCorner(na, nu);
+    } else {
+        const MatL id = MatL::Identity(na, na);
+        const Eigen::PartialPivLU<MatL> lu(id - a_aug * (t / 2));
+        ad = lu.solve(id + a_aug * (t / 2));
+        bd = lu.solve(b_aug * t);
+    }
+    const int steps = 150;
+    const MatD u = random_inputs(cs, steps, 7);
+    const ld two_pi = 6.283185307179586476925286766559L;
+    MatL want(steps, n);
+    MatD got(steps, n);
+    Eigen::Matrix<ld, Eigen::Dynamic, 1> z = Eigen::Matrix<ld, Eigen::Dynamic, 1>::Zero(na);
+    Fenced<sp_real_t> xs(static_cast<size_t>(SP_STATE_LEN(n)));
+    sp_state_zero(&pl.p, xs.data());
+    std::vector<sp_real_t> x(xs.buf.begin(), xs.buf.begin() + static_cast<long>(xs.len));
+    std::vector<sp_real_t> ur(static_cast<size_t>(nu)), yr(static_cast<size_t>(SP_NY(n)));
+    std::vector<sp_real_t> x_off(x);
+    const Plant off(cs, cs.step, method, 0);
+    std::vector<sp_real_t> y_off(yr);
+    bool same = true;
+    for (int k = 0; k < steps; ++k) {
+        for (int j = 0; j < nu; ++j) {
+            ur[static_cast<size_t>(j)] = static_cast<sp_real_t>(u(k, j));
+        }
+        sp_step(&pl.p, xs.data(), ur.data(), yr.data());
+        sp_step(&off.p, x_off.data(), ur.data(), y_off.data());
+        same = same && std::memcmp(yr.data(), y_off.data(), sizeof(sp_real_t) * 3 * n) == 0;
+        z = ad * z + bd * u.row(k).transpose().cast<ld>();
+        std::copy(xs.buf.begin(), xs.buf.begin() + static_cast<long>(xs.len), x.begin());
+        want.row(k) = z.tail(n).transpose();
+        got.row(k) = (lib_turns(pl.p, x) * two_pi).cast<double>().transpose();
+    }
+    check(same, name + ": angles changed the other outputs");
+    check(xs.intact(), name + ": sp_step wrote past SP_STATE_LEN(n)");
+    (method == sp_method_zoh ? zoh_angle_err : tus_angle_err).add(columnwise_error(got, want), name);
+}
+
+// The component-wise scheme's angle rule: over each step component i integrates its
+// speed with its own dynamics, w_{i-1} and M_{i+1} held at their values at the start of
+// the step (its speed's rule). Each step's increments against that exponential, computed
+// here from the component's parameters with the kernel's own held signals.
+void component_angle_case(const Case &cs)
+{
+    const int n = static_cast<int>(cs.k.size());
+    const std::string name = cs.name + " component angles";
+    const Plant pl(cs, cs.step, sp_method_component, 1);
+    check_init_component(pl, name);
+    if (pl.status < 0) {
+        return;
+    }
+    std::vector<MatL> local;
+    const ld t = static_cast<ld>(cs.step);
+    for (int i = 0; i < n; ++i) {
+        const sp_component_t &m = cs.k[static_cast<size_t>(i)];
+        const ld inv = 1 / static_cast<ld>(m.inertia_kg_m2);
+        MatL z = MatL::Zero(6, 6);  // states w, phi, theta; inputs w_{i-1}, M_{i+1}, tau_i
+        z(0, 0) = -static_cast<ld>(m.damping_nms_rad + m.friction_nms_rad) * inv;
+        z(0, 1) = static_cast<ld>(m.stiffness_nm_rad) * inv;
+        z(0, 3) = static_cast<ld>(m.damping_nms_rad) * inv;
+        z(0, 4) = -inv;
+        z(0, 5) = inv;
+        z(1, 0) = -1;
+        z(1, 3) = 1;
+        z(2, 0) = 1;
+        local.push_back(MatL((z * t).exp()));
+    }
+    const int steps = 40;
+    const MatD u = random_inputs(cs, steps, 7);
+    const ld two_pi = 6.283185307179586476925286766559L;
+    std::vector<sp_real_t> x(static_cast<size_t>(SP_STATE_LEN(n)));
+    sp_state_zero(&pl.p, x.data());
+    std::vector<sp_real_t> ur(static_cast<size_t>(n + 1)), yr(static_cast<size_t>(SP_NY(n)));
+    MatL want(steps, n);
+    MatD got(steps, n);
+    for (int k = 0; k < steps; ++k) {
+        for (int j = 0; j <= n; ++j) {
+            ur[static_cast<size_t>(j)] = static_cast<sp_real_t>(u(k, j));
+        }
+        const std::vector<sp_real_t> before(x);
+        sp_step(&pl.p, x.data(), ur.data(), yr.data());
+        for (int i = 0; i < n; ++i) {
+            Eigen::Matrix<ld, 6, 1> v;
+            const sp_component_t &m = cs.k[static_cast<size_t>(i)];
+            v(0) = static_cast<ld>(before[static_cast<size_t>(i)]);
+            v(1) = m.stiffness_nm_rad > 0.0 ? static_cast<ld>(before[pl.p.twist[i]]) : 0;
+            v(2) = 0;
+            v(3) = static_cast<ld>(i == 0 ? ur[static_cast<size_t>(n)]
+                                          : before[static_cast<size_t>(i - 1)]);
+            v(4) = i + 1 < n ? static_cast<ld>(yr[static_cast<size_t>(SP_Y_SHAFT(n, i + 2))]) : 0;
+            v(5) = static_cast<ld>(ur[static_cast<size_t>(i)]);
+            want(k, i) = local[static_cast<size_t>(i)].row(2).dot(v) / two_pi;
+            const size_t tf = static_cast<size_t>(SP_X_FRACTION(n, i + 1));
+            const size_t tt = static_cast<size_t>(SP_X_TURNS(n, i + 1));
+            got(k, i) = (static_cast<double>(x[tt]) - static_cast<double>(before[tt])) +
+                        (static_cast<double>(x[tf]) - static_cast<double>(before[tf]));
+        }
+    }
+    comp_angle_err.add(columnwise_error(got, want), name);
+}
+
 void halves_case(const Case &cs)
 {
     const int n = static_cast<int>(cs.k.size());
@@ -503,6 +664,9 @@ int main()
                 poles_case(cs, sp_method_tustin);
                 run_case(cs);
                 halves_case(cs);
+                angle_case(cs, sp_method_zoh);
+                angle_case(cs, sp_method_tustin);
+                component_angle_case(cs);
             }
         }
     }
@@ -522,5 +686,8 @@ int main()
     pole_err.report();
     run_err.report();
     halves_err.report();
+    zoh_angle_err.report();
+    tus_angle_err.report();
+    comp_angle_err.report();
     return finish(SP_REAL_IS_FLOAT ? "discrete_test (float)" : "discrete_test (double)");
 }

@@ -102,11 +102,13 @@ typedef double sp_real_t;
 
 /// Coefficient storage of an n-mass plant, in sp_real_t elements (enough for any method;
 /// sp_plant_coeff_used tells how many a given plant uses).
-/// The angle rows add n (SP_NX_MAX(n) + SP_NU(n)).
-#define SP_COEFF_LEN(n) (((n) + SP_NX_MAX(n)) * (SP_NX_MAX(n) + SP_NU(n)) + 4 * (n))
-/// Workspace for sp_plant_init and sp_plant_check_poles, in doubles (sized for the
-/// exponential of the chain augmented with its angles and inputs).
-#define SP_WORK_LEN(n) (11 * (SP_NX_MAX(n) + SP_NU(n) + (n)) * (SP_NX_MAX(n) + SP_NU(n) + (n)))
+/// The angle rows add n (SP_NX_MAX(n) + SP_NU(n)) (5 n for the component-wise scheme).
+#define SP_COEFF_LEN(n) (((n) + SP_NX_MAX(n)) * (SP_NX_MAX(n) + SP_NU(n)) + 5 * (n))
+/// Workspace for sp_plant_init and sp_plant_check_poles, in doubles: the exponential of
+/// the chain augmented with its angles and inputs (one more row and column, so that a
+/// single component's augmented system, six by six, also fits).
+#define SP_WORK_LEN(n) \
+    (11 * (SP_NX_MAX(n) + SP_NU(n) + (n) + 1) * (SP_NX_MAX(n) + SP_NU(n) + (n) + 1))
 /// Workspace for sp_expm on an n-by-n matrix, in doubles.
 #define SP_EXPM_WORK_LEN(n) (7 * (n) * (n))
 
