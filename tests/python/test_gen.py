@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from conftest import REPO, PlantWriter, chain_masses
 from reference import Chain, Mass, continuous_model, zoh
@@ -200,3 +201,91 @@ def test_bad_input_is_reported(sixpole_gen: Path, write_plant: PlantWriter) -> N
         assert proc.returncode == 2 and text in proc.stderr and proc.stdout == ""
     missing = run_gen(sixpole_gen, good.parent / "absent.yaml")
     assert missing.returncode == 1 and "absent.yaml" in missing.stderr
+
+
+@pytest.mark.parametrize("chain", [TWO_MASS, GROUNDED], ids=["two_mass", "grounded"])
+def test_angles_header_adds_the_exact_angle_rows(
+    chain: Chain, sixpole_gen: Path, write_plant: PlantWriter
+) -> None:
+    """--angles keeps every coefficient of the plain header and appends [G H] (turns):
+    the angle rows of scipy's exp([[A 0 B] [S 0 0] [0 0 0]] T), S picking the speeds."""
+    plant = write_plant(chain.step, chain_masses(chain))
+    plain = run_gen(sixpole_gen, plant, "--real", "double")
+    angles = run_gen(sixpole_gen, plant, "--real", "double", "--angles")
+    assert plain.returncode == 0 and angles.returncode == 0, plain.stderr + angles.stderr
+    cp, twist, nx = parse_header(plain.stdout)
+    ca, twist_a, nx_a = parse_header(angles.stdout)
+    assert (twist_a, nx_a) == (twist, nx)
+    np.testing.assert_array_equal(ca[: cp.size], cp)
+    assert ".angles = 1," in angles.stdout and "#define PLANT_ANGLES 1" in angles.stdout
+    assert ".angles = 0," in plain.stdout
+    model = continuous_model(chain)
+    n, nu = chain.n, chain.n + 1
+    order = list(range(n)) + [0] * (nx - n)
+    for i, slot in enumerate(twist, start=1):
+        if i in model.twist_state:
+            order[slot] = model.twist_state[i]
+    z = np.zeros((nx + n + nu, nx + n + nu))
+    z[:nx, :nx] = model.a
+    z[:nx, nx + n :] = model.b
+    z[nx : nx + n, :n] = np.eye(n)
+    rows = scipy.linalg.expm(z * chain.step)[nx : nx + n] / (2 * math.pi)
+    g_ref = rows[:, :nx][:, order]
+    h_ref = rows[:, nx + n :]
+    block = ca[cp.size :]
+    assert block.size == n * (nx + nu)
+    g = block[: n * nx].reshape(nx, n).T
+    h = block[n * nx :].reshape(nu, n).T
+    assert np.max(np.abs(g - g_ref)) <= 1e-12 * np.max(np.abs(g_ref))
+    assert np.max(np.abs(h - h_ref)) <= 1e-12 * np.max(np.abs(h_ref))
+
+
+@pytest.mark.parametrize(("real", "flag"), [("float", 1), ("double", 0)])
+def test_angles_header_runs(
+    real: str,
+    flag: int,
+    sixpole_gen: Path,
+    sixpole_build: Path,
+    write_plant: PlantWriter,
+    tmp_path: Path,
+) -> None:
+    """A program built on the --angles header, linked with the library, spins the motor
+    of the two-mass plant with a constant torque: sp_plant_angle and SP_Y_ANGLE follow
+    the rigid-body angle with friction, tau/D (t - J/D (1 - e^{-D t/J})) with J and D the
+    sums of inertia and friction (the shaft's twist is small against it after 2 s)."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    assert cc is not None, "no C compiler (cc) on PATH"
+    plant = write_plant(TWO_MASS.step, chain_masses(TWO_MASS))
+    (tmp_path / "plant_gen.h").write_text(
+        run_gen(sixpole_gen, plant, "--real", real, "--angles").stdout
+    )
+    (tmp_path / "spin.c").write_text(
+        '#include <stdio.h>\n#include "plant_gen.h"\n'
+        "int main(void)\n{\n"
+        "    sp_real_t x[PLANT_STATE_LEN], u[PLANT_NU] = {1, 0, 0}, y[PLANT_NY];\n"
+        "    sp_state_zero(&plant, x);\n"
+        "    for (int k = 0; k < 2000; ++k) {\n        sp_step(&plant, x, u, y);\n    }\n"
+        "    long turns = 0;\n    double fraction = 0.0;\n"
+        "    if (!PLANT_ANGLES || sp_plant_angle(&plant, x, 1, &turns, &fraction) != SP_OK) {\n"
+        "        return 1;\n    }\n"
+        '    printf("%ld %.17g %.17g\\n", turns, fraction, (double)y[SP_Y_ANGLE(2, 1)]);\n'
+        "    return 0;\n}\n"
+    )
+    lib = sixpole_build / "lib" / ("libsixpole_float.a" if flag else "libsixpole.a")
+    exe = tmp_path / "spin"
+    build = subprocess.run(
+        [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", f"-DSP_REAL_FLOAT={flag}",
+         f"-I{REPO / 'lib' / 'include'}", f"-I{tmp_path}", str(tmp_path / "spin.c"),
+         str(lib), "-lm", "-o", str(exe)],
+        check=False, capture_output=True, text=True,
+    )  # fmt: skip
+    assert build.returncode == 0, build.stderr
+    turns, fraction, theta_y = (float(v) for v in subprocess.check_output([str(exe)]).split())
+    assert turns == int(turns) and abs(fraction) < 1.0
+    inertia = sum(m.inertia for m in TWO_MASS.masses)
+    friction = sum(m.friction for m in TWO_MASS.masses)
+    rate, t = friction / inertia, 2.0  # 2000 steps
+    want = 1.0 / friction * (t + math.expm1(-rate * t) / rate) / (2 * math.pi)  # turns
+    assert abs((turns + fraction) - want) < 0.01 * want
+    # The output is the angle at the start of the last step.
+    assert abs(theta_y / (2 * math.pi) - want) < 0.01 * want
