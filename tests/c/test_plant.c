@@ -300,8 +300,14 @@ static void test_expm_closed_forms(void)
     CHECK(sp_expm(2, nil, out, w, SP_EXPM_WORK_LEN(2) - 1) == SP_ERR_STORAGE);
 }
 
-/* The pole check on plants whose spectrum is known: a damped single mass has the one
- * pole exp(-d T / I); an undamped grounded oscillator sits on the unit circle. */
+/* The pole check on plants whose spectrum is known. A damped single mass has the one pole
+ * exp(-d T / I). An undamped grounded oscillator has two states, so the eigenvalues of
+ * its stored step matrix I + E are a conjugate pair (w T well below pi) with
+ * |lambda|^2 = det(I + E) = 1 + tr E + det E: an independent closed form for the excess,
+ * taken from the stored coefficients through sp_plant_discrete. Exactly, the pair is on the
+ * unit circle; in double it stays within rounding of it and the check passes; rounding E
+ * to float moves it by about 1e-8 inwards or outwards depending on the stiffness, and the
+ * check must report exactly the outward ones. */
 static void test_pole_check(void)
 {
     sp_plant_t p;
@@ -310,13 +316,54 @@ static void test_pole_check(void)
     CHECK(init(&p, damped, 1, 1e-3, sp_method_zoh, NULL) == SP_OK);
     CHECK(sp_plant_check_poles(&p, &excess, work, SP_WORK_LEN(NMAX)) == SP_OK);
     CHECK_CLOSE(excess, expm1(-1e-3 * 0.2 / 0.05), SP_REAL_IS_FLOAT ? 1e-9 : 1e-16);
-    const sp_component_t ring[2] = {{0.012, 0.0, 0.0, 0.0}, {0.03, 850.0, 0.0, 0.0}};
-    const int status = init(&p, ring, 2, 1e-3, sp_method_zoh, NULL);
-    CHECK(sp_plant_check_poles(&p, &excess, work, SP_WORK_LEN(NMAX)) == status);
+
+    const double inertia = 0.02, step = 1e-3;
+    int outward = 0, inward = 0;
+    for (int k = 0; k < 24; ++k) {
+        /* w T from 0.3 to about 1.0. */
+        const double wt = 0.3 + 0.03 * (double)k;
+        const double c = inertia * (wt / step) * (wt / step);
+        const sp_component_t ring[1] = {{inertia, c, 0.0, 0.0}};
+        const int status = init(&p, ring, 1, step, sp_method_zoh, NULL);
+        CHECK(status == SP_OK || (SP_REAL_IS_FLOAT && status == SP_WARN_POLES));
+        double ad[4], bd[2];
+        CHECK(sp_plant_discrete(&p, ad, bd) == SP_OK);
+        const double e00 = ad[0] - 1.0, e11 = ad[3] - 1.0;
+        const double grow = e00 + e11 + e00 * e11 - ad[1] * ad[2];
+        const double ref = grow / (sqrt(1.0 + grow) + 1.0);
+        const int got = sp_plant_check_poles(&p, &excess, work, SP_WORK_LEN(NMAX));
+        CHECK(got == status);
+        /* Both sides are accurate to a few ulps of |lambda - 1| ~ w T. */
+        CHECK_CLOSE(excess, ref, 1e-14);
+        /* The header's resolution is 64 n_states ulps of the largest |lambda - 1|. */
+        const double resolvable = 64.0 * 2.0 * DBL_EPSILON * 1.1 * wt;
+        if (ref > 2.0 * resolvable) {
+            CHECK(got == SP_WARN_POLES);
+            ++outward;
+        } else if (ref < 0.0) {
+            CHECK(got == SP_OK);
+            ++inward;
+        }
+        if (!SP_REAL_IS_FLOAT) {
+            CHECK(got == SP_OK);
+            CHECK(fabs(ref) < 1e-14);
+        }
+    }
+    if (SP_REAL_IS_FLOAT) {
+        /* Rounding to float must have moved some pairs each way, visibly. */
+        CHECK(outward > 0 && inward > 0);
+    }
+
+    const sp_component_t free_ring[2] = {{0.012, 0.0, 0.0, 0.0}, {0.03, 850.0, 0.0, 0.0}};
+    CHECK(init(&p, free_ring, 2, 1e-3, sp_method_zoh, NULL) >= SP_OK);
+    const int status = sp_plant_check_poles(&p, &excess, work, SP_WORK_LEN(NMAX));
+    CHECK(status == SP_OK || (SP_REAL_IS_FLOAT && status == SP_WARN_POLES));
     if (!SP_REAL_IS_FLOAT) {
         CHECK(status == SP_OK);
-        CHECK(fabs(excess) < 1e-12);
     }
+    /* The rigid-body pole of a free chain is 1 exactly (E maps the common speed to 0);
+     * the shaft pair is on the unit circle up to rounding to sp_real_t. */
+    CHECK(fabs(excess) < (SP_REAL_IS_FLOAT ? 1e-7 : 1e-12));
 }
 
 int main(void)

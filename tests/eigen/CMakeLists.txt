@@ -1,4 +1,4 @@
-# The library's matrix exponential, discretisation, pole check and kernel against Eigen
+# The library's matrix exponential, eigenvalues, discretisation, pole check and kernel against Eigen
 # (libeigen3-dev, with its unsupported MatrixFunctions module), in long double.
 enable_language(CXX)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -19,3 +19,8 @@ endfunction()
 sixpole_eigen_test(eigen_expm expm_test.cpp sixpole::sixpole)
 sixpole_eigen_test(eigen_discrete discrete_test.cpp sixpole::sixpole)
 sixpole_eigen_test(eigen_discrete_float discrete_test.cpp sixpole::sixpole_float)
+
+# The eigenvalue routine is internal (lib/src/model/internal.h) and computes in double in
+# both variants, so it is tested once, through the static library.
+sixpole_eigen_test(eigen_eig eig_test.cpp sixpole::sixpole)
+target_include_directories(eigen_eig PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/model)

@@ -242,8 +242,13 @@ int sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd);
 /// Largest |lambda| - 1 over the eigenvalues of the plant's stored (rounded) step
 /// matrix, computed in double from the increment E so the margin is not lost to
 /// rounding. Writes it to *excess; a positive value means a growing mode. work needs
-/// SP_WORK_LEN(n) doubles. Returns SP_OK, SP_WARN_POLES (excess > 0 beyond what the
-/// eigenvalue computation can resolve) or SP_ERR_NUMERIC.
+/// SP_WORK_LEN(n) doubles. The eigenvalues come from balancing, reduction to Hessenberg
+/// form and the Francis double-shift QR iteration, bounded at 40 sweeps between two
+/// deflations (40 n_states in all). Returns SP_OK, SP_WARN_POLES (excess > 0 beyond what
+/// the eigenvalue computation can resolve: 64 n_states ulps of the largest |lambda - 1|),
+/// SP_ERR_ARGUMENT (a NULL pointer), SP_ERR_STORAGE (work_len too short) or SP_ERR_NUMERIC
+/// (the iteration did not converge within its bound, or a non-finite coefficient; *excess
+/// is then unchanged). Cost: about 10 n_states^3 flops; no stack beyond a few doubles.
 int sp_plant_check_poles(const sp_plant_t *plant, double *excess, double *work,
                          size_t work_len);
 

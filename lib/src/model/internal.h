@@ -21,9 +21,19 @@ int sp_mat_solve(int n, double *a, int m, double *b);
 
 double sp_mat_norm1(int n, const double *a);
 
-/* Eigenvalues of a general n x n matrix (destroyed): reduction to Hessenberg form and
- * the shifted QR iteration. Writes wr[n], wi[n]. Returns SP_OK or SP_ERR_NUMERIC when
- * the iteration does not converge. */
+/* Eigenvalues of a general n x n row-major matrix a (destroyed): balancing by powers of
+ * two, Householder reduction to upper Hessenberg form and the Francis implicit
+ * double-shift QR iteration with deflation. Writes wr[n], wi[n] (real and imaginary
+ * parts, conjugate pairs adjacent, positive imaginary part first; no particular order
+ * otherwise). Accuracy: backward stable, each eigenvalue exact for a matrix within a few
+ * n ulps of the balanced a (relative to its norm).
+ * Iteration bound: at most 40 double-shift sweeps between two deflations (a deflation
+ * resolves one or two eigenvalues), so at most 40 n sweeps in all; every 10th sweep
+ * without a deflation uses exceptional shifts to break a stalled iteration. Typical cost
+ * about 10 n^3 flops; stack O(1), no workspace beyond a, wr and wi.
+ * Returns SP_OK; SP_ERR_ARGUMENT for n < 1 or a NULL pointer; SP_ERR_NUMERIC when an entry
+ * of a is not finite, the sweep bound is reached without convergence, or an eigenvalue
+ * overflows (wr and wi are then unspecified). */
 int sp_eig_hessenberg(int n, double *a, double *wr, double *wi);
 
 #endif

@@ -256,258 +256,376 @@ int sp_expm(int n, const double *a, double *out, double *work, size_t work_len)
     return expm_core(n, a, out, work, work_len, 0);
 }
 
-/* Balancing, elimination to Hessenberg form and the Francis double-shift QR iteration
- * (after EISPACK's balanc, elmhes and hqr). Plant matrices mix entries of order T and of
- * order c T / I, so balancing first is what keeps the eigenvalues accurate. */
-#define EL(i, j) a[(size_t)((i) - 1) * un + (size_t)((j) - 1)]
 
-static void balance(int n, double *a)
+/* Eigenvalues of a general real matrix in three stages (Golub and Van Loan, Matrix
+ * Computations, 4th ed., sections 7.4 and 7.5):
+ * 1. balancing, a diagonal similarity by powers of two (exact in binary arithmetic) that
+ *    gives each row and its column comparable size. Plant matrices mix entries of order T
+ *    with entries of order c T / I; the eigenvalues come out accurate relative to the norm
+ *    of the matrix they are computed from, so balancing is what keeps the small ones;
+ * 2. reduction to upper Hessenberg form by Householder reflections (orthogonal, hence
+ *    backward stable);
+ * 3. the Francis implicit double-shift QR iteration: each sweep is a QR step with both
+ *    eigenvalues of the trailing 2x2 block as shifts, done in real arithmetic by chasing a
+ *    3x3 bulge down the subdiagonal. A trailing 1x1 or 2x2 block is split off (deflated)
+ *    once the subdiagonal entry above it is negligible. */
+
+/* Balancing must shrink the off-diagonal norms of an index by this factor to be applied;
+ * it is an improvement, not a requirement, so the sweeps are also bounded. */
+#define EIG_BALANCE_GAIN 0.95
+#define EIG_BALANCE_SWEEPS 64
+/* Double-shift sweeps allowed between two deflations, and how often an exceptional shift
+ * replaces the Francis shifts while none occurs (documented in internal.h). */
+#define EIG_SWEEPS_MAX 40
+#define EIG_EXCEPTIONAL_EVERY 10
+
+static double *at(double *a, size_t n, size_t i, size_t j)
 {
-    const size_t un = (size_t)n;
-    int done = 0;
-    while (!done) {
-        done = 1;
-        for (int i = 1; i <= n; ++i) {
-            double c = 0.0;
-            double r = 0.0;
-            for (int j = 1; j <= n; ++j) {
+    return a + i * n + j;
+}
+
+/* Scales row i by 1/f and column i by f, f = 2^k, where that reduces their off-diagonal
+ * 1-norms r and c (to r / f and c f) by the gain above. r / f + c f is least at
+ * f = sqrt(r / c); with 2^(d-1) <= r / c < 2^(d+1), d = ilogb(r) - ilogb(c), k = d / 2
+ * keeps f within a factor 2 of it without forming the quotient (which may overflow). */
+static void eig_balance(size_t n, double *a)
+{
+    int changed = 1;
+    for (int sweep = 0; changed && sweep < EIG_BALANCE_SWEEPS; ++sweep) {
+        changed = 0;
+        for (size_t i = 0; i < n; ++i) {
+            double col = 0.0;
+            double row = 0.0;
+            for (size_t j = 0; j < n; ++j) {
                 if (j != i) {
-                    c += fabs(EL(j, i));
-                    r += fabs(EL(i, j));
+                    col += fabs(*at(a, n, j, i));
+                    row += fabs(*at(a, n, i, j));
                 }
             }
-            if (c > 0.0 && r > 0.0) {
-                double g = r / 2.0;
-                double f = 1.0;
-                const double s = c + r;
-                while (c < g) {
-                    f *= 2.0;
-                    c *= 4.0;
+            if (!(col > 0.0 && row > 0.0) || !isfinite(col + row)) {
+                continue;
+            }
+            const int k = (ilogb(row) - ilogb(col)) / 2;
+            if (k == 0) {
+                continue;
+            }
+            const double f = ldexp(1.0, k);
+            const double inv = ldexp(1.0, -k);
+            if (col * f + row * inv < EIG_BALANCE_GAIN * (col + row)) {
+                for (size_t j = 0; j < n; ++j) {
+                    *at(a, n, i, j) *= inv;
+                    *at(a, n, j, i) *= f;
                 }
-                g = r * 2.0;
-                while (c > g) {
-                    f /= 2.0;
-                    c /= 4.0;
-                }
-                if ((c + r) / f < 0.95 * s) {
-                    done = 0;
-                    g = 1.0 / f;
-                    for (int j = 1; j <= n; ++j) {
-                        EL(i, j) *= g;
-                    }
-                    for (int j = 1; j <= n; ++j) {
-                        EL(j, i) *= f;
-                    }
-                }
+                changed = 1;
             }
         }
     }
 }
 
-static void hessenberg(int n, double *a)
+/* A <- P_k A P_k for k = 0 .. n-3, P_k = I - v v^T / beta (beta = v^T v / 2) the reflection
+ * that maps column k below the diagonal onto (alpha, 0, ..., 0). v is kept, scaled, in the
+ * part of column k it annihilates while both products are formed; neither product needs
+ * column k itself, whose new value is known. */
+static void eig_hessenberg(size_t n, double *a)
 {
-    const size_t un = (size_t)n;
-    for (int m = 2; m < n; ++m) {
-        double x = 0.0;
-        int i = m;
-        for (int j = m; j <= n; ++j) {
-            if (fabs(EL(j, m - 1)) > fabs(x)) {
-                x = EL(j, m - 1);
-                i = j;
+    for (size_t k = 0; k + 2 < n; ++k) {
+        double scale = 0.0;
+        for (size_t i = k + 1; i < n; ++i) {
+            scale += fabs(*at(a, n, i, k));
+        }
+        if (!(scale > 0.0)) {
+            continue;
+        }
+        double norm2 = 0.0;
+        for (size_t i = k + 1; i < n; ++i) {
+            double *v = at(a, n, i, k);
+            *v /= scale;
+            norm2 += *v * *v;
+        }
+        double *v0 = at(a, n, k + 1, k);
+        const double x0 = *v0;
+        /* The sign opposite to x0 makes v0 = x0 - alpha a sum, free of cancellation. */
+        const double alpha = -copysign(sqrt(norm2), x0);
+        *v0 = x0 - alpha;
+        const double beta = norm2 - x0 * alpha;
+        for (size_t j = k + 1; j < n; ++j) {
+            double dot = 0.0;
+            for (size_t i = k + 1; i < n; ++i) {
+                dot += *at(a, n, i, k) * *at(a, n, i, j);
+            }
+            const double g = dot / beta;
+            for (size_t i = k + 1; i < n; ++i) {
+                *at(a, n, i, j) -= g * *at(a, n, i, k);
             }
         }
-        if (i != m) {
-            for (int j = m - 1; j <= n; ++j) {
-                const double t = EL(i, j);
-                EL(i, j) = EL(m, j);
-                EL(m, j) = t;
+        for (size_t r = 0; r < n; ++r) {
+            double dot = 0.0;
+            for (size_t j = k + 1; j < n; ++j) {
+                dot += *at(a, n, r, j) * *at(a, n, j, k);
             }
-            for (int j = 1; j <= n; ++j) {
-                const double t = EL(j, i);
-                EL(j, i) = EL(j, m);
-                EL(j, m) = t;
+            const double g = dot / beta;
+            for (size_t j = k + 1; j < n; ++j) {
+                *at(a, n, r, j) -= g * *at(a, n, j, k);
             }
         }
-        if (fabs(x) > 0.0) {
-            for (i = m + 1; i <= n; ++i) {
-                double y = EL(i, m - 1);
-                if (fabs(y) > 0.0) {
-                    y /= x;
-                    EL(i, m - 1) = y;
-                    for (int j = m; j <= n; ++j) {
-                        EL(i, j) -= y * EL(m, j);
-                    }
-                    for (int j = 1; j <= n; ++j) {
-                        EL(j, m) += y * EL(j, i);
-                    }
-                }
-            }
-        }
-    }
-    for (int i = 3; i <= n; ++i) {
-        for (int j = 1; j < i - 1; ++j) {
-            EL(i, j) = 0.0;
+        *v0 = alpha * scale;
+        for (size_t i = k + 2; i < n; ++i) {
+            *at(a, n, i, k) = 0.0;
         }
     }
 }
 
-static double sign_of(double a, double b)
+/* The largest l <= hi with h[l][l-1] negligible (then set to zero), or 0: rows and
+ * columns l .. hi form an unreduced Hessenberg block. Negligible means below one ulp of
+ * its diagonal neighbours, so zeroing it is a perturbation of the size rounding already
+ * makes; where both neighbours vanish the matrix norm stands in for them. */
+static size_t eig_negligible_subdiagonal(size_t n, double *h, size_t hi, double norm)
 {
-    return b >= 0.0 ? fabs(a) : -fabs(a);
+    for (size_t l = hi; l > 0; --l) {
+        double near = fabs(*at(h, n, l - 1, l - 1)) + fabs(*at(h, n, l, l));
+        if (!(near > 0.0)) {
+            near = norm;
+        }
+        double *sub = at(h, n, l, l - 1);
+        if (fabs(*sub) <= DBL_EPSILON * near) {
+            *sub = 0.0;
+            return l;
+        }
+    }
+    return 0;
+}
+
+/* A shift pair is kept as a 2x2 matrix [[a, b], [c, d]] having the shifts as eigenvalues,
+ * by its diagonal and the product bc: then the first column of the shift polynomial can
+ * be formed from differences h_ii - a and h_ii - d, which stay accurate when the shifts
+ * are close to the diagonal (H near a multiple of I), where expanding the polynomial in
+ * trace and determinant would cancel every digit. */
+typedef struct {
+    double a;
+    double d;
+    double bc;
+} eig_shifts_t;
+
+/* Francis: the eigenvalues of the trailing 2x2 block, which converge quadratically onto
+ * an eigenvalue or a conjugate pair. */
+static eig_shifts_t eig_francis_shifts(size_t n, double *h, size_t hi)
+{
+    eig_shifts_t sh;
+    sh.a = *at(h, n, hi - 1, hi - 1);
+    sh.d = *at(h, n, hi, hi);
+    sh.bc = *at(h, n, hi - 1, hi) * *at(h, n, hi, hi - 1);
+    return sh;
+}
+
+/* Francis shifts can stall: for a block whose trailing 2x2 has eigenvalues placed
+ * symmetrically about the wanted ones (a cyclic permutation is the classic case) a sweep
+ * returns the same matrix. The exceptional pair h[hi][hi] + w (0.6 +- 0.8 i), w the size of
+ * the last two subdiagonal entries, is of the right scale, has no relation to the stalled
+ * structure, and is complex so that it also perturbs real spectra. */
+static eig_shifts_t eig_exceptional_shifts(size_t n, double *h, size_t hi)
+{
+    const double w = fabs(*at(h, n, hi, hi - 1)) + fabs(*at(h, n, hi - 1, hi - 2));
+    const double radius = 0.8 * w;
+    eig_shifts_t sh;
+    sh.a = sh.d = *at(h, n, hi, hi) + 0.6 * w;
+    sh.bc = -radius * radius;
+    return sh;
+}
+
+/* P = I - v v^T / beta with P x = (alpha, 0, ...) for x of length 2 or 3, computed on x
+ * scaled by its 1-norm so that the squares neither overflow nor underflow. */
+typedef struct {
+    double v[3];
+    double beta;
+    double alpha;
+} eig_reflector_t;
+
+static int eig_reflector(size_t len, const double *x, eig_reflector_t *p)
+{
+    double scale = 0.0;
+    for (size_t i = 0; i < len; ++i) {
+        scale += fabs(x[i]);
+    }
+    if (!(scale > 0.0)) {
+        return 0;
+    }
+    double norm2 = 0.0;
+    for (size_t i = 0; i < 3; ++i) {
+        p->v[i] = i < len ? x[i] / scale : 0.0;
+        norm2 += p->v[i] * p->v[i];
+    }
+    const double x0 = p->v[0];
+    const double alpha = -copysign(sqrt(norm2), x0);
+    p->v[0] = x0 - alpha;
+    p->beta = norm2 - x0 * alpha;
+    p->alpha = alpha * scale;
+    return 1;
+}
+
+/* Rows top .. top+len-1, columns c0 .. c1, multiplied by P from the left. */
+static void eig_reflect_rows(size_t n, double *h, size_t top, size_t len,
+                             const eig_reflector_t *p, size_t c0, size_t c1)
+{
+    for (size_t j = c0; j <= c1; ++j) {
+        double dot = 0.0;
+        for (size_t i = 0; i < len; ++i) {
+            dot += p->v[i] * *at(h, n, top + i, j);
+        }
+        const double g = dot / p->beta;
+        for (size_t i = 0; i < len; ++i) {
+            *at(h, n, top + i, j) -= g * p->v[i];
+        }
+    }
+}
+
+/* Columns left .. left+len-1, rows r0 .. r1, multiplied by P from the right. */
+static void eig_reflect_cols(size_t n, double *h, size_t left, size_t len,
+                             const eig_reflector_t *p, size_t r0, size_t r1)
+{
+    for (size_t r = r0; r <= r1; ++r) {
+        double dot = 0.0;
+        for (size_t j = 0; j < len; ++j) {
+            dot += *at(h, n, r, left + j) * p->v[j];
+        }
+        const double g = dot / p->beta;
+        for (size_t j = 0; j < len; ++j) {
+            *at(h, n, r, left + j) -= g * p->v[j];
+        }
+    }
+}
+
+/* One implicit double-shift QR step on the unreduced block l .. hi (at least 3x3) with the
+ * given shift pair. The first column of (H - s1 I)(H - s2 I) has only three nonzeros; the
+ * reflection that maps it onto e1, applied on both sides, creates a bulge below the
+ * subdiagonal, which the following reflections chase off the bottom. By the implicit Q
+ * theorem the result is the explicit double QR step. Only the block is updated: the
+ * eigenvalues are all that is wanted, and those of the block do not depend on the rows
+ * above it or the columns right of it. */
+static void eig_double_shift_sweep(size_t n, double *h, size_t l, size_t hi,
+                                   const eig_shifts_t *sh)
+{
+    /* With the shifts' matrix S = [[a, b], [c, d]], (H - s1 I)(H - s2 I) e1 has entries
+     * (h00 - a)(h00 - d) - bc + h01 h10, h10 ((h00 - a) + (h11 - d)) and h10 h21. Only its
+     * direction matters, so it is formed divided by g^2 and its products cannot overflow. */
+    const double h00 = *at(h, n, l, l);
+    const double h11 = *at(h, n, l + 1, l + 1);
+    const double g = fabs(h00) + fabs(*at(h, n, l + 1, l)) + fabs(h11) + fabs(sh->a) +
+                     fabs(sh->d) + sqrt(fabs(sh->bc));
+    if (!(g > 0.0)) {
+        return;
+    }
+    const double r = (h00 - sh->a) / g;
+    const double q = (h00 - sh->d) / g;
+    const double e = *at(h, n, l + 1, l) / g;
+    double x[3];
+    x[0] = r * q - (sh->bc / g) / g + *at(h, n, l, l + 1) * e / g;
+    x[1] = e * (r + (h11 - sh->d) / g);
+    x[2] = e * *at(h, n, l + 2, l + 1) / g;
+    eig_reflector_t p;
+    for (size_t k = l; k + 2 <= hi; ++k) {
+        if (eig_reflector(3, x, &p)) {
+            eig_reflect_rows(n, h, k, 3, &p, k, hi);
+            if (k > l) {
+                *at(h, n, k, k - 1) = p.alpha;
+                *at(h, n, k + 1, k - 1) = 0.0;
+                *at(h, n, k + 2, k - 1) = 0.0;
+            }
+            eig_reflect_cols(n, h, k, 3, &p, l, k + 3 < hi ? k + 3 : hi);
+        }
+        x[0] = *at(h, n, k + 1, k);
+        x[1] = *at(h, n, k + 2, k);
+        x[2] = k + 3 <= hi ? *at(h, n, k + 3, k) : 0.0;
+    }
+    if (eig_reflector(2, x, &p)) {
+        eig_reflect_rows(n, h, hi - 1, 2, &p, hi - 1, hi);
+        *at(h, n, hi - 1, hi - 2) = p.alpha;
+        *at(h, n, hi, hi - 2) = 0.0;
+        eig_reflect_cols(n, h, hi - 1, 2, &p, l, hi);
+    }
+}
+
+/* Eigenvalues of the deflated 2x2 block [[a, b], [c, d]] at rows i, i+1. With
+ * p = (a - d) / 2 they are d + p +- sqrt(p^2 + b c). Real: z = p + sign(p) sqrt(...) adds
+ * like signs, d + z is one root and d - b c / z (the product of the roots' offsets from
+ * d is -b c) the other, so neither is a difference of nearly equal numbers. The block is
+ * scaled by its 1-norm first so that the squares cannot overflow. */
+static void eig_block2(size_t n, double *h, size_t i, double *wr, double *wi)
+{
+    const double scale = fabs(*at(h, n, i, i)) + fabs(*at(h, n, i, i + 1)) +
+                         fabs(*at(h, n, i + 1, i)) + fabs(*at(h, n, i + 1, i + 1));
+    if (!(scale > 0.0)) {
+        wr[i] = wr[i + 1] = 0.0;
+        wi[i] = wi[i + 1] = 0.0;
+        return;
+    }
+    const double a = *at(h, n, i, i) / scale;
+    const double b = *at(h, n, i, i + 1) / scale;
+    const double c = *at(h, n, i + 1, i) / scale;
+    const double d = *at(h, n, i + 1, i + 1) / scale;
+    const double p = 0.5 * (a - d);
+    const double disc = p * p + b * c;
+    if (disc >= 0.0) {
+        const double z = p + copysign(sqrt(disc), p);
+        wr[i] = (d + z) * scale;
+        wr[i + 1] = fabs(z) > 0.0 ? (d - b * c / z) * scale : d * scale;
+        wi[i] = wi[i + 1] = 0.0;
+    } else {
+        wr[i] = wr[i + 1] = (d + p) * scale;
+        wi[i] = sqrt(-disc) * scale;
+        wi[i + 1] = -wi[i];
+    }
 }
 
 int sp_eig_hessenberg(int n, double *a, double *wr, double *wi)
 {
+    if (n < 1 || a == NULL || wr == NULL || wi == NULL) {
+        return SP_ERR_ARGUMENT;
+    }
     const size_t un = (size_t)n;
-    balance(n, a);
-    hessenberg(n, a);
-    wr -= 1;
-    wi -= 1;
-    double anorm = 0.0;
-    for (int i = 1; i <= n; ++i) {
-        for (int j = (i > 1 ? i - 1 : 1); j <= n; ++j) {
-            anorm += fabs(EL(i, j));
+    for (size_t i = 0; i < un * un; ++i) {
+        if (!isfinite(a[i])) {
+            return SP_ERR_NUMERIC;
         }
     }
-    int nn = n;
-    double t = 0.0;
-    double p = 0.0, q = 0.0, r = 0.0, s, w, x, y, z;
-    while (nn >= 1) {
-        int its = 0;
-        int l;
-        do {
-            for (l = nn; l >= 2; --l) {
-                s = fabs(EL(l - 1, l - 1)) + fabs(EL(l, l));
-                if (!(s > 0.0)) {
-                    s = anorm;
-                }
-                if (fabs(EL(l, l - 1)) <= DBL_EPSILON * s) {
-                    EL(l, l - 1) = 0.0;
-                    break;
-                }
+    eig_balance(un, a);
+    eig_hessenberg(un, a);
+    double norm = 0.0;
+    for (size_t i = 0; i < un; ++i) {
+        for (size_t j = i > 0 ? i - 1 : 0; j < un; ++j) {
+            norm += fabs(*at(a, un, i, j));
+        }
+    }
+    /* Eigenvalues are found from the bottom up: unresolved is the size of the leading
+     * block whose eigenvalues are still unknown. */
+    size_t unresolved = un;
+    int sweeps = 0;
+    while (unresolved > 0) {
+        const size_t hi = unresolved - 1;
+        const size_t l = eig_negligible_subdiagonal(un, a, hi, norm);
+        if (l == hi) {
+            wr[hi] = *at(a, un, hi, hi);
+            wi[hi] = 0.0;
+            unresolved -= 1;
+            sweeps = 0;
+        } else if (l + 1 == hi) {
+            eig_block2(un, a, l, wr, wi);
+            unresolved -= 2;
+            sweeps = 0;
+        } else {
+            if (sweeps == EIG_SWEEPS_MAX) {
+                return SP_ERR_NUMERIC;
             }
-            x = EL(nn, nn);
-            if (l == nn) {
-                wr[nn] = x + t;
-                wi[nn] = 0.0;
-                --nn;
-            } else {
-                y = EL(nn - 1, nn - 1);
-                w = EL(nn, nn - 1) * EL(nn - 1, nn);
-                if (l == nn - 1) {
-                    p = 0.5 * (y - x);
-                    q = p * p + w;
-                    z = sqrt(fabs(q));
-                    x += t;
-                    if (q >= 0.0) {
-                        z = p + sign_of(z, p);
-                        wr[nn - 1] = wr[nn] = x + z;
-                        if (fabs(z) > 0.0) {
-                            wr[nn] = x - w / z;
-                        }
-                        wi[nn - 1] = wi[nn] = 0.0;
-                    } else {
-                        wr[nn - 1] = wr[nn] = x + p;
-                        wi[nn] = z;
-                        wi[nn - 1] = -z;
-                    }
-                    nn -= 2;
-                } else {
-                    if (its == 60) {
-                        return SP_ERR_NUMERIC;
-                    }
-                    if (its == 10 || its == 20) {
-                        t += x;
-                        for (int i = 1; i <= nn; ++i) {
-                            EL(i, i) -= x;
-                        }
-                        s = fabs(EL(nn, nn - 1)) + fabs(EL(nn - 1, nn - 2));
-                        y = x = 0.75 * s;
-                        w = -0.4375 * s * s;
-                    }
-                    ++its;
-                    int m;
-                    for (m = nn - 2; m >= l; --m) {
-                        z = EL(m, m);
-                        r = x - z;
-                        s = y - z;
-                        p = (r * s - w) / EL(m + 1, m) + EL(m, m + 1);
-                        q = EL(m + 1, m + 1) - z - r - s;
-                        r = EL(m + 2, m + 1);
-                        s = fabs(p) + fabs(q) + fabs(r);
-                        p /= s;
-                        q /= s;
-                        r /= s;
-                        if (m == l) {
-                            break;
-                        }
-                        const double uu = fabs(EL(m, m - 1)) * (fabs(q) + fabs(r));
-                        const double vv =
-                            fabs(p) * (fabs(EL(m - 1, m - 1)) + fabs(z) + fabs(EL(m + 1, m + 1)));
-                        if (uu <= DBL_EPSILON * vv) {
-                            break;
-                        }
-                    }
-                    for (int i = m + 2; i <= nn; ++i) {
-                        EL(i, i - 2) = 0.0;
-                        if (i != m + 2) {
-                            EL(i, i - 3) = 0.0;
-                        }
-                    }
-                    for (int k = m; k <= nn - 1; ++k) {
-                        if (k != m) {
-                            p = EL(k, k - 1);
-                            q = EL(k + 1, k - 1);
-                            r = 0.0;
-                            if (k != nn - 1) {
-                                r = EL(k + 2, k - 1);
-                            }
-                            x = fabs(p) + fabs(q) + fabs(r);
-                            if (x > 0.0) {
-                                p /= x;
-                                q /= x;
-                                r /= x;
-                            }
-                        }
-                        s = sign_of(sqrt(p * p + q * q + r * r), p);
-                        if (fabs(s) > 0.0) {
-                            if (k == m) {
-                                if (l != m) {
-                                    EL(k, k - 1) = -EL(k, k - 1);
-                                }
-                            } else {
-                                EL(k, k - 1) = -s * x;
-                            }
-                            p += s;
-                            x = p / s;
-                            y = q / s;
-                            z = r / s;
-                            q /= p;
-                            r /= p;
-                            for (int j = k; j <= nn; ++j) {
-                                p = EL(k, j) + q * EL(k + 1, j);
-                                if (k != nn - 1) {
-                                    p += r * EL(k + 2, j);
-                                    EL(k + 2, j) -= p * z;
-                                }
-                                EL(k + 1, j) -= p * y;
-                                EL(k, j) -= p * x;
-                            }
-                            const int mmin = nn < k + 3 ? nn : k + 3;
-                            for (int i = l; i <= mmin; ++i) {
-                                p = x * EL(i, k) + y * EL(i, k + 1);
-                                if (k != nn - 1) {
-                                    p += z * EL(i, k + 2);
-                                    EL(i, k + 2) -= p * r;
-                                }
-                                EL(i, k + 1) -= p * q;
-                                EL(i, k) -= p;
-                            }
-                        }
-                    }
-                }
-            }
-        } while (l < nn - 1);
+            ++sweeps;
+            const eig_shifts_t sh = sweeps % EIG_EXCEPTIONAL_EVERY == 0
+                                        ? eig_exceptional_shifts(un, a, hi)
+                                        : eig_francis_shifts(un, a, hi);
+            eig_double_shift_sweep(un, a, l, hi, &sh);
+        }
+    }
+    for (size_t i = 0; i < un; ++i) {
+        if (!isfinite(wr[i]) || !isfinite(wi[i])) {
+            return SP_ERR_NUMERIC;
+        }
     }
     return SP_OK;
 }
