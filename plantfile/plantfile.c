@@ -32,6 +32,28 @@ void pf_error_at(pf_error_t *err, const pf_doc_t *doc, const yaml_node_t *node,
     va_end(ap);
 }
 
+/* Loads the document from a parser whose input is already set; doc->path names it. */
+static int load(pf_doc_t *doc, yaml_parser_t *parser, pf_error_t *err)
+{
+    const int ok = yaml_parser_load(parser, &doc->doc);
+    if (!ok) {
+        snprintf(err->text, sizeof err->text, "%s:%d: YAML syntax error: %s%s%s", doc->path,
+                 (int)parser->problem_mark.line + 1,
+                 parser->problem != NULL ? parser->problem : "unknown problem",
+                 parser->context != NULL ? " " : "",
+                 parser->context != NULL ? parser->context : "");
+        return -1;
+    }
+    doc->loaded = 1;
+    if (yaml_document_get_root_node(&doc->doc) == NULL) {
+        snprintf(err->text, sizeof err->text, "%s: the file is empty (expected 'step' and 'masses')",
+                 doc->path);
+        pf_close(doc);
+        return -1;
+    }
+    return 0;
+}
+
 int pf_open(pf_doc_t *doc, const char *path, pf_error_t *err)
 {
     memset(doc, 0, sizeof *doc);
@@ -48,27 +70,26 @@ int pf_open(pf_doc_t *doc, const char *path, pf_error_t *err)
         return -1;
     }
     yaml_parser_set_input_file(&parser, f);
-    const int ok = yaml_parser_load(&parser, &doc->doc);
-    if (!ok) {
-        snprintf(err->text, sizeof err->text, "%s:%d: YAML syntax error: %s%s%s", path,
-                 (int)parser.problem_mark.line + 1,
-                 parser.problem != NULL ? parser.problem : "unknown problem",
-                 parser.context != NULL ? " " : "",
-                 parser.context != NULL ? parser.context : "");
-    }
+    const int status = load(doc, &parser, err);
     yaml_parser_delete(&parser);
     fclose(f);
-    if (!ok) {
+    return status;
+}
+
+int pf_open_buffer(pf_doc_t *doc, const char *name, const unsigned char *data, size_t len,
+                   pf_error_t *err)
+{
+    memset(doc, 0, sizeof *doc);
+    snprintf(doc->path, sizeof doc->path, "%s", name);
+    yaml_parser_t parser;
+    if (!yaml_parser_initialize(&parser)) {
+        snprintf(err->text, sizeof err->text, "%s: out of memory", name);
         return -1;
     }
-    doc->loaded = 1;
-    if (yaml_document_get_root_node(&doc->doc) == NULL) {
-        snprintf(err->text, sizeof err->text, "%s: the file is empty (expected 'step' and 'masses')",
-                 path);
-        pf_close(doc);
-        return -1;
-    }
-    return 0;
+    yaml_parser_set_input_string(&parser, data, len);
+    const int status = load(doc, &parser, err);
+    yaml_parser_delete(&parser);
+    return status;
 }
 
 void pf_close(pf_doc_t *doc)

@@ -55,6 +55,12 @@ typedef struct {
 
 /// Parses `path`. Returns 0, or -1 with err set (file missing, YAML syntax with line).
 int pf_open(pf_doc_t *doc, const char *path, pf_error_t *err);
+/// Parses len bytes of YAML text at data (not necessarily NUL-terminated), named `name`
+/// in messages as a path would be. Returns 0, or -1 with err set (YAML syntax with line,
+/// empty document). The document does not refer to data afterwards.
+int pf_open_buffer(pf_doc_t *doc, const char *name, const unsigned char *data, size_t len,
+                   pf_error_t *err);
+/// Frees the document; harmless on a document that failed to open or is already closed.
 void pf_close(pf_doc_t *doc);
 
 /// The root mapping's value node for a top-level key, or NULL when absent (or when the

@@ -1,11 +1,10 @@
-#include <errno.h>
 #include <getopt.h>
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
+#include "inputs.h"
 #include "loop.h"
 #include "sim.h"
 
@@ -40,154 +39,6 @@ static void print_usage(FILE *out)
         "Numbers are printed with full precision (%%.17g in double, %%.9g in float).\n"
         "Exit status: 0 on success, 1 for an invalid plant or input file, 2 for bad\n"
         "arguments.\n");
-}
-
-/* Reads U.csv into rows of SP_NU(n) values. Returns the row count or -1 (message
- * printed). */
-static long read_inputs(const char *path, int n, double **out)
-{
-    FILE *f = fopen(path, "r");
-    if (f == NULL) {
-        fprintf(stderr, "sixpole-sim run: %s: cannot open: %s\n", path, strerror(errno));
-        return -1;
-    }
-    const int nu = SP_NU(n);
-    int map[SP_NU(SP_MAX_MASSES) + 64];
-    int ncols = 0;
-    char line[1 << 16];
-    long rows = 0;
-    long cap = 0;
-    double *data = NULL;
-    long lineno = 0;
-    int ok = 1;
-    while (ok && fgets(line, sizeof line, f) != NULL) {
-        ++lineno;
-        size_t len = strlen(line);
-        if (len == sizeof line - 1 && line[len - 1] != '\n') {
-            fprintf(stderr, "sixpole-sim run: %s:%ld: line too long\n", path, lineno);
-            ok = 0;
-            break;
-        }
-        while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r')) {
-            line[--len] = '\0';
-        }
-        if (len == 0) {
-            continue;
-        }
-        if (ncols == 0) {
-            for (char *tok = strtok(line, ","); tok != NULL; tok = strtok(NULL, ",")) {
-                while (*tok == ' ') {
-                    ++tok;
-                }
-                int target = -2;
-                long idx = 0;
-                if (strcmp(tok, "w0") == 0) {
-                    target = SP_U_W0(n);
-                } else if (strcmp(tok, "t") == 0) {
-                    target = -1;
-                } else if (strncmp(tok, "tau_", 4) == 0 && cli_parse_long(tok + 4, &idx) == 0 &&
-                           idx >= 1 && idx <= n) {
-                    target = (int)idx - 1;
-                }
-                if (target == -2) {
-                    fprintf(stderr,
-                            "sixpole-sim run: %s:1: unknown column '%s' (the plant has %d "
-                            "mass%s: expected tau_1..tau_%d, w0 or t)\n",
-                            path, tok, n, n == 1 ? "" : "es", n);
-                    ok = 0;
-                    break;
-                }
-                for (int c = 0; c < ncols; ++c) {
-                    if (target >= 0 && map[c] == target) {
-                        fprintf(stderr, "sixpole-sim run: %s:1: column '%s' given twice\n",
-                                path, tok);
-                        ok = 0;
-                    }
-                }
-                if (ncols >= (int)(sizeof map / sizeof map[0])) {
-                    fprintf(stderr, "sixpole-sim run: %s:1: too many columns\n", path);
-                    ok = 0;
-                }
-                if (!ok) {
-                    break;
-                }
-                map[ncols++] = target;
-            }
-            continue;
-        }
-        if (rows == cap) {
-            cap = cap > 0 ? 2 * cap : 1024;
-            double *grown = realloc(data, (size_t)cap * (size_t)nu * sizeof *data);
-            if (grown == NULL) {
-                fprintf(stderr, "sixpole-sim run: %s: out of memory\n", path);
-                ok = 0;
-                break;
-            }
-            data = grown;
-        }
-        double *row = data + rows * nu;
-        for (int j = 0; j < nu; ++j) {
-            row[j] = 0.0;
-        }
-        int c = 0;
-        char *p = line;
-        for (;;) {
-            char *comma = strchr(p, ',');
-            if (comma != NULL) {
-                *comma = '\0';
-            }
-            if (c >= ncols) {
-                fprintf(stderr, "sixpole-sim run: %s:%ld: more cells than the %d columns of the header\n",
-                        path, lineno, ncols);
-                ok = 0;
-                break;
-            }
-            char *end = NULL;
-            errno = 0;
-            const double v = strtod(p, &end);
-            while (end != NULL && *end == ' ') {
-                ++end;
-            }
-            if (end == p || *end != '\0' || errno == ERANGE || !isfinite(v)) {
-                fprintf(stderr, "sixpole-sim run: %s:%ld: cell %d: not a finite number: '%s'\n",
-                        path, lineno, c + 1, p);
-                ok = 0;
-                break;
-            }
-            if (map[c] >= 0) {
-                row[map[c]] = v;
-            }
-            ++c;
-            if (comma == NULL) {
-                break;
-            }
-            p = comma + 1;
-        }
-        if (ok && c != ncols) {
-            fprintf(stderr, "sixpole-sim run: %s:%ld: %d cells, the header has %d columns\n",
-                    path, lineno, c, ncols);
-            ok = 0;
-        }
-        if (ok) {
-            ++rows;
-        }
-    }
-    fclose(f);
-    if (ok && ncols == 0) {
-        fprintf(stderr, "sixpole-sim run: %s: empty file (expected a header such as 'tau_1,w0')\n",
-                path);
-        ok = 0;
-    }
-    if (ok && rows == 0) {
-        fprintf(stderr, "sixpole-sim run: %s: no input rows after the header\n", path);
-        ok = 0;
-    }
-    if (!ok) {
-        free(data);
-        return -1;
-    }
-    *out = data;
-    return rows;
 }
 
 int sim_run(int argc, char **argv)
@@ -259,26 +110,30 @@ int sim_run(int argc, char **argv)
     if (cli_read_plant("run", plant_path, &plant) != 0) {
         return 1;
     }
-    double *inputs = NULL;
-    long rows = 0;
+    sim_inputs_t table = {NULL, 0};
     if (input != NULL) {
-        rows = read_inputs(input, plant.n_masses, &inputs);
-        if (rows < 0) {
+        char err[512];
+        if (sim_inputs_read(input, plant.n_masses, &table, err, sizeof err) != 0) {
+            fprintf(stderr, "sixpole-sim run: %s\n", err);
             return 1;
         }
+    }
+    double *inputs = table.rows;
+    const long rows = table.n_rows;
+    if (input != NULL) {
         if (steps < 0) {
             steps = rows;
         } else if (steps > rows) {
             fprintf(stderr, "sixpole-sim run: --steps %ld: %s has only %ld input rows\n", steps,
                     input, rows);
-            free(inputs);
+            sim_inputs_free(&table);
             return 2;
         }
     }
     const int status = use_float
                            ? sim_loop_float(&plant, plant_path, method, inputs, rows, steps, stdout)
                            : sim_loop_double(&plant, plant_path, method, inputs, rows, steps, stdout);
-    free(inputs);
+    sim_inputs_free(&table);
     if (fflush(stdout) != 0 || ferror(stdout)) {
         fprintf(stderr, "sixpole-sim run: error writing the output\n");
         return 1;
