@@ -14,6 +14,8 @@ endif()
 option(SIXPOLE_BUILD_TOOLS "Build sixpole-sim, sixpole-gen and sixpole-emu" ${_sixpole_host})
 option(SIXPOLE_BUILD_TESTS "Build the test suite" ON)
 option(SIXPOLE_WERROR "Treat warnings as errors" ON)
+option(SIXPOLE_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang; instruments the \
+whole build with ASan and UBSan)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -24,6 +26,22 @@ set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
 
 include(cmake/warnings.cmake)
+
+# Fuzzing instruments every target for coverage (fuzzer-no-link) and the sanitizers, so
+# that libFuzzer sees into the library and the readers it drives; only the harnesses link
+# libFuzzer itself (tests/fuzz/CMakeLists.txt).
+if(SIXPOLE_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "SIXPOLE_FUZZ needs clang (libFuzzer): configure with "
+                        "-DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  if(CMAKE_CROSSCOMPILING)
+    message(FATAL_ERROR "SIXPOLE_FUZZ is for host builds")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined
+                      -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 add_subdirectory(lib)
 

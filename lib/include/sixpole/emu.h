@@ -257,7 +257,8 @@ sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame);
 /// Runs step k = emu->step: advances the watchdog, steps the plant with the held inputs
 /// (outputs y[k] to emu->y), and when k is a multiple of output_every encodes that step's
 /// frames into out, in the protocol's order (STATUS last). Returns the number of frames
-/// written: 0 or sp_emu_frames_per_output (never more than out_len; pass
+/// written: 0 (not an output step), sp_emu_frames_per_output, or 2 (STATUS_COUNTS and
+/// STATUS only) while CTRL_OUTPUT is off; never more than out_len (pass
 /// SP_EMU_MAX_FRAMES(n) to always get them all). Cost: one sp_step plus O(n).
 /// Cannot fail by contract.
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);

@@ -1,0 +1,3 @@
+step: 0.001
+masses:
+  - name: "unterminated
