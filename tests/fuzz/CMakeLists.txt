@@ -29,7 +29,8 @@ function(sixpole_fuzz_harness name)
   set(artifacts ${PROJECT_BINARY_DIR}/fuzz/artifacts)
   file(MAKE_DIRECTORY ${found} ${artifacts})
   add_test(NAME fuzz_${name}
-           COMMAND ${target} -max_total_time=${SIXPOLE_FUZZ_SECONDS} -seed=1 -print_final_stats=1
+           COMMAND ${target} -max_total_time=${SIXPOLE_FUZZ_SECONDS} -timeout=10 -seed=1
+                   -print_final_stats=1
                    -artifact_prefix=${artifacts}/${name}- ${found} ${seeds})
   set_tests_properties(fuzz_${name} PROPERTIES LABELS fuzz
                        TIMEOUT 0)
