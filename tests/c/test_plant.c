@@ -326,7 +326,7 @@ static void test_pole_check(void)
         const sp_component_t ring[1] = {{inertia, c, 0.0, 0.0}};
         const int status = init(&p, ring, 1, step, sp_method_zoh, NULL);
         CHECK(status == SP_OK || (SP_REAL_IS_FLOAT && status == SP_WARN_POLES));
-        double ad[4], bd[2];
+        double ad[4], bd[2 * SP_NU(1)];
         CHECK(sp_plant_discrete(&p, ad, bd) == SP_OK);
         const double e00 = ad[0] - 1.0, e11 = ad[3] - 1.0;
         const double grow = e00 + e11 + e00 * e11 - ad[1] * ad[2];
