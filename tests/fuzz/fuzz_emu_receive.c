@@ -2,7 +2,7 @@
  * configurations and frames, built once per real-number variant.
  *
  * Input layout (every field optional: missing bytes read as zero):
- *   byte 0         number of masses - 1 (mod SP_MAX_MASSES)
+ *   byte 0         plant: index into sizes[] below (mod its length)
  *   byte 1         profile bits: extended, fd, send_speed, send_elastic, send_shaft, lockstep
  *   bytes 2-5      base_id, little-endian
  *   byte 6         output_every, as a signed byte
@@ -65,30 +65,45 @@ static double next_double(reader_t *r)
     return v;
 }
 
-/* One plant per mass count, built on first use: plant set-up is O(n^3) and not what is
- * being fuzzed. */
-static const sp_plant_t *plant_of(int n)
+/* The plant sizes fuzzed: every small chain, and the edges of the identifier block and of
+ * the two-values-per-frame packing up to SP_MAX_MASSES. */
+static const int sizes[] = {1, 2, 3, 4, 5, 6, 7, 8, 31, 32, SP_MAX_MASSES - 1, SP_MAX_MASSES};
+#define N_SIZES (sizeof sizes / sizeof sizes[0])
+
+/* One plant per size, built before fuzzing starts (LLVMFuzzerInitialize): plant set-up is
+ * O(n^3) and not what is being fuzzed, and done inside an input it would count against
+ * that input's time limit. */
+static sp_plant_t plants[N_SIZES];
+
+static void build_plant(size_t slot)
 {
-    static sp_plant_t plants[SP_MAX_MASSES];
-    static int built[SP_MAX_MASSES];
-    static sp_real_t coeff[SP_MAX_MASSES][SP_COEFF_LEN(SP_MAX_MASSES)];
+    static sp_real_t coeff[N_SIZES][SP_COEFF_LEN(SP_MAX_MASSES)];
     static double work[SP_WORK_LEN(SP_MAX_MASSES)];
-    if (!built[n - 1]) {
-        sp_component_t k[SP_MAX_MASSES];
-        for (int i = 0; i < n; ++i) {
-            k[i].inertia_kg_m2 = 0.01 * (1.0 + 0.5 * (double)i);
-            k[i].stiffness_nm_rad = i == 0 ? 0.0 : 500.0;
-            k[i].damping_nms_rad = i == 0 ? 0.0 : 0.2;
-            k[i].friction_nms_rad = 0.01;
-        }
-        const sp_chain_t chain = {k, n};
-        const int st = sp_plant_init(&plants[n - 1], &chain, 1e-3, sp_method_zoh, coeff[n - 1],
-                                     SP_COEFF_LEN(SP_MAX_MASSES), work,
-                                     SP_WORK_LEN(SP_MAX_MASSES), NULL);
-        FUZZ_REQUIRE(st >= SP_OK, "harness plant");
-        built[n - 1] = 1;
+    const int n = sizes[slot];
+    sp_component_t k[SP_MAX_MASSES];
+    for (int i = 0; i < n; ++i) {
+        k[i].inertia_kg_m2 = 0.01 * (1.0 + 0.5 * (double)i);
+        k[i].stiffness_nm_rad = i == 0 ? 0.0 : 500.0;
+        k[i].damping_nms_rad = i == 0 ? 0.0 : 0.2;
+        k[i].friction_nms_rad = 0.01;
     }
-    return &plants[n - 1];
+    const sp_chain_t chain = {k, n};
+    const int st = sp_plant_init(&plants[slot], &chain, 1e-3, sp_method_zoh, coeff[slot],
+                                 SP_COEFF_LEN(SP_MAX_MASSES), work, SP_WORK_LEN(SP_MAX_MASSES),
+                                 NULL);
+    FUZZ_REQUIRE(st >= SP_OK, "harness plant");
+}
+
+int LLVMFuzzerInitialize(int *argc, char ***argv);
+
+int LLVMFuzzerInitialize(int *argc, char ***argv)
+{
+    (void)argc;
+    (void)argv;
+    for (size_t slot = 0; slot < N_SIZES; ++slot) {
+        build_plant(slot);
+    }
+    return 0;
 }
 
 static void read_config(reader_t *r, sp_emu_config_t *cfg)
@@ -174,8 +189,8 @@ static void check_step(sp_emu_t *emu)
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     reader_t r = {data, size, 0u};
-    const int n = 1 + next_u8(&r) % SP_MAX_MASSES;
-    const sp_plant_t *plant = plant_of(n);
+    const sp_plant_t *plant = &plants[next_u8(&r) % N_SIZES];
+    const int n = plant->n_masses;
     sp_emu_config_t cfg;
     read_config(&r, &cfg);
     static sp_emu_t emu;

@@ -18,6 +18,9 @@ EXTENDED, FD, SPEED, ELASTIC, SHAFT, LOCKSTEP = 1, 2, 4, 8, 16, 32
 
 OFS_W0, OFS_CONTROL = 0x40, 0x41
 
+# The harness's plant sizes (sizes[] in fuzz_emu_receive.c); byte 0 indexes them.
+SIZES = [1, 2, 3, 4, 5, 6, 7, 8, 31, 32, 63, 64]
+
 
 def header(
     masses: int,
@@ -28,7 +31,7 @@ def header(
 ) -> bytes:
     """Plant size, profile bits, base identifier, K and the six numeric fields (a table
     index, or a float written as raw IEEE bits behind selector 0xF0)."""
-    out = struct.pack("<BBIb", masses - 1, bits, base_id, output_every)
+    out = struct.pack("<BBIb", SIZES.index(masses), bits, base_id, output_every)
     for f in fields:
         out += bytes([f]) if isinstance(f, int) else b"\xf0" + struct.pack("<d", f)
     return out
@@ -92,6 +95,12 @@ def seeds() -> dict[str, bytes]:
         + command(2.0, 1, 0x1800000, OFS_W0, flags=EXTENDED | FD)
         + frame(0x1800000 + OFS_CONTROL, b"\x02", flags=EXTENDED | FD)
         + STEP * 2,
+        "sixty-four-masses": header(64, SPEED | ELASTIC | SHAFT, base)
+        + encoded(63, 1.0, 1)
+        + encoded(64, -2.0, 1)
+        + encoded(0, 0.5, 1)
+        + STEP
+        + command(1.0, 2, base, 63),
         "bad-config-nan-factor": header(
             2, SPEED, base, 1, (V_1E_4, float("nan"), V_10, V_1E3, V_0_1, V_ZERO)
         ),
