@@ -14,7 +14,8 @@
  *                  2: one sp_emu_step; 3: a well-formed command from sp_emu_encode_torque
  *                  or _w0 (mass byte, float32 value 4 bytes, counter byte)
  * Properties: sp_emu_init rejects a bad configuration naming its key; every outcome is a
- * valid sp_rx_t and is counted once; a rejected frame changes nothing but its counter and
+ * valid sp_rx_t and is counted once, and no reply is queued (the native profile answers
+ * nothing at once); a rejected frame changes nothing but its counter and
  * the REJECTED event; an accepted command holds exactly the float32 it carried, within
  * its limit; sp_emu_step writes none, the two status frames (outputs off) or
  * sp_emu_frames_per_output frames, of this profile's identifiers and lengths. */
@@ -109,6 +110,7 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
 static void read_config(reader_t *r, sp_emu_config_t *cfg)
 {
     sp_emu_config_default(cfg);
+    FUZZ_REQUIRE(cfg->profile == sp_profile_native, "the default profile is native");
     const uint8_t bits = next_u8(r);
     cfg->extended = (bits & 0x01u) != 0u;
     cfg->fd = (bits & 0x02u) != 0u;
@@ -137,6 +139,9 @@ static void check_receive(sp_emu_t *emu, const sp_can_frame_t *f, uint32_t *rece
     memcpy(&before, emu, sizeof before);
     const sp_rx_t r = sp_emu_receive(emu, f);
     FUZZ_REQUIRE((unsigned)r < (unsigned)sp_rx_count, "outcome in range");
+    sp_can_frame_t replies[SP_EMU_REPLY_MAX];
+    FUZZ_REQUIRE(sp_emu_take_replies(emu, replies, SP_EMU_REPLY_MAX) == 0u,
+                 "the native profile answers nothing at once");
     *received += 1u;
     uint32_t total = 0u;
     for (int i = 0; i < (int)sp_rx_count; ++i) {
@@ -144,7 +149,7 @@ static void check_receive(sp_emu_t *emu, const sp_can_frame_t *f, uint32_t *rece
     }
     FUZZ_REQUIRE(total == *received, "every frame counted once");
     const int n = emu->plant->n_masses;
-    if (r >= SP_RX_FIRST_REJECT) {
+    if (sp_emu_rx_rejected(r)) {
         before.counts.rx[r] = saturating_inc(before.counts.rx[r]);
         before.pending |= SP_EMU_ST_REJECTED;
         FUZZ_REQUIRE(memcmp(&before, emu, sizeof before) == 0,
@@ -164,6 +169,7 @@ static void check_receive(sp_emu_t *emu, const sp_can_frame_t *f, uint32_t *rece
     FUZZ_REQUIRE(memcmp(&emu->u[slot], &held, sizeof held) == 0,
                  "held value is the command's float32");
     FUZZ_REQUIRE((r == sp_rx_motor) == (slot == 0), "CMD_TORQUE_1 is the motor command");
+    FUZZ_REQUIRE(r == sp_rx_motor || r == sp_rx_command, "native outcomes only");
 }
 
 static void check_step(sp_emu_t *emu)
