@@ -5,6 +5,9 @@ install(TARGETS sixpole sixpole_float EXPORT sixpoleTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY lib/include/sixpole DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# The build's configuration (SP_MAX_MASSES), beside the headers that include it.
+install(FILES ${SIXPOLE_CONFIG_DIR}/sixpole/config.h
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/sixpole)
 install(EXPORT sixpoleTargets NAMESPACE sixpole:: FILE sixpoleTargets.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sixpole)
 

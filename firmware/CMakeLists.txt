@@ -8,15 +8,17 @@ set(SIXPOLE_FIRMWARE_PLANT ${PROJECT_SOURCE_DIR}/examples/two-mass.yaml CACHE FI
 set(SIXPOLE_FIRMWARE_MAX_MASSES 8 CACHE STRING
     "SP_MAX_MASSES of the firmware's library build (sizes sp_plant_t and the step's stack)")
 
-# The float library again, with the firmware's SP_MAX_MASSES: the macro sizes sp_plant_t
-# and sp_emu_t, so the library and the firmware must agree on it.
+# The float library again, configured for the firmware's SP_MAX_MASSES: its own
+# sixpole/config.h, so the firmware and this library agree on the size of sp_plant_t and
+# sp_emu_t, and its functions carry the value in their names (sp_step_f_m8).
 get_target_property(_lib_sources sixpole_float SOURCES)
 get_target_property(_lib_dir sixpole_float SOURCE_DIR)
 list(TRANSFORM _lib_sources PREPEND ${_lib_dir}/)
+set(_fw_config ${CMAKE_CURRENT_BINARY_DIR}/config)
+sixpole_config_header(${_fw_config} ${SIXPOLE_FIRMWARE_MAX_MASSES})
 add_library(sixpole_firmware_lib STATIC ${_lib_sources})
-target_include_directories(sixpole_firmware_lib PUBLIC ${_lib_dir}/include)
-target_compile_definitions(sixpole_firmware_lib PUBLIC SP_REAL_FLOAT=1
-                           SP_MAX_MASSES=${SIXPOLE_FIRMWARE_MAX_MASSES})
+target_include_directories(sixpole_firmware_lib PUBLIC ${_lib_dir}/include ${_fw_config})
+target_compile_definitions(sixpole_firmware_lib PUBLIC SP_REAL_FLOAT=1)
 target_link_libraries(sixpole_firmware_lib PRIVATE sixpole_warnings)
 
 find_package(Python3 REQUIRED COMPONENTS Interpreter)

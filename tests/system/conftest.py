@@ -17,6 +17,12 @@ REPO = Path(__file__).resolve().parents[2]
 DEFAULT_PLANT = REPO / "examples" / "two-mass.yaml"
 
 
+def library_includes(build: Path) -> list[str]:
+    """Compiler flags for the library's headers: the tree's, and the build's generated
+    sixpole/config.h."""
+    return [f"-I{REPO / 'lib' / 'include'}", f"-I{build / 'lib' / 'include'}"]
+
+
 def plant_part(path: Path) -> str:
     """The text of plant file `path` without its emulator `can:` section."""
     return path.read_text().split("\ncan:\n", 1)[0] + "\n"

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REPO, PlantWriter, chain_masses
+from conftest import PlantWriter, chain_masses, library_includes
 from reference import Chain, Mass, continuous_model, zoh
 
 TWO_MASS = Chain(
@@ -110,7 +110,7 @@ def test_float_header_is_the_double_one_rounded_once(
 
 
 def compile_header(
-    tmp_path: Path, header: str, real_float: int
+    tmp_path: Path, build: Path, header: str, real_float: int
 ) -> subprocess.CompletedProcess[str]:
     cc = shutil.which("cc") or shutil.which("gcc")
     assert cc is not None, "no C compiler (cc) on PATH"
@@ -142,7 +142,7 @@ def compile_header(
             cc,
             *flags,
             f"-DSP_REAL_FLOAT={real_float}",
-            f"-I{REPO / 'lib' / 'include'}",
+            *library_includes(build),
             f"-I{tmp_path}",
             "-fsyntax-only",
             str(src),
@@ -155,12 +155,17 @@ def compile_header(
 
 @pytest.mark.parametrize(("real", "flag"), [("float", 1), ("double", 0)])
 def test_header_builds_only_with_its_variant(
-    real: str, flag: int, sixpole_gen: Path, write_plant: PlantWriter, tmp_path: Path
+    real: str,
+    flag: int,
+    sixpole_gen: Path,
+    sixpole_build: Path,
+    write_plant: PlantWriter,
+    tmp_path: Path,
 ) -> None:
     plant = write_plant(TWO_MASS.step, chain_masses(TWO_MASS))
     header = run_gen(sixpole_gen, plant, "--real", real).stdout
-    assert compile_header(tmp_path, header, flag).returncode == 0
-    wrong = compile_header(tmp_path, header, 1 - flag)
+    assert compile_header(tmp_path, sixpole_build, header, flag).returncode == 0
+    wrong = compile_header(tmp_path, sixpole_build, header, 1 - flag)
     assert wrong.returncode != 0
     assert f"holds {real} coefficients" in wrong.stderr
 

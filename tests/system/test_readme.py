@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 import yaml
 
+from conftest import library_includes
+
 ROOT = Path(__file__).resolve().parents[2]
 README = (ROOT / "README.md").read_text()
 
@@ -55,7 +57,7 @@ def test_library_example_builds_and_matches_the_simulator(
             "-Werror",
             "-pedantic",
             "-O2",
-            f"-I{ROOT / 'lib' / 'include'}",
+            *library_includes(sixpole_build),
             "-DSP_REAL_FLOAT=0",
             str(src),
             str(sixpole_build / "lib" / "libsixpole.a"),

@@ -59,11 +59,11 @@ typedef double sp_real_t;
 #define sp_expm_minus_identity sp_expm_minus_identity_f
 #endif
 
-/// Largest chain this build accepts. Firmware may lower it (-DSP_MAX_MASSES=8) to shrink
-/// the kernel's stack frame and sp_plant_t.
-#ifndef SP_MAX_MASSES
-#define SP_MAX_MASSES 64
-#endif
+/// SP_MAX_MASSES, the largest chain this build accepts, comes from the build's
+/// configuration (CMake option SIXPOLE_MAX_MASSES, default 64): it sizes sp_plant_t,
+/// sp_emu_t and the kernel's stack frame, so firmware lowers it (8) for the library and
+/// itself alike by configuring the library, never with -DSP_MAX_MASSES.
+#include "sixpole/config.h"
 
 /// Number of inputs, outputs and states of an n-mass chain.
 #define SP_NU(n) ((n) + 1)
