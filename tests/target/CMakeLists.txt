@@ -41,6 +41,47 @@ else()
 endif()
 add_test(NAME m4_poles COMMAND test_m4_poles)
 
+# The soak program (scripts/soak runs it for 10^8 steps): the default plant's sixpole-gen
+# headers in float and double, stepped side by side. Here a short run, its error within
+# the bound derived in soak.c: 10^5 steps on the M4 (software doubles), 10^6 on the host.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+if(CMAKE_CROSSCOMPILING)
+  set(_gen ${SIXPOLE_HOST_GEN})
+  set(_gen_depends ${SIXPOLE_HOST_GEN} ${SIXPOLE_HOST_DEPENDS})
+elseif(TARGET sixpole-gen)
+  set(_gen $<TARGET_FILE:sixpole-gen>)
+  set(_gen_depends sixpole-gen)
+endif()
+if(DEFINED _gen)
+  foreach(_real double float)
+    if(_real STREQUAL "float")
+      set(_variant sixpole_float)
+    else()
+      set(_variant sixpole)
+    endif()
+    set(_dir ${CMAKE_CURRENT_BINARY_DIR}/soak/${_real})
+    file(MAKE_DIRECTORY ${_dir})
+    add_custom_command(OUTPUT ${_dir}/plant_gen.h
+      COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py capture
+              ${_dir}/plant_gen.h ${_gen} ${PROJECT_SOURCE_DIR}/examples/two-mass.yaml
+              --real ${_real}
+      DEPENDS ${PROJECT_SOURCE_DIR}/examples/two-mass.yaml ${_gen_depends}
+      COMMENT "sixpole-gen: the default plant in ${_real} for the soak")
+    add_library(m4_soak_${_real} OBJECT soak_kernel.c ${_dir}/plant_gen.h)
+    target_include_directories(m4_soak_${_real} PRIVATE ${_dir})
+    target_compile_definitions(m4_soak_${_real} PRIVATE SK_RESET=sk_${_real}_reset
+                               SK_STEP=sk_${_real}_step SK_CHAIN=sk_${_real}_chain)
+    target_link_libraries(m4_soak_${_real} PRIVATE sixpole::${_variant} sixpole_warnings)
+  endforeach()
+  add_executable(test_m4_soak soak.c)
+  target_link_libraries(test_m4_soak PRIVATE m4_soak_double m4_soak_float sixpole_warnings)
+  if(CMAKE_CROSSCOMPILING)
+    add_test(NAME m4_soak COMMAND test_m4_soak check 100000)
+  else()
+    add_test(NAME m4_soak COMMAND test_m4_soak check 1000000)
+  endif()
+endif()
+
 if(NOT CMAKE_CROSSCOMPILING)
   return()
 endif()
