@@ -8,9 +8,10 @@
  *   test_m4_soak check N           the same, failing (status 1) when the error of the
  *                                  speeds or the elastic moment exceeds the bound below
  *   test_m4_soak trace REAL N K    one variant (float or double) only: every K-th step's
- *                                  outputs, for comparing runs on two machines (the
- *                                  emulated M4 has no hardware double: scripts/soak steps
- *                                  the float plant there and the double one on the host)
+ *                                  outputs and the last one's, for comparing runs on two
+ *                                  machines (the emulated M4 has no hardware double:
+ *                                  scripts/soak steps the float plant there and the
+ *                                  double one on the host)
  *
  * The bound, to first order. Each step rounds every state of the float run about
  * 2 n_states times (one multiply-add per stored coefficient), relative u = 2^-24 each:
@@ -133,7 +134,7 @@ static int trace(int is_float, unsigned long long steps, unsigned long long ever
         } else {
             sk_double_step(u, y);
         }
-        if ((k + 1u) % every == 0u) {
+        if ((k + 1u) % every == 0u || k + 1u == steps) {
             /* %.17g: a double, and so a float widened to one, reads back exactly. */
             printf("%llu %.17g %.17g %.17g %.17g %.17g %.17g\n", k + 1u, y[0], y[1], y[2],
                    y[3], y[4], y[5]);
