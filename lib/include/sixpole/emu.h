@@ -45,6 +45,10 @@ extern "C" {
 #define sp_emu_rx_rejected sp_emu_rx_rejected_f
 #define sp_emu_rx_triggers sp_emu_rx_triggers_f
 #define sp_emu_take_replies sp_emu_take_replies_f
+#define sp_emu_out_kind sp_emu_out_kind_f
+#define sp_emu_out_selected sp_emu_out_selected_f
+#define sp_emu_out_factor sp_emu_out_factor_f
+#define sp_emu_message sp_emu_message_f
 #define sp_emu_id sp_emu_id_f
 #define sp_emu_frames_per_output sp_emu_frames_per_output_f
 #define sp_emu_all_values sp_emu_all_values_f
@@ -98,14 +102,25 @@ typedef struct {
 #define SP_EMU_FRAME_LEN 8
 /// Largest number of values in OUT_ALL (64 bytes of 32-bit values).
 #define SP_EMU_ALL_MAX_VALUES 16
+/// The output kinds of the native profile, in the order their frames go out. Each is a
+/// row of the protocol table (sp_emu_out_kind); the encoder, the DBC writer and the
+/// configuration reader iterate over the rows.
+typedef enum {
+    sp_emu_out_speed = 0,  ///< OUT_SPEED_<i>: w_i
+    sp_emu_out_elastic,    ///< OUT_ELASTIC_<i>: Mc_i
+    sp_emu_out_shaft,      ///< OUT_SHAFT_<i>: M_i
+    sp_emu_out_count
+} sp_emu_out_t;
+
 /// Frames a drive profile (odrive, cia402) sends in one step at most.
 #define SP_EMU_PROFILE_MAX_FRAMES 8
 /// Largest number of frames one step produces for an n-mass plant in any profile (the
 /// native profile on classic CAN with every output selected, plus the two status frames;
 /// at least SP_EMU_PROFILE_MAX_FRAMES). Size sp_emu_step's buffer so.
-#define SP_EMU_MAX_FRAMES(n)                                                                \
-    ((3 * (((n) + 1) / 2) + 2) > SP_EMU_PROFILE_MAX_FRAMES ? (3 * (((n) + 1) / 2) + 2)       \
-                                                           : SP_EMU_PROFILE_MAX_FRAMES)
+#define SP_EMU_MAX_FRAMES(n)                                                            \
+    ((sp_emu_out_count * (((n) + 1) / 2) + 2) > SP_EMU_PROFILE_MAX_FRAMES                \
+         ? (sp_emu_out_count * (((n) + 1) / 2) + 2)                                      \
+         : SP_EMU_PROFILE_MAX_FRAMES)
 /// Depth of the reply queue: frames a profile answers at once to one received frame
 /// (a remote-frame poll, an SDO response, an NMT boot-up), taken with sp_emu_take_replies.
 #define SP_EMU_REPLY_MAX 8
@@ -350,6 +365,75 @@ void sp_emu_encode_w0(const sp_emu_config_t *cfg, double w0_rad_s, uint8_t count
                       sp_can_frame_t *frame);
 void sp_emu_encode_control(const sp_emu_config_t *cfg, int reset, int output,
                            sp_can_frame_t *frame);
+
+/// One output kind of the native profile: on classic CAN, messages OUT_<kind>_<i>
+/// (i = 1, 3, 5, ...) at identifier offset + (i-1)/2 carry signals <signal>_<i> and
+/// <signal>_<i+1> (32-bit signed, factor from factor_key, unit); on CAN FD the selected
+/// kinds' values follow each other in OUT_ALL in this table's order.
+typedef struct {
+    const char *kind;            ///< message name part, "SPEED"
+    const char *signal;          ///< signal name part, "SPEED"
+    const char *quantity;        ///< what it is, in the model's notation ("w_i")
+    unsigned offset;             ///< identifier offset of the frame of masses 1 and 2
+    int y_block;                 ///< slice of y: mass i is y[y_block * n + i - 1]
+    const char *unit;            ///< DBC unit ("rad/s", "N m")
+    const char *send_key;        ///< `can:` key that selects it ("send_speed")
+    int send_default;            ///< 1: selected by default
+    size_t send_member;          ///< offsetof(sp_emu_config_t, <int member of send_key>)
+    const char *factor_key;      ///< `can:` key of its factor ("speed_factor")
+    sp_emu_key_t factor_key_id;  ///< the same key as sp_emu_init reports it
+    double factor_default;       ///< default factor, unit per bit
+    size_t factor_member;        ///< offsetof(sp_emu_config_t, <double member of factor_key>)
+} sp_emu_out_kind_t;
+
+/// The row of an output kind; NULL when kind is not below sp_emu_out_count. Static
+/// storage; O(1).
+const sp_emu_out_kind_t *sp_emu_out_kind(sp_emu_out_t kind);
+
+/// 1 when cfg selects the output kind (its send_* member is nonzero), else 0; 0 for a
+/// kind outside the table. cfg must not be NULL. O(1).
+int sp_emu_out_selected(const sp_emu_config_t *cfg, sp_emu_out_t kind);
+
+/// The factor (unit per bit) cfg gives the output kind; 0 for a kind outside the table.
+/// cfg must not be NULL. O(1).
+double sp_emu_out_factor(const sp_emu_config_t *cfg, sp_emu_out_t kind);
+
+/// Types of the signals of the command and status messages.
+typedef enum {
+    sp_emu_sig_unsigned = 0,  ///< unsigned integer
+    sp_emu_sig_float32        ///< IEEE 754 binary32, range +- the limit named by limit_key
+} sp_emu_sig_type_t;
+
+/// One signal of a command or status message. In a message with one instance per mass,
+/// the signal's name is name, the mass number, then suffix (TORQUE_2_CNT).
+typedef struct {
+    const char *name;          ///< name, or its part before the mass number
+    const char *suffix;        ///< after the mass number ("" when none or not per mass)
+    int start_bit;             ///< DBC start bit (little-endian)
+    int bits;                  ///< length in bits
+    sp_emu_sig_type_t type;
+    double min;                ///< physical range of an unsigned signal
+    double max;
+    sp_emu_key_t limit_key;    ///< float32: torque_limit or w0_limit gives the range
+    const char *unit;          ///< DBC unit ("" when none)
+} sp_emu_signal_t;
+
+/// One command or status message of the native profile (the output messages are the
+/// output kinds' rows and OUT_ALL).
+typedef struct {
+    const char *name;          ///< DBC name, or its part before the mass number
+    unsigned offset;           ///< identifier offset (of mass 1 when per mass)
+    int per_mass;              ///< 1: one message per mass i at offset + i - 1
+    int to_emulator;           ///< 1: controller -> emulator (goes before the outputs)
+    const char *comment;       ///< DBC comment (of mass 1's message), or NULL
+    const sp_emu_signal_t *signals;
+    int n_signals;
+} sp_emu_message_t;
+
+/// The i-th command or status message (i from 0), in the order of PROTOCOL.md's message
+/// table: the commands, then the status messages; NULL for i past the last. Static
+/// storage; O(1).
+const sp_emu_message_t *sp_emu_message(int i);
 
 /// A decoded STATUS frame.
 typedef struct {

@@ -41,12 +41,8 @@ void sp_emu_config_default(sp_emu_config_t *cfg)
     cfg->extended = 0;
     cfg->fd = 0;
     cfg->output_every = 1;
-    cfg->send_speed = 1;
-    cfg->send_elastic = 1;
-    cfg->send_shaft = 0;
     cfg->lockstep = 0;
-    cfg->speed_factor = 1.0e-4;
-    cfg->moment_factor = 1.0e-4;
+    emu_layout_defaults(cfg);
     cfg->torque_limit_nm = (double)SP_CAN_RAW_MAX * cfg->moment_factor;
     cfg->w0_limit_rad_s = (double)SP_CAN_RAW_MAX * cfg->speed_factor;
     cfg->watchdog_timeout_s = 0.1;
@@ -61,7 +57,7 @@ const char *sp_emu_key_name(sp_emu_key_t key)
     case sp_emu_key_none: return "none";
     case sp_emu_key_base_id: return "base_id";
     case sp_emu_key_output_every: return "output_every";
-    case sp_emu_key_outputs: return "send_speed/send_elastic/send_shaft";
+    case sp_emu_key_outputs: return "send_*";
     case sp_emu_key_speed_factor: return "speed_factor";
     case sp_emu_key_moment_factor: return "moment_factor";
     case sp_emu_key_torque_limit: return "torque_limit";

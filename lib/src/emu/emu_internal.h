@@ -40,6 +40,9 @@ size_t emu_cia402_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, siz
 void emu_odrive_config_default(sp_odrive_config_t *cfg);
 void emu_cia402_config_default(sp_cia402_config_t *cfg);
 
+/* Sets every output kind's send_* member and factor to the table's defaults. */
+void emu_layout_defaults(sp_emu_config_t *cfg);
+
 /* Queues a reply for sp_emu_take_replies; a full queue drops it and counts it as a
  * dropped transmit frame. */
 void emu_queue_reply(sp_emu_t *emu, const sp_can_frame_t *f);

@@ -20,17 +20,26 @@ uint32_t sp_emu_id(const sp_emu_config_t *cfg, unsigned offset)
     return cfg->base_id + (uint32_t)offset;
 }
 
+static int kinds_selected(const sp_emu_config_t *cfg)
+{
+    int kinds = 0;
+    int k;
+
+    for (k = 0; k < (int)sp_emu_out_count; ++k) {
+        kinds += sp_emu_out_selected(cfg, (sp_emu_out_t)k);
+    }
+    return kinds;
+}
+
 int sp_emu_all_values(const sp_emu_config_t *cfg, int n_masses)
 {
-    return n_masses * ((cfg->send_speed ? 1 : 0) + (cfg->send_elastic ? 1 : 0) +
-                       (cfg->send_shaft ? 1 : 0));
+    return n_masses * kinds_selected(cfg);
 }
 
 size_t sp_emu_frames_per_output(const sp_emu_config_t *cfg, int n_masses)
 {
     size_t slots = (size_t)(n_masses + 1) / 2u;
-    size_t kinds = (size_t)((cfg->send_speed ? 1 : 0) + (cfg->send_elastic ? 1 : 0) +
-                            (cfg->send_shaft ? 1 : 0));
+    size_t kinds = (size_t)kinds_selected(cfg);
 
     if (cfg->fd) {
         return (kinds > 0u ? 1u : 0u) + 2u;
@@ -54,6 +63,7 @@ int emu_native_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu
     int n = plant->n_masses;
     uint32_t id_max = cfg->extended ? 0x1FFFFFFFu : 0x7FFu;
     double limit_steps;
+    int k;
 
     if (n > EMU_BLOCK_MASSES) {
         return fail(key, sp_emu_key_plant, SP_ERR_COUNT);
@@ -64,11 +74,10 @@ int emu_native_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu
     if (cfg->fd && sp_emu_all_values(cfg, n) > SP_EMU_ALL_MAX_VALUES) {
         return fail(key, sp_emu_key_outputs, SP_ERR_ARGUMENT);
     }
-    if (!positive_finite(cfg->speed_factor)) {
-        return fail(key, sp_emu_key_speed_factor, SP_ERR_ARGUMENT);
-    }
-    if (!positive_finite(cfg->moment_factor)) {
-        return fail(key, sp_emu_key_moment_factor, SP_ERR_ARGUMENT);
+    for (k = 0; k < (int)sp_emu_out_count; ++k) {
+        if (!positive_finite(sp_emu_out_factor(cfg, (sp_emu_out_t)k))) {
+            return fail(key, sp_emu_out_kind((sp_emu_out_t)k)->factor_key_id, SP_ERR_ARGUMENT);
+        }
     }
     if (!positive_finite(cfg->torque_limit_nm)) {
         return fail(key, sp_emu_key_torque_limit, SP_ERR_ARGUMENT);
@@ -203,44 +212,45 @@ size_t emu_native_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, siz
     return sp_emu_encode(emu, emu->y, k, out, n);
 }
 
-/* Writes the raw values of one output kind (first index in y) as two-mass frames. */
-static size_t put_pairs(sp_emu_t *emu, const sp_real_t *y, int first, unsigned offset,
-                        double factor, sp_can_frame_t *out, size_t count, size_t out_len)
+static void note_saturated(sp_emu_t *emu, uint32_t saturated)
 {
-    int n = emu->plant->n_masses;
-    uint32_t saturated = 0u;
-    int i;
-
-    for (i = 0; i < n; i += 2) {
-        sp_can_frame_t *f;
-        if (count >= out_len) {
-            break;
-        }
-        f = &out[count++];
-        emu_frame_start(&emu->cfg, offset + (unsigned)(i / 2), f);
-        sp_can_put_u32(f->data,
-                       (uint32_t)sp_can_quantize((double)y[first + i], factor, &saturated));
-        if (i + 1 < n) {
-            sp_can_put_u32(f->data + 4, (uint32_t)sp_can_quantize((double)y[first + i + 1],
-                                                                  factor, &saturated));
-        }
-    }
     if (saturated > 0u) {
         emu_add_saturating(&emu->counts.saturations, saturated);
         emu->pending |= SP_EMU_ST_SATURATED;
     }
+}
+
+/* Writes the raw values of one output kind as two-mass frames. */
+static size_t put_pairs(sp_emu_t *emu, const sp_real_t *y, sp_emu_out_t kind,
+                        sp_can_frame_t *out, size_t count, size_t out_len)
+{
+    const sp_emu_out_kind_t *row = sp_emu_out_kind(kind);
+    int n = emu->plant->n_masses;
+    const sp_real_t *v = y + row->y_block * n;
+    double factor = sp_emu_out_factor(&emu->cfg, kind);
+    uint32_t saturated = 0u;
+    int i;
+
+    for (i = 0; i < n && count < out_len; i += 2) {
+        sp_can_frame_t *f = &out[count++];
+        emu_frame_start(&emu->cfg, row->offset + (unsigned)(i / 2), f);
+        sp_can_put_u32(f->data, (uint32_t)sp_can_quantize((double)v[i], factor, &saturated));
+        if (i + 1 < n) {
+            sp_can_put_u32(f->data + 4,
+                           (uint32_t)sp_can_quantize((double)v[i + 1], factor, &saturated));
+        }
+    }
+    note_saturated(emu, saturated);
     return count;
 }
 
+/* OUT_ALL: the selected kinds' values in table order, mass 1 first within each. */
 static size_t put_all(sp_emu_t *emu, const sp_real_t *y, sp_can_frame_t *out, size_t count,
                       size_t out_len)
 {
     const sp_emu_config_t *cfg = &emu->cfg;
     int n = emu->plant->n_masses;
     int values = sp_emu_all_values(cfg, n);
-    int kind_first[3];
-    double kind_factor[3];
-    int kinds = 0;
     uint32_t saturated = 0u;
     sp_can_frame_t *f;
     int k;
@@ -250,32 +260,22 @@ static size_t put_all(sp_emu_t *emu, const sp_real_t *y, sp_can_frame_t *out, si
     if (values == 0 || count >= out_len) {
         return count;
     }
-    if (cfg->send_speed) {
-        kind_first[kinds] = SP_Y_SPEED(n, 1);
-        kind_factor[kinds++] = cfg->speed_factor;
-    }
-    if (cfg->send_elastic) {
-        kind_first[kinds] = SP_Y_ELASTIC(n, 1);
-        kind_factor[kinds++] = cfg->moment_factor;
-    }
-    if (cfg->send_shaft) {
-        kind_first[kinds] = SP_Y_SHAFT(n, 1);
-        kind_factor[kinds++] = cfg->moment_factor;
-    }
     f = &out[count++];
     emu_frame_start(cfg, SP_EMU_OFS_ALL, f);
     f->len = sp_can_fd_length((size_t)values * 4u);
-    for (k = 0; k < kinds; ++k) {
+    for (k = 0; k < (int)sp_emu_out_count; ++k) {
+        const sp_real_t *v = y + sp_emu_out_kind((sp_emu_out_t)k)->y_block * n;
+        double factor = sp_emu_out_factor(cfg, (sp_emu_out_t)k);
+        if (!sp_emu_out_selected(cfg, (sp_emu_out_t)k)) {
+            continue;
+        }
         for (i = 0; i < n; ++i) {
-            sp_can_put_u32(f->data + at, (uint32_t)sp_can_quantize((double)y[kind_first[k] + i],
-                                                                   kind_factor[k], &saturated));
+            sp_can_put_u32(f->data + at,
+                           (uint32_t)sp_can_quantize((double)v[i], factor, &saturated));
             at += 4u;
         }
     }
-    if (saturated > 0u) {
-        emu_add_saturating(&emu->counts.saturations, saturated);
-        emu->pending |= SP_EMU_ST_SATURATED;
-    }
+    note_saturated(emu, saturated);
     return count;
 }
 
@@ -284,27 +284,20 @@ size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_fr
 {
     const sp_emu_config_t *cfg = &emu->cfg;
     const sp_emu_counts_t *c = &emu->counts;
-    int n = emu->plant->n_masses;
     size_t count = 0u;
     unsigned flags;
     uint32_t overruns;
     sp_can_frame_t *f;
+    int k;
 
     if (emu->output_on) {
         if (cfg->fd) {
             count = put_all(emu, y, out, count, out_len);
         } else {
-            if (cfg->send_speed) {
-                count = put_pairs(emu, y, SP_Y_SPEED(n, 1), SP_EMU_OFS_SPEED, cfg->speed_factor,
-                                  out, count, out_len);
-            }
-            if (cfg->send_elastic) {
-                count = put_pairs(emu, y, SP_Y_ELASTIC(n, 1), SP_EMU_OFS_ELASTIC,
-                                  cfg->moment_factor, out, count, out_len);
-            }
-            if (cfg->send_shaft) {
-                count = put_pairs(emu, y, SP_Y_SHAFT(n, 1), SP_EMU_OFS_SHAFT,
-                                  cfg->moment_factor, out, count, out_len);
+            for (k = 0; k < (int)sp_emu_out_count; ++k) {
+                if (sp_emu_out_selected(cfg, (sp_emu_out_t)k)) {
+                    count = put_pairs(emu, y, (sp_emu_out_t)k, out, count, out_len);
+                }
             }
         }
     }
