@@ -1,16 +1,303 @@
 /* Reading the `can:` section and turning the core's verdict on it into messages that
  * name the file, the line and the key. */
 #include <math.h>
+#include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "config.h"
 
+/* Where a key's value goes once read and checked. */
+typedef enum {
+    to_int = 0,      /* int member, range min..max */
+    to_unsigned,     /* unsigned member, range min..max */
+    to_uint32,       /* uint32_t member, range min..max */
+    to_double,       /* double member (sp_emu_init checks the value) */
+    to_bool,         /* int member, 0 or 1 */
+    to_interface,    /* the interface name */
+    to_tx_full,      /* drop | retry */
+    to_profile,      /* native | odrive | cia402 */
+    to_odrive_version /* "0.5" | "0.6" */
+} target_t;
+
+/* Any profile may carry the key. */
+#define ANY_PROFILE (-1)
+
+/* One key of the `can:` section: its name, how it is read and where it goes (an offset
+ * into emu_config_t), the range the target type holds, the sp_emu_init key it reports as
+ * (so its line is known) and the profile it belongs to. The output kinds' send_* and
+ * factor keys are not here: they come from the protocol table (sp_emu_out_kind). */
+typedef struct {
+    const char *name;
+    target_t target;
+    size_t offset;
+    long min;
+    long max;
+    sp_emu_key_t key;
+    int profile;
+} key_row_t;
+
+#define CAN(member) offsetof(emu_config_t, can.member)
+
+static const key_row_t key_table[] = {
+    {"profile", to_profile, CAN(profile), 0, 0, sp_emu_key_profile, ANY_PROFILE},
+    {"node_id", to_unsigned, CAN(node_id), 0, 127, sp_emu_key_node_id, ANY_PROFILE},
+    {"interface", to_interface, offsetof(emu_config_t, interface), 0, 0, sp_emu_key_none,
+     ANY_PROFILE},
+    {"output_every", to_int, CAN(output_every), 1, 1000000, sp_emu_key_output_every,
+     ANY_PROFILE},
+    {"tx_full", to_tx_full, offsetof(emu_config_t, tx_full), 0, 0, sp_emu_key_none,
+     ANY_PROFILE},
+    {"base_id", to_uint32, CAN(base_id), 0, 0x1FFFFFFFL, sp_emu_key_base_id, ANY_PROFILE},
+    {"extended", to_bool, CAN(extended), 0, 1, sp_emu_key_none, ANY_PROFILE},
+    {"fd", to_bool, CAN(fd), 0, 1, sp_emu_key_outputs, ANY_PROFILE},
+    {"torque_limit", to_double, CAN(torque_limit_nm), 0, 0, sp_emu_key_torque_limit,
+     ANY_PROFILE},
+    {"w0_limit", to_double, CAN(w0_limit_rad_s), 0, 0, sp_emu_key_w0_limit, ANY_PROFILE},
+    {"watchdog_timeout", to_double, CAN(watchdog_timeout_s), 0, 0,
+     sp_emu_key_watchdog_timeout, ANY_PROFILE},
+    {"watchdog_torque", to_double, CAN(watchdog_torque_nm), 0, 0, sp_emu_key_watchdog_torque,
+     ANY_PROFILE},
+    {"odrive_version", to_odrive_version, CAN(odrive.version), 0, 0,
+     sp_emu_key_odrive_version, sp_profile_odrive},
+    {"rated_torque", to_double, CAN(cia402.rated_torque_nm), 0, 0, sp_emu_key_rated_torque,
+     sp_profile_cia402},
+    {"increments_per_rev", to_uint32, CAN(cia402.increments_per_rev), 1, 0x7FFFFFFFL,
+     sp_emu_key_increments_per_rev, sp_profile_cia402},
+};
+
+#define N_TABLE_KEYS (sizeof key_table / sizeof key_table[0])
+/* The table's keys, then each output kind's send_* key, then each distinct factor key. */
+#define MAX_KEYS (N_TABLE_KEYS + 2 * sp_emu_out_count)
+
+/* The value of one key as pf_map_read leaves it. */
+typedef struct {
+    long i;
+    int b;
+    double d;
+    char text[64];
+} raw_t;
+
+/* All the keys of the section, read in one pass of pf_map_read. */
+typedef struct {
+    key_row_t rows[MAX_KEYS];
+    pf_field_t fields[MAX_KEYS];
+    raw_t raw[MAX_KEYS];
+    size_t n;
+} key_set_t;
+
+static pf_type_t read_type(target_t t)
+{
+    switch (t) {
+    case to_int:
+    case to_unsigned:
+    case to_uint32:
+        return pf_int;
+    case to_double:
+        return pf_double;
+    case to_bool:
+        return pf_bool;
+    case to_interface:
+    case to_tx_full:
+    case to_profile:
+    case to_odrive_version:
+        break;
+    }
+    return pf_string;
+}
+
+static void add_key(key_set_t *set, const key_row_t *row)
+{
+    for (size_t i = 0; i < set->n; ++i) {
+        if (strcmp(set->rows[i].name, row->name) == 0) {
+            return; /* a factor shared by output kinds */
+        }
+    }
+    raw_t *raw = &set->raw[set->n];
+    pf_field_t *f = &set->fields[set->n];
+    set->rows[set->n] = *row;
+    memset(f, 0, sizeof *f);
+    f->key = row->name;
+    f->type = read_type(row->target);
+    switch (f->type) {
+    case pf_int: f->dest = &raw->i; break;
+    case pf_bool: f->dest = &raw->b; break;
+    case pf_double: f->dest = &raw->d; break;
+    case pf_string:
+        f->dest = raw->text;
+        f->dest_len = sizeof raw->text;
+        break;
+    }
+    set->n++;
+}
+
+static void build_key_set(key_set_t *set)
+{
+    set->n = 0;
+    for (size_t i = 0; i < N_TABLE_KEYS; ++i) {
+        add_key(set, &key_table[i]);
+    }
+    for (int k = 0; k < (int)sp_emu_out_count; ++k) {
+        const sp_emu_out_kind_t *kind = sp_emu_out_kind((sp_emu_out_t)k);
+        const key_row_t send = {kind->send_key, to_bool,
+                                offsetof(emu_config_t, can) + kind->send_member, 0, 1,
+                                sp_emu_key_outputs, ANY_PROFILE};
+        const key_row_t factor = {kind->factor_key, to_double,
+                                  offsetof(emu_config_t, can) + kind->factor_member, 0, 0,
+                                  kind->factor_key_id, ANY_PROFILE};
+        add_key(set, &send);
+        add_key(set, &factor);
+    }
+}
+
+/* One of a list of words, or -1. */
+static int choice(const char *text, const char *const *words, int n)
+{
+    for (int i = 0; i < n; ++i) {
+        if (strcmp(text, words[i]) == 0) {
+            return i;
+        }
+    }
+    return -1;
+}
+
+/* Stores one key's value in cfg, or returns -1 with the message. */
+static int store(emu_config_t *cfg, const key_row_t *row, const pf_field_t *f,
+                 const raw_t *raw, pf_error_t *err)
+{
+    char *dest = (char *)cfg + row->offset;
+    const char *path = cfg->path;
+    static const char *const tx_words[] = {"drop", "retry"};
+    static const char *const version_words[] = {"0.6", "0.5"};
+    int c;
+
+    switch (row->target) {
+    case to_int:
+    case to_unsigned:
+    case to_uint32:
+        if (raw->i < row->min || raw->i > row->max) {
+            snprintf(err->text, sizeof err->text, "%s:%d: can.%s: must be %ld to %ld (got %ld)",
+                     path, f->line, row->name, row->min, row->max, raw->i);
+            return -1;
+        }
+        if (row->target == to_int) {
+            *(int *)(void *)dest = (int)raw->i;
+        } else if (row->target == to_unsigned) {
+            *(unsigned *)(void *)dest = (unsigned)raw->i;
+        } else {
+            *(uint32_t *)(void *)dest = (uint32_t)raw->i;
+        }
+        return 0;
+    case to_double:
+        *(double *)(void *)dest = raw->d;
+        return 0;
+    case to_bool:
+        *(int *)(void *)dest = raw->b;
+        return 0;
+    case to_interface:
+        if (raw->text[0] == '\0' || strlen(raw->text) >= EMU_IFNAME_LEN) {
+            snprintf(err->text, sizeof err->text,
+                     "%s:%d: can.interface: '%s' is not an interface name (1 to %d characters)",
+                     path, f->line, raw->text, EMU_IFNAME_LEN - 1);
+            return -1;
+        }
+        memcpy(dest, raw->text, strlen(raw->text) + 1); /* length checked above */
+        return 0;
+    case to_tx_full:
+        c = choice(raw->text, tx_words, 2);
+        if (c < 0) {
+            snprintf(err->text, sizeof err->text,
+                     "%s:%d: can.tx_full: must be drop or retry (got '%s')", path, f->line,
+                     raw->text);
+            return -1;
+        }
+        *(emu_tx_full_t *)(void *)dest = c == 0 ? emu_tx_drop : emu_tx_retry;
+        return 0;
+    case to_profile:
+        for (c = 0; c < (int)sp_profile_count; ++c) {
+            if (strcmp(raw->text, sp_emu_profile_name((sp_emu_profile_t)c)) == 0) {
+                *(sp_emu_profile_t *)(void *)dest = (sp_emu_profile_t)c;
+                return 0;
+            }
+        }
+        snprintf(err->text, sizeof err->text,
+                 "%s:%d: can.profile: must be native, odrive or cia402 (got '%s')", path,
+                 f->line, raw->text);
+        return -1;
+    case to_odrive_version:
+        c = choice(raw->text, version_words, 2);
+        if (c < 0) {
+            snprintf(err->text, sizeof err->text,
+                     "%s:%d: can.odrive_version: must be \"0.5\" or \"0.6\" (got '%s')", path,
+                     f->line, raw->text);
+            return -1;
+        }
+        *(sp_odrive_version_t *)(void *)dest = c == 0 ? sp_odrive_v0_6 : sp_odrive_v0_5;
+        return 0;
+    }
+    return 0;
+}
+
+/* Stores every key given; the profile's keys first, so a key of another profile can be
+ * named as such. */
+static int store_all(emu_config_t *cfg, const key_set_t *set, pf_error_t *err)
+{
+    for (size_t i = 0; i < set->n; ++i) {
+        if (set->fields[i].seen && set->rows[i].target == to_profile &&
+            store(cfg, &set->rows[i], &set->fields[i], &set->raw[i], err) != 0) {
+            return -1;
+        }
+    }
+    for (size_t i = 0; i < set->n; ++i) {
+        const key_row_t *row = &set->rows[i];
+        const pf_field_t *f = &set->fields[i];
+        if (!f->seen || row->target == to_profile) {
+            continue;
+        }
+        if (row->profile != ANY_PROFILE && row->profile != (int)cfg->can.profile) {
+            snprintf(err->text, sizeof err->text,
+                     "%s:%d: can.%s: a key of profile %s (this configuration's profile is %s)",
+                     cfg->path, f->line, row->name,
+                     sp_emu_profile_name((sp_emu_profile_t)row->profile),
+                     sp_emu_profile_name(cfg->can.profile));
+            return -1;
+        }
+        if (store(cfg, row, f, &set->raw[i], err) != 0) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static const pf_field_t *field_of(const key_set_t *set, const char *name)
+{
+    for (size_t i = 0; i < set->n; ++i) {
+        if (strcmp(set->rows[i].name, name) == 0) {
+            return &set->fields[i];
+        }
+    }
+    return NULL;
+}
+
+/* The lines sp_emu_init's verdict can name: a key's own line, or for the output
+ * selection the last send_* or fd key given. */
+static void note_lines(emu_config_t *cfg, const key_set_t *set)
+{
+    for (size_t i = 0; i < set->n; ++i) {
+        const sp_emu_key_t key = set->rows[i].key;
+        if (key != sp_emu_key_none && set->fields[i].seen &&
+            set->fields[i].line > cfg->lines.of_key[key]) {
+            cfg->lines.of_key[key] = set->fields[i].line;
+        }
+    }
+}
+
 int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
 {
-    pf_doc_t doc;
     static const char *const sections[] = {"can", NULL};
+    pf_doc_t doc;
     memset(cfg, 0, sizeof *cfg);
     snprintf(cfg->path, sizeof cfg->path, "%s", path);
     sp_emu_config_default(&cfg->can);
@@ -29,133 +316,32 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         pf_close(&doc);
         return 0;
     }
-
-    char interface[64] = "";
-    char tx_full[16] = "";
-    char profile[16] = "";
-    long node_id = (long)cfg->can.node_id;
-    long base_id = (long)cfg->can.base_id;
-    long output_every = cfg->can.output_every;
-    int extended = 0, fd = 0, send_speed = 1, send_elastic = 1, send_shaft = 0;
-    double speed_factor = cfg->can.speed_factor, moment_factor = cfg->can.moment_factor;
-    double torque_limit = 0.0, w0_limit = 0.0;
-    double watchdog_timeout = cfg->can.watchdog_timeout_s;
-    double watchdog_torque = cfg->can.watchdog_torque_nm;
-    enum {
-        f_interface, f_base_id, f_extended, f_fd, f_output_every, f_send_speed,
-        f_send_elastic, f_send_shaft, f_speed_factor, f_moment_factor, f_torque_limit,
-        f_w0_limit, f_watchdog_timeout, f_watchdog_torque, f_tx_full, f_profile, f_node_id,
-        f_count
-    };
-    pf_field_t fields[f_count] = {
-        {"interface", pf_string, interface, sizeof interface, 0, 0, 0},
-        {"base_id", pf_int, &base_id, 0, 0, 0, 0},
-        {"extended", pf_bool, &extended, 0, 0, 0, 0},
-        {"fd", pf_bool, &fd, 0, 0, 0, 0},
-        {"output_every", pf_int, &output_every, 0, 0, 0, 0},
-        {"send_speed", pf_bool, &send_speed, 0, 0, 0, 0},
-        {"send_elastic", pf_bool, &send_elastic, 0, 0, 0, 0},
-        {"send_shaft", pf_bool, &send_shaft, 0, 0, 0, 0},
-        {"speed_factor", pf_double, &speed_factor, 0, 0, 0, 0},
-        {"moment_factor", pf_double, &moment_factor, 0, 0, 0, 0},
-        {"torque_limit", pf_double, &torque_limit, 0, 0, 0, 0},
-        {"w0_limit", pf_double, &w0_limit, 0, 0, 0, 0},
-        {"watchdog_timeout", pf_double, &watchdog_timeout, 0, 0, 0, 0},
-        {"watchdog_torque", pf_double, &watchdog_torque, 0, 0, 0, 0},
-        {"tx_full", pf_string, tx_full, sizeof tx_full, 0, 0, 0},
-        {"profile", pf_string, profile, sizeof profile, 0, 0, 0},
-        {"node_id", pf_int, &node_id, 0, 0, 0, 0},
-    };
-    int rc = pf_map_read(&doc, can, "can", fields, f_count, err);
-    if (rc == 0 && fields[f_interface].seen) {
-        if (interface[0] == '\0' || strlen(interface) >= EMU_IFNAME_LEN) {
-            snprintf(err->text, sizeof err->text,
-                     "%s:%d: can.interface: '%s' is not an interface name (1 to %d characters)",
-                     path, fields[f_interface].line, interface, EMU_IFNAME_LEN - 1);
-            rc = -1;
-        } else {
-            memcpy(cfg->interface, interface, strlen(interface) + 1); /* length checked above */
-        }
+    key_set_t *set = calloc(1, sizeof *set);
+    if (set == NULL) {
+        pf_close(&doc);
+        snprintf(err->text, sizeof err->text, "%s: out of memory", path);
+        return -1;
     }
-    if (rc == 0 && fields[f_tx_full].seen) {
-        if (strcmp(tx_full, "drop") == 0) {
-            cfg->tx_full = emu_tx_drop;
-        } else if (strcmp(tx_full, "retry") == 0) {
-            cfg->tx_full = emu_tx_retry;
-        } else {
-            snprintf(err->text, sizeof err->text,
-                     "%s:%d: can.tx_full: must be drop or retry (got '%s')", path,
-                     fields[f_tx_full].line, tx_full);
-            rc = -1;
-        }
-    }
-    if (rc == 0 && fields[f_profile].seen) {
-        int p = 0;
-        while (p < (int)sp_profile_count &&
-               strcmp(profile, sp_emu_profile_name((sp_emu_profile_t)p)) != 0) {
-            ++p;
-        }
-        if (p == (int)sp_profile_count) {
-            snprintf(err->text, sizeof err->text,
-                     "%s:%d: can.profile: must be native, odrive or cia402 (got '%s')", path,
-                     fields[f_profile].line, profile);
-            rc = -1;
-        } else {
-            cfg->can.profile = (sp_emu_profile_t)p;
-        }
-    }
-    if (rc == 0 && (node_id < 0 || node_id > 127L)) {
-        snprintf(err->text, sizeof err->text, "%s:%d: can.node_id: must be 0 to 127 (got %ld)",
-                 path, fields[f_node_id].line, node_id);
-        rc = -1;
-    }
-    /* Ranges that do not fit the core's types are caught here; everything else is left
-     * to sp_emu_init, the single authority on what a profile may be. */
-    if (rc == 0 && (base_id < 0 || base_id > 0x1FFFFFFFL)) {
-        snprintf(err->text, sizeof err->text, "%s:%d: can.base_id: %ld is not a CAN identifier",
-                 path, fields[f_base_id].line, base_id);
-        rc = -1;
-    }
-    if (rc == 0 && (output_every < 1 || output_every > 1000000L)) {
-        snprintf(err->text, sizeof err->text,
-                 "%s:%d: can.output_every: must be 1 to 1000000 (got %ld)", path,
-                 fields[f_output_every].line, output_every);
-        rc = -1;
+    build_key_set(set);
+    int rc = pf_map_read(&doc, can, "can", set->fields, set->n, err);
+    if (rc == 0) {
+        rc = store_all(cfg, set, err);
     }
     if (rc == 0) {
-        cfg->can.node_id = (unsigned)node_id;
-        cfg->can.base_id = (uint32_t)base_id;
-        cfg->can.extended = extended;
-        cfg->can.fd = fd;
-        cfg->can.output_every = (int)output_every;
-        cfg->can.send_speed = send_speed;
-        cfg->can.send_elastic = send_elastic;
-        cfg->can.send_shaft = send_shaft;
-        cfg->can.speed_factor = speed_factor;
-        cfg->can.moment_factor = moment_factor;
-        cfg->can.torque_limit_nm = fields[f_torque_limit].seen
-                                       ? torque_limit
-                                       : (double)SP_CAN_RAW_MAX * moment_factor;
-        cfg->can.w0_limit_rad_s = fields[f_w0_limit].seen ? w0_limit
-                                                          : (double)SP_CAN_RAW_MAX * speed_factor;
-        cfg->can.watchdog_timeout_s = watchdog_timeout;
-        cfg->can.watchdog_torque_nm = watchdog_torque;
+        /* Unless given, the command limits are the encoding range of the moments and
+         * speeds (PROTOCOL.md). */
+        const pf_field_t *tl = field_of(set, "torque_limit");
+        const pf_field_t *wl = field_of(set, "w0_limit");
+        if (tl == NULL || !tl->seen) {
+            cfg->can.torque_limit_nm = (double)SP_CAN_RAW_MAX * cfg->can.moment_factor;
+        }
+        if (wl == NULL || !wl->seen) {
+            cfg->can.w0_limit_rad_s = (double)SP_CAN_RAW_MAX * cfg->can.speed_factor;
+        }
         cfg->lines.section = (int)can->start_mark.line + 1;
-        cfg->lines.of_key[sp_emu_key_base_id] = fields[f_base_id].line;
-        cfg->lines.of_key[sp_emu_key_output_every] = fields[f_output_every].line;
-        cfg->lines.of_key[sp_emu_key_outputs] =
-            fields[f_send_shaft].seen ? fields[f_send_shaft].line
-            : fields[f_fd].seen        ? fields[f_fd].line
-                                       : 0;
-        cfg->lines.of_key[sp_emu_key_speed_factor] = fields[f_speed_factor].line;
-        cfg->lines.of_key[sp_emu_key_moment_factor] = fields[f_moment_factor].line;
-        cfg->lines.of_key[sp_emu_key_torque_limit] = fields[f_torque_limit].line;
-        cfg->lines.of_key[sp_emu_key_w0_limit] = fields[f_w0_limit].line;
-        cfg->lines.of_key[sp_emu_key_watchdog_timeout] = fields[f_watchdog_timeout].line;
-        cfg->lines.of_key[sp_emu_key_watchdog_torque] = fields[f_watchdog_torque].line;
-        cfg->lines.of_key[sp_emu_key_profile] = fields[f_profile].line;
-        cfg->lines.of_key[sp_emu_key_node_id] = fields[f_node_id].line;
+        note_lines(cfg, set);
     }
+    free(set);
     pf_close(&doc);
     return rc;
 }
