@@ -62,6 +62,10 @@ static void print_usage(FILE *out)
         "  -M, --mlockall           lock all memory (mlockall) before the loop starts\n"
         "  -l, --log FILE           write every frame sent and received to FILE in the\n"
         "                           candump -L format\n"
+        "  -I, --input-log FILE     write the inputs held at every step to FILE as an\n"
+        "                           input CSV (t,tau_1..tau_n,w0, one row per step from\n"
+        "                           step 0) that `sixpole-sim run CONFIG --input FILE`\n"
+        "                           replays bit for bit\n"
         "  -j, --stats-json FILE    write the stop summary to FILE as JSON\n"
         "  -h, --help               this text\n"
         "\n"
@@ -78,6 +82,8 @@ typedef struct {
     sp_real_t *x;
     can_socket_t sock;
     FILE *log;
+    FILE *input_log;
+    int input_log_failed;
     int lockstep;
     long long max_steps;
     /* Frames kept for the next step under tx_full: retry. */
@@ -207,6 +213,36 @@ static int receive_one(run_t *r, sp_rx_t *outcome, int64_t *stamp_ns)
     return 1;
 }
 
+/* The inputs held over step k as a row of an input CSV (t,tau_1..tau_n,w0, what
+ * `sixpole-sim run --input` reads), in the shortest text that reads back as the same
+ * double, so a replay is bit for bit. */
+static void log_inputs(run_t *r, uint32_t k)
+{
+    const int n = r->cfg.plant_file.n_masses;
+    FILE *out = r->input_log;
+    fprintf(out, "%.17g", (double)k * r->cfg.plant_file.step_s);
+    for (int i = 0; i < SP_NU(n); ++i) {
+        fprintf(out, ",%.17g", (double)r->emu.u[i]);
+    }
+    if (fputc('\n', out) == EOF && !r->input_log_failed) {
+        fprintf(stderr, "sixpole-emu: --input-log: %s (the log is incomplete)\n",
+                strerror(errno));
+        r->input_log_failed = 1;
+    }
+}
+
+/* One step of the plant, its inputs logged (after sp_emu_step, so a watchdog trip in
+ * that step is in the row) and its frames sent. */
+static void step_once(run_t *r)
+{
+    const uint32_t k = r->emu.step;
+    const size_t n = sp_emu_step(&r->emu, r->out, sizeof r->out / sizeof r->out[0]);
+    if (r->input_log != NULL) {
+        log_inputs(r, k);
+    }
+    transmit(r, n);
+}
+
 /* The first pass through the step code faults its pages in, slowly on any system and
  * very slowly on an emulated one; a throw-away instance takes that hit before the clock
  * starts, so it does not show as late steps. */
@@ -255,7 +291,7 @@ static void loop_realtime(run_t *r)
         for (int i = 0; i < RX_BATCH && receive_one(r, &outcome, &stamp) > 0; ++i) {
         }
         flush_pending(r);
-        transmit(r, sp_emu_step(&r->emu, r->out, sizeof r->out / sizeof r->out[0]));
+        step_once(r);
 
         const int64_t done = now_ns();
         emu_hist_add(&r->step, done - woke);
@@ -293,7 +329,7 @@ static void loop_lockstep(run_t *r)
             }
             flush_pending(r);
             for (int j = 0; j < per_command; ++j) {
-                transmit(r, sp_emu_step(&r->emu, r->out, sizeof r->out / sizeof r->out[0]));
+                step_once(r);
             }
             /* From the frame's arrival (kernel stamp) to the reply handed to the socket;
              * the clock is read after the reply so timing never delays it. */
@@ -458,7 +494,84 @@ static int setup_realtime(int priority, int cpu, int lock)
     return 0;
 }
 
-int emu_run(int argc, char **argv)
+/* The command line of `run`. */
+typedef struct {
+    const char *config;
+    const char *interface;
+    const char *log_path;
+    const char *input_log_path;
+    const char *json_path;
+    long long output_every;
+    double watchdog_timeout;
+    long long max_steps;
+    long long priority;
+    long long cpu;
+    int lock;
+    int lockstep;
+} options_t;
+
+static int bad_option(const char *what, const char *got)
+{
+    fprintf(stderr, "sixpole-emu run: %s (got '%s')\n", what, got);
+    return 2;
+}
+
+/* One option into o. Returns 0, or the exit status (0 after --help is -1). */
+static int parse_option(int opt, const char *arg, options_t *o)
+{
+    switch (opt) {
+    case 'm':
+        if (strcmp(arg, "realtime") != 0 && strcmp(arg, "lockstep") != 0) {
+            return bad_option("--mode must be realtime or lockstep", arg);
+        }
+        o->lockstep = strcmp(arg, "lockstep") == 0;
+        return 0;
+    case 'i':
+        if (arg[0] == '\0' || strlen(arg) >= EMU_IFNAME_LEN) {
+            return bad_option("--interface is not an interface name", arg);
+        }
+        o->interface = arg;
+        return 0;
+    case 'k':
+        if (parse_integer(arg, &o->output_every) != 0 || o->output_every < 1 ||
+            o->output_every > 1000000) {
+            return bad_option("--output-every must be 1 to 1000000", arg);
+        }
+        return 0;
+    case 'w':
+        if (parse_number(arg, &o->watchdog_timeout) != 0 || o->watchdog_timeout < 0.0) {
+            return bad_option("--watchdog-timeout must be a time >= 0 in s", arg);
+        }
+        return 0;
+    case 'n':
+        if (parse_integer(arg, &o->max_steps) != 0 || o->max_steps < 1 ||
+            o->max_steps > 4294967295LL) {
+            return bad_option("--steps must be 1 to 4294967295", arg);
+        }
+        return 0;
+    case 'p':
+        if (parse_integer(arg, &o->priority) != 0 || o->priority < 1 || o->priority > 99) {
+            return bad_option("--priority must be 1 to 99", arg);
+        }
+        return 0;
+    case 'c':
+        if (parse_integer(arg, &o->cpu) != 0 || o->cpu < 0 || o->cpu >= CPU_SETSIZE) {
+            return bad_option("--cpu must be a CPU number", arg);
+        }
+        return 0;
+    case 'M': o->lock = 1; return 0;
+    case 'l': o->log_path = arg; return 0;
+    case 'I': o->input_log_path = arg; return 0;
+    case 'j': o->json_path = arg; return 0;
+    case 'h': print_usage(stdout); return -1;
+    default: break;
+    }
+    print_usage(stderr);
+    return 2;
+}
+
+/* Returns 0, or the exit status (-1 for --help). */
+static int parse_options(int argc, char **argv, options_t *o)
 {
     static const struct option options[] = {
         {"mode", required_argument, NULL, 'm'},
@@ -470,104 +583,148 @@ int emu_run(int argc, char **argv)
         {"cpu", required_argument, NULL, 'c'},
         {"mlockall", no_argument, NULL, 'M'},
         {"log", required_argument, NULL, 'l'},
+        {"input-log", required_argument, NULL, 'I'},
         {"stats-json", required_argument, NULL, 'j'},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
-    const char *interface = NULL;
-    const char *log_path = NULL;
-    const char *json_path = NULL;
-    long long output_every = 0;
-    double watchdog_timeout = -1.0;
-    long long max_steps = 0;
-    long long priority = 0;
-    long long cpu = -1;
-    int lock = 0;
-    int lockstep = 0;
     int opt;
 
+    memset(o, 0, sizeof *o);
+    o->watchdog_timeout = -1.0;
+    o->cpu = -1;
     optind = 1;
-    while ((opt = getopt_long(argc, argv, "m:i:k:w:n:p:c:Ml:j:h", options, NULL)) != -1) {
-        switch (opt) {
-        case 'm':
-            if (strcmp(optarg, "realtime") == 0) {
-                lockstep = 0;
-            } else if (strcmp(optarg, "lockstep") == 0) {
-                lockstep = 1;
-            } else {
-                fprintf(stderr, "sixpole-emu run: --mode must be realtime or lockstep (got '%s')\n",
-                        optarg);
-                return 2;
-            }
-            break;
-        case 'i':
-            if (optarg[0] == '\0' || strlen(optarg) >= EMU_IFNAME_LEN) {
-                fprintf(stderr, "sixpole-emu run: --interface '%s' is not an interface name\n",
-                        optarg);
-                return 2;
-            }
-            interface = optarg;
-            break;
-        case 'k':
-            if (parse_integer(optarg, &output_every) != 0 || output_every < 1 ||
-                output_every > 1000000) {
-                fprintf(stderr, "sixpole-emu run: --output-every must be 1 to 1000000 (got '%s')\n",
-                        optarg);
-                return 2;
-            }
-            break;
-        case 'w':
-            if (parse_number(optarg, &watchdog_timeout) != 0 || watchdog_timeout < 0.0) {
-                fprintf(stderr, "sixpole-emu run: --watchdog-timeout must be a time >= 0 in s "
-                                "(got '%s')\n",
-                        optarg);
-                return 2;
-            }
-            break;
-        case 'n':
-            if (parse_integer(optarg, &max_steps) != 0 || max_steps < 1 ||
-                max_steps > 4294967295LL) {
-                fprintf(stderr, "sixpole-emu run: --steps must be 1 to 4294967295 (got '%s')\n",
-                        optarg);
-                return 2;
-            }
-            break;
-        case 'p':
-            if (parse_integer(optarg, &priority) != 0 || priority < 1 || priority > 99) {
-                fprintf(stderr, "sixpole-emu run: --priority must be 1 to 99 (got '%s')\n",
-                        optarg);
-                return 2;
-            }
-            break;
-        case 'c':
-            if (parse_integer(optarg, &cpu) != 0 || cpu < 0 || cpu >= CPU_SETSIZE) {
-                fprintf(stderr, "sixpole-emu run: --cpu must be a CPU number (got '%s')\n",
-                        optarg);
-                return 2;
-            }
-            break;
-        case 'M':
-            lock = 1;
-            break;
-        case 'l':
-            log_path = optarg;
-            break;
-        case 'j':
-            json_path = optarg;
-            break;
-        case 'h':
-            print_usage(stdout);
-            return 0;
-        default:
-            print_usage(stderr);
-            return 2;
+    while ((opt = getopt_long(argc, argv, "m:i:k:w:n:p:c:Ml:I:j:h", options, NULL)) != -1) {
+        const int rc = parse_option(opt, optarg, o);
+        if (rc != 0) {
+            return rc;
         }
     }
     if (optind != argc - 1) {
         fprintf(stderr, "sixpole-emu run: expected one CONFIG file (see --help)\n");
         return 2;
     }
+    o->config = argv[optind];
+    return 0;
+}
 
+static FILE *open_output(const char *option, const char *path)
+{
+    FILE *f = fopen(path, "w");
+    if (f == NULL) {
+        fprintf(stderr, "sixpole-emu: %s %s: %s\n", option, path, strerror(errno));
+        return NULL;
+    }
+    setvbuf(f, NULL, _IOFBF, 1 << 20);
+    return f;
+}
+
+/* Everything from the configuration file to an open socket and open logs. Returns 0 or
+ * -1 (message printed). */
+static int set_up(run_t *r, const options_t *o)
+{
+    pf_error_t err;
+    char why[256];
+    const char *override[sp_emu_key_count] = {NULL};
+
+    if (emu_config_load(o->config, &r->cfg, &err) != 0) {
+        fprintf(stderr, "sixpole-emu: %s\n", err.text);
+        return -1;
+    }
+    if (o->interface != NULL) {
+        snprintf(r->cfg.interface, sizeof r->cfg.interface, "%s", o->interface);
+    }
+    if (o->output_every > 0) {
+        r->cfg.can.output_every = (int)o->output_every;
+        override[sp_emu_key_output_every] = "--output-every";
+    }
+    if (o->watchdog_timeout >= 0.0) {
+        r->cfg.can.watchdog_timeout_s = o->watchdog_timeout;
+        override[sp_emu_key_watchdog_timeout] = "--watchdog-timeout";
+    }
+    r->cfg.can.lockstep = o->lockstep;
+    r->lockstep = o->lockstep;
+    r->max_steps = o->max_steps;
+
+    const size_t state_len = (size_t)SP_STATE_LEN(r->cfg.plant_file.n_masses);
+    r->x = calloc(state_len, sizeof *r->x);
+    if (r->x == NULL || emu_hist_init(&r->wake) != 0 || emu_hist_init(&r->step) != 0) {
+        fprintf(stderr, "sixpole-emu: out of memory\n");
+        return -1;
+    }
+    if (emu_config_setup(&r->cfg, &r->emu, r->x, state_len, override, &err) != 0) {
+        fprintf(stderr, "sixpole-emu: %s\n", err.text);
+        return -1;
+    }
+    if (can_socket_open(&r->sock, r->cfg.interface, r->cfg.can.fd, why, sizeof why) != 0) {
+        fprintf(stderr, "sixpole-emu: %s\n", why);
+        return -1;
+    }
+    if (o->log_path != NULL && (r->log = open_output("--log", o->log_path)) == NULL) {
+        return -1;
+    }
+    if (o->input_log_path != NULL) {
+        r->input_log = open_output("--input-log", o->input_log_path);
+        if (r->input_log == NULL) {
+            return -1;
+        }
+        fprintf(r->input_log, "t");
+        for (int i = 1; i <= r->cfg.plant_file.n_masses; ++i) {
+            fprintf(r->input_log, ",tau_%d", i);
+        }
+        fprintf(r->input_log, ",w0\n");
+    }
+    if (!o->lockstep) {
+        (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+    }
+    return setup_realtime((int)o->priority, (int)o->cpu, o->lock);
+}
+
+static void print_ready(const run_t *r)
+{
+    fprintf(stderr,
+            "sixpole-emu: ready on %s: %s mode, %s profile, %d masses, step %g s, base 0x%lX "
+            "(%s%s), frames every %d steps\n",
+            r->cfg.interface, r->lockstep ? "lockstep" : "realtime",
+            sp_emu_profile_name(r->cfg.can.profile), r->cfg.plant_file.n_masses,
+            r->cfg.plant_file.step_s, (unsigned long)r->cfg.can.base_id,
+            r->cfg.can.extended ? "29-bit" : "11-bit", r->cfg.can.fd ? ", CAN FD" : "",
+            r->cfg.can.output_every);
+}
+
+static int close_output(FILE *f, const char *option, const char *path)
+{
+    if (f != NULL && fclose(f) != 0) {
+        fprintf(stderr, "sixpole-emu: %s %s: %s\n", option, path, strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+/* Releases what set_up acquired; returns -1 when a log could not be completed. */
+static int tear_down(run_t *r, const options_t *o)
+{
+    int status = 0;
+    if (close_output(r->log, "--log", o->log_path) != 0 ||
+        close_output(r->input_log, "--input-log", o->input_log_path) != 0 ||
+        r->input_log_failed) {
+        status = -1;
+    }
+    can_socket_close(&r->sock);
+    emu_hist_free(&r->wake);
+    emu_hist_free(&r->step);
+    emu_config_free(&r->cfg);
+    free(r->x);
+    return status;
+}
+
+int emu_run(int argc, char **argv)
+{
+    options_t o;
+    const int parsed = parse_options(argc, argv, &o);
+    if (parsed != 0) {
+        return parsed < 0 ? 0 : parsed;
+    }
     run_t *r = calloc(1, sizeof *r);
     if (r == NULL) {
         fprintf(stderr, "sixpole-emu: out of memory\n");
@@ -575,97 +732,26 @@ int emu_run(int argc, char **argv)
     }
     r->sock.fd = -1;
     int status = 1;
-    pf_error_t err;
-    if (emu_config_load(argv[optind], &r->cfg, &err) != 0) {
-        fprintf(stderr, "sixpole-emu: %s\n", err.text);
-        free(r);
-        return 1;
-    }
-    const char *override[sp_emu_key_count] = {NULL};
-    if (interface != NULL) {
-        snprintf(r->cfg.interface, sizeof r->cfg.interface, "%s", interface);
-    }
-    if (output_every > 0) {
-        r->cfg.can.output_every = (int)output_every;
-        override[sp_emu_key_output_every] = "--output-every";
-    }
-    if (watchdog_timeout >= 0.0) {
-        r->cfg.can.watchdog_timeout_s = watchdog_timeout;
-        override[sp_emu_key_watchdog_timeout] = "--watchdog-timeout";
-    }
-    r->cfg.can.lockstep = lockstep;
-    r->lockstep = lockstep;
-    r->max_steps = max_steps;
-
-    const int n = r->cfg.plant_file.n_masses;
-    const size_t state_len = (size_t)SP_STATE_LEN(n);
-    r->x = calloc(state_len, sizeof *r->x);
-    char why[256];
-    if (r->x == NULL || emu_hist_init(&r->wake) != 0 || emu_hist_init(&r->step) != 0) {
-        fprintf(stderr, "sixpole-emu: out of memory\n");
-        goto done;
-    }
-    if (emu_config_setup(&r->cfg, &r->emu, r->x, state_len, override, &err) != 0) {
-        fprintf(stderr, "sixpole-emu: %s\n", err.text);
-        goto done;
-    }
-    if (can_socket_open(&r->sock, r->cfg.interface, r->cfg.can.fd, why, sizeof why) != 0) {
-        fprintf(stderr, "sixpole-emu: %s\n", why);
-        goto done;
-    }
-    if (log_path != NULL) {
-        r->log = fopen(log_path, "w");
-        if (r->log == NULL) {
-            fprintf(stderr, "sixpole-emu: --log %s: %s\n", log_path, strerror(errno));
-            goto done;
+    if (set_up(r, &o) == 0) {
+        warm_up(r);
+        struct sigaction sa;
+        memset(&sa, 0, sizeof sa);
+        sa.sa_handler = on_signal;
+        sigemptyset(&sa.sa_mask);
+        sigaction(SIGINT, &sa, NULL);
+        sigaction(SIGTERM, &sa, NULL);
+        print_ready(r);
+        if (r->lockstep) {
+            loop_lockstep(r);
+        } else {
+            loop_realtime(r);
         }
-        setvbuf(r->log, NULL, _IOFBF, 1 << 20);
+        print_summary(r);
+        status = (o.json_path != NULL && write_json(r, o.json_path) != 0) ? 1 : 0;
     }
-    if (!lockstep) {
-        (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
-    }
-    if (setup_realtime((int)priority, (int)cpu, lock) != 0) {
-        goto done;
-    }
-
-    warm_up(r);
-
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-
-    fprintf(stderr,
-            "sixpole-emu: ready on %s: %s mode, %d masses, step %g s, base 0x%lX (%s%s), "
-            "frames every %d steps\n",
-            r->cfg.interface, lockstep ? "lockstep" : "realtime", n, r->cfg.plant_file.step_s,
-            (unsigned long)r->cfg.can.base_id, r->cfg.can.extended ? "29-bit" : "11-bit",
-            r->cfg.can.fd ? ", CAN FD" : "", r->cfg.can.output_every);
-
-    if (lockstep) {
-        loop_lockstep(r);
-    } else {
-        loop_realtime(r);
-    }
-
-    print_summary(r);
-    status = 0;
-    if (json_path != NULL && write_json(r, json_path) != 0) {
+    if (tear_down(r, &o) != 0) {
         status = 1;
     }
-
-done:
-    if (r->log != NULL && fclose(r->log) != 0) {
-        fprintf(stderr, "sixpole-emu: --log %s: %s\n", log_path, strerror(errno));
-        status = 1;
-    }
-    can_socket_close(&r->sock);
-    emu_hist_free(&r->wake);
-    emu_hist_free(&r->step);
-    emu_config_free(&r->cfg);
-    free(r->x);
     free(r);
     return status;
 }
