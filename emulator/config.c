@@ -439,7 +439,19 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
     status = sp_emu_init(emu, &cfg->plant, &cfg->can, state, state_len, &key);
     if (status != SP_OK) {
         char why[200];
-        describe(cfg, key, why, sizeof why);
+        sp_emu_clash_t clash;
+        if (sp_emu_id_clash(&cfg->can, &cfg->plant, &clash) != SP_OK && clash.second == key) {
+            char where[32] = "";
+            if (cfg->lines.of_key[clash.first] > 0) {
+                snprintf(where, sizeof where, " on line %d", cfg->lines.of_key[clash.first]);
+            }
+            snprintf(why, sizeof why,
+                     "identifier 0x%lX is also one of can.%s%s (every identifier on the bus "
+                     "must be distinct)",
+                     (unsigned long)clash.id, sp_emu_key_name(clash.first), where);
+        } else {
+            describe(cfg, key, why, sizeof why);
+        }
         if (override != NULL && key < sp_emu_key_count && override[key] != NULL) {
             snprintf(err->text, sizeof err->text, "%s: %s", override[key], why);
         } else {

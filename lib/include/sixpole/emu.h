@@ -49,6 +49,7 @@ extern "C" {
 #define sp_emu_out_selected sp_emu_out_selected_f
 #define sp_emu_out_factor sp_emu_out_factor_f
 #define sp_emu_message sp_emu_message_f
+#define sp_emu_id_clash sp_emu_id_clash_f
 #define sp_emu_id sp_emu_id_f
 #define sp_emu_frames_per_output sp_emu_frames_per_output_f
 #define sp_emu_all_values sp_emu_all_values_f
@@ -308,6 +309,20 @@ size_t sp_emu_frames_per_output(const sp_emu_config_t *cfg, int n_masses);
 
 /// Number of 32-bit values in OUT_ALL for an n-mass plant.
 int sp_emu_all_values(const sp_emu_config_t *cfg, int n_masses);
+
+/// Two identifier ranges of one configuration that overlap.
+typedef struct {
+    uint32_t id;            ///< the first identifier both use
+    sp_emu_key_t first;     ///< key behind the range listed first
+    sp_emu_key_t second;    ///< key behind the other (the one sp_emu_init reports)
+} sp_emu_clash_t;
+
+/// Checks that no two identifiers the configuration puts on the bus for this plant are
+/// equal (11-bit and 29-bit identifiers never clash). Returns SP_OK, or SP_ERR_ARGUMENT
+/// with *clash filled (clash may be NULL) when two overlap, or when a pointer is NULL.
+/// sp_emu_init runs it after the profile's own checks. Cost: O(r^2) for the r < 16
+/// identifier ranges of the profile; stack below 300 bytes.
+int sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_clash_t *clash);
 
 /// Sets up an emulator for a plant and a profile, with the caller's state buffer
 /// (state_len >= SP_STATE_LEN(n) elements). The plant and the state must outlive the

@@ -153,6 +153,40 @@ static int check_profile(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp
     return fail(key, sp_emu_key_profile, SP_ERR_ARGUMENT);
 }
 
+int sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_clash_t *clash)
+{
+    emu_id_range_t r[EMU_MAX_ID_RANGES];
+    size_t count = 0u;
+    size_t a;
+    size_t b;
+
+    if (cfg == NULL || plant == NULL) {
+        return SP_ERR_ARGUMENT;
+    }
+    switch (cfg->profile) {
+    case sp_profile_native: count = emu_native_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
+    case sp_profile_odrive: count = emu_odrive_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
+    case sp_profile_cia402: count = emu_cia402_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
+    case sp_profile_count: break;
+    }
+    for (b = 1u; b < count; ++b) {
+        for (a = 0u; a < b; ++a) {
+            /* Ranges [first, first + count) overlap when each starts before the other
+             * ends; the counts are small, so the sums cannot wrap. */
+            if (r[a].extended == r[b].extended && r[a].first < r[b].first + r[b].count &&
+                r[b].first < r[a].first + r[a].count) {
+                if (clash != NULL) {
+                    clash->id = r[a].first > r[b].first ? r[a].first : r[b].first;
+                    clash->first = r[a].key;
+                    clash->second = r[b].key;
+                }
+                return SP_ERR_ARGUMENT;
+            }
+        }
+    }
+    return SP_OK;
+}
+
 int sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
                 sp_real_t *state, size_t state_len, sp_emu_key_t *key)
 {
@@ -184,6 +218,12 @@ int sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *c
     status = check_profile(cfg, plant, key);
     if (status != SP_OK) {
         return status;
+    }
+    {
+        sp_emu_clash_t clash;
+        if (sp_emu_id_clash(cfg, plant, &clash) != SP_OK) {
+            return fail(key, clash.second, SP_ERR_ARGUMENT);
+        }
     }
 
     emu->plant = plant;

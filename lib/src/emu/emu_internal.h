@@ -36,6 +36,24 @@ size_t emu_native_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, siz
 size_t emu_odrive_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n);
 size_t emu_cia402_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n);
 
+/* A block of identifiers a configuration puts on the bus, and the key behind it. */
+typedef struct {
+    uint32_t first;
+    uint32_t count;
+    int extended;
+    sp_emu_key_t key;
+} emu_id_range_t;
+
+/* Most identifier ranges one profile lists. */
+#define EMU_MAX_ID_RANGES 16
+
+/* The identifier ranges of a valid configuration (checked by emu_<p>_check) for an
+ * n-mass plant, at most max of them into out; returns their number. sp_emu_id_clash
+ * checks them pairwise. */
+size_t emu_native_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size_t max);
+size_t emu_odrive_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size_t max);
+size_t emu_cia402_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size_t max);
+
 /* Each profile's defaults for its member of sp_emu_config_t. */
 void emu_odrive_config_default(sp_odrive_config_t *cfg);
 void emu_cia402_config_default(sp_cia402_config_t *cfg);

@@ -43,3 +43,12 @@ size_t emu_cia402_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, siz
     (void)n;
     return 0u;
 }
+
+size_t emu_cia402_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size_t max)
+{
+    (void)cfg;
+    (void)n;
+    (void)out;
+    (void)max;
+    return 0u;
+}

@@ -99,6 +99,43 @@ int emu_native_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu
     return SP_OK;
 }
 
+static size_t add_range(emu_id_range_t *out, size_t count, size_t max,
+                        const sp_emu_config_t *cfg, unsigned offset, uint32_t n_ids,
+                        sp_emu_key_t key)
+{
+    if (count < max && n_ids > 0u) {
+        out[count].first = cfg->base_id + (uint32_t)offset;
+        out[count].count = n_ids;
+        out[count].extended = cfg->extended != 0;
+        out[count].key = key;
+        ++count;
+    }
+    return count;
+}
+
+size_t emu_native_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size_t max)
+{
+    const sp_emu_message_t *m;
+    size_t count = 0u;
+    int i;
+
+    for (i = 0; (m = sp_emu_message(i)) != NULL; ++i) {
+        count = add_range(out, count, max, cfg, m->offset, m->per_mass ? (uint32_t)n : 1u,
+                          m->per_mass ? sp_emu_key_plant : sp_emu_key_base_id);
+    }
+    if (cfg->fd) {
+        return add_range(out, count, max, cfg, SP_EMU_OFS_ALL,
+                         sp_emu_all_values(cfg, n) > 0 ? 1u : 0u, sp_emu_key_outputs);
+    }
+    for (i = 0; i < (int)sp_emu_out_count; ++i) {
+        if (sp_emu_out_selected(cfg, (sp_emu_out_t)i)) {
+            count = add_range(out, count, max, cfg, sp_emu_out_kind((sp_emu_out_t)i)->offset,
+                              (uint32_t)(n + 1) / 2u, sp_emu_key_outputs);
+        }
+    }
+    return count;
+}
+
 void emu_native_reset(sp_emu_t *emu)
 {
     int i;

@@ -1034,6 +1034,81 @@ static void test_outcomes_and_replies(void)
           "counted by cause");
 }
 
+/* The protocol table: every output kind's slice of y is the SP_Y_* index of its quantity,
+ * names and keys are distinct, and for every plant size and output selection the native
+ * identifiers are distinct (sp_emu_id_clash finds nothing) and inside the block. */
+static void test_layout(void)
+{
+    static sp_component_t comp[64];
+    static sp_real_t coeff[SP_COEFF_LEN(64)];
+    static double work[SP_WORK_LEN(64)];
+    sp_chain_t chain;
+    sp_plant_t plant;
+    sp_emu_config_t cfg;
+    sp_emu_clash_t clash;
+    const sp_emu_message_t *m;
+    int n;
+    int k;
+    int j;
+    unsigned sel;
+
+    CHECK(sp_emu_out_kind(sp_emu_out_count) == NULL && sp_emu_message(-1) == NULL, "bounds");
+    for (n = 1; n <= 9; ++n) {
+        for (j = 1; j <= n; ++j) {
+            CHECK(sp_emu_out_kind(sp_emu_out_speed)->y_block * n + j - 1 == SP_Y_SPEED(n, j),
+                  "speed slice");
+            CHECK(sp_emu_out_kind(sp_emu_out_elastic)->y_block * n + j - 1 ==
+                      SP_Y_ELASTIC(n, j),
+                  "elastic slice");
+            CHECK(sp_emu_out_kind(sp_emu_out_shaft)->y_block * n + j - 1 == SP_Y_SHAFT(n, j),
+                  "shaft slice");
+        }
+    }
+    for (k = 0; k < (int)sp_emu_out_count; ++k) {
+        const sp_emu_out_kind_t *a = sp_emu_out_kind((sp_emu_out_t)k);
+        CHECK(a->y_block >= 0 && a->y_block * 1 < SP_NY(1), "%s slice inside y", a->kind);
+        CHECK(strcmp(sp_emu_key_name(a->factor_key_id), a->factor_key) == 0, "%s factor key",
+              a->kind);
+        for (j = k + 1; j < (int)sp_emu_out_count; ++j) {
+            const sp_emu_out_kind_t *b = sp_emu_out_kind((sp_emu_out_t)j);
+            CHECK(strcmp(a->kind, b->kind) != 0 && strcmp(a->send_key, b->send_key) != 0 &&
+                      a->y_block != b->y_block,
+                  "%s and %s distinct", a->kind, b->kind);
+        }
+    }
+    for (j = 0; (m = sp_emu_message(j)) != NULL; ++j) {
+        CHECK(m->n_signals > 0 && m->offset < SP_EMU_ID_SPAN, "%s", m->name);
+    }
+
+    for (k = 0; k < 64; ++k) {
+        comp[k].inertia_kg_m2 = 0.01;
+        comp[k].stiffness_nm_rad = k == 0 ? 0.0 : 100.0;
+        comp[k].damping_nms_rad = 0.0;
+        comp[k].friction_nms_rad = 0.0;
+    }
+    chain.components = comp;
+    for (n = 1; n <= SP_MAX_MASSES && n <= 64; n = n < 8 ? n + 1 : 2 * n) {
+        chain.n_masses = n;
+        CHECK(sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(64), work,
+                            SP_WORK_LEN(64), NULL) >= 0,
+              "%d-mass plant", n);
+        for (sel = 0; sel < (1u << sp_emu_out_count); ++sel) {
+            sp_emu_config_default(&cfg);
+            for (k = 0; k < (int)sp_emu_out_count; ++k) {
+                *(int *)(void *)((char *)&cfg + sp_emu_out_kind((sp_emu_out_t)k)->send_member) =
+                    (sel >> k) & 1u;
+            }
+            for (cfg.fd = 0; cfg.fd <= 1; ++cfg.fd) {
+                CHECK(sp_emu_id_clash(&cfg, &plant, &clash) == SP_OK,
+                      "%d masses, selection %u, fd %d: 0x%lX of %s and %s", n, sel, cfg.fd,
+                      (unsigned long)clash.id, sp_emu_key_name(clash.first),
+                      sp_emu_key_name(clash.second));
+            }
+        }
+    }
+    CHECK(sp_emu_id_clash(NULL, &plant, &clash) == SP_ERR_ARGUMENT, "null configuration");
+}
+
 int main(int argc, char **argv)
 {
     int vectors;
@@ -1054,6 +1129,7 @@ int main(int argc, char **argv)
     test_init_errors();
     test_fd_too_many();
     test_outcomes_and_replies();
+    test_layout();
     printf("%s: %d vectors, %d checks, %d failures (%s kernel)\n", argv[0], vectors, checks,
            failures, SP_REAL_IS_FLOAT ? "float" : "double");
     return failures == 0 ? 0 : 1;
