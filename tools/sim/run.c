@@ -32,14 +32,138 @@ static void print_usage(FILE *out)
         "  -n, --steps N       number of steps (required without --input; with --input,\n"
         "                      at most the number of rows)\n"
         "  -m, --method M      zoh (default): exact under a zero-order hold;\n"
-        "                      tustin: trapezoidal rule; component: the seed's\n"
-        "                      component-wise scheme (neighbours held over a step)\n"
+        "                      tustin: trapezoidal rule; component: Lutskiv and\n"
+        "                      Stasenko's component-wise scheme (neighbours held over a\n"
+        "                      step)\n"
         "  -r, --real R        double (default) or float: the kernel's number type\n"
         "  -h, --help          this text\n"
         "\n"
         "Numbers are printed with full precision (%%.17g in double, %%.9g in float).\n"
         "Exit status: 0 on success, 1 for an invalid plant or input file, 2 for bad\n"
         "arguments.\n");
+}
+
+/* Columns of an input CSV: map[c] is the input index of column c, -1 for t. */
+typedef struct {
+    const char *path;
+    int n;
+    int map[SP_NU(SP_MAX_MASSES) + 64];
+    int ncols;
+} columns_t;
+
+/* The input index a header cell names: tau_<i>, w0, or -1 for t; -2 for none. */
+static int column_target(const char *tok, int n)
+{
+    long idx = 0;
+    if (strcmp(tok, "w0") == 0) {
+        return SP_U_W0(n);
+    }
+    if (strcmp(tok, "t") == 0) {
+        return -1;
+    }
+    if (strncmp(tok, "tau_", 4) == 0 && cli_parse_long(tok + 4, &idx) == 0 && idx >= 1 &&
+        idx <= n) {
+        return (int)idx - 1;
+    }
+    return -2;
+}
+
+/* Reads the header line into cols. Returns 0 or -1 (message printed). */
+static int read_header(char *line, columns_t *cols)
+{
+    const int n = cols->n;
+    for (char *tok = strtok(line, ","); tok != NULL; tok = strtok(NULL, ",")) {
+        while (*tok == ' ') {
+            ++tok;
+        }
+        const int target = column_target(tok, n);
+        if (target == -2) {
+            fprintf(stderr,
+                    "sixpole-sim run: %s:1: unknown column '%s' (the plant has %d mass%s: "
+                    "expected tau_1..tau_%d, w0 or t)\n",
+                    cols->path, tok, n, n == 1 ? "" : "es", n);
+            return -1;
+        }
+        for (int c = 0; c < cols->ncols; ++c) {
+            if (target >= 0 && cols->map[c] == target) {
+                fprintf(stderr, "sixpole-sim run: %s:1: column '%s' given twice\n", cols->path,
+                        tok);
+                return -1;
+            }
+        }
+        if (cols->ncols >= (int)(sizeof cols->map / sizeof cols->map[0])) {
+            fprintf(stderr, "sixpole-sim run: %s:1: too many columns\n", cols->path);
+            return -1;
+        }
+        cols->map[cols->ncols++] = target;
+    }
+    return 0;
+}
+
+/* Reads one data line into row (SP_NU(n) values, absent columns zero). Returns 0 or -1
+ * (message printed). */
+static int read_row(char *line, long lineno, const columns_t *cols, double *row)
+{
+    for (int j = 0; j < SP_NU(cols->n); ++j) {
+        row[j] = 0.0;
+    }
+    int c = 0;
+    char *p = line;
+    for (;;) {
+        char *comma = strchr(p, ',');
+        if (comma != NULL) {
+            *comma = '\0';
+        }
+        if (c >= cols->ncols) {
+            fprintf(stderr,
+                    "sixpole-sim run: %s:%ld: more cells than the %d columns of the header\n",
+                    cols->path, lineno, cols->ncols);
+            return -1;
+        }
+        char *end = NULL;
+        errno = 0;
+        const double v = strtod(p, &end);
+        while (end != NULL && *end == ' ') {
+            ++end;
+        }
+        if (end == p || *end != '\0' || errno == ERANGE || !isfinite(v)) {
+            fprintf(stderr, "sixpole-sim run: %s:%ld: cell %d: not a finite number: '%s'\n",
+                    cols->path, lineno, c + 1, p);
+            return -1;
+        }
+        if (cols->map[c] >= 0) {
+            row[cols->map[c]] = v;
+        }
+        ++c;
+        if (comma == NULL) {
+            break;
+        }
+        p = comma + 1;
+    }
+    if (c != cols->ncols) {
+        fprintf(stderr, "sixpole-sim run: %s:%ld: %d cells, the header has %d columns\n",
+                cols->path, lineno, c, cols->ncols);
+        return -1;
+    }
+    return 0;
+}
+
+/* One line without its line end; returns 1, 0 at the end of the file, -1 when too long
+ * (message printed). */
+static int read_line(FILE *f, char *line, size_t size, const char *path, long lineno)
+{
+    if (fgets(line, (int)size, f) == NULL) {
+        return 0;
+    }
+    size_t len = strlen(line);
+    if (len == size - 1 && line[len - 1] != '\n') {
+        fprintf(stderr, "sixpole-sim run: %s:%ld: line too long\n", path, lineno);
+        return -1;
+    }
+    while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r')) {
+        line[--len] = '\0';
+    }
+    return 1;
 }
 
 /* Reads U.csv into rows of SP_NU(n) values. Returns the row count or -1 (message
@@ -52,128 +176,38 @@ static long read_inputs(const char *path, int n, double **out)
         return -1;
     }
     const int nu = SP_NU(n);
-    int map[SP_NU(SP_MAX_MASSES) + 64];
-    int ncols = 0;
-    char line[1 << 16];
+    columns_t cols = {path, n, {0}, 0};
+    static char line[1 << 16];
     long rows = 0;
     long cap = 0;
     double *data = NULL;
     long lineno = 0;
     int ok = 1;
-    while (ok && fgets(line, sizeof line, f) != NULL) {
-        ++lineno;
-        size_t len = strlen(line);
-        if (len == sizeof line - 1 && line[len - 1] != '\n') {
-            fprintf(stderr, "sixpole-sim run: %s:%ld: line too long\n", path, lineno);
+    int got;
+    while (ok && (got = read_line(f, line, sizeof line, path, ++lineno)) != 0) {
+        if (got < 0) {
             ok = 0;
-            break;
-        }
-        while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r')) {
-            line[--len] = '\0';
-        }
-        if (len == 0) {
+        } else if (line[0] == '\0') {
             continue;
-        }
-        if (ncols == 0) {
-            for (char *tok = strtok(line, ","); tok != NULL; tok = strtok(NULL, ",")) {
-                while (*tok == ' ') {
-                    ++tok;
-                }
-                int target = -2;
-                long idx = 0;
-                if (strcmp(tok, "w0") == 0) {
-                    target = SP_U_W0(n);
-                } else if (strcmp(tok, "t") == 0) {
-                    target = -1;
-                } else if (strncmp(tok, "tau_", 4) == 0 && cli_parse_long(tok + 4, &idx) == 0 &&
-                           idx >= 1 && idx <= n) {
-                    target = (int)idx - 1;
-                }
-                if (target == -2) {
-                    fprintf(stderr,
-                            "sixpole-sim run: %s:1: unknown column '%s' (the plant has %d "
-                            "mass%s: expected tau_1..tau_%d, w0 or t)\n",
-                            path, tok, n, n == 1 ? "" : "es", n);
+        } else if (cols.ncols == 0) {
+            ok = read_header(line, &cols) == 0;
+        } else {
+            if (rows == cap) {
+                cap = cap > 0 ? 2 * cap : 1024;
+                double *grown = realloc(data, (size_t)cap * (size_t)nu * sizeof *data);
+                if (grown == NULL) {
+                    fprintf(stderr, "sixpole-sim run: %s: out of memory\n", path);
                     ok = 0;
                     break;
                 }
-                for (int c = 0; c < ncols; ++c) {
-                    if (target >= 0 && map[c] == target) {
-                        fprintf(stderr, "sixpole-sim run: %s:1: column '%s' given twice\n",
-                                path, tok);
-                        ok = 0;
-                    }
-                }
-                if (ncols >= (int)(sizeof map / sizeof map[0])) {
-                    fprintf(stderr, "sixpole-sim run: %s:1: too many columns\n", path);
-                    ok = 0;
-                }
-                if (!ok) {
-                    break;
-                }
-                map[ncols++] = target;
+                data = grown;
             }
-            continue;
-        }
-        if (rows == cap) {
-            cap = cap > 0 ? 2 * cap : 1024;
-            double *grown = realloc(data, (size_t)cap * (size_t)nu * sizeof *data);
-            if (grown == NULL) {
-                fprintf(stderr, "sixpole-sim run: %s: out of memory\n", path);
-                ok = 0;
-                break;
-            }
-            data = grown;
-        }
-        double *row = data + rows * nu;
-        for (int j = 0; j < nu; ++j) {
-            row[j] = 0.0;
-        }
-        int c = 0;
-        char *p = line;
-        for (;;) {
-            char *comma = strchr(p, ',');
-            if (comma != NULL) {
-                *comma = '\0';
-            }
-            if (c >= ncols) {
-                fprintf(stderr, "sixpole-sim run: %s:%ld: more cells than the %d columns of the header\n",
-                        path, lineno, ncols);
-                ok = 0;
-                break;
-            }
-            char *end = NULL;
-            errno = 0;
-            const double v = strtod(p, &end);
-            while (end != NULL && *end == ' ') {
-                ++end;
-            }
-            if (end == p || *end != '\0' || errno == ERANGE || !isfinite(v)) {
-                fprintf(stderr, "sixpole-sim run: %s:%ld: cell %d: not a finite number: '%s'\n",
-                        path, lineno, c + 1, p);
-                ok = 0;
-                break;
-            }
-            if (map[c] >= 0) {
-                row[map[c]] = v;
-            }
-            ++c;
-            if (comma == NULL) {
-                break;
-            }
-            p = comma + 1;
-        }
-        if (ok && c != ncols) {
-            fprintf(stderr, "sixpole-sim run: %s:%ld: %d cells, the header has %d columns\n",
-                    path, lineno, c, ncols);
-            ok = 0;
-        }
-        if (ok) {
-            ++rows;
+            ok = read_row(line, lineno, &cols, data + rows * nu) == 0;
+            rows += ok ? 1 : 0;
         }
     }
     fclose(f);
-    if (ok && ncols == 0) {
+    if (ok && cols.ncols == 0) {
         fprintf(stderr, "sixpole-sim run: %s: empty file (expected a header such as 'tau_1,w0')\n",
                 path);
         ok = 0;

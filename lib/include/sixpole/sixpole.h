@@ -175,7 +175,7 @@ void sp_component_direct(const sp_component_t *c, double d[9]);
 typedef enum {
     sp_method_zoh = 0,       ///< exact under a zero-order hold on the inputs (default)
     sp_method_tustin = 1,    ///< trapezoidal rule, for comparison
-    sp_method_component = 2  ///< the seed's component-wise scheme, O(n) per step
+    sp_method_component = 2  ///< Lutskiv and Stasenko's component-wise scheme, O(n) per step
 } sp_method_t;
 
 /// A chain: n_masses components, component 0 being mass 1.

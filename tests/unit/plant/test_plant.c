@@ -218,7 +218,7 @@ static void test_component_order(void)
 }
 
 /* Holding the neighbour's shaft moment over a step feeds energy into the shaft mode: on
- * the default plant (50 Hz mode) the seed's scheme is unstable at 1 ms, which init
+ * the default plant (50 Hz mode) Lutskiv and Stasenko's scheme is unstable at 1 ms, which init
  * reports, and the growth is real; at 0.1 ms it is stable like the exact chain. */
 static void test_component_stability(void)
 {
