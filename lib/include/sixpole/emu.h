@@ -11,6 +11,11 @@
 /// both wrap it: they move frames between the bus and sp_emu_receive / sp_emu_step, and
 /// pace the steps.
 ///
+/// Pointer arguments must be valid unless a function's comment says what NULL does: the
+/// functions of the per-frame and per-step path do not check them. Stack figures are
+/// measured with gcc -O2 -fstack-usage on x86-64, callees included (smaller on a
+/// Cortex-M4); "cost" counts the work in the plant size n.
+///
 /// Like the rest of the library it never allocates and never touches the OS, stdio, errno
 /// or time. An sp_emu_t holds everything per instance (the held inputs, counters and
 /// watchdog); the plant coefficients and the state buffer belong to the caller. Functions
@@ -258,56 +263,67 @@ typedef struct {
     } drive;
 } sp_emu_t;
 
-/// Writes v to p[0..3], least significant byte first.
+/// Writes v to p[0..3], least significant byte first. O(1); stack under 32 bytes.
 void sp_can_put_u32(uint8_t *p, uint32_t v);
-/// Reads a little-endian 32-bit value from p[0..3].
+/// Reads a little-endian 32-bit value from p[0..3]. O(1); stack under 32 bytes.
 uint32_t sp_can_get_u32(const uint8_t *p);
 
 /// The IEEE 754 binary32 bit pattern nearest to v (round to nearest, ties to even;
 /// overflow gives infinity, NaN gives the quiet NaN 0x7FC00000), computed arithmetically
-/// so it does not depend on the host's float format.
+/// so it does not depend on the host's float format. Cannot fail. O(1); stack under 100
+/// bytes.
 uint32_t sp_can_f32_bits(double v);
-/// The value of a binary32 bit pattern. Returns 0 and sets *v for a finite pattern;
-/// returns -1 and leaves *v alone for an infinity or a NaN.
-int sp_can_f32_value(uint32_t bits, double *v);
+/// The value of a binary32 bit pattern. Returns SP_OK and sets *v for a finite pattern;
+/// returns SP_ERR_NUMERIC and leaves *v alone for an infinity or a NaN. O(1); stack
+/// under 64 bytes.
+sp_status_t sp_can_f32_value(uint32_t bits, double *v);
 
 /// The raw 32-bit signal value of a physical value: round(v / factor) half away from
 /// zero, saturated to +-SP_CAN_RAW_MAX; a NaN gives SP_CAN_RAW_INVALID. Adds 1 to
-/// *saturated when it saturated or v is NaN. factor must be > 0.
+/// *saturated (saturating at UINT32_MAX) when it saturated or v is NaN. factor must be
+/// > 0 (not checked: sp_emu_init checks the configured factors). O(1); stack under 32
+/// bytes.
 int32_t sp_can_quantize(double v, double factor, uint32_t *saturated);
 
 /// The smallest CAN FD data length (0..8, 12, 16, 20, 24, 32, 48, 64) holding len bytes;
-/// 64 for len > 64.
+/// 64 for len > 64. O(1); stack under 32 bytes.
 uint8_t sp_can_fd_length(size_t len);
 
 /// Fills cfg with the defaults of PROTOCOL.md (native profile, node 1, base 0x100,
 /// 11-bit, classic, K = 1, speed and elastic moments, factors 1e-4, limits at the encoding
-/// range, watchdog 0.1 s to 0 N m, realtime; each drive profile's defaults in its member).
+/// range, watchdog 0.1 s to 0 N m, realtime; each drive profile's defaults in its member;
+/// the output kinds' defaults from the protocol table). Cannot fail. O(1); stack under
+/// 64 bytes.
 void sp_emu_config_default(sp_emu_config_t *cfg);
 
 /// Static names: the configuration key as written in the `can:` section ("base_id"),
 /// the snake_case name of an outcome ("counter_stale") and of a profile ("native", as
-/// `can.profile` spells it). Never NULL.
+/// `can.profile` spells it). Never NULL: a value outside its enum gives "unknown ...".
+/// O(1); stack under 32 bytes.
 const char *sp_emu_key_name(sp_emu_key_t key);
 const char *sp_emu_rx_name(sp_rx_t r);
 const char *sp_emu_profile_name(sp_emu_profile_t profile);
 
-/// 1 when the outcome is a rejection (the frame changed nothing), else 0.
+/// 1 when the outcome is a rejection (the frame changed nothing), else 0 (1 for a value
+/// outside the enum). O(1); stack under 32 bytes.
 int sp_emu_rx_rejected(sp_rx_t r);
 
 /// 1 when, in lockstep, the outcome of a received frame runs output_every steps
 /// (sp_rx_motor, sp_rx_trigger), else 0. emu may be NULL (the answer does not depend on
-/// it today; profiles may make it).
+/// it today; profiles may make it). O(1); stack under 32 bytes.
 int sp_emu_rx_triggers(const sp_emu_t *emu, sp_rx_t r);
 
-/// The identifier of an offset (SP_EMU_OFS_*) in this profile.
+/// The identifier of an offset (SP_EMU_OFS_*) of the native profile: base_id + offset.
+/// O(1); stack under 32 bytes.
 uint32_t sp_emu_id(const sp_emu_config_t *cfg, unsigned offset);
 
 /// Frames one output step produces for an n-mass plant with this profile (outputs plus
-/// the two status frames), at most SP_EMU_MAX_FRAMES(n).
+/// the two status frames), at most SP_EMU_MAX_FRAMES(n). O(1) in n (it iterates the
+/// output kinds); stack under 100 bytes.
 size_t sp_emu_frames_per_output(const sp_emu_config_t *cfg, int n_masses);
 
-/// Number of 32-bit values in OUT_ALL for an n-mass plant.
+/// Number of 32-bit values in OUT_ALL for an n-mass plant (n times the selected kinds).
+/// O(1) in n; stack under 100 bytes.
 int sp_emu_all_values(const sp_emu_config_t *cfg, int n_masses);
 
 /// Two identifier ranges of one configuration that overlap.
@@ -321,32 +337,40 @@ typedef struct {
 /// equal (11-bit and 29-bit identifiers never clash). Returns SP_OK, or SP_ERR_ARGUMENT
 /// with *clash filled (clash may be NULL) when two overlap, or when a pointer is NULL.
 /// sp_emu_init runs it after the profile's own checks. Cost: O(r^2) for the r < 16
-/// identifier ranges of the profile; stack below 300 bytes.
-int sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_clash_t *clash);
+/// identifier ranges of the profile; stack under 450 bytes.
+sp_status_t sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant,
+                            sp_emu_clash_t *clash);
 
 /// Sets up an emulator for a plant and a profile, with the caller's state buffer
 /// (state_len >= SP_STATE_LEN(n) elements). The plant and the state must outlive the
 /// emulator; cfg is copied. Puts the emulator in its start state (as sp_emu_reset).
 /// Returns SP_OK, or SP_ERR_ARGUMENT (a null pointer, or a bad value with *key naming the
 /// configuration key), SP_ERR_STORAGE (state_len too short) or SP_ERR_COUNT (more masses
-/// than the identifier block holds, *key = sp_emu_key_plant). key may be NULL.
-int sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
-                sp_real_t *state, size_t state_len, sp_emu_key_t *key);
+/// than the identifier block holds, *key = sp_emu_key_plant); a profile not built in and
+/// an identifier clash are SP_ERR_ARGUMENT with the key behind it. key may be NULL; emu,
+/// cfg or state NULL give SP_ERR_ARGUMENT (key none), plant NULL SP_ERR_ARGUMENT with key
+/// plant. Cost: O(n) plus the clash check; stack under 600 bytes.
+sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
+                        sp_real_t *state, size_t state_len, sp_emu_key_t *key);
 
 /// Back to the start state: zero plant state, zero held load torques and w_0, motor
 /// torque at the watchdog value, counters unsynchronised, watchdog tripped (if on), step
-/// index 0. Counts and the output switch are kept. Cannot fail by contract.
+/// index 0, reply queue empty; a drive profile back to its power-on state. Counts and
+/// the output switch are kept. Cannot fail by contract. Cost: O(n); stack under 100
+/// bytes.
 void sp_emu_reset(sp_emu_t *emu);
 
 /// Decodes, checks and applies one received frame (PROTOCOL.md: hold, counters,
 /// watchdog, CONTROL). Returns the outcome and counts it in counts.rx; a rejected frame
 /// changes nothing else. Frames the profile answers at once are queued: take them with
-/// sp_emu_take_replies after every call. Cost: O(1). Cannot fail by contract.
+/// sp_emu_take_replies after every call. Cannot fail by contract. Cost: O(1) (a CONTROL
+/// reset: O(n)); stack under 250 bytes.
 sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame);
 
 /// Moves the queued replies (oldest first, at most out_len) to out and returns their
 /// number; replies that did not fit stay queued. A reply queued while the queue holds
-/// SP_EMU_REPLY_MAX frames is dropped and counted in counts.tx_dropped. Cost: O(queued).
+/// SP_EMU_REPLY_MAX frames is dropped and counted in counts.tx_dropped. out may be NULL
+/// only with out_len 0. Cannot fail. Cost: O(SP_EMU_REPLY_MAX); stack under 32 bytes.
 size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 
 /// Runs step k = emu->step: the profile sets the held inputs (native: advances the
@@ -356,26 +380,31 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 /// message on the steps that are multiples of its period in steps, counted from step 0).
 /// Returns the number of frames written, never more than out_len (pass
 /// SP_EMU_MAX_FRAMES(n) to always get them all; native: 0 or sp_emu_frames_per_output).
-/// Cost: one sp_step plus O(n). Cannot fail by contract.
+/// Cost: one sp_step plus O(n); stack: sp_step's plus under 250 bytes (about 1.1 KB in
+/// all with SP_MAX_MASSES 64). Cannot fail by contract.
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 
 /// Encodes the frames of one output step from outputs y (SP_NY(n) values) and the
 /// current status, tagged with step index step, and clears the events reported in
 /// STATUS. sp_emu_step calls it; it is public so that tests and other schedulers can
-/// encode chosen values. Returns the number of frames written (at most out_len).
+/// encode chosen values. Returns the number of frames written (at most out_len). Cannot
+/// fail. Cost: O(n); stack under 250 bytes.
 size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_frame_t *out,
                      size_t out_len);
 
 /// The caller reports missed deadlines (realtime pacing) and dropped transmit frames;
-/// both appear in the next STATUS and in counts.
+/// both appear in the next STATUS and in counts (saturating). Cannot fail. O(1); stack
+/// under 32 bytes.
 void sp_emu_overrun(sp_emu_t *emu, uint32_t missed);
 void sp_emu_tx_dropped(sp_emu_t *emu, uint32_t dropped);
 
 /// Command frames as a controller sends them (for tests and embedded controllers):
 /// CMD_TORQUE_<mass> (mass 1..n) with torque_nm as float32, CMD_W0, and CONTROL.
-/// FD is set on the frame when the profile is CAN FD.
-void sp_emu_encode_torque(const sp_emu_config_t *cfg, int mass, double torque_nm,
-                          uint8_t counter, sp_can_frame_t *frame);
+/// FD is set on the frame when the profile is CAN FD. sp_emu_encode_torque returns
+/// SP_OK, or SP_ERR_ARGUMENT (frame untouched) for a mass outside 1..64 (the identifier
+/// block); the others cannot fail. O(1); stack under 100 bytes.
+sp_status_t sp_emu_encode_torque(const sp_emu_config_t *cfg, int mass, double torque_nm,
+                                 uint8_t counter, sp_can_frame_t *frame);
 void sp_emu_encode_w0(const sp_emu_config_t *cfg, double w0_rad_s, uint8_t counter,
                       sp_can_frame_t *frame);
 void sp_emu_encode_control(const sp_emu_config_t *cfg, int reset, int output,
@@ -457,9 +486,11 @@ typedef struct {
     unsigned overruns;   ///< saturating 16-bit count
 } sp_emu_status_t;
 
-/// Decodes STATUS. Returns 0, or -1 when the frame is not this profile's STATUS.
-int sp_emu_decode_status(const sp_emu_config_t *cfg, const sp_can_frame_t *frame,
-                         sp_emu_status_t *status);
+/// Decodes STATUS. Returns SP_OK, or SP_ERR_ARGUMENT (status untouched) when the frame
+/// is not this profile's STATUS (identifier, 11/29-bit kind or length). O(1); stack under
+/// 64 bytes.
+sp_status_t sp_emu_decode_status(const sp_emu_config_t *cfg, const sp_can_frame_t *frame,
+                                 sp_emu_status_t *status);
 
 #ifdef __cplusplus
 }

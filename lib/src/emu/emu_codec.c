@@ -73,14 +73,14 @@ uint32_t sp_can_f32_bits(double v)
     return sign | ((uint32_t)(exponent + 126) << 23) | ((uint32_t)mantissa - 0x800000u);
 }
 
-int sp_can_f32_value(uint32_t bits, double *v)
+sp_status_t sp_can_f32_value(uint32_t bits, double *v)
 {
     uint32_t biased = (bits >> 23) & 0xFFu;
     uint32_t fraction = bits & 0x7FFFFFu;
     double magnitude;
 
     if (biased == 0xFFu) {
-        return -1;
+        return SP_ERR_NUMERIC;
     }
     if (biased == 0u) {
         magnitude = ldexp((double)fraction, -149);
@@ -88,7 +88,7 @@ int sp_can_f32_value(uint32_t bits, double *v)
         magnitude = ldexp((double)(fraction | 0x800000u), (int)biased - 150);
     }
     *v = (bits & 0x80000000u) ? -magnitude : magnitude;
-    return 0;
+    return SP_OK;
 }
 
 int32_t sp_can_quantize(double v, double factor, uint32_t *saturated)
@@ -129,12 +129,16 @@ uint8_t sp_can_fd_length(size_t len)
     return 64u;
 }
 
-void sp_emu_encode_torque(const sp_emu_config_t *cfg, int mass, double torque_nm,
-                          uint8_t counter, sp_can_frame_t *frame)
+sp_status_t sp_emu_encode_torque(const sp_emu_config_t *cfg, int mass, double torque_nm,
+                                 uint8_t counter, sp_can_frame_t *frame)
 {
+    if (mass < 1 || mass > (int)SP_EMU_OFS_W0) {
+        return SP_ERR_ARGUMENT;
+    }
     emu_frame_start(cfg, SP_EMU_OFS_TORQUE + (unsigned)(mass - 1), frame);
     sp_can_put_u32(frame->data, sp_can_f32_bits(torque_nm));
     frame->data[4] = counter;
+    return SP_OK;
 }
 
 void sp_emu_encode_w0(const sp_emu_config_t *cfg, double w0_rad_s, uint8_t counter,
@@ -153,17 +157,17 @@ void sp_emu_encode_control(const sp_emu_config_t *cfg, int reset, int output,
                                (output ? SP_EMU_CTRL_OUTPUT : 0u));
 }
 
-int sp_emu_decode_status(const sp_emu_config_t *cfg, const sp_can_frame_t *frame,
-                         sp_emu_status_t *status)
+sp_status_t sp_emu_decode_status(const sp_emu_config_t *cfg, const sp_can_frame_t *frame,
+                                 sp_emu_status_t *status)
 {
     int extended = (frame->flags & SP_CAN_EXTENDED) != 0u;
 
     if (frame->id != sp_emu_id(cfg, SP_EMU_OFS_STATUS) || extended != (cfg->extended != 0) ||
         frame->len != SP_EMU_FRAME_LEN) {
-        return -1;
+        return SP_ERR_ARGUMENT;
     }
     status->step = sp_can_get_u32(frame->data);
     status->flags = frame->data[4];
     status->overruns = (unsigned)frame->data[5] | ((unsigned)frame->data[6] << 8);
-    return 0;
+    return SP_OK;
 }

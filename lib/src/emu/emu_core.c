@@ -136,7 +136,7 @@ int sp_emu_rx_triggers(const sp_emu_t *emu, sp_rx_t r)
     return r == sp_rx_motor || r == sp_rx_trigger;
 }
 
-static int fail(sp_emu_key_t *key, sp_emu_key_t which, int status)
+static sp_status_t fail(sp_emu_key_t *key, sp_emu_key_t which, sp_status_t status)
 {
     *key = which;
     return status;
@@ -153,7 +153,8 @@ static int check_profile(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp
     return fail(key, sp_emu_key_profile, SP_ERR_ARGUMENT);
 }
 
-int sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_clash_t *clash)
+sp_status_t sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant,
+                            sp_emu_clash_t *clash)
 {
     emu_id_range_t r[EMU_MAX_ID_RANGES];
     size_t count = 0u;
@@ -187,8 +188,8 @@ int sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_
     return SP_OK;
 }
 
-int sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
-                sp_real_t *state, size_t state_len, sp_emu_key_t *key)
+sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
+                        sp_real_t *state, size_t state_len, sp_emu_key_t *key)
 {
     sp_emu_key_t ignored = sp_emu_key_none;
     int n;
@@ -217,7 +218,7 @@ int sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *c
     }
     status = check_profile(cfg, plant, key);
     if (status != SP_OK) {
-        return status;
+        return (sp_status_t)status;
     }
     {
         sp_emu_clash_t clash;

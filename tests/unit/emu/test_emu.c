@@ -580,8 +580,8 @@ static void test_f32(void)
         }
     }
     CHECK(mismatches == 0, "%d float32 mismatches against the host", mismatches);
-    CHECK(sp_can_f32_value(0x7F800000u, &v) == -1, "+inf decodes as finite");
-    CHECK(sp_can_f32_value(0xFFC00001u, &v) == -1, "NaN decodes as finite");
+    CHECK(sp_can_f32_value(0x7F800000u, &v) == SP_ERR_NUMERIC, "+inf decodes as finite");
+    CHECK(sp_can_f32_value(0xFFC00001u, &v) == SP_ERR_NUMERIC, "NaN decodes as finite");
 }
 
 static void test_quantize(void)
@@ -1021,7 +1021,12 @@ static void test_outcomes_and_replies(void)
     make_plant(&tp, 2, 1e-3);
     sp_emu_config_default(&cfg);
     CHECK(sp_emu_init(&emu, &tp.plant, &cfg, tp.x, SP_STATE_LEN(2), NULL) == SP_OK, "init");
-    sp_emu_encode_torque(&cfg, 1, 0.5, 1u, &f);
+    f.id = 0x7FFu;
+    CHECK(sp_emu_encode_torque(&cfg, 0, 0.5, 1u, &f) == SP_ERR_ARGUMENT && f.id == 0x7FFu,
+          "mass 0 has no command");
+    CHECK(sp_emu_encode_torque(&cfg, 65, 0.5, 1u, &f) == SP_ERR_ARGUMENT, "mass 65");
+    CHECK(sp_emu_encode_torque(&cfg, 64, 0.5, 1u, &f) == SP_OK && f.id == 0x13Fu, "mass 64");
+    CHECK(sp_emu_encode_torque(&cfg, 1, 0.5, 1u, &f) == SP_OK, "mass 1");
     CHECK(sp_emu_receive(&emu, &f) == sp_rx_motor, "torque");
     CHECK(sp_emu_receive(&emu, &f) == sp_rx_counter_repeat, "repeat");
     f.flags = SP_CAN_REMOTE;
