@@ -51,26 +51,39 @@ void sp_emu_config_default(sp_emu_config_t *cfg)
     emu_cia402_config_default(&cfg->cia402);
 }
 
+/* Keys by value; an output kind's factor key is named by its row of the protocol
+ * table, so a new kind with a factor of its own needs no entry here. */
+static const char *const key_names[sp_emu_key_count] = {
+    [sp_emu_key_none] = "none",
+    [sp_emu_key_base_id] = "base_id",
+    [sp_emu_key_output_every] = "output_every",
+    [sp_emu_key_outputs] = "send_*",
+    [sp_emu_key_torque_limit] = "torque_limit",
+    [sp_emu_key_w0_limit] = "w0_limit",
+    [sp_emu_key_watchdog_timeout] = "watchdog_timeout",
+    [sp_emu_key_watchdog_torque] = "watchdog_torque",
+    [sp_emu_key_profile] = "profile",
+    [sp_emu_key_node_id] = "node_id",
+    [sp_emu_key_odrive_version] = "odrive_version",
+    [sp_emu_key_rated_torque] = "rated_torque",
+    [sp_emu_key_increments_per_rev] = "increments_per_rev",
+    [sp_emu_key_plant] = "masses",
+};
+
 const char *sp_emu_key_name(sp_emu_key_t key)
 {
-    switch (key) {
-    case sp_emu_key_none: return "none";
-    case sp_emu_key_base_id: return "base_id";
-    case sp_emu_key_output_every: return "output_every";
-    case sp_emu_key_outputs: return "send_*";
-    case sp_emu_key_speed_factor: return "speed_factor";
-    case sp_emu_key_moment_factor: return "moment_factor";
-    case sp_emu_key_torque_limit: return "torque_limit";
-    case sp_emu_key_w0_limit: return "w0_limit";
-    case sp_emu_key_watchdog_timeout: return "watchdog_timeout";
-    case sp_emu_key_watchdog_torque: return "watchdog_torque";
-    case sp_emu_key_profile: return "profile";
-    case sp_emu_key_node_id: return "node_id";
-    case sp_emu_key_odrive_version: return "odrive_version";
-    case sp_emu_key_rated_torque: return "rated_torque";
-    case sp_emu_key_increments_per_rev: return "increments_per_rev";
-    case sp_emu_key_plant: return "masses";
-    case sp_emu_key_count: break;
+    int k;
+
+    if ((unsigned)key >= (unsigned)sp_emu_key_count) {
+        return "unknown key";
+    }
+    if (key_names[key] != NULL) {
+        return key_names[key];
+    }
+    for (k = 0; k < (int)sp_emu_out_count; ++k) {
+        if (sp_emu_out_kind((sp_emu_out_t)k)->factor_key_id == key) {
+            return sp_emu_out_kind((sp_emu_out_t)k)->factor_key;
+        }
     }
     return "unknown key";
 }

@@ -4,6 +4,8 @@
 foreach(variant sixpole sixpole_float)
   add_executable(test_emu_${variant} test_emu.c)
   target_link_libraries(test_emu_${variant} PRIVATE sixpole::${variant} sixpole_warnings)
+  # The profiles' shared helpers (emu_internal.h) are tested here too.
+  target_include_directories(test_emu_${variant} PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/emu)
   add_test(NAME emu_core_${variant}
            COMMAND test_emu_${variant} ${CMAKE_CURRENT_SOURCE_DIR}/vectors.csv)
 endforeach()

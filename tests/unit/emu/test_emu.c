@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "emu_internal.h"
 #include "sixpole/emu.h"
 
 static int failures;
@@ -1112,6 +1113,35 @@ static void test_layout(void)
         }
     }
     CHECK(sp_emu_id_clash(NULL, &plant, &clash) == SP_ERR_ARGUMENT, "null configuration");
+
+    for (k = 0; k < (int)sp_emu_key_count; ++k) {
+        CHECK(strcmp(sp_emu_key_name((sp_emu_key_t)k), "unknown key") != 0, "key %d unnamed",
+              k);
+        for (j = k + 1; j < (int)sp_emu_key_count; ++j) {
+            CHECK(strcmp(sp_emu_key_name((sp_emu_key_t)k), sp_emu_key_name((sp_emu_key_t)j)) !=
+                      0 ||
+                      strcmp(sp_emu_key_name((sp_emu_key_t)k), "moment_factor") == 0,
+                  "keys %d and %d share the name %s", k, j, sp_emu_key_name((sp_emu_key_t)k));
+        }
+    }
+    CHECK(strcmp(sp_emu_key_name(sp_emu_key_count), "unknown key") == 0, "past the enum");
+}
+
+/* Cyclic periods in steps (emu_period_steps): the nearest whole step, at least one, 0 for
+ * off; at a 1 ms step, 100 ms is 100 steps and 0.4 ms rounds up to one. */
+static void test_period_steps(void)
+{
+    test_plant_t tp;
+
+    make_plant(&tp, 2, 1e-3);
+    CHECK(emu_period_steps(&tp.plant, 0.1) == 100u, "100 ms");
+    CHECK(emu_period_steps(&tp.plant, 0.01) == 10u, "10 ms");
+    CHECK(emu_period_steps(&tp.plant, 0.0104) == 10u, "10.4 ms rounds to 10");
+    CHECK(emu_period_steps(&tp.plant, 0.0106) == 11u, "10.6 ms rounds to 11");
+    CHECK(emu_period_steps(&tp.plant, 0.0004) == 1u, "below a step: every step");
+    CHECK(emu_period_steps(&tp.plant, 0.0) == 0u && emu_period_steps(&tp.plant, -1.0) == 0u,
+          "off");
+    CHECK(emu_period_steps(&tp.plant, 1e30) == UINT32_MAX, "saturates");
 }
 
 int main(int argc, char **argv)
@@ -1135,6 +1165,7 @@ int main(int argc, char **argv)
     test_fd_too_many();
     test_outcomes_and_replies();
     test_layout();
+    test_period_steps();
     printf("%s: %d vectors, %d checks, %d failures (%s kernel)\n", argv[0], vectors, checks,
            failures, SP_REAL_IS_FLOAT ? "float" : "double");
     return failures == 0 ? 0 : 1;
