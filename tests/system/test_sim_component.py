@@ -1,5 +1,6 @@
-"""`sixpole-sim run --method component`: Lutskiv and Stasenko's component-wise scheme converges to the
-exact chain with an error of order T (halving the step halves the error)."""
+"""`sixpole-sim run --method component`: Lutskiv and Stasenko's component-wise scheme
+converges to the exact chain with an error of order T (halving the step halves the
+error)."""
 
 from __future__ import annotations
 
