@@ -350,7 +350,16 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
 static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size_t len)
 {
     const sp_emu_config_t *c = &cfg->can;
-    switch (key) {
+    for (int k = 0; k < (int)sp_emu_out_count; ++k) {
+        if (sp_emu_out_kind((sp_emu_out_t)k)->factor_key_id == key) {
+            snprintf(text, len, "must be a positive number (got %g)",
+                     sp_emu_out_factor(c, (sp_emu_out_t)k));
+            return;
+        }
+    }
+    /* On the key's value: the output kinds' factor keys are handled above, from the
+     * protocol table, so a new kind needs no case here. */
+    switch ((int)key) {
     case sp_emu_key_base_id:
         snprintf(text, len, "0x%lX + 0xFF exceeds the %s identifier range (at most 0x%lX)",
                  (unsigned long)c->base_id, c->extended ? "29-bit" : "11-bit",
@@ -365,12 +374,6 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
                  "with this selection need %d (send fewer kinds)",
                  SP_EMU_ALL_MAX_VALUES, cfg->plant_file.n_masses,
                  sp_emu_all_values(c, cfg->plant_file.n_masses));
-        break;
-    case sp_emu_key_speed_factor:
-        snprintf(text, len, "must be a positive number (got %g)", c->speed_factor);
-        break;
-    case sp_emu_key_moment_factor:
-        snprintf(text, len, "must be a positive number (got %g)", c->moment_factor);
         break;
     case sp_emu_key_torque_limit:
         snprintf(text, len, "must be a positive number (got %g)", c->torque_limit_nm);
@@ -403,8 +406,7 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
     case sp_emu_key_increments_per_rev:
         snprintf(text, len, "invalid for profile %s", sp_emu_profile_name(c->profile));
         break;
-    case sp_emu_key_none:
-    case sp_emu_key_count:
+    default:
         snprintf(text, len, "invalid");
         break;
     }

@@ -262,7 +262,7 @@ int pf_map_read(pf_doc_t *doc, yaml_node_t *map, const char *context, pf_field_t
             }
         }
         if (f == NULL) {
-            char known[256] = "";
+            char known[PF_ERROR_LEN] = "";
             for (size_t i = 0; i < n_fields; ++i) {
                 const size_t at = strlen(known);
                 snprintf(known + at, sizeof known - at, "%s%s", i > 0 ? ", " : "",

@@ -79,22 +79,22 @@ def all_on() -> dict[str, str]:
     return {key: "true" for _, _, key in output_kinds()}
 
 
-def expected_messages(fd: bool) -> dict[str, tuple[int, int]]:
-    """DBC name -> (identifier, length) of every message PROTOCOL.md lists, for N masses."""
+def expected_messages(fd: bool, n: int) -> dict[str, tuple[int, int]]:
+    """DBC name -> (identifier, length) of every message PROTOCOL.md lists, for n masses."""
     want: dict[str, tuple[int, int]] = {}
     for name, offset, length, *_ in DOC["Messages"]:
         name = re.findall(r"`([^`]+)`", name)[0]
         base = int(offset.strip("`").split()[0], 16)
         if name.startswith("OUT_") and name.endswith("_<i>"):
             if not fd:
-                for i in range(1, N + 1, 2):
+                for i in range(1, n + 1, 2):
                     want[name.replace("<i>", str(i))] = (BASE + base + (i - 1) // 2, int(length))
         elif name.endswith("_<i>"):
-            for i in range(1, N + 1):
+            for i in range(1, n + 1):
                 want[name.replace("<i>", str(i))] = (BASE + base + i - 1, int(length))
         elif name == "OUT_ALL":
             if fd:
-                values = N * len(output_kinds())
+                values = n * len(output_kinds())
                 want[name] = (
                     BASE + base,
                     min(x for x in (8, 12, 16, 20, 24, 32, 48, 64) if x >= 4 * values),
@@ -107,10 +107,11 @@ def expected_messages(fd: bool) -> dict[str, tuple[int, int]]:
 @pytest.mark.parametrize("fd", [False, True])
 def test_messages_of_protocol_md_are_the_dbc(sixpole_emu: Path, tmp_path: Path, fd: bool) -> None:
     keys = all_on() | {"fd": "true" if fd else "false"}
-    assert N * len(output_kinds()) <= 16, "choose N so that every kind fits OUT_ALL"
-    db = dbc(sixpole_emu, tmp_path, keys)
+    # CAN FD: as many masses as OUT_ALL holds with every kind (16 values).
+    n = 16 // len(output_kinds()) if fd else N
+    db = dbc(sixpole_emu, tmp_path, keys, n=n)
     got = {m.name: (m.frame_id, m.length) for m in db.messages}
-    assert got == expected_messages(fd)
+    assert got == expected_messages(fd, n)
 
 
 def signal_rows() -> list[tuple[str, str, int, int, str]]:
@@ -126,7 +127,9 @@ def signal_rows() -> list[tuple[str, str, int, int, str]]:
 
 
 def test_signals_of_protocol_md_are_the_dbc(sixpole_emu: Path, tmp_path: Path) -> None:
-    factors = {"speed_factor": 2.5e-5, "moment_factor": 0.003}
+    # A distinct factor for every factor key of the Outputs table.
+    keys = sorted({m[1] for row in signal_rows() if (m := re.match(r"`([a-z_]+)`", row[4]))})
+    factors = {key: 2.5e-5 * (i + 2) for i, key in enumerate(keys)}
     db = dbc(sixpole_emu, tmp_path, all_on() | {k: str(v) for k, v in factors.items()})
     listed: set[tuple[str, str]] = set()
     for message, signal, start, length, factor in signal_rows():

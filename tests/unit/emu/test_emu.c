@@ -1092,6 +1092,7 @@ static void test_layout(void)
         comp[k].damping_nms_rad = 0.0;
         comp[k].friction_nms_rad = 0.0;
     }
+    memset(&chain, 0, sizeof chain);
     chain.components = comp;
     for (n = 1; n <= SP_MAX_MASSES && n <= 64; n = n < 8 ? n + 1 : 2 * n) {
         chain.n_masses = n;
