@@ -369,6 +369,10 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
         snprintf(text, len, "must be at least 1 (got %d)", c->output_every);
         break;
     case sp_emu_key_outputs:
+        if (!c->fd) {
+            snprintf(text, len, "a selected output kind needs a plant with angles");
+            break;
+        }
         snprintf(text, len,
                  "CAN FD sends all outputs in one frame of at most %d values; %d masses "
                  "with this selection need %d (send fewer kinds)",
@@ -416,7 +420,14 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
                      const char *const override[sp_emu_key_count], pf_error_t *err)
 {
     const int n = cfg->plant_file.n_masses;
-    sp_chain_t chain = {cfg->plant_file.components, n, 0};
+    /* The plant integrates the angles only when an output kind sent needs them: the
+     * others stay bit for bit and at the speed they have without. */
+    int angles = 0;
+    for (int k = 0; k < (int)sp_emu_out_count; ++k) {
+        angles |= sp_emu_out_selected(&cfg->can, (sp_emu_out_t)k) &&
+                  sp_emu_out_kind((sp_emu_out_t)k)->needs_angles;
+    }
+    sp_chain_t chain = {cfg->plant_file.components, n, angles};
     const size_t coeff_len = (size_t)SP_COEFF_LEN(n);
     const size_t work_len = (size_t)SP_WORK_LEN(n);
     sp_diag_t diag = {0, sp_param_none};

@@ -346,7 +346,9 @@ sp_status_t sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant,
 /// emulator; cfg is copied. Puts the emulator in its start state (as sp_emu_reset).
 /// Returns SP_OK, or SP_ERR_ARGUMENT (a null pointer, or a bad value with *key naming the
 /// configuration key), SP_ERR_STORAGE (state_len too short) or SP_ERR_COUNT (more masses
-/// than the identifier block holds, *key = sp_emu_key_plant); a profile not built in and
+/// than the identifier block holds, *key = sp_emu_key_plant); an output kind selected
+/// that needs angles (sp_emu_out_kind_t.needs_angles) from a plant without them is
+/// SP_ERR_ARGUMENT with key outputs; a profile not built in and
 /// an identifier clash are SP_ERR_ARGUMENT with the key behind it. key may be NULL; emu,
 /// cfg or state NULL give SP_ERR_ARGUMENT (key none), plant NULL SP_ERR_ARGUMENT with key
 /// plant. Cost: O(n) plus the clash check; stack under 600 bytes.
@@ -428,6 +430,7 @@ typedef struct {
     sp_emu_key_t factor_key_id;  ///< the same key as sp_emu_init reports it
     double factor_default;       ///< default factor, unit per bit
     size_t factor_member;        ///< offsetof(sp_emu_config_t, <double member of factor_key>)
+    int needs_angles;            ///< 1: its slice is only set by a plant with angles
 } sp_emu_out_kind_t;
 
 /// The row of an output kind; NULL when kind is not below sp_emu_out_count. Static

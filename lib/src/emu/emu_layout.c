@@ -10,13 +10,13 @@
 static const sp_emu_out_kind_t out_kinds[sp_emu_out_count] = {
     {"SPEED", "SPEED", "w_i", SP_EMU_OFS_SPEED, 0, "rad/s", "send_speed", 1,
      offsetof(sp_emu_config_t, send_speed), "speed_factor", sp_emu_key_speed_factor, 1.0e-4,
-     offsetof(sp_emu_config_t, speed_factor)},
+     offsetof(sp_emu_config_t, speed_factor), 0},
     {"ELASTIC", "ELASTIC", "Mc_i", SP_EMU_OFS_ELASTIC, 2, "N m", "send_elastic", 1,
      offsetof(sp_emu_config_t, send_elastic), "moment_factor", sp_emu_key_moment_factor,
-     1.0e-4, offsetof(sp_emu_config_t, moment_factor)},
+     1.0e-4, offsetof(sp_emu_config_t, moment_factor), 0},
     {"SHAFT", "SHAFT", "M_i", SP_EMU_OFS_SHAFT, 1, "N m", "send_shaft", 0,
      offsetof(sp_emu_config_t, send_shaft), "moment_factor", sp_emu_key_moment_factor,
-     1.0e-4, offsetof(sp_emu_config_t, moment_factor)},
+     1.0e-4, offsetof(sp_emu_config_t, moment_factor), 0},
 };
 
 static const sp_emu_signal_t torque_signals[] = {

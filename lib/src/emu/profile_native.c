@@ -75,6 +75,12 @@ int emu_native_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu
         return fail(key, sp_emu_key_outputs, SP_ERR_ARGUMENT);
     }
     for (k = 0; k < (int)sp_emu_out_count; ++k) {
+        if (sp_emu_out_selected(cfg, (sp_emu_out_t)k) &&
+            sp_emu_out_kind((sp_emu_out_t)k)->needs_angles && !plant->angles) {
+            return fail(key, sp_emu_key_outputs, SP_ERR_ARGUMENT);
+        }
+    }
+    for (k = 0; k < (int)sp_emu_out_count; ++k) {
         if (!positive_finite(sp_emu_out_factor(cfg, (sp_emu_out_t)k))) {
             return fail(key, sp_emu_out_kind((sp_emu_out_t)k)->factor_key_id, SP_ERR_ARGUMENT);
         }
