@@ -95,6 +95,7 @@ typedef struct {
 #define SP_EMU_OFS_TORQUE 0x00u   ///< CMD_TORQUE_<i> at SP_EMU_OFS_TORQUE + (i-1)
 #define SP_EMU_OFS_W0 0x40u       ///< CMD_W0
 #define SP_EMU_OFS_CONTROL 0x41u  ///< CONTROL
+#define SP_EMU_OFS_ANGLE 0x60u    ///< OUT_ANGLE_<i> at SP_EMU_OFS_ANGLE + (i-1)/2
 #define SP_EMU_OFS_SPEED 0x80u    ///< OUT_SPEED_<i> at SP_EMU_OFS_SPEED + (i-1)/2
 #define SP_EMU_OFS_ELASTIC 0xA0u  ///< OUT_ELASTIC_<i>
 #define SP_EMU_OFS_SHAFT 0xC0u    ///< OUT_SHAFT_<i>
@@ -115,6 +116,7 @@ typedef enum {
     sp_emu_out_speed = 0,  ///< OUT_SPEED_<i>: w_i
     sp_emu_out_elastic,    ///< OUT_ELASTIC_<i>: Mc_i
     sp_emu_out_shaft,      ///< OUT_SHAFT_<i>: M_i
+    sp_emu_out_angle,      ///< OUT_ANGLE_<i>: theta_i (needs a plant with angles)
     sp_emu_out_count
 } sp_emu_out_t;
 
@@ -171,9 +173,11 @@ typedef struct {
     int send_speed;             ///< 1: send SPEED_<i>
     int send_elastic;           ///< 1: send ELASTIC_<i>
     int send_shaft;             ///< 1: send SHAFT_<i>
+    int send_angle;             ///< 1: send ANGLE_<i>
     int lockstep;               ///< 1: report ST_LOCKSTEP (the caller drives the steps)
     double speed_factor;        ///< rad/s per bit, > 0
     double moment_factor;       ///< N m per bit, > 0
+    double angle_factor;        ///< rad per bit, > 0
     double torque_limit_nm;     ///< > 0; larger commands are rejected
     double w0_limit_rad_s;      ///< > 0; larger CMD_W0 is rejected
     double watchdog_timeout_s;  ///< >= 0; 0 turns the watchdog off
@@ -190,6 +194,7 @@ typedef enum {
     sp_emu_key_outputs,          ///< the send_* selection: more values than OUT_ALL holds
     sp_emu_key_speed_factor,
     sp_emu_key_moment_factor,
+    sp_emu_key_angle_factor,
     sp_emu_key_torque_limit,
     sp_emu_key_w0_limit,
     sp_emu_key_watchdog_timeout,

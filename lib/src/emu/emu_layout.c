@@ -17,6 +17,9 @@ static const sp_emu_out_kind_t out_kinds[sp_emu_out_count] = {
     {"SHAFT", "SHAFT", "M_i", SP_EMU_OFS_SHAFT, 1, "N m", "send_shaft", 0,
      offsetof(sp_emu_config_t, send_shaft), "moment_factor", sp_emu_key_moment_factor,
      1.0e-4, offsetof(sp_emu_config_t, moment_factor), 0},
+    {"ANGLE", "ANGLE", "theta_i", SP_EMU_OFS_ANGLE, 3, "rad", "send_angle", 0,
+     offsetof(sp_emu_config_t, send_angle), "angle_factor", sp_emu_key_angle_factor, 1.0e-4,
+     offsetof(sp_emu_config_t, angle_factor), 1},
 };
 
 static const sp_emu_signal_t torque_signals[] = {

@@ -1071,6 +1071,8 @@ static void test_layout(void)
                   "elastic slice");
             CHECK(sp_emu_out_kind(sp_emu_out_shaft)->y_block * n + j - 1 == SP_Y_SHAFT(n, j),
                   "shaft slice");
+            CHECK(sp_emu_out_kind(sp_emu_out_angle)->y_block * n + j - 1 == SP_Y_ANGLE(n, j),
+                  "angle slice");
         }
     }
     for (k = 0; k < (int)sp_emu_out_count; ++k) {
@@ -1148,6 +1150,59 @@ static void test_period_steps(void)
     CHECK(emu_period_steps(&tp.plant, 1e30) == UINT32_MAX, "saturates");
 }
 
+/* OUT_ANGLE_1 of a free mass (J = 0.01 kg m^2, no friction) under 0.5 N m from rest:
+ * theta = tau t^2 / (2 J) = 25 t^2 rad, exact under the hold; the frame carries it, the
+ * plant without angles is refused, and the kind is off by default. */
+static void test_angle_kind(void)
+{
+    static sp_component_t comp[1] = {{0.01, 0.0, 0.0, 0.0}};
+    static sp_real_t coeff[SP_COEFF_LEN(1)];
+    static double work[SP_WORK_LEN(1)];
+    sp_real_t x[SP_STATE_LEN(1)];
+    sp_can_frame_t out[SP_EMU_MAX_FRAMES(1)];
+    sp_chain_t chain = {comp, 1, 0};
+    sp_plant_t plant;
+    sp_emu_t emu;
+    sp_emu_config_t cfg;
+    sp_emu_key_t key;
+    sp_can_frame_t f;
+    int k;
+
+    sp_emu_config_default(&cfg);
+    CHECK(!cfg.send_angle && same(cfg.angle_factor, 1e-4), "angle off by default");
+    cfg.send_speed = 0;
+    cfg.send_elastic = 0;
+    cfg.send_angle = 1;
+    cfg.watchdog_timeout_s = 0.0;
+    CHECK(sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(1), work,
+                        SP_WORK_LEN(1), NULL) >= 0,
+          "plant without angles");
+    CHECK(sp_emu_init(&emu, &plant, &cfg, x, SP_STATE_LEN(1), &key) == SP_ERR_ARGUMENT &&
+              key == sp_emu_key_outputs,
+          "angles from a plant without them: key %s", sp_emu_key_name(key));
+    chain.angles = 1;
+    CHECK(sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(1), work,
+                        SP_WORK_LEN(1), NULL) >= 0,
+          "plant with angles");
+    CHECK(sp_emu_init(&emu, &plant, &cfg, x, SP_STATE_LEN(1), &key) == SP_OK, "init %s",
+          sp_emu_key_name(key));
+    CHECK(sp_emu_encode_torque(&cfg, 1, 0.5, 1u, &f) == SP_OK &&
+              sp_emu_receive(&emu, &f) == sp_rx_motor,
+          "torque");
+    for (k = 0; k <= 400; ++k) {
+        size_t n = sp_emu_step(&emu, out, SP_EMU_MAX_FRAMES(1));
+        double t = (double)k * 1e-3;
+        int32_t raw;
+        CHECK(n == 3u && out[0].id == 0x100u + SP_EMU_OFS_ANGLE, "step %d: %lu frames", k,
+              (unsigned long)n);
+        raw = (int32_t)sp_can_get_u32(out[0].data);
+        CHECK(fabs((double)raw * 1e-4 - 25.0 * t * t) <= 1e-4 * (SP_REAL_IS_FLOAT ? 2.0 : 0.5) +
+                                                          1e-6 * 25.0 * t * t,
+              "step %d: theta %.6f rad, closed form %.6f", k, (double)raw * 1e-4,
+              25.0 * t * t);
+    }
+}
+
 int main(int argc, char **argv)
 {
     int vectors;
@@ -1170,6 +1225,7 @@ int main(int argc, char **argv)
     test_outcomes_and_replies();
     test_layout();
     test_period_steps();
+    test_angle_kind();
     printf("%s: %d vectors, %d checks, %d failures (%s kernel)\n", argv[0], vectors, checks,
            failures, SP_REAL_IS_FLOAT ? "float" : "double");
     return failures == 0 ? 0 : 1;
