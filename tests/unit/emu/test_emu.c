@@ -1048,10 +1048,6 @@ static void test_outcomes_and_replies(void)
  * identifiers are distinct (sp_emu_id_clash finds nothing) and inside the block. */
 static void test_layout(void)
 {
-    static sp_component_t comp[64];
-    static sp_real_t coeff[SP_COEFF_LEN(64)];
-    static double work[SP_WORK_LEN(64)];
-    sp_chain_t chain;
     sp_plant_t plant;
     sp_emu_config_t cfg;
     sp_emu_clash_t clash;
@@ -1091,19 +1087,11 @@ static void test_layout(void)
         CHECK(m->n_signals > 0 && m->offset < SP_EMU_ID_SPAN, "%s", m->name);
     }
 
-    for (k = 0; k < 64; ++k) {
-        comp[k].inertia_kg_m2 = 0.01;
-        comp[k].stiffness_nm_rad = k == 0 ? 0.0 : 100.0;
-        comp[k].damping_nms_rad = 0.0;
-        comp[k].friction_nms_rad = 0.0;
-    }
-    memset(&chain, 0, sizeof chain);
-    chain.components = comp;
-    for (n = 1; n <= SP_MAX_MASSES && n <= 64; n = n < 8 ? n + 1 : 2 * n) {
-        chain.n_masses = n;
-        CHECK(sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(64), work,
-                            SP_WORK_LEN(64), NULL) >= 0,
-              "%d-mass plant", n);
+    /* The identifiers depend on the mass count only: a plant record with n set stands for
+     * every plant of that size (the coefficients of 64 masses would not fit the M4). */
+    memset(&plant, 0, sizeof plant);
+    for (n = 1; n <= 64; n = n < 8 ? n + 1 : 2 * n) {
+        plant.n_masses = n;
         for (sel = 0; sel < (1u << sp_emu_out_count); ++sel) {
             sp_emu_config_default(&cfg);
             for (k = 0; k < (int)sp_emu_out_count; ++k) {
