@@ -88,7 +88,7 @@ static void build_plant(size_t slot)
         k[i].damping_nms_rad = i == 0 ? 0.0 : 0.2;
         k[i].friction_nms_rad = 0.01;
     }
-    const sp_chain_t chain = {k, n};
+    const sp_chain_t chain = {k, n, 0};
     const int st = sp_plant_init(&plants[slot], &chain, 1e-3, sp_method_zoh, coeff[slot],
                                  SP_COEFF_LEN(SP_MAX_MASSES), work, SP_WORK_LEN(SP_MAX_MASSES),
                                  NULL);

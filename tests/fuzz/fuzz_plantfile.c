@@ -60,7 +60,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (pf_read_plant(&doc, extra, &plant, &err) == 0) {
         FUZZ_REQUIRE(plant.n_masses >= 1 && plant.n_masses <= SP_MAX_MASSES, "mass count");
         FUZZ_REQUIRE(isfinite(plant.step_s) && plant.step_s > 0.0, "step");
-        const sp_chain_t chain = {plant.components, plant.n_masses};
+        const sp_chain_t chain = {plant.components, plant.n_masses, 0};
         FUZZ_REQUIRE(sp_chain_validate(&chain, NULL) == SP_OK, "accepted chain is valid");
         for (int i = 0; i < plant.n_masses; ++i) {
             FUZZ_REQUIRE(memchr(plant.names[i], '\0', PF_NAME_LEN) != NULL, "name terminated");
