@@ -6,6 +6,7 @@ set(SIXPOLE_LIB_SOURCES
   src/model/chain.c
   src/model/plant.c
   src/model/step.c
+  src/model/angle.c
   src/model/component.c
   src/emu/emu_codec.c
   src/emu/emu_core.c

@@ -9,6 +9,18 @@
 #define sp_mat_solve sp_mat_solve_f
 #define sp_mat_norm1 sp_mat_norm1_f
 #define sp_eig_hessenberg sp_eig_hessenberg_f
+#define sp_angle_dense sp_angle_dense_f
+#define sp_angle_component sp_angle_component_f
+
+/* Angle outputs y[3n..4n) at the start of the step and the angles' advance over it, for
+ * a plant with angles; called by sp_step after the other outputs and before the state
+ * moves. Dense: h is [G H] column by column (n rows). Component: ka holds five values per
+ * component, applied to the signals its speed sees (y holds this step's moments). */
+void sp_angle_dense(const sp_plant_t *p, const sp_real_t *h, sp_real_t *x, const sp_real_t *u,
+                    sp_real_t *y);
+void sp_angle_component(const sp_plant_t *p, const sp_real_t *ka, sp_real_t *x,
+                        const sp_real_t *u, sp_real_t *y);
+
 #endif
 
 /* c = a * b for n x n matrices; c must not alias a or b. */
@@ -25,5 +37,14 @@ double sp_mat_norm1(int n, const double *a);
  * the shifted QR iteration. Writes wr[n], wi[n]. Returns SP_OK or SP_ERR_NUMERIC when
  * the iteration does not converge. */
 int sp_eig_hessenberg(int n, double *a, double *wr, double *wi);
+
+/* Angle outputs y[3n..4n) at the start of the step and the angles' advance over it, for
+ * a plant with angles; called by sp_step after the other outputs and before the state
+ * moves. Dense: h is [G H] column by column (n rows). Component: ka holds five values per
+ * component, applied to the signals its speed sees (y holds this step's moments). */
+void sp_angle_dense(const sp_plant_t *p, const sp_real_t *h, sp_real_t *x, const sp_real_t *u,
+                    sp_real_t *y);
+void sp_angle_component(const sp_plant_t *p, const sp_real_t *ka, sp_real_t *x,
+                        const sp_real_t *u, sp_real_t *y);
 
 #endif
