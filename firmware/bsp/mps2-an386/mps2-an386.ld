@@ -1,8 +1,10 @@
-/* Memory map of QEMU's mps2-an386 (Arm MPS2 with the AN386 Cortex-M4 image) for the test
- * programs: code and constants in the 4 MiB SSRAM1 at 0 (it stands in for flash), data,
- * heap and stack in the 4 MiB SSRAM2/3 at 0x20000000. Newlib's crt0 (rdimon) zeroes .bss
- * between __bss_start__ and __bss_end__ and starts the heap at end. */
-ENTRY(sp_m4_reset)
+/* Memory map of QEMU's mps2-an386 (Arm MPS2 with the AN386 Cortex-M4 image) for every
+ * program of the tree, with or without newlib: code and constants (the generated plant
+ * coefficients) in the 4 MiB SSRAM1 at 0, which stands in for flash; data, heap and stack
+ * in the 4 MiB SSRAM2/3 at 0x20000000. Newlib's crt0 (rdimon) needs the constructor
+ * arrays, __bss_start__/__bss_end__ and end (the start of its heap); a program without a
+ * C runtime leaves them unused. A port to a board changes the two MEMORY lines. */
+ENTRY(bsp_reset)
 
 MEMORY
 {
