@@ -980,7 +980,6 @@ static void test_fd_too_many(void)
         chain.components = comp;
         chain.n_masses = n;
         chain.angles = 0;
-    chain.angles = 0;
         CHECK(sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(6), work,
                             SP_WORK_LEN(6), NULL) >= 0,
               "%d-mass plant", n);
