@@ -4,7 +4,9 @@
  * counts rejections), sends the replies the profile queued for each frame at once, steps
  * the plant and queues the output and status frames. Nothing
  * here allocates, uses stdio or libm, or depends on the board beyond board.h and the CAN
- * port (firmware/bsp/mps2-an386 for QEMU). */
+ * port (firmware/bsp/mps2-an386 for QEMU). The header is generated with --angles, so the
+ * plant also integrates the angle of every mass (SP_Y_ANGLE, sp_plant_angle on the
+ * core's state) for the profiles that report positions. */
 #include <stdint.h>
 
 #include "board.h"
