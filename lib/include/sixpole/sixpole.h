@@ -90,9 +90,9 @@ typedef double sp_real_t;
 /// full resolution, read it with sp_plant_angle. 0 when the plant has no angles.
 #define SP_Y_ANGLE(n, i) (3 * (n) + (i) - 1)
 
-/// State slots of the angle of mass i (1-based), in turns: the fraction (|fraction| < 1 after every
-/// step) and the whole-turn count (a whole number held in sp_real_t). theta_i =
-/// 2 pi (turns + fraction). The kernel renormalises them every step, so the fraction's
+/// State slots of the angle of mass i (1-based), in turns: the fraction (|fraction| < 1
+/// after every step) and the whole-turn count (a whole number held in sp_real_t),
+/// theta_i = 2 pi (turns + fraction). The kernel renormalises them every step, so the fraction's
 /// resolution (2^-24 turn in float, 2^-53 in double, near a whole turn) does not decay
 /// with run time. The count is exact while |turns| <= 2^24 (16 777 216 revolutions) in
 /// float and 2^53 in double; beyond that it loses whole turns. A caller may write any
@@ -204,8 +204,8 @@ typedef enum {
 
 /// A chain: n_masses components, component 0 being mass 1. angles = 1 makes the plant
 /// also integrate the absolute angle of every mass (theta_i' = w_i); 0 (the default of a
-/// {components, n} initialiser) leaves the plant as it was without them, bit for bit and
-/// at the same cost per step.
+/// {components, n} initialiser) leaves the plant as it was, bit for bit, at the cost of
+/// one predictable branch and n zero outputs more per step.
 typedef struct {
     const sp_component_t *components;
     int n_masses;
@@ -291,8 +291,9 @@ void sp_state_zero(const sp_plant_t *plant, sp_real_t *x);
 /// *turns and the fraction of a turn in *fraction, so theta = 2 pi (*turns + *fraction)
 /// rad with the full resolution of the state. |fraction| < 1 and it may have either sign
 /// whatever the count's: the count moves only when the fraction reaches a whole turn
-/// (truncation), so an angle swinging about a whole turn does not toggle it. Returns SP_OK; SP_ERR_ARGUMENT for a null pointer, a plant
-/// without angles or a mass outside 1..n; SP_ERR_NUMERIC when the count does not fit a
+/// (truncation), so an angle swinging about a whole turn does not toggle it. Returns
+/// SP_OK; SP_ERR_ARGUMENT for a null pointer, a plant without angles or a mass outside
+/// 1..n; SP_ERR_NUMERIC when the count does not fit a
 /// long (possible only in double, beyond 2^31 turns where long has 32 bits) or the state
 /// is not a valid angle (not finite, or a fraction of a whole turn or more, which only a
 /// diverged run leaves). Cost: O(1).

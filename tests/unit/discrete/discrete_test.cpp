@@ -440,7 +440,8 @@ void angle_case(const Case &cs, sp_method_t method)
     }
     check(same, name + ": angles changed the other outputs");
     check(xs.intact(), name + ": sp_step wrote past SP_STATE_LEN(n)");
-    (method == sp_method_zoh ? zoh_angle_err : tus_angle_err).add(columnwise_error(got, want), name);
+    Worst &err = method == sp_method_zoh ? zoh_angle_err : tus_angle_err;
+    err.add(columnwise_error(got, want), name);
 }
 
 // The component-wise scheme's angle rule: over each step component i integrates its
@@ -531,7 +532,8 @@ void halves_case(const Case &cs)
     for (int k = 0; k < steps; ++k) {
         picked.row(k) = yf.row(2 * k);
     }
-    halves_err.add(columnwise_error(yc.leftCols(3 * n), picked.leftCols(3 * n).cast<ld>()), cs.name);
+    halves_err.add(columnwise_error(yc.leftCols(3 * n), picked.leftCols(3 * n).cast<ld>()),
+                   cs.name);
 }
 
 void errors()

@@ -79,7 +79,8 @@ static void test_rigid_mass_closed_form(void)
         }
         /* Float: the fraction's rounding (2^-24 turn) adds up over the steps, at most
          * half an ulp of 1 per step. */
-        const double bound = SP_REAL_IS_FLOAT ? (steps + 1) * 0.5 * (double)FLT_EPSILON + 1e-6 : 1e-12;
+        const double bound =
+            SP_REAL_IS_FLOAT ? (steps + 1) * 0.5 * (double)FLT_EPSILON + 1e-6 : 1e-12;
         CHECK_CLOSE(worst, 0.0, bound);
         CHECK_CLOSE(worst_y, 0.0, bound * TWO_PI);
     }
