@@ -14,12 +14,19 @@ endif()
 option(SIXPOLE_BUILD_TOOLS "Build sixpole-sim, sixpole-gen and sixpole-emu" ${_sixpole_host})
 option(SIXPOLE_BUILD_TESTS "Build the test suite" ON)
 option(SIXPOLE_WERROR "Treat warnings as errors" ON)
+option(SIXPOLE_EIGEN_TESTS "Build the tests against Eigen (host only; the slowest to compile)" ON)
+# The library is C99; scripts/matrix builds everything as C11 as well.
+set(SIXPOLE_C_STANDARD 99 CACHE STRING "C standard of the project's C code (99 or 11)")
+set_property(CACHE SIXPOLE_C_STANDARD PROPERTY STRINGS 99 11)
+if(NOT SIXPOLE_C_STANDARD MATCHES "^(99|11)$")
+  message(FATAL_ERROR "SIXPOLE_C_STANDARD must be 99 or 11 (got '${SIXPOLE_C_STANDARD}')")
+endif()
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD ${SIXPOLE_C_STANDARD})
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
 

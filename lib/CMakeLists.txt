@@ -11,7 +11,18 @@ set(SIXPOLE_LIB_SOURCES
   src/emu/emu_core.c
 )
 
-find_library(SIXPOLE_LIBM m)
+# libm where the toolchain has one. A link test asks the compiler itself, so -m32 and other
+# multilib builds find their own (find_library looks in the host's folders only and
+# misses /usr/lib32); a toolchain file may name it beforehand (cmake/arm-none-eabi.cmake).
+if(NOT DEFINED SIXPOLE_LIBM)
+  include(CheckLibraryExists)
+  check_library_exists(m cos "" SIXPOLE_HAVE_LIBM)
+  if(SIXPOLE_HAVE_LIBM)
+    set(SIXPOLE_LIBM m CACHE STRING "libm as the compiler driver names it")
+  else()
+    set(SIXPOLE_LIBM "" CACHE STRING "libm as the compiler driver names it (none here)")
+  endif()
+endif()
 
 function(sixpole_add_variant name real_float)
   add_library(${name} STATIC ${SIXPOLE_LIB_SOURCES})
@@ -24,7 +35,7 @@ function(sixpole_add_variant name real_float)
   if(SIXPOLE_LIBM)
     target_link_libraries(${name} PUBLIC m)
   endif()
-  set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+  set_target_properties(${name} PROPERTIES C_STANDARD ${SIXPOLE_C_STANDARD} C_EXTENSIONS OFF)
 endfunction()
 
 sixpole_add_variant(sixpole 0)

@@ -144,7 +144,7 @@ static int parse_double(const char *s, double *out)
         return 0;
     }
     if (p == s && strcasecmp(p, ".nan") == 0) {
-        *out = NAN;
+        *out = (double)NAN;
         return 0;
     }
     if (*s == '\0') {

@@ -28,7 +28,7 @@ static void test_validation(void)
     sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002}, {0.030, 850.0, 0.35, 0.01}};
     sp_plant_t p;
     sp_diag_t d;
-    const double bad[] = {0.0, -1.0, NAN, INFINITY};
+    const double bad[] = {0.0, -1.0, (double)NAN, (double)INFINITY};
     for (int b = 0; b < 4; ++b) {
         sp_component_t kb[2];
         memcpy(kb, k, sizeof k);
@@ -36,7 +36,7 @@ static void test_validation(void)
         CHECK(init(&p, kb, 2, 1e-3, sp_method_zoh, &d) == SP_ERR_PARAMETER);
         CHECK(d.mass == 2 && d.param == sp_param_inertia);
     }
-    const double bad_nonneg[] = {-1e-9, NAN, INFINITY, -INFINITY};
+    const double bad_nonneg[] = {-1e-9, (double)NAN, (double)INFINITY, -(double)INFINITY};
     for (int b = 0; b < 4; ++b) {
         for (int which = 0; which < 3; ++which) {
             sp_component_t kb[2];
@@ -52,7 +52,7 @@ static void test_validation(void)
             CHECK(d.mass == 1 && d.param == want);
         }
     }
-    const double bad_step[] = {0.0, -1e-3, NAN, INFINITY};
+    const double bad_step[] = {0.0, -1e-3, (double)NAN, (double)INFINITY};
     for (int b = 0; b < 4; ++b) {
         CHECK(init(&p, k, 2, bad_step[b], sp_method_zoh, &d) == SP_ERR_STEP);
         CHECK(d.mass == 0 && d.param == sp_param_step);
@@ -295,7 +295,7 @@ static void test_expm_closed_forms(void)
     for (int i = 0; i < 9; ++i) {
         CHECK_CLOSE(out[i], want[i], 1e-14);
     }
-    const double bad[4] = {NAN, 0.0, 0.0, 1.0};
+    const double bad[4] = {(double)NAN, 0.0, 0.0, 1.0};
     CHECK(sp_expm(2, bad, out, w, SP_EXPM_WORK_LEN(2)) == SP_ERR_NUMERIC);
     CHECK(sp_expm(2, nil, out, w, SP_EXPM_WORK_LEN(2) - 1) == SP_ERR_STORAGE);
 }

@@ -548,9 +548,9 @@ static void test_f32(void)
               special[i], (unsigned long)sp_can_f32_bits(special[i]),
               (unsigned long)host_bits(special[i]));
     }
-    CHECK(sp_can_f32_bits(NAN) == 0x7FC00000u, "NaN pattern");
-    CHECK(sp_can_f32_bits(INFINITY) == 0x7F800000u, "+inf pattern");
-    CHECK(sp_can_f32_bits(-INFINITY) == 0xFF800000u, "-inf pattern");
+    CHECK(sp_can_f32_bits((double)NAN) == 0x7FC00000u, "NaN pattern");
+    CHECK(sp_can_f32_bits((double)INFINITY) == 0x7F800000u, "+inf pattern");
+    CHECK(sp_can_f32_bits(-(double)INFINITY) == 0xFF800000u, "-inf pattern");
 
     /* Random patterns across all exponents: the value of each finite pattern must come
      * back as the same pattern, and random doubles must round as the host rounds. */
@@ -601,9 +601,9 @@ static void test_quantize(void)
     CHECK(sp_can_quantize(2147483647.5, 1.0, &sat) == 2147483647, "saturates high");
     CHECK(sp_can_quantize(-2147483648.0, 1.0, &sat) == -2147483647, "saturates low, never -2^31");
     CHECK(sp_can_quantize(1e300, 1e-4, &sat) == 2147483647, "huge saturates");
-    CHECK(sp_can_quantize(INFINITY, 1e-4, &sat) == 2147483647, "+inf saturates");
-    CHECK(sp_can_quantize(-INFINITY, 1e-4, &sat) == -2147483647, "-inf saturates");
-    CHECK(sp_can_quantize(NAN, 1e-4, &sat) == (int32_t)SP_CAN_RAW_INVALID, "NaN is the invalid raw");
+    CHECK(sp_can_quantize((double)INFINITY, 1e-4, &sat) == 2147483647, "+inf saturates");
+    CHECK(sp_can_quantize(-(double)INFINITY, 1e-4, &sat) == -2147483647, "-inf saturates");
+    CHECK(sp_can_quantize((double)NAN, 1e-4, &sat) == (int32_t)SP_CAN_RAW_INVALID, "NaN is the invalid raw");
     CHECK(sat == 6u, "six saturations counted, got %lu", (unsigned long)sat);
     CHECK(sp_can_fd_length(0) == 0 && sp_can_fd_length(8) == 8 && sp_can_fd_length(9) == 12 &&
               sp_can_fd_length(24) == 24 && sp_can_fd_length(25) == 32 &&
@@ -931,9 +931,9 @@ static void test_init_errors(void)
     EXPECT_KEY(cfg.output_every = 0, SP_ERR_ARGUMENT, sp_emu_key_output_every);
     EXPECT_KEY((cfg.fd = 1, cfg.send_shaft = 1), SP_OK, sp_emu_key_none);
     EXPECT_KEY(cfg.speed_factor = 0.0, SP_ERR_ARGUMENT, sp_emu_key_speed_factor);
-    EXPECT_KEY(cfg.moment_factor = NAN, SP_ERR_ARGUMENT, sp_emu_key_moment_factor);
+    EXPECT_KEY(cfg.moment_factor = (double)NAN, SP_ERR_ARGUMENT, sp_emu_key_moment_factor);
     EXPECT_KEY(cfg.torque_limit_nm = -1.0, SP_ERR_ARGUMENT, sp_emu_key_torque_limit);
-    EXPECT_KEY(cfg.w0_limit_rad_s = INFINITY, SP_ERR_ARGUMENT, sp_emu_key_w0_limit);
+    EXPECT_KEY(cfg.w0_limit_rad_s = (double)INFINITY, SP_ERR_ARGUMENT, sp_emu_key_w0_limit);
     EXPECT_KEY(cfg.watchdog_timeout_s = -0.1, SP_ERR_ARGUMENT, sp_emu_key_watchdog_timeout);
     EXPECT_KEY(cfg.watchdog_timeout_s = 1e9, SP_ERR_ARGUMENT, sp_emu_key_watchdog_timeout);
     EXPECT_KEY((cfg.torque_limit_nm = 1.0, cfg.watchdog_torque_nm = 1.5), SP_ERR_ARGUMENT,

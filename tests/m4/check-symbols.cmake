@@ -37,7 +37,8 @@ set(_libm acos asin atan atan2 cos sin tan cosh sinh tanh exp exp2 expm1 log log
     copysign nextafter scalbn ilogb
     __fpclassifyd __fpclassifyf __isinfd __isnand __isinff __isnanf __finite __isinf __isnan
     __fpclassify finite isinf isnan)
-set(_compiler memcpy memset memmove memcmp)
+# The linker defines _GLOBAL_OFFSET_TABLE_ for position-independent code on i386 (-m32).
+set(_compiler memcpy memset memmove memcmp _GLOBAL_OFFSET_TABLE_)
 
 set(_bad)
 set(_unknown)
