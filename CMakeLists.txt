@@ -31,6 +31,9 @@ set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
 
 include(cmake/warnings.cmake)
+# compile_commands.json in every build tree: scripts/analyse runs clang-tidy and cppcheck
+# on exactly what the build compiles.
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 add_subdirectory(lib)
 
@@ -39,6 +42,10 @@ if(SIXPOLE_BUILD_TOOLS)
   add_subdirectory(tools)
   add_subdirectory(emulator)
   add_subdirectory(bench)
+  # scripts/vcan-run's preloaded shim (user-mode Linux on x86-64 Linux hosts).
+  if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+    add_subdirectory(scripts/vcan)
+  endif()
 endif()
 
 # The bare-metal firmware example is built for the microcontroller only.

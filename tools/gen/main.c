@@ -1,5 +1,6 @@
 /* sixpole-gen: writes a plant file's discretised chain as a C header of constant data. */
 #include <ctype.h>
+#include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -31,6 +32,10 @@ static void print_usage(FILE *out)
         "                         PREFIX_STEP_NS, PREFIX_STEP_S, PREFIX_COMPONENTS (macros\n"
         "                         in upper case)\n"
         "  -h, --help             this text\n"
+        "\n"
+        "Options may come before or after PLANT.yaml, a value also as --real=float, and a\n"
+        "long option as any unambiguous prefix (--re float); -- ends the options. A value\n"
+        "given twice: the last one counts.\n"
         "\n"
         "The result of the pole check on the stored coefficients (sp_plant_check_poles) is\n"
         "written in the header; a pole that rounding moved onto or outside the unit circle\n"
@@ -233,60 +238,107 @@ static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
     fputs("},\n};\n\n#endif\n", out);
 }
 
-int main(int argc, char **argv)
+/* getopt_long's '?': the option as written when it is long, else its letter (the word
+ * may be a cluster such as -xh). */
+static int unknown_option(const char *word)
 {
-    const char *path = NULL;
-    const char *name = "plant";
-    int real_float = 1;
-    sp_method_t method = sp_method_zoh;
-    for (int i = 1; i < argc; ++i) {
-        const char *a = argv[i];
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
-            print_usage(stdout);
-            return 0;
-        }
-        if (strcmp(a, "--real") == 0 || strcmp(a, "--method") == 0 || strcmp(a, "--name") == 0) {
-            if (i + 1 >= argc) {
-                return usage_error("%s needs a value", a);
-            }
-            const char *v = argv[++i];
-            if (strcmp(a, "--real") == 0) {
-                if (strcmp(v, "float") == 0) {
-                    real_float = 1;
-                } else if (strcmp(v, "double") == 0) {
-                    real_float = 0;
-                } else {
-                    return usage_error("--real: expected float or double, got '%s'", v);
-                }
-            } else if (strcmp(a, "--method") == 0) {
-                if (strcmp(v, "zoh") == 0) {
-                    method = sp_method_zoh;
-                } else if (strcmp(v, "tustin") == 0) {
-                    method = sp_method_tustin;
-                } else if (strcmp(v, "component") == 0) {
-                    method = sp_method_component;
-                } else {
-                    return usage_error("--method: expected zoh, tustin or component, got '%s'", v);
-                }
+    if (strncmp(word, "--help=", 7) == 0) {
+        return usage_error("%s: --help takes no value", word);
+    }
+    if (strncmp(word, "--", 2) == 0 || optopt == 0) {
+        return usage_error("unknown option '%s'", word);
+    }
+    const char letter[3] = {'-', (char)optopt, '\0'};
+    return usage_error("unknown option '%s'", letter);
+}
+
+typedef struct {
+    const char *path;
+    const char *name;
+    int real_float;
+    sp_method_t method;
+} gen_args_t;
+
+enum { gen_run = -1, gen_exit_ok = 0, gen_exit_usage = 2 };
+
+/* gen_run when the header is to be written, else the exit status (help printed, or a usage
+ * error reported). */
+static int parse_args(int argc, char **argv, gen_args_t *args)
+{
+    static const struct option opts[] = {
+        {"real", required_argument, NULL, 'r'}, {"method", required_argument, NULL, 'm'},
+        {"name", required_argument, NULL, 'n'}, {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    args->path = NULL;
+    args->name = "plant";
+    args->real_float = 1;
+    args->method = sp_method_zoh;
+    optind = 1;
+    opterr = 0;
+    int c;
+    /* Only -h is short: the leading ':' tells a missing value from an unknown option. */
+    while ((c = getopt_long(argc, argv, ":h", opts, NULL)) != -1) {
+        switch (c) {
+        case 'r':
+            if (strcmp(optarg, "float") == 0) {
+                args->real_float = 1;
+            } else if (strcmp(optarg, "double") == 0) {
+                args->real_float = 0;
             } else {
-                if (!is_identifier(v)) {
-                    return usage_error("--name: '%s' is not a C identifier (letters, digits and "
-                                       "_, not starting with a digit, under 48 characters)",
-                                       v);
-                }
-                name = v;
+                return usage_error("--real: expected float or double, got '%s'", optarg);
             }
-        } else if (a[0] == '-' && a[1] != '\0') {
-            return usage_error("unknown option '%s'", a);
-        } else if (path == NULL) {
-            path = a;
-        } else {
-            return usage_error("one plant file only (also got '%s')", a);
+            break;
+        case 'm':
+            if (strcmp(optarg, "zoh") == 0) {
+                args->method = sp_method_zoh;
+            } else if (strcmp(optarg, "tustin") == 0) {
+                args->method = sp_method_tustin;
+            } else if (strcmp(optarg, "component") == 0) {
+                args->method = sp_method_component;
+            } else {
+                return usage_error("--method: expected zoh, tustin or component, got '%s'",
+                                   optarg);
+            }
+            break;
+        case 'n':
+            if (!is_identifier(optarg)) {
+                return usage_error("--name: '%s' is not a C identifier (letters, digits and "
+                                   "_, not starting with a digit, under 48 characters)",
+                                   optarg);
+            }
+            args->name = optarg;
+            break;
+        case 'h':
+            print_usage(stdout);
+            return gen_exit_ok;
+        case ':':
+            return usage_error("%s needs a value", argv[optind - 1]);
+        default:
+            return unknown_option(argv[optind - 1]);
         }
     }
-    if (path == NULL) {
+    if (optind >= argc) {
         return usage_error("%s", "missing PLANT.yaml");
     }
+    if (optind + 1 < argc) {
+        return usage_error("one plant file only (also got '%s')", argv[optind + 1]);
+    }
+    args->path = argv[optind];
+    return gen_run;
+}
+
+int main(int argc, char **argv)
+{
+    gen_args_t args;
+    const int parsed = parse_args(argc, argv, &args);
+    if (parsed != gen_run) {
+        return parsed;
+    }
+    const char *path = args.path;
+    const char *name = args.name;
+    const int real_float = args.real_float;
+    const sp_method_t method = args.method;
 
     pf_doc_t doc;
     pf_error_t err;
