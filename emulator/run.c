@@ -591,7 +591,8 @@ int emu_run(int argc, char **argv)
             fprintf(stderr, "sixpole-emu: --log %s: %s\n", log_path, strerror(errno));
             goto done;
         }
-        setvbuf(r->log, NULL, _IOFBF, 1 << 20);
+        /* Without the large buffer the log is only slower. */
+        (void)setvbuf(r->log, NULL, _IOFBF, 1 << 20);
     }
     if (!lockstep) {
         (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);

@@ -43,7 +43,7 @@ int pf_open(pf_doc_t *doc, const char *path, pf_error_t *err)
     }
     yaml_parser_t parser;
     if (!yaml_parser_initialize(&parser)) {
-        fclose(f);
+        (void)fclose(f);
         snprintf(err->text, sizeof err->text, "%s: out of memory", path);
         return -1;
     }
@@ -57,7 +57,7 @@ int pf_open(pf_doc_t *doc, const char *path, pf_error_t *err)
                  parser.context != NULL ? parser.context : "");
     }
     yaml_parser_delete(&parser);
-    fclose(f);
+    (void)fclose(f);
     if (!ok) {
         return -1;
     }

@@ -236,7 +236,7 @@ static pid_t start_emulator(const options_t *o, const char *mode, long steps,
     if (!ready) {
         fprintf(stderr, "sixpole-emu-bench: the emulator did not start\n");
         if (err != NULL) {
-            fclose(err);
+            (void)fclose(err);
         }
         waitpid(pid, NULL, 0);
         return -1;
@@ -256,7 +256,7 @@ static int drain_emulator(pid_t pid, FILE *err, int signal_first)
     }
     while (fgets(line, sizeof line, err) != NULL) {
     }
-    fclose(err);
+    (void)fclose(err);
     waitpid(pid, &status, 0);
     return status;
 }
@@ -271,14 +271,16 @@ static int read_json_pair(const char *path, const char *key, pair_t *out)
     }
     char text[4096];
     const size_t n = fread(text, 1, sizeof text - 1, f);
-    fclose(f);
+    (void)fclose(f);
     text[n] = '\0';
     char pattern[64];
     snprintf(pattern, sizeof pattern, "\"%s\": {\"p50\": ", key);
     const char *at = strstr(text, pattern);
     double p90 = 0.0;
+    /* The emulator's own JSON; the count says whether all three numbers were there. */
     if (at == NULL ||
-        sscanf(at + strlen(pattern), "%lf, \"p90\": %lf, \"p99\": %lf", &out->p50, &p90,
+        sscanf( // NOLINT(cert-err34-c): latencies in us cannot be out of range
+at + strlen(pattern), "%lf, \"p90\": %lf, \"p99\": %lf", &out->p50, &p90,
                &out->p99) != 3) {
         fprintf(stderr, "sixpole-emu-bench: no %s in %s\n", key, path);
         return -1;
@@ -468,8 +470,12 @@ static int compare_pairs(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* 0 for no rounds (there is then no table to print). */
 static double median(double *v, int n)
 {
+    if (n < 1) {
+        return 0.0;
+    }
     qsort(v, (size_t)n, sizeof *v, compare_pairs);
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }

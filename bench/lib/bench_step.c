@@ -69,7 +69,7 @@ static double time_init(const sp_chain_t *chain, sp_method_t method)
     for (int r = 0; r < REPS; ++r) {
         int calls = 0;
         const double t0 = now_s();
-        double t1 = t0;
+        double t1;
         do {
             if (init(&p, chain, method) < 0) {
                 return -1.0;
@@ -108,7 +108,16 @@ int main(int argc, char **argv)
 {
     const char *variant = SP_REAL_IS_FLOAT ? "float" : "double";
     /* An optional argument scales the work, for a quick smoke run. */
-    const double scale = argc > 1 ? atof(argv[1]) : 1.0;
+    double scale = 1.0;
+    if (argc > 1) {
+        char *end = NULL;
+        scale = strtod(argv[1], &end);
+        if (end == argv[1] || *end != '\0' || !(scale > 0.0)) {
+            fprintf(stderr, "usage: %s [SCALE]  (SCALE: a positive factor of the work)\n",
+                    argv[0]);
+            return 2;
+        }
+    }
     const int sizes[] = {1, 2, 4, 8, 16, 32, 64};
     static const sp_method_t methods[] = {sp_method_zoh, sp_method_component};
     static const char *const names[] = {"zoh", "component"};
@@ -137,7 +146,7 @@ int main(int argc, char **argv)
             const double step_s = time_steps(&p, steps);
             printf("%s %s n=%d states=%ld step_ns=%.2f init_us=%.2f\n", variant, names[m], n, nx,
                    step_s * 1e9, init_s * 1e6);
-            fflush(stdout);
+            (void)fflush(stdout);
         }
     }
     return 0;

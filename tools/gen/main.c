@@ -114,6 +114,8 @@ static void print_double(FILE *out, double v)
     for (int digits = 15; digits <= 17; ++digits) {
         snprintf(buf, sizeof buf, "%.*g", digits, v);
         const double back = strtod(buf, NULL);
+        // The same bits is the test (-0.0 must not read back as 0.0).
+        // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c)
         if (memcmp(&back, &v, sizeof v) == 0) {
             break;
         }

@@ -145,7 +145,7 @@ static long read_inputs(const char *path, int n, double **out)
             char *end = NULL;
             errno = 0;
             const double v = strtod(p, &end);
-            while (end != NULL && *end == ' ') {
+            while (*end == ' ') {
                 ++end;
             }
             if (end == p || *end != '\0' || errno == ERANGE || !isfinite(v)) {
@@ -172,7 +172,7 @@ static long read_inputs(const char *path, int n, double **out)
             ++rows;
         }
     }
-    fclose(f);
+    (void)fclose(f);
     if (ok && ncols == 0) {
         fprintf(stderr, "sixpole-sim run: %s: empty file (expected a header such as 'tau_1,w0')\n",
                 path);

@@ -88,9 +88,9 @@ int sp_emu_all_values(const sp_emu_config_t *cfg, int n_masses)
 
 size_t sp_emu_frames_per_output(const sp_emu_config_t *cfg, int n_masses)
 {
-    size_t slots = (size_t)(n_masses + 1) / 2u;
-    size_t kinds = (size_t)((cfg->send_speed ? 1 : 0) + (cfg->send_elastic ? 1 : 0) +
-                            (cfg->send_shaft ? 1 : 0));
+    size_t slots = ((size_t)n_masses + 1u) / 2u;
+    size_t kinds = (size_t)(cfg->send_speed ? 1u : 0u) + (cfg->send_elastic ? 1u : 0u) +
+                   (cfg->send_shaft ? 1u : 0u);
 
     if (cfg->fd) {
         return (kinds > 0u ? 1u : 0u) + 2u;

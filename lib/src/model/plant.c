@@ -258,7 +258,9 @@ static void increment(const sp_plant_t *p, const double *x, const double *u, dou
         double mn = 0.0;
         if (i + 1 < n) {
             const size_t tn = p->twist[i + 1];
+            /* x starts with the n speeds: n_states >= n_masses (sp_plant_init). */
             mn = (double)kc[i + 1] * (tn < nx ? x[tn] : 0.0) +
+                 /* NOLINTNEXTLINE(clang-analyzer-core.UndefinedBinaryOperatorResult) */
                  (double)kb[i + 1] * (x[i] - x[i + 1]);
         }
         const double w = x[i];

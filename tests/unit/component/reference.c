@@ -18,7 +18,7 @@
  * format (FLT_EVAL_METHOD 2, the x87 unit of 32-bit x86) the transformations are not
  * error-free and the reference is off by 1e-10 of scale on "c tiny" (measured with
  * gcc -m32), while the library's closed forms are bit-identical to x86-64's. */
-#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0
 #error "the double-double reference needs FLT_EVAL_METHOD 0 (32-bit x86: -msse2 -mfpmath=sse)"
 #endif
 

@@ -126,6 +126,10 @@ static void parse_profile(char **fields, int n_fields, int line)
     profile_t *p;
     int i;
 
+    if (n_fields < 2) {
+        fprintf(stderr, "vectors:%d: a profile line needs a name\n", line);
+        exit(2);
+    }
     if (n_profiles == MAX_PROFILES) {
         fprintf(stderr, "vectors:%d: too many profiles\n", line);
         exit(2);
@@ -394,7 +398,13 @@ static void vector_rx(const profile_t *p, const char *message, const sp_can_fram
         mass = 0;
     } else {
         char name[32];
-        mass = atoi(message + strlen("CMD_TORQUE_"));
+        char *end = NULL;
+        mass = (int)strtol(message + strlen("CMD_TORQUE_"), &end, 10);
+        if (end == message + strlen("CMD_TORQUE_") || *end != '\0') {
+            fprintf(stderr, "vectors:%d: no mass number in %s\n", line, message);
+            ++failures;
+            return;
+        }
         snprintf(name, sizeof name, "TORQUE_%d", mass);
         (void)lookup(sig, n_sig, NULL, 0, name, &v);
         snprintf(name, sizeof name, "TORQUE_%d_CNT", mass);
@@ -514,7 +524,7 @@ static int run_vectors(const char *path)
         }
         ++vectors;
     }
-    fclose(fp);
+    (void)fclose(fp);
     return vectors;
 }
 

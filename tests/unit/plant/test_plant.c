@@ -176,6 +176,8 @@ static void test_state_carried(void)
         sp_step(&p, a, u, ya);
         if (i >= 200) {
             sp_step(&p, b, u, yb);
+            // Bit for bit is the claim, -0.0 and NaN payloads included.
+            // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c)
             same &= memcmp(ya, yb, sizeof ya) == 0;
         } else if (i == 199) {
             memcpy(b, a, sizeof b);
