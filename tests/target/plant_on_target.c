@@ -93,6 +93,8 @@ int main(void)
     const size_t used = sp_plant_coeff_used(&startup);
     int differ = 0;
     for (size_t i = 0; i < used; ++i) {
+        // Bit for bit is what is counted.
+        // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c)
         differ += memcmp(&pt_coeff[i], &plant_coeff[i], sizeof pt_coeff[i]) != 0;
     }
     printf("start-up discretisation on the target: %d of %u coefficients differ from the "

@@ -41,6 +41,8 @@ void sp_m4_reset(void)
     SP_M4_CPACR |= (0xFu << 20);
     __asm__ volatile("dsb\n\tisb" : : : "memory");
     const volatile uint32_t *src = &__data_load__;
+    /* The linker script's section bounds: the start and end of one region each. */
+    // cppcheck-suppress comparePointers
     for (volatile uint32_t *dst = &__data_start__; dst < &__data_end__; ++dst, ++src) {
         *dst = *src;
     }

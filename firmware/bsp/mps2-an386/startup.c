@@ -24,9 +24,12 @@ void fw_reset(void)
     FW_CPACR |= (0xFu << 20);
     __asm__ volatile("dsb\n\tisb" : : : "memory");
     const volatile uint32_t *src = &__data_load__;
+    /* The linker script's section bounds: the start and end of one region each. */
+    // cppcheck-suppress comparePointers
     for (volatile uint32_t *dst = &__data_start__; dst < &__data_end__; ++dst, ++src) {
         *dst = *src;
     }
+    // cppcheck-suppress comparePointers
     for (volatile uint32_t *dst = &__bss_start__; dst < &__bss_end__; ++dst) {
         *dst = 0u;
     }

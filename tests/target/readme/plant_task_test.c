@@ -23,6 +23,8 @@ int main(void)
         }
         plant_step(u, y);
         sp_step(&plant, x, u, y_direct);
+        // The same bits is the claim: the task calls sp_step on the same data.
+        // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c)
         differ += memcmp(y, y_direct, sizeof y) != 0;
     }
     const int status = plant_retune(nominal[PLANT_N_MASSES - 1].inertia_kg_m2);
