@@ -9,6 +9,10 @@ set(SIXPOLE_LIB_SOURCES
   src/model/component.c
   src/emu/emu_codec.c
   src/emu/emu_core.c
+  src/emu/emu_pace.c
+  src/emu/profile_native.c
+  src/emu/profile_odrive.c
+  src/emu/profile_cia402.c
 )
 
 # libm where the toolchain has one. A link test asks the compiler itself, so -m32 and other
