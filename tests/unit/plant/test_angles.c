@@ -183,6 +183,8 @@ static void test_resolution_after_a_million_turns(void)
                 sp_step(&p, xa, u, ya);
                 sp_step(&p, xb, u, yb);
                 for (int i = 1; i <= 2; ++i) {
+                    // Bit for bit is the claim: only the whole turns differ.
+                    // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c)
                     same &= memcmp(&xa[SP_X_FRACTION(2, i)], &xb[SP_X_FRACTION(2, i)],
                                    sizeof xa[0]) == 0;
                     same &= (long)xb[SP_X_TURNS(2, i)] - (long)xa[SP_X_TURNS(2, i)] ==
@@ -196,6 +198,8 @@ static void test_resolution_after_a_million_turns(void)
                 CHECK(sp_plant_angle(&p, xa, i, &ta, &fa) == SP_OK);
                 CHECK(sp_plant_angle(&p, xb, i, &tb, &fb) == SP_OK);
                 CHECK(tb - ta == (long)offsets[o]);
+                // The same bits, as above.
+                // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c)
                 CHECK(memcmp(&fa, &fb, sizeof fa) == 0);
                 CHECK(ta != 0);
             }
