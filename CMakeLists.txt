@@ -16,16 +16,26 @@ option(SIXPOLE_BUILD_TESTS "Build the test suite" ON)
 option(SIXPOLE_WERROR "Treat warnings as errors" ON)
 option(SIXPOLE_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang; instruments the \
 whole build with ASan and UBSan)" OFF)
+option(SIXPOLE_EIGEN_TESTS "Build the tests against Eigen (host only; the slowest to compile)" ON)
+# The library is C99; scripts/matrix builds everything as C11 as well.
+set(SIXPOLE_C_STANDARD 99 CACHE STRING "C standard of the project's C code (99 or 11)")
+set_property(CACHE SIXPOLE_C_STANDARD PROPERTY STRINGS 99 11)
+if(NOT SIXPOLE_C_STANDARD MATCHES "^(99|11)$")
+  message(FATAL_ERROR "SIXPOLE_C_STANDARD must be 99 or 11 (got '${SIXPOLE_C_STANDARD}')")
+endif()
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD ${SIXPOLE_C_STANDARD})
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
 
 include(cmake/warnings.cmake)
+# compile_commands.json in every build tree: scripts/analyse runs clang-tidy and cppcheck
+# on exactly what the build compiles.
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 # Fuzzing instruments every target for coverage (fuzzer-no-link) and the sanitizers, so
 # that libFuzzer sees into the library and the readers it drives; only the harnesses link
@@ -50,6 +60,10 @@ if(SIXPOLE_BUILD_TOOLS)
   add_subdirectory(tools)
   add_subdirectory(emulator)
   add_subdirectory(bench)
+  # scripts/vcan-run's preloaded shim (user-mode Linux on x86-64 Linux hosts).
+  if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+    add_subdirectory(scripts/vcan)
+  endif()
 endif()
 
 # For the microcontroller only: the board support package (QEMU's mps2-an386), the

@@ -622,7 +622,7 @@ static FILE *open_output(const char *option, const char *path)
         fprintf(stderr, "sixpole-emu: %s %s: %s\n", option, path, strerror(errno));
         return NULL;
     }
-    setvbuf(f, NULL, _IOFBF, 1 << 20);
+    (void)setvbuf(f, NULL, _IOFBF, 1 << 20);
     return f;
 }
 

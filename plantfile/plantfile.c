@@ -65,14 +65,14 @@ int pf_open(pf_doc_t *doc, const char *path, pf_error_t *err)
     }
     yaml_parser_t parser;
     if (!yaml_parser_initialize(&parser)) {
-        fclose(f);
+        (void)fclose(f);
         snprintf(err->text, sizeof err->text, "%s: out of memory", path);
         return -1;
     }
     yaml_parser_set_input_file(&parser, f);
     const int status = load(doc, &parser, err);
     yaml_parser_delete(&parser);
-    fclose(f);
+    (void)fclose(f);
     return status;
 }
 

@@ -3,7 +3,7 @@
 # is a host program.
 add_subdirectory(plant)
 add_subdirectory(component)
-if(NOT CMAKE_CROSSCOMPILING)
+if(NOT CMAKE_CROSSCOMPILING AND SIXPOLE_EIGEN_TESTS)
   add_subdirectory(discrete)
 endif()
 add_subdirectory(emu)

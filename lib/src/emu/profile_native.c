@@ -38,7 +38,7 @@ int sp_emu_all_values(const sp_emu_config_t *cfg, int n_masses)
 
 size_t sp_emu_frames_per_output(const sp_emu_config_t *cfg, int n_masses)
 {
-    size_t slots = (size_t)(n_masses + 1) / 2u;
+    size_t slots = ((size_t)n_masses + 1u) / 2u;
     size_t kinds = (size_t)kinds_selected(cfg);
 
     if (cfg->fd) {
