@@ -120,6 +120,10 @@ static int compare(unsigned long long steps, int check)
 
 static int trace(int is_float, unsigned long long steps, unsigned long long every)
 {
+    if (every == 0u) {
+        printf("FAIL: trace needs a checkpoint interval of at least 1\n");
+        return 2;
+    }
     const double margin = is_float ? sk_float_reset() : sk_double_reset();
     if (margin <= 0.0) {
         printf("FAIL: the pole check of the stored plant failed\n");

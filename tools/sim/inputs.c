@@ -121,7 +121,7 @@ static int read_row(parser_t *ps, char *line)
         char *end = NULL;
         errno = 0;
         const double v = strtod(cell, &end);
-        while (end != NULL && *end == ' ') {
+        while (*end == ' ') {
             ++end;
         }
         if (end == cell || *end != '\0' || errno == ERANGE || !isfinite(v)) {
@@ -191,6 +191,8 @@ int sim_inputs_parse(const char *name, const char *data, size_t len, int n, sim_
     if (status == 0 && ps.ncols == 0) {
         status = fail(&ps, "%s: empty file (expected a header such as 'tau_1,w0')", name);
     }
+    /* read_row counts the rows through ps.out. */
+    // cppcheck-suppress knownConditionTrueFalse
     if (status == 0 && out->n_rows == 0) {
         status = fail(&ps, "%s: no input rows after the header", name);
     }
@@ -234,7 +236,7 @@ int sim_inputs_read(const char *path, int n, sim_inputs_t *out, char *err, size_
             break;
         }
     }
-    fclose(f);
+    (void)fclose(f);
     if (status == 0) {
         status = sim_inputs_parse(path, text, len, n, out, err, err_len);
     }

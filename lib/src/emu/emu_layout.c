@@ -58,7 +58,7 @@ static const sp_emu_signal_t status_signals[] = {
     {"OVERRUNS", "", 40, 16, sp_emu_sig_unsigned, 0.0, 65535.0, sp_emu_key_none, ""},
 };
 
-#define SIGNALS(a) a, (int)(sizeof a / sizeof a[0])
+#define SIGNALS(a) (a), (int)(sizeof(a) / sizeof((a)[0]))
 
 static const sp_emu_message_t messages[] = {
     {"CMD_TORQUE_", SP_EMU_OFS_TORQUE, 1, 1,

@@ -1105,7 +1105,7 @@ static void test_layout(void)
             sp_emu_config_default(&cfg);
             for (k = 0; k < (int)sp_emu_out_count; ++k) {
                 *(int *)(void *)((char *)&cfg + sp_emu_out_kind((sp_emu_out_t)k)->send_member) =
-                    (sel >> k) & 1u;
+                    (int)((sel >> k) & 1u);
             }
             for (cfg.fd = 0; cfg.fd <= 1; ++cfg.fd) {
                 CHECK(sp_emu_id_clash(&cfg, &plant, &clash) == SP_OK,
