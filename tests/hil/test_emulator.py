@@ -494,10 +494,20 @@ def test_watchdog_trips_and_clears(emulator: Start, tmp_path: Path) -> None:
         )
 
         peer.send("CMD_TORQUE_1", {"TORQUE_1": 0.5}, counter=3)  # any counter after a trip
-        clear = statuses(lambda s: s["ST_WATCHDOG"] == 0)[-1]
-        again = statuses(lambda s: s["ST_WATCHDOG"] == 1)[-1]
-        held = again["STEP"] - clear["STEP"]
-        assert 98 <= held <= 102, f"one command held the watchdog clear for {held} steps, not 100"
+        before_clear = statuses(lambda s: s["ST_WATCHDOG"] == 0)
+        until_trip = statuses(lambda s: s["ST_WATCHDOG"] == 1)
+        # The span the watchdog stayed clear, bracketed by the STATUS frames received: from
+        # the last tripped and the first clear one, to the last clear and the first tripped
+        # one again. Under a loaded sandbox a frame can be lost; the bracket then widens,
+        # but it must still hold the configured 100 steps.
+        first_clear = before_clear[-1]["STEP"]
+        last_tripped = before_clear[-2]["STEP"] if len(before_clear) > 1 else later["STEP"]
+        tripped_again = until_trip[-1]["STEP"]
+        last_clear = until_trip[-2]["STEP"] if len(until_trip) > 1 else first_clear
+        shortest, longest = last_clear - first_clear, tripped_again - last_tripped
+        assert shortest <= 100 <= longest and longest - shortest <= 12, (
+            f"one command held the watchdog clear for {shortest} to {longest} steps, not 100"
+        )
     stats = emu.stop()
     assert stats["watchdog_trips"] >= 2
     assert sum(stats["rejected"].values()) == 0

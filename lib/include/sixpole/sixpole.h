@@ -145,7 +145,8 @@ typedef struct {
     sp_param_t param;
 } sp_diag_t;
 
-/// Static English text for a status and for a parameter; never NULL.
+/// Static English text for a status and for a parameter; never NULL ("unknown status"
+/// for a value that is not a status). Cost: O(1); stack: none beyond the call.
 const char *sp_status_str(int status);
 const char *sp_param_name(sp_param_t param);
 
@@ -161,7 +162,8 @@ typedef struct {
 /// (diag->mass is left as the caller set it). Zero, negative or non-finite inertia and
 /// negative or non-finite stiffness, damping or friction are invalid. A null c gives
 /// SP_ERR_ARGUMENT; diag may be NULL; on success diag->param is sp_param_none.
-int sp_component_validate(const sp_component_t *c, sp_diag_t *diag);
+/// Cost: O(1); stack: a few words.
+sp_status_t sp_component_validate(const sp_component_t *c, sp_diag_t *diag);
 
 /// A complex number, so the library needs no <complex.h> (absent in freestanding C).
 typedef struct {
@@ -171,10 +173,11 @@ typedef struct {
 
 /// The component's transfer matrix W(s) of eq. (19), row-major in w[9]: rows are the
 /// outputs (w_i, M_{i-1,i}, M_ic), columns the inputs (w_{i-1}, M_{i,i+1}, M_i), the
-/// seed's sign convention (M_{i,i+1} and the load M_i resist the mass). With c = 0 the
+/// paper's sign convention (M_{i,i+1} and the load M_i resist the mass). With c = 0 the
 /// common factor s of B(s) and every numerator is cancelled, so W(0) is finite and the
 /// only pole is s = -(d+b)/I. An element whose numerator vanishes identically is exactly
-/// +0; at a pole an element is {HUGE_VAL, 0}. The component must be valid. Cost: O(1).
+/// +0; at a pole an element is {HUGE_VAL, 0}. The component must be valid; with c or w
+/// NULL nothing is written. Cost: O(1); stack: under 100 bytes.
 void sp_component_tf(const sp_component_t *c, sp_complex_t s, sp_complex_t w[9]);
 
 /// Kinds of transient function.
@@ -188,11 +191,13 @@ typedef enum {
 /// b_i delta(t); sp_component_direct gives that coefficient. Accurate in every damping
 /// regime and across their boundaries, including c = 0. Returns SP_OK; SP_ERR_ARGUMENT
 /// for a null pointer, t < 0, non-finite t or an unknown kind; SP_ERR_PARAMETER for an
-/// invalid component. Cost: O(1), at most four libm calls and a 20-term series.
-int sp_component_transient(const sp_component_t *c, sp_transient_kind_t kind, double t,
-                           double f[9]);
+/// invalid component; f is written only on SP_OK. Cost: O(1), at most four libm calls
+/// and a 20-term series; stack: about 400 bytes.
+sp_status_t sp_component_transient(const sp_component_t *c, sp_transient_kind_t kind, double t,
+                                   double f[9]);
 
-/// Direct (feedthrough) terms of W(s): d[9] row-major, all zero but d[3] = b_i.
+/// Direct (feedthrough) terms of W(s): d[9] row-major, all zero but d[3] = b_i (all zero
+/// when c is NULL; nothing is written when d is NULL). Cost: O(1). Cannot fail.
 void sp_component_direct(const sp_component_t *c, double d[9]);
 
 /// How the chain is discretised.
@@ -213,15 +218,18 @@ typedef struct {
 } sp_chain_t;
 
 /// Checks a chain. Returns SP_OK, SP_ERR_COUNT, SP_ERR_PARAMETER (diag naming the mass
-/// and parameter at fault; diag may be NULL) or SP_ERR_ARGUMENT (angles neither 0 nor 1).
-int sp_chain_validate(const sp_chain_t *chain, sp_diag_t *diag);
+/// and parameter at fault; diag may be NULL) or SP_ERR_ARGUMENT (chain or its components
+/// NULL, or angles neither 0 nor 1). Cost: O(n); stack: under 100 bytes.
+sp_status_t sp_chain_validate(const sp_chain_t *chain, sp_diag_t *diag);
 
-/// Number of states of a valid chain: n plus one per shaft with c_i > 0.
+/// Number of states of a valid chain: n plus one per shaft with c_i > 0 (a count, not a
+/// status: the chain must be valid and non-NULL). Cost: O(n).
 int sp_chain_states(const sp_chain_t *chain);
 
 /// The continuous state-space model x' = A x + B u of a valid chain, row-major, with
-/// a[nx*nx] and b[nx*SP_NU(n)], nx = sp_chain_states(chain). Returns nx or a negative
-/// status.
+/// a[nx*nx] and b[nx*SP_NU(n)], nx = sp_chain_states(chain). Returns nx, or a negative
+/// sp_status_t: that of sp_chain_validate, or SP_ERR_ARGUMENT for a or b NULL (diag may be
+/// NULL). Cost: O(nx^2) stores; stack: about 100 bytes.
 int sp_chain_model(const sp_chain_t *chain, double *a, double *b, sp_diag_t *diag);
 
 /// A discretised plant. Holds sizes and a pointer to coefficients, which may be shared
@@ -262,19 +270,25 @@ typedef struct {
 /// over a step can make it unstable where the exact chain is not (the default two-mass
 /// plant at 1 ms is), which SP_WARN_UNSTABLE reports.
 /// Returns SP_OK, a positive warning or a negative status with diag (may be NULL) naming
-/// the mass and parameter at fault. Cost: O(n^3) for zoh and tustin, O(n) for component
-/// (plus an O(n^3) eigenvalue computation for the checks above).
-int sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
-                  sp_method_t method, sp_real_t *storage, size_t storage_len, double *work,
-                  size_t work_len, sp_diag_t *diag);
+/// the mass and parameter at fault: SP_ERR_ARGUMENT (plant, chain, storage or work NULL,
+/// or an unknown method), SP_ERR_COUNT, SP_ERR_PARAMETER, SP_ERR_STEP, SP_ERR_STORAGE or
+/// SP_ERR_NUMERIC; on failure *plant is not usable. Cost: O(n^3) for zoh and tustin, O(n)
+/// for component (plus an O(n^3) eigenvalue computation for the checks above); stack:
+/// under 1 KB (x86-64, measured with -fstack-usage), the matrices live in work.
+sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
+                          sp_method_t method, sp_real_t *storage, size_t storage_len,
+                          double *work, size_t work_len, sp_diag_t *diag);
 
-/// Number of coefficients the plant uses (at most SP_COEFF_LEN(n_masses)).
+/// Number of coefficients the plant uses (at most SP_COEFF_LEN(n_masses)); the plant must
+/// be initialised. Cost: O(1).
 size_t sp_plant_coeff_used(const sp_plant_t *plant);
 
 /// Ad and Bd of a zoh or tustin plant as doubles (ad[nx*nx], bd[nx*SP_NU(n)], row-major),
 /// from the stored coefficients. For the component method, the step matrix of the whole
-/// coupled scheme. Returns SP_OK or SP_ERR_ARGUMENT.
-int sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd);
+/// coupled scheme. Returns SP_OK or SP_ERR_ARGUMENT (a NULL pointer, or a plant without
+/// coefficients). Cost: O(nx^2); stack: about 3.2 KB with SP_MAX_MASSES 64 (a row of the
+/// step matrix per state), so firmware with a small stack calls it only off the step path.
+sp_status_t sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd);
 
 /// Largest |lambda| - 1 over the eigenvalues of the plant's stored (rounded) step
 /// matrix, computed in double from the increment E so the margin is not lost to
@@ -285,11 +299,13 @@ int sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd);
 /// the eigenvalue computation can resolve: 64 n_states ulps of the largest |lambda - 1|),
 /// SP_ERR_ARGUMENT (a NULL pointer), SP_ERR_STORAGE (work_len too short) or SP_ERR_NUMERIC
 /// (the iteration did not converge within its bound, or a non-finite coefficient; *excess
-/// is then unchanged). Cost: about 10 n_states^3 flops; no stack beyond a few doubles.
-int sp_plant_check_poles(const sp_plant_t *plant, double *excess, double *work,
-                         size_t work_len);
+/// is then unchanged). Cost: about 10 n_states^3 flops; stack: under 0.5 KB, the matrices
+/// live in work.
+sp_status_t sp_plant_check_poles(const sp_plant_t *plant, double *excess, double *work,
+                                 size_t work_len);
 
-/// Sets a state buffer (SP_STATE_LEN(n) elements) to the zero state (all angles 0).
+/// Sets a state buffer (SP_STATE_LEN(n) elements) to the zero state (all angles 0). Both
+/// pointers must be valid. Cost: O(n). Cannot fail by contract.
 void sp_state_zero(const sp_plant_t *plant, sp_real_t *x);
 
 /// The angle of mass (1-based) in state x of a plant with angles: the whole-turn count in
@@ -301,9 +317,10 @@ void sp_state_zero(const sp_plant_t *plant, sp_real_t *x);
 /// 1..n; SP_ERR_NUMERIC when the count does not fit a
 /// long (possible only in double, beyond 2^31 turns where long has 32 bits) or the state
 /// is not a valid angle (not finite, or a fraction of a whole turn or more, which only a
-/// diverged run leaves). Cost: O(1).
-int sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass, long *turns,
-                   double *fraction);
+/// diverged run leaves); the outputs are written only on SP_OK. Cost: O(1); stack: a few
+/// words.
+sp_status_t sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass, long *turns,
+                           double *fraction);
 
 /// One fixed step: writes the outputs at the current instant (with the direct terms of
 /// input u) to y[SP_NY(n)], then advances x by one step with u held over it.
@@ -311,19 +328,22 @@ int sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass, long *
 /// Cost: (n_states) * (n_states + n + 1) multiply-adds for zoh and tustin, O(n) for
 /// component; with angles, n (n_states + n + 1) more for zoh and tustin (5 n for
 /// component) and a truncating conversion per mass that moves whole turns from the
-/// fraction to the count. Reentrant for distinct states.
+/// fraction to the count. Reentrant for distinct states. No pointer may be NULL (the
+/// contract is checked once, at sp_plant_init). Stack: the increment of the state, about
+/// 1 KB with SP_MAX_MASSES 64 (x86-64; SP_MAX_MASSES 8 cuts it to about 130 bytes).
 void sp_step(const sp_plant_t *plant, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
 
 /// exp(a) of an n-by-n row-major matrix by scaling and squaring with a Pade approximant
 /// (Higham 2005). out may not alias a. work needs SP_EXPM_WORK_LEN(n) doubles.
-/// Returns SP_OK, SP_ERR_ARGUMENT, SP_ERR_STORAGE (work too short) or SP_ERR_NUMERIC
-/// (non-finite input or overflow).
-int sp_expm(int n, const double *a, double *out, double *work, size_t work_len);
+/// Returns SP_OK, SP_ERR_ARGUMENT (n < 1 or a NULL pointer), SP_ERR_STORAGE (work too
+/// short) or SP_ERR_NUMERIC (non-finite input or overflow). Cost: O(n^3) per squaring
+/// plus the Pade solve; stack: about 250 bytes, the matrices live in work.
+sp_status_t sp_expm(int n, const double *a, double *out, double *work, size_t work_len);
 
 /// exp(a) - I, computed without forming exp(a) (so small entries keep full precision).
 /// Same contract as sp_expm.
-int sp_expm_minus_identity(int n, const double *a, double *out, double *work,
-                           size_t work_len);
+sp_status_t sp_expm_minus_identity(int n, const double *a, double *out, double *work,
+                                   size_t work_len);
 
 #ifdef __cplusplus
 }

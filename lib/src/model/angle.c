@@ -68,8 +68,8 @@ void sp_angle_component(const sp_plant_t *restrict p, const sp_real_t *restrict 
     }
 }
 
-int sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass, long *turns,
-                   double *fraction)
+sp_status_t sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass, long *turns,
+                           double *fraction)
 {
     if (plant == NULL || x == NULL || turns == NULL || fraction == NULL || !plant->angles ||
         mass < 1 || mass > plant->n_masses) {

@@ -10,7 +10,7 @@ static void set_diag(sp_diag_t *diag, int mass, sp_param_t param)
     }
 }
 
-int sp_chain_validate(const sp_chain_t *chain, sp_diag_t *diag)
+sp_status_t sp_chain_validate(const sp_chain_t *chain, sp_diag_t *diag)
 {
     set_diag(diag, 0, sp_param_none);
     if (chain == NULL) {

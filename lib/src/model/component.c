@@ -39,7 +39,7 @@ static int is_nonnegative_finite(double x)
     return x >= 0.0 && isfinite(x);
 }
 
-int sp_component_validate(const sp_component_t *c, sp_diag_t *diag)
+sp_status_t sp_component_validate(const sp_component_t *c, sp_diag_t *diag)
 {
     sp_param_t bad = sp_param_none;
     if (c == NULL) {
@@ -182,8 +182,8 @@ static void numerators(const sp_component_t *c, double p1[9], double p0[9])
     p1[8] = 0.0;                               p0[8] = stiff;
 }
 
-int sp_component_transient(const sp_component_t *c, sp_transient_kind_t kind, double t,
-                           double f[9])
+sp_status_t sp_component_transient(const sp_component_t *c, sp_transient_kind_t kind, double t,
+                                   double f[9])
 {
     double p1[9];
     double p0[9];

@@ -246,12 +246,13 @@ static int expm_core(int n, const double *a, double *out, double *work, size_t w
     return SP_OK;
 }
 
-int sp_expm_minus_identity(int n, const double *a, double *out, double *work, size_t work_len)
+sp_status_t sp_expm_minus_identity(int n, const double *a, double *out, double *work,
+                                   size_t work_len)
 {
     return expm_core(n, a, out, work, work_len, 1);
 }
 
-int sp_expm(int n, const double *a, double *out, double *work, size_t work_len)
+sp_status_t sp_expm(int n, const double *a, double *out, double *work, size_t work_len)
 {
     return expm_core(n, a, out, work, work_len, 0);
 }

@@ -278,9 +278,9 @@ static int discretise_dense(const sp_chain_t *chain, double step_s, sp_method_t 
     return SP_OK;
 }
 
-int sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
-                  sp_method_t method, sp_real_t *storage, size_t storage_len, double *work,
-                  size_t work_len, sp_diag_t *diag)
+sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
+                          sp_method_t method, sp_real_t *storage, size_t storage_len,
+                          double *work, size_t work_len, sp_diag_t *diag)
 {
     set_diag(diag, 0, sp_param_none);
     if (plant == NULL || storage == NULL || work == NULL) {
@@ -443,7 +443,7 @@ static void step_matrix(const sp_plant_t *p, double *e, double *f, double *scrat
     }
 }
 
-int sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd)
+sp_status_t sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd)
 {
     if (plant == NULL || plant->coeff == NULL || ad == NULL || bd == NULL) {
         return SP_ERR_ARGUMENT;
@@ -457,8 +457,8 @@ int sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd)
     return SP_OK;
 }
 
-int sp_plant_check_poles(const sp_plant_t *plant, double *excess, double *work,
-                         size_t work_len)
+sp_status_t sp_plant_check_poles(const sp_plant_t *plant, double *excess, double *work,
+                                 size_t work_len)
 {
     if (plant == NULL || plant->coeff == NULL || excess == NULL || work == NULL) {
         return SP_ERR_ARGUMENT;
