@@ -9,6 +9,7 @@ set(SIXPOLE_LIB_SOURCES
   src/model/component.c
   src/emu/emu_codec.c
   src/emu/emu_core.c
+  src/emu/profile_odrive.c
 )
 
 find_library(SIXPOLE_LIBM m)
