@@ -7,3 +7,11 @@ foreach(variant sixpole sixpole_float)
   add_test(NAME emu_core_${variant}
            COMMAND test_emu_${variant} ${CMAKE_CURRENT_SOURCE_DIR}/vectors.csv)
 endforeach()
+
+# The ODrive CANSimple profile's core (lib/src/emu/odrive_core.h), frames and a real plant.
+foreach(variant sixpole sixpole_float)
+  add_executable(test_odrive_${variant} test_odrive.c)
+  target_include_directories(test_odrive_${variant} PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/emu)
+  target_link_libraries(test_odrive_${variant} PRIVATE sixpole::${variant} sixpole_warnings)
+  add_test(NAME emu_odrive_${variant} COMMAND test_odrive_${variant})
+endforeach()
