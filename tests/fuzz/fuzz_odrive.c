@@ -11,7 +11,8 @@
  *
  * Seed corpus: tests/fuzz/corpus/odrive_decoder/. Until the fuzz stage builds it:
  *   clang -std=c99 -fsanitize=fuzzer,address,undefined -Ilib/include -Ilib/src/emu \
- *     tests/fuzz/fuzz_odrive.c lib/src/emu/*.c lib/src/model/*.c -lm -o fuzz_odrive */
+ *     tests/fuzz/fuzz_odrive.c lib/src/emu/profile_odrive.c lib/src/emu/emu_codec.c \
+ *     lib/src/emu/emu_core.c lib/src/model/chain.c (and the other model sources) -lm */
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
