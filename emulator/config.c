@@ -32,6 +32,8 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
 
     char interface[64] = "";
     char tx_full[16] = "";
+    char profile[16] = "";
+    long node_id = (long)cfg->can.node_id;
     long base_id = (long)cfg->can.base_id;
     long output_every = cfg->can.output_every;
     int extended = 0, fd = 0, send_speed = 1, send_elastic = 1, send_shaft = 0;
@@ -42,8 +44,18 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
     enum {
         f_interface, f_base_id, f_extended, f_fd, f_output_every, f_send_speed,
         f_send_elastic, f_send_shaft, f_speed_factor, f_moment_factor, f_torque_limit,
-        f_w0_limit, f_watchdog_timeout, f_watchdog_torque, f_tx_full, f_count
+        f_w0_limit, f_watchdog_timeout, f_watchdog_torque, f_tx_full, f_profile, f_node_id,
+        f_odrive_version, f_load_node_id, f_load_mass, f_heartbeat_period, f_encoder_period,
+        f_control_mode, f_input_mode, f_pos_gain, f_vel_gain, f_vel_integrator_gain,
+        f_vel_integrator_limit, f_vel_limit, f_vel_limit_tolerance, f_enable_vel_limit,
+        f_enable_torque_mode_vel_limit, f_enable_overspeed_error, f_current_lim,
+        f_torque_constant, f_torque_lim, f_bus_voltage, f_encoder_cpr, f_count
     };
+    /* The ODrive profile's keys go straight into its configuration (odrive.h). */
+    sp_odrive_config_t od = cfg->can.odrive;
+    char odrive_version[8] = "";
+    long load_node_id = od.load_node_id, load_mass = od.load_mass;
+    long control_mode = (long)od.control_mode, input_mode = (long)od.input_mode;
     pf_field_t fields[f_count] = {
         {"interface", pf_string, interface, sizeof interface, 0, 0, 0},
         {"base_id", pf_int, &base_id, 0, 0, 0, 0},
@@ -60,6 +72,30 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         {"watchdog_timeout", pf_double, &watchdog_timeout, 0, 0, 0, 0},
         {"watchdog_torque", pf_double, &watchdog_torque, 0, 0, 0, 0},
         {"tx_full", pf_string, tx_full, sizeof tx_full, 0, 0, 0},
+        {"profile", pf_string, profile, sizeof profile, 0, 0, 0},
+        {"node_id", pf_int, &node_id, 0, 0, 0, 0},
+        {"odrive_version", pf_string, odrive_version, sizeof odrive_version, 0, 0, 0},
+        {"load_node_id", pf_int, &load_node_id, 0, 0, 0, 0},
+        {"load_mass", pf_int, &load_mass, 0, 0, 0, 0},
+        {"heartbeat_period", pf_double, &od.heartbeat_period_s, 0, 0, 0, 0},
+        {"encoder_period", pf_double, &od.encoder_period_s, 0, 0, 0, 0},
+        {"control_mode", pf_int, &control_mode, 0, 0, 0, 0},
+        {"input_mode", pf_int, &input_mode, 0, 0, 0, 0},
+        {"pos_gain", pf_double, &od.pos_gain, 0, 0, 0, 0},
+        {"vel_gain", pf_double, &od.vel_gain, 0, 0, 0, 0},
+        {"vel_integrator_gain", pf_double, &od.vel_integrator_gain, 0, 0, 0, 0},
+        {"vel_integrator_limit", pf_double, &od.vel_integrator_limit, 0, 0, 0, 0},
+        {"vel_limit", pf_double, &od.vel_limit, 0, 0, 0, 0},
+        {"vel_limit_tolerance", pf_double, &od.vel_limit_tolerance, 0, 0, 0, 0},
+        {"enable_vel_limit", pf_bool, &od.enable_vel_limit, 0, 0, 0, 0},
+        {"enable_torque_mode_vel_limit", pf_bool, &od.enable_torque_mode_vel_limit, 0, 0, 0,
+         0},
+        {"enable_overspeed_error", pf_bool, &od.enable_overspeed_error, 0, 0, 0, 0},
+        {"current_lim", pf_double, &od.current_lim, 0, 0, 0, 0},
+        {"torque_constant", pf_double, &od.torque_constant, 0, 0, 0, 0},
+        {"torque_lim", pf_double, &od.torque_lim, 0, 0, 0, 0},
+        {"bus_voltage", pf_double, &od.bus_voltage, 0, 0, 0, 0},
+        {"encoder_cpr", pf_double, &od.encoder_cpr, 0, 0, 0, 0},
     };
     int rc = pf_map_read(&doc, can, "can", fields, f_count, err);
     if (rc == 0 && fields[f_interface].seen) {
@@ -84,6 +120,58 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
             rc = -1;
         }
     }
+    if (rc == 0 && fields[f_profile].seen) {
+        int p = 0;
+        while (p < (int)sp_profile_count &&
+               strcmp(profile, sp_emu_profile_name((sp_emu_profile_t)p)) != 0) {
+            ++p;
+        }
+        if (p == (int)sp_profile_count) {
+            snprintf(err->text, sizeof err->text,
+                     "%s:%d: can.profile: must be native, odrive or cia402 (got '%s')", path,
+                     fields[f_profile].line, profile);
+            rc = -1;
+        } else {
+            cfg->can.profile = (sp_emu_profile_t)p;
+        }
+    }
+    if (rc == 0 && (node_id < 0 || node_id > 127L)) {
+        snprintf(err->text, sizeof err->text, "%s:%d: can.node_id: must be 0 to 127 (got %ld)",
+                 path, fields[f_node_id].line, node_id);
+        rc = -1;
+    }
+    if (rc == 0 && fields[f_odrive_version].seen) {
+        if (strcmp(odrive_version, "0.6") == 0) {
+            od.version = sp_odrive_v06;
+        } else if (strcmp(odrive_version, "0.5") == 0) {
+            od.version = sp_odrive_v05;
+        } else {
+            snprintf(err->text, sizeof err->text,
+                     "%s:%d: can.odrive_version: must be \"0.6\" or \"0.5\" (got '%s')", path,
+                     fields[f_odrive_version].line, odrive_version);
+            rc = -1;
+        }
+    }
+    if (rc == 0) {
+        const struct {
+            long value, lo, hi;
+            int field;
+            const char *what;
+        } ranges[4] = {
+            {load_node_id, -1, 0x3E, f_load_node_id, "a node id 0 to 62, or -1 for none"},
+            {load_mass, 0, SP_MAX_MASSES, f_load_mass, "a mass number (0: the last mass)"},
+            {control_mode, 1, 3, f_control_mode, "1 (torque), 2 (velocity) or 3 (position)"},
+            {input_mode, 0, 1, f_input_mode, "0 (inactive) or 1 (passthrough)"},
+        };
+        for (int i = 0; rc == 0 && i < 4; ++i) {
+            if (ranges[i].value < ranges[i].lo || ranges[i].value > ranges[i].hi) {
+                snprintf(err->text, sizeof err->text, "%s:%d: can.%s: must be %s (got %ld)",
+                         path, fields[ranges[i].field].line, fields[ranges[i].field].key,
+                         ranges[i].what, ranges[i].value);
+                rc = -1;
+            }
+        }
+    }
     /* Ranges that do not fit the core's types are caught here; everything else is left
      * to sp_emu_init, the single authority on what a profile may be. */
     if (rc == 0 && (base_id < 0 || base_id > 0x1FFFFFFFL)) {
@@ -98,6 +186,7 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         rc = -1;
     }
     if (rc == 0) {
+        cfg->can.node_id = (unsigned)node_id;
         cfg->can.base_id = (uint32_t)base_id;
         cfg->can.extended = extended;
         cfg->can.fd = fd;
@@ -113,6 +202,39 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         cfg->can.w0_limit_rad_s = fields[f_w0_limit].seen ? w0_limit
                                                           : (double)SP_CAN_RAW_MAX * speed_factor;
         cfg->can.watchdog_timeout_s = watchdog_timeout;
+        /* ODrive's axis watchdog is off unless configured (the native default is 0.1 s). */
+        od.watchdog_timeout_s = fields[f_watchdog_timeout].seen ? watchdog_timeout : 0.0;
+        od.load_node_id = (int)load_node_id;
+        od.load_mass = (int)load_mass;
+        od.control_mode = (unsigned)control_mode;
+        od.input_mode = (unsigned)input_mode;
+        cfg->can.odrive = od;
+        static const struct {
+            sp_emu_key_t key;
+            int field;
+        } odrive_lines[] = {
+            {sp_emu_key_odrive_version, f_odrive_version},
+            {sp_emu_key_load_node_id, f_load_node_id},
+            {sp_emu_key_load_mass, f_load_mass},
+            {sp_emu_key_heartbeat_period, f_heartbeat_period},
+            {sp_emu_key_encoder_period, f_encoder_period},
+            {sp_emu_key_control_mode, f_control_mode},
+            {sp_emu_key_input_mode, f_input_mode},
+            {sp_emu_key_pos_gain, f_pos_gain},
+            {sp_emu_key_vel_gain, f_vel_gain},
+            {sp_emu_key_vel_integrator_gain, f_vel_integrator_gain},
+            {sp_emu_key_vel_integrator_limit, f_vel_integrator_limit},
+            {sp_emu_key_vel_limit, f_vel_limit},
+            {sp_emu_key_vel_limit_tolerance, f_vel_limit_tolerance},
+            {sp_emu_key_current_lim, f_current_lim},
+            {sp_emu_key_torque_constant, f_torque_constant},
+            {sp_emu_key_torque_lim, f_torque_lim},
+            {sp_emu_key_bus_voltage, f_bus_voltage},
+            {sp_emu_key_encoder_cpr, f_encoder_cpr},
+        };
+        for (size_t i = 0; i < sizeof odrive_lines / sizeof odrive_lines[0]; ++i) {
+            cfg->lines.of_key[odrive_lines[i].key] = fields[odrive_lines[i].field].line;
+        }
         cfg->can.watchdog_torque_nm = watchdog_torque;
         cfg->lines.section = (int)can->start_mark.line + 1;
         cfg->lines.of_key[sp_emu_key_base_id] = fields[f_base_id].line;
@@ -127,6 +249,8 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         cfg->lines.of_key[sp_emu_key_w0_limit] = fields[f_w0_limit].line;
         cfg->lines.of_key[sp_emu_key_watchdog_timeout] = fields[f_watchdog_timeout].line;
         cfg->lines.of_key[sp_emu_key_watchdog_torque] = fields[f_watchdog_torque].line;
+        cfg->lines.of_key[sp_emu_key_profile] = fields[f_profile].line;
+        cfg->lines.of_key[sp_emu_key_node_id] = fields[f_node_id].line;
     }
     pf_close(&doc);
     return rc;
@@ -175,6 +299,50 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
     case sp_emu_key_plant:
         snprintf(text, len, "%d masses: the identifier block holds at most 64",
                  cfg->plant_file.n_masses);
+        break;
+    case sp_emu_key_profile:
+        snprintf(text, len, "profile %s is not built into this library yet",
+                 sp_emu_profile_name(c->profile));
+        break;
+    case sp_emu_key_node_id:
+        snprintf(text, len, "%u is not a node id of profile %s", c->node_id,
+                 sp_emu_profile_name(c->profile));
+        break;
+    case sp_emu_key_load_node_id:
+        snprintf(text, len, "%d must differ from node_id %u and needs a second mass",
+                 c->odrive.load_node_id, c->node_id);
+        break;
+    case sp_emu_key_load_mass:
+        snprintf(text, len, "the load encoder needs a mass 2 to %d (got %d)",
+                 cfg->plant_file.n_masses, c->odrive.load_mass);
+        break;
+    case sp_emu_key_heartbeat_period:
+    case sp_emu_key_encoder_period:
+        snprintf(text, len, "must be 0 (off) or a positive period in s");
+        break;
+    case sp_emu_key_vel_limit_tolerance:
+        snprintf(text, len, "must be at least 1 (got %g)", c->odrive.vel_limit_tolerance);
+        break;
+    case sp_emu_key_pos_gain:
+    case sp_emu_key_vel_gain:
+    case sp_emu_key_vel_integrator_gain:
+        snprintf(text, len, "must be a gain >= 0");
+        break;
+    case sp_emu_key_vel_integrator_limit:
+    case sp_emu_key_vel_limit:
+    case sp_emu_key_current_lim:
+    case sp_emu_key_torque_constant:
+    case sp_emu_key_torque_lim:
+    case sp_emu_key_bus_voltage:
+    case sp_emu_key_encoder_cpr:
+        snprintf(text, len, "must be a positive number");
+        break;
+    case sp_emu_key_control_mode:
+    case sp_emu_key_input_mode:
+    case sp_emu_key_odrive_version:
+    case sp_emu_key_rated_torque:
+    case sp_emu_key_increments_per_rev:
+        snprintf(text, len, "invalid for profile %s", sp_emu_profile_name(c->profile));
         break;
     case sp_emu_key_none:
     case sp_emu_key_count:

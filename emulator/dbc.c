@@ -93,6 +93,10 @@ int emu_dbc_write(FILE *out, const emu_config_t *cfg)
     writer_t w;
     char name[40];
 
+    if (c->profile == sp_profile_odrive) {
+        return emu_dbc_write_odrive(out, &c->odrive, c->node_id, cfg->path);
+    }
+
     memset(&w, 0, sizeof w);
     w.out = out;
     w.can = c;

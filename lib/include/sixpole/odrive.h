@@ -174,6 +174,15 @@ typedef struct {
     uint32_t encoder_every;         ///< steps between encoder estimates, 0 = off
     uint32_t bad[sp_odrive_bad_count]; ///< rejected frames by cause (saturating)
     uint32_t watchdog_trips;        ///< times the watchdog disarmed the axis
+    /* What the axis measured at the start of the running step (motor, load), which the
+     * cyclic frames of that step carry. */
+    long meas_turns[2];
+    double meas_fraction[2];
+    double meas_vel_turns_s[2];
+    /* The angle of the motor and load mass at the current instant, whole turns apart from
+     * the fraction, integrated from their speeds by the trapezoidal rule. */
+    long angle_turns[2];
+    double angle_fraction[2];
 } sp_odrive_t;
 
 /// Fills cfg with ODrive's firmware defaults (version 0.6, no load encoder, heartbeat

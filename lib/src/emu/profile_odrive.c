@@ -903,3 +903,171 @@ odrive_rx_t odrive_receive(sp_odrive_t *s, const sp_odrive_config_t *c, unsigned
         return reject(s, sp_odrive_bad_command, cause);
     }
 }
+
+/* ---------------------------------------------------------------- emulator -------- */
+
+#include "emu_internal.h"
+
+void emu_odrive_config_default(sp_odrive_config_t *cfg)
+{
+    sp_odrive_config_default(cfg);
+}
+
+static int load_mass(const sp_emu_t *emu)
+{
+    int m = emu->cfg.odrive.load_mass;
+    return m > 0 ? m : emu->plant->n_masses;
+}
+
+/* The measurement at the current instant (emu->step). */
+static void measure(const sp_emu_t *emu, odrive_meas_t *m)
+{
+    const sp_odrive_t *s = &emu->drive.odrive;
+    int e;
+
+    for (e = 0; e < 2; ++e) {
+        int mass = e == ODRIVE_MOTOR ? 1 : load_mass(emu);
+        m->turns[e] = s->angle_turns[e];
+        m->fraction[e] = s->angle_fraction[e];
+        m->vel_turns_s[e] = (double)emu->x[mass - 1] / TWO_PI;
+    }
+}
+
+/* Advances the angles by one step: the speeds at the step's start (emu->y) and end (the
+ * state), by the trapezoidal rule, with whole turns carried out of the fraction. */
+static void advance_angles(sp_emu_t *emu)
+{
+    sp_odrive_t *s = &emu->drive.odrive;
+    double step_s = emu->plant->step_s;
+    int e;
+
+    for (e = 0; e < 2; ++e) {
+        int mass = e == ODRIVE_MOTOR ? 1 : load_mass(emu);
+        double w0 = (double)emu->y[SP_Y_SPEED(emu->plant->n_masses, mass)];
+        double w1 = (double)emu->x[mass - 1];
+        double f = s->angle_fraction[e] + 0.5 * step_s * (w0 + w1) / TWO_PI;
+        double whole = floor(f);
+        s->angle_turns[e] += (long)whole;
+        s->angle_fraction[e] = f - whole;
+    }
+}
+
+static sp_emu_key_t emu_key(odrive_key_t k)
+{
+    switch (k) {
+    case odrive_key_none: return sp_emu_key_none;
+    case odrive_key_node_id: return sp_emu_key_node_id;
+    case odrive_key_version: return sp_emu_key_odrive_version;
+    case odrive_key_load_node_id: return sp_emu_key_load_node_id;
+    case odrive_key_load_mass: return sp_emu_key_load_mass;
+    case odrive_key_heartbeat_period: return sp_emu_key_heartbeat_period;
+    case odrive_key_encoder_period: return sp_emu_key_encoder_period;
+    case odrive_key_watchdog_timeout: return sp_emu_key_watchdog_timeout;
+    case odrive_key_control_mode: return sp_emu_key_control_mode;
+    case odrive_key_input_mode: return sp_emu_key_input_mode;
+    case odrive_key_pos_gain: return sp_emu_key_pos_gain;
+    case odrive_key_vel_gain: return sp_emu_key_vel_gain;
+    case odrive_key_vel_integrator_gain: return sp_emu_key_vel_integrator_gain;
+    case odrive_key_vel_integrator_limit: return sp_emu_key_vel_integrator_limit;
+    case odrive_key_vel_limit: return sp_emu_key_vel_limit;
+    case odrive_key_vel_limit_tolerance: return sp_emu_key_vel_limit_tolerance;
+    case odrive_key_current_lim: return sp_emu_key_current_lim;
+    case odrive_key_torque_constant: return sp_emu_key_torque_constant;
+    case odrive_key_torque_lim: return sp_emu_key_torque_lim;
+    case odrive_key_bus_voltage: return sp_emu_key_bus_voltage;
+    case odrive_key_encoder_cpr: return sp_emu_key_encoder_cpr;
+    }
+    return sp_emu_key_profile;
+}
+
+int emu_odrive_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key)
+{
+    odrive_key_t k;
+
+    if (odrive_check(&cfg->odrive, cfg->node_id, plant->n_masses, plant->step_s, &k) != 0) {
+        *key = emu_key(k);
+        return SP_ERR_ARGUMENT;
+    }
+    return SP_OK;
+}
+
+void emu_odrive_reset(sp_emu_t *emu)
+{
+    sp_odrive_t *s = &emu->drive.odrive;
+    odrive_meas_t m;
+    int e;
+
+    for (e = 0; e < 2; ++e) {
+        s->angle_turns[e] = 0;
+        s->angle_fraction[e] = 0.0;
+    }
+    measure(emu, &m);
+    odrive_init(s, &emu->cfg.odrive, emu->plant->step_s, &m);
+}
+
+sp_rx_t emu_odrive_receive(sp_emu_t *emu, const sp_can_frame_t *f)
+{
+    odrive_meas_t m;
+    sp_can_frame_t reply;
+    sp_odrive_bad_t cause = sp_odrive_bad_command;
+
+    measure(emu, &m);
+    switch (odrive_receive(&emu->drive.odrive, &emu->cfg.odrive, emu->cfg.node_id, f, &m,
+                           &reply, &cause)) {
+    case odrive_rx_foreign: return sp_rx_unknown_id;
+    case odrive_rx_accepted: return sp_rx_command;
+    case odrive_rx_trigger: return sp_rx_trigger;
+    case odrive_rx_request:
+        emu_queue_reply(emu, &reply);
+        return sp_rx_request;
+    case odrive_rx_rejected:
+        break;
+    }
+    switch (cause) {
+    case sp_odrive_bad_length: return sp_rx_wrong_length;
+    case sp_odrive_bad_not_finite: return sp_rx_not_finite;
+    case sp_odrive_bad_value: return sp_rx_out_of_range;
+    case sp_odrive_bad_state: return sp_rx_bad_state;
+    case sp_odrive_bad_command:
+    case sp_odrive_bad_count:
+        break;
+    }
+    return sp_rx_bad_command;
+}
+
+void emu_odrive_before_step(sp_emu_t *emu)
+{
+    sp_odrive_t *s = &emu->drive.odrive;
+    uint32_t trips = s->watchdog_trips;
+    odrive_meas_t m;
+    int e;
+
+    measure(emu, &m);
+    for (e = 0; e < 2; ++e) {
+        s->meas_turns[e] = m.turns[e];
+        s->meas_fraction[e] = m.fraction[e];
+        s->meas_vel_turns_s[e] = m.vel_turns_s[e];
+    }
+    emu->u[SP_U_TORQUE(1)] =
+        (sp_real_t)odrive_control(s, &emu->cfg.odrive, emu->plant->step_s, &m);
+    if (s->watchdog_trips != trips) {
+        emu_add_saturating(&emu->counts.watchdog_trips, 1u);
+    }
+}
+
+size_t emu_odrive_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n)
+{
+    sp_odrive_t *s = &emu->drive.odrive;
+    odrive_meas_t m;
+    size_t count;
+    int e;
+
+    for (e = 0; e < 2; ++e) {
+        m.turns[e] = s->meas_turns[e];
+        m.fraction[e] = s->meas_fraction[e];
+        m.vel_turns_s[e] = s->meas_vel_turns_s[e];
+    }
+    count = odrive_cyclic(s, &emu->cfg.odrive, emu->cfg.node_id, k, &m, out, n);
+    advance_angles(emu);
+    return count;
+}
