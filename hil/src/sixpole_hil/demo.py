@@ -1,6 +1,8 @@
 """The demo: a speed controller closes the loop over CAN around the emulated two-mass drive
 for a speed step and then a load step, beside its offline prediction. The PI controller by
 default; `--controller damped` adds feedback of the twist rate that damps the shaft mode.
+`--profile odrive` closes the PI loop through the emulator's virtual ODrive instead, with
+the third-party client odrive-can (CANSimple has no load torque: the speed step only).
 
     python -m sixpole_hil.demo --build build --config examples/two-mass.yaml --out out/demo.png
 
@@ -23,6 +25,7 @@ from sixpole_hil.emulator import start_emulator
 from sixpole_hil.errors import SixpoleHilError
 from sixpole_hil.loop import Profile, run_closed_loop
 from sixpole_hil.metrics import summarise
+from sixpole_hil.odrive import OdriveStepper, odrive_config
 from sixpole_hil.offline import OfflinePlant
 from sixpole_hil.plant import read_plant
 from sixpole_hil.plot import plot_trace, save
@@ -49,9 +52,18 @@ def main(argv: list[str] | None = None) -> int:
         help="pi (default), or damped: PI plus twist-rate feedback for the shaft mode",
     )
     p.add_argument(
+        "--profile",
+        choices=("native", "odrive"),
+        default="native",
+        help="native (default), or odrive: the PI loop through odrive-can and the ODrive profile",
+    )
+    p.add_argument(
         "--zeta", type=float, default=0.5, help="shaft-mode damping ratio for --controller damped"
     )
     args = p.parse_args(argv)
+    odrive = args.profile == "odrive"
+    if odrive and args.controller != "pi":
+        p.error("--profile odrive runs the PI controller (the damped one needs the twist rate)")
 
     try:
         plant = read_plant(args.config)
@@ -60,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
             step_s=plant.step_s,
             setpoint_rad_s=args.setpoint,
             setpoint_at_s=0.02,
-            load_nm=args.load,
+            load_nm=0.0 if odrive else args.load,
             load_at_s=0.5,
             load_mass=plant.n,
         )
@@ -73,17 +85,29 @@ def main(argv: list[str] | None = None) -> int:
             return pi
 
         with tempfile.TemporaryDirectory(prefix="sixpole-demo-") as tmp:
+            config = args.config
+            if odrive:
+                config = odrive_config(
+                    args.config,
+                    Path(tmp) / "odrive.yaml",
+                    torque_limit_nm=args.torque_limit,
+                    channel=args.channel,
+                )
             emu = start_emulator(
                 args.build / "bin" / "sixpole-emu",
-                args.config,
+                config,
                 mode="lockstep",
                 channel=args.channel,
                 stats_path=Path(tmp) / "stats.json",
             )
             try:
-                with emu.client() as client:
-                    client.reset()
-                    trace = run_closed_loop(client, controller(), profile)
+                if odrive:
+                    with OdriveStepper(args.channel, 0, n_masses=plant.n) as axis:
+                        trace = run_closed_loop(axis, controller(), profile)
+                else:
+                    with emu.client() as client:
+                        client.reset()
+                        trace = run_closed_loop(client, controller(), profile)
             finally:
                 stats = emu.stop()
         offline = run_closed_loop(OfflinePlant(plant), controller(), profile)
@@ -92,16 +116,22 @@ def main(argv: list[str] | None = None) -> int:
         return 1
 
     name = "PI speed control" if args.controller == "pi" else "PI with active damping"
+    if odrive:
+        name += " through odrive-can (ODrive profile)"
     summary = summarise(trace, plant, profile)
     dev = float(np.nanmax(np.abs(trace.speeds[:, 0] - offline.speeds[:, 0])))
     print(
         f"sixpole demo: {plant.path}, {name} over CAN ({args.channel}, lockstep), "
         f"{profile.n_steps} steps of {1e3 * plant.step_s:g} ms"
     )
+    load_text = (
+        "no load step (CANSimple carries none)"
+        if odrive
+        else f"load step {args.load:g} N m at {profile.load_at_s:g} s"
+    )
     print(
         f"speed step 0 -> {args.setpoint:g} rad/s at {profile.setpoint_at_s:g} s, "
-        f"load step {args.load:g} N m at {profile.load_at_s:g} s, "
-        f"torque limit {args.torque_limit:g} N m"
+        f"{load_text}, torque limit {args.torque_limit:g} N m"
     )
     print(summary.text())
     print(f"offline prediction:  largest speed difference {dev:.2e} rad/s")
