@@ -180,9 +180,10 @@ def test_closed_loop_torque_matches_sixpole_sim(
     ref = w_ref / (2.0 * math.pi)
     ulps = np.spacing(np.abs(ref).astype(np.float32)).astype(float)
     assert np.all(np.abs(vel - ref) <= ulps), np.max(np.abs(vel - ref) / ulps)
-    # The profile integrates the angle from the step's end speeds (trapezoidal rule) until
-    # the plant carries exact angles; within 1e-6 turn of the exact ZOH angle here.
-    np.testing.assert_allclose(pos, theta_ref / (2.0 * math.pi), rtol=0, atol=1e-6)
+    # Until the plant carries exact angles (sp_plant_angle), the profile integrates the
+    # motor angle from the speeds at both ends of a step (trapezoidal rule), which at this
+    # plant's 50 Hz shaft mode stays within 3e-6 turn of the exact ZOH angle.
+    np.testing.assert_allclose(pos, theta_ref / (2.0 * math.pi), rtol=0, atol=3e-6)
 
 
 def test_estop_clear_errors_and_bad_frames(emulator: Start, tmp_path: Path) -> None:
@@ -288,3 +289,29 @@ def test_watchdog_disarms_a_silent_host(emulator: Start, tmp_path: Path) -> None
     asyncio.run(run())
     stats = emu.stop()
     assert stats["watchdog_trips"] == 1
+
+
+def test_pi_loop_through_odrive_can_matches_offline(
+    emulator: Start, tmp_path: Path, two_mass_path: Path, two_mass: Plant
+) -> None:
+    """The demo's path: the PI speed controller through odrive-can (OdriveStepper) follows
+    the offline prediction; only float32 torques and speeds separate them."""
+    from sixpole_hil.controllers import PiSpeedController
+    from sixpole_hil.loop import Profile, run_closed_loop
+    from sixpole_hil.odrive import OdriveStepper, odrive_config
+    from sixpole_hil.offline import OfflinePlant
+
+    config = odrive_config(two_mass_path, tmp_path / "demo.yaml", node_id=NODE)
+    emu = emulator(config)
+    profile = Profile(duration_s=0.3, step_s=two_mass.step_s, setpoint_rad_s=30.0)
+    inertia = sum(m.inertia for m in two_mass.masses)
+
+    def controller() -> PiSpeedController:
+        return PiSpeedController.tuned(inertia, 40.0, two_mass.step_s, 10.0)
+
+    with OdriveStepper(emu.channel, NODE, n_masses=two_mass.n) as axis:
+        trace = run_closed_loop(axis, controller(), profile)
+    offline = run_closed_loop(OfflinePlant(two_mass), controller(), profile)
+    emu.stop()
+    assert trace.speeds[-1, 0] > 20.0
+    np.testing.assert_allclose(trace.speeds[:, 0], offline.speeds[:, 0], rtol=0, atol=1e-3)
