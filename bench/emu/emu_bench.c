@@ -8,6 +8,10 @@
  *     sends CMD_TORQUE_1 and times the first reply frame and the closing STATUS, against
  *     a bare C echo process that answers each frame with one frame, and with as many
  *     frames as the emulator's reply holds (one sendmmsg, as the emulator sends a step).
+ *  3. The same for the ODrive profile (`can.profile: odrive`, node 0, Heartbeat and
+ *     encoder estimates every step): Set_Input_Torque to the first answer (Heartbeat) and
+ *     to Get_Encoder_Estimates, in the same rounds as the native profile, so the two
+ *     profiles' command-to-response latencies are compared in one run.
  *
  * The rounds alternate baseline and emulator so slow drifts of the machine hit both.
  * Runs under scripts/vcan-run when the kernel has no CAN. Prints a table; exit status 0
@@ -35,6 +39,9 @@
 
 #define BASE_ID 0x100u
 #define STATUS_ID (BASE_ID + 0xFFu)
+/* The ODrive round: node 0, Set_Input_Torque in, Get_Encoder_Estimates closing a step. */
+#define ODRIVE_TORQUE_ID 0x0Eu
+#define ODRIVE_ESTIMATES_ID 0x09u
 #define MAX_ROUNDS 9
 
 typedef struct {
@@ -397,9 +404,11 @@ typedef struct {
     pair_t last;
 } latency_t;
 
-/* Sends CMD_TORQUE_1 frames (0 N m, rolling counter) one at a time and times the first
- * answer frame and the STATUS that closes the answer. */
-static int round_trips(const options_t *o, latency_t *out)
+/* Sends command frames (0 N m: CMD_TORQUE_1 with a rolling counter, or ODrive's
+ * Set_Input_Torque) one at a time and times the first answer frame and the frame that
+ * closes the answer (native STATUS, ODrive Get_Encoder_Estimates). */
+static int round_trips_on(const options_t *o, canid_t command_id, canid_t closing_id,
+                          latency_t *out)
 {
     const int s = open_can(o->interface);
     if (s < 0) {
@@ -416,9 +425,11 @@ static int round_trips(const options_t *o, latency_t *out)
     for (long k = 0; k < o->round_trips && rc == 0; ++k) {
         struct can_frame cmd;
         memset(&cmd, 0, sizeof cmd);
-        cmd.can_id = BASE_ID;
+        cmd.can_id = command_id;
         cmd.can_dlc = 8;
-        cmd.data[4] = (unsigned char)(k & 0xFF);
+        if (command_id == BASE_ID) {
+            cmd.data[4] = (unsigned char)(k & 0xFF);
+        }
         const int64_t t0 = now_ns();
         if (send(s, &cmd, sizeof cmd, 0) != (ssize_t)sizeof cmd) {
             perror("send");
@@ -434,14 +445,14 @@ static int round_trips(const options_t *o, latency_t *out)
                 break;
             }
             const int64_t t = now_ns();
-            if (in.can_id == BASE_ID) {
+            if (in.can_id == command_id) {
                 continue;
             }
             if (!got_first) {
                 emu_hist_add(&first, t - t0);
                 got_first = 1;
             }
-            if (in.can_id == STATUS_ID) {
+            if (in.can_id == closing_id) {
                 emu_hist_add(&last, t - t0);
                 break;
             }
@@ -452,6 +463,42 @@ static int round_trips(const options_t *o, latency_t *out)
     emu_hist_free(&first);
     emu_hist_free(&last);
     close(s);
+    return rc;
+}
+
+static int round_trips(const options_t *o, latency_t *out)
+{
+    return round_trips_on(o, BASE_ID, STATUS_ID, out);
+}
+
+/* Writes the plant of the native configuration with a `can:` section for the ODrive
+ * profile (node 0, both cyclic messages every step) to path. Returns 0 or -1. */
+static int write_odrive_config(const options_t *o, const char *path)
+{
+    FILE *in = fopen(o->config, "r");
+    FILE *out = in != NULL ? fopen(path, "w") : NULL;
+    char line[1024];
+    int rc = 0;
+
+    if (in == NULL || out == NULL) {
+        fprintf(stderr, "sixpole-emu-bench: %s: %s\n", in == NULL ? o->config : path,
+                strerror(errno));
+        if (in != NULL) {
+            fclose(in);
+        }
+        return -1;
+    }
+    while (fgets(line, sizeof line, in) != NULL && strncmp(line, "can:", 4) != 0) {
+        fputs(line, out);
+    }
+    fprintf(out,
+            "can:\n  interface: %s\n  profile: odrive\n  node_id: 0\n"
+            "  heartbeat_period: %.17g\n  encoder_period: %.17g\n  vel_limit: 1000.0\n",
+            o->interface, o->step_s, o->step_s);
+    if (ferror(in) || fclose(out) != 0) {
+        rc = -1;
+    }
+    fclose(in);
     return rc;
 }
 
@@ -551,6 +598,17 @@ int main(int argc, char **argv)
 
     pair_t bare[MAX_ROUNDS], emu_wake[MAX_ROUNDS];
     pair_t echo1_p[MAX_ROUNDS], echon_p[MAX_ROUNDS], emu_first[MAX_ROUNDS], emu_last[MAX_ROUNDS];
+    pair_t od_first[MAX_ROUNDS], od_last[MAX_ROUNDS];
+    char od_config[] = "/tmp/sixpole-emu-bench-odrive-XXXXXX";
+    const int ofd = mkstemp(od_config);
+    if (ofd < 0) {
+        perror("mkstemp");
+        unlink(json);
+        return 1;
+    }
+    close(ofd);
+    options_t od = o;
+    od.config = od_config;
     int ok = 1;
     for (int r = 0; r < o.rounds && ok; ++r) {
         fprintf(stderr, "round %d/%d: wake latency (bare, emulator)\n", r + 1, o.rounds);
@@ -584,6 +642,16 @@ int main(int argc, char **argv)
         }
         emu_first[r] = l.first;
         emu_last[r] = l.last;
+        if (ok && r == 0) {
+            ok = write_odrive_config(&o, od_config) == 0;
+        }
+        pid = ok ? start_emulator(&od, "lockstep", 0, json, &err) : -1;
+        ok = ok && pid > 0 && round_trips_on(&od, ODRIVE_TORQUE_ID, ODRIVE_ESTIMATES_ID, &l) == 0;
+        if (pid > 0) {
+            (void)drain_emulator(pid, err, 1);
+        }
+        od_first[r] = l.first;
+        od_last[r] = l.last;
         if (ok) {
             fprintf(stderr,
                     "  echo x1 p50 %.1f p99 %.1f, echo x%d p50 %.1f p99 %.1f, emulator first "
@@ -591,9 +659,14 @@ int main(int argc, char **argv)
                     echo1_p[r].p50, echo1_p[r].p99, o.reply_frames, echon_p[r].p50,
                     echon_p[r].p99, emu_first[r].p50, emu_first[r].p99, emu_last[r].p50,
                     emu_last[r].p99);
+            fprintf(stderr,
+                    "  odrive: Heartbeat p50 %.1f p99 %.1f, encoder estimates p50 %.1f "
+                    "p99 %.1f us\n",
+                    od_first[r].p50, od_first[r].p99, od_last[r].p50, od_last[r].p99);
         }
     }
     unlink(json);
+    unlink(od_config);
     if (!ok) {
         fprintf(stderr, "sixpole-emu-bench: measurement failed\n");
         return 1;
@@ -611,5 +684,9 @@ int main(int argc, char **argv)
     char name[32];
     snprintf(name, sizeof name, "C echo, %d frames", o.reply_frames);
     row("command -> STATUS (whole reply)", name, echon_p, emu_last, o.rounds);
+    printf("\nODrive profile against the native one (baseline = native, emu = odrive):\n");
+    row("command -> first reply frame", "native first frame", emu_first, od_first, o.rounds);
+    row("command -> whole reply", "native STATUS", emu_last, od_last, o.rounds);
+    row("odrive command -> first frame", "C echo, 1 frame", echo1_p, od_first, o.rounds);
     return 0;
 }
