@@ -315,3 +315,32 @@ def test_pi_loop_through_odrive_can_matches_offline(
     emu.stop()
     assert trace.speeds[-1, 0] > 20.0
     np.testing.assert_allclose(trace.speeds[:, 0], offline.speeds[:, 0], rtol=0, atol=1e-3)
+
+
+def test_readme_odrive_example(emulator: Start, tmp_path: Path) -> None:
+    """The README's ODrive example runs as written against a realtime emulator configured
+    with the README's can: section, and sees the motor turn."""
+    import re
+    import subprocess
+    import sys
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    section = readme[readme.index("## Pointing an ODrive controller at the emulator\n") :]
+    can_yaml = re.findall(r"```yaml\n(.*?)```", section, flags=re.S)[0]
+    code = re.findall(r"```python\n(.*?)```", section, flags=re.S)[0]
+    config = tmp_path / "odrive.yaml"
+    config.write_text(TWO_MASS + can_yaml)
+    emu = emulator(config, mode="realtime")
+    channel_code = code.replace('channel="vcan0"', f'channel="{emu.channel}"')
+    proc = subprocess.run(
+        [sys.executable, "-c", channel_code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    count, last = proc.stdout.split()
+    assert int(count) >= 10 and float(last) > 0.0
+    stats = emu.stop()
+    assert sum(stats["rejected"].values()) == 0
