@@ -110,7 +110,9 @@ def main(argv: list[str] | None = None) -> int:
                         trace = run_closed_loop(client, controller(), profile)
             finally:
                 stats = emu.stop()
-        offline = run_closed_loop(OfflinePlant(plant, emu.dbc), controller(), profile)
+        # The ODrive profile's DBC has no native outputs: predict with the plant alone.
+        offline_plant = OfflinePlant(plant) if odrive else OfflinePlant(plant, emu.dbc)
+        offline = run_closed_loop(offline_plant, controller(), profile)
     except SixpoleError as exc:
         print(f"demo: {exc}", file=sys.stderr)
         return 1

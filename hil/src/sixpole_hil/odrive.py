@@ -22,10 +22,10 @@ import can
 import numpy as np
 
 from sixpole_hil.client import Sample, Status
-from sixpole_hil.errors import SixpoleHilError
+from sixpole_hil.errors import SixpoleError
 
 
-class OdriveError(SixpoleHilError):
+class OdriveError(SixpoleError):
     """The virtual ODrive did not answer as the protocol says."""
 
 
@@ -144,19 +144,10 @@ class OdriveStepper:
         _pos, vel = self.loop.run_until_complete(self._one_step(torque_nm))
         speeds = np.full(self.n_masses, math.nan)
         speeds[0] = vel * 2.0 * math.pi
-        nan = np.full(self.n_masses, math.nan)
-        status = Status(
-            step=self.k,
-            watchdog=False,
-            overrun=False,
-            saturated=False,
-            rejected=False,
-            tx_dropped=False,
-            output=True,
-            lockstep=True,
-            overruns=0,
+        status = Status(step=self.k, signals={"ST_OUTPUT": 1, "ST_LOCKSTEP": 1})
+        sample = Sample(
+            step=self.k, outputs={"SPEED": speeds}, status=status, n_masses=self.n_masses
         )
-        sample = Sample(step=self.k, speeds=speeds, elastic=nan, shaft=nan.copy(), status=status)
         self.k += 1
         if self.k == 1 and str(self.drv.axis_state) != "CLOSED_LOOP_CONTROL":
             # The heartbeat of the first closed-loop step arrives with its estimates.
