@@ -24,6 +24,7 @@ from sixpole_hil.errors import (
     EmulatorStartError,
     EmulatorTimeout,
     NoOscillationError,
+    OdriveError,
     PlantFileError,
     SixpoleError,
 )
@@ -40,6 +41,7 @@ __all__ = [
     "EmulatorTimeout",
     "Layout",
     "NoOscillationError",
+    "OdriveError",
     "OutputSignal",
     "Plant",
     "PlantFileError",

@@ -10,6 +10,7 @@
     +-- PlantFileError            a plant file that cannot be read (file and key named)
     +-- DataFileError             a CSV or CAN log that cannot be read (file and line named)
     +-- NoOscillationError        a signal with no oscillation to measure (also a ValueError)
+    +-- OdriveError               the emulator's ODrive profile did not answer as CANSimple says
 
 Arguments that are wrong whatever the outside world does (a mass number out of range, a
 negative gain) raise ValueError, as python-can does.
@@ -58,3 +59,8 @@ class DataFileError(SixpoleError):
 
 class NoOscillationError(SixpoleError, ValueError):
     """A signal holds no oscillation that a frequency and damping could be measured from."""
+
+
+class OdriveError(SixpoleError):
+    """The virtual ODrive did not answer as the protocol says (no heartbeat, no encoder
+    estimates after a command, the axis not in closed loop)."""

@@ -22,11 +22,7 @@ import can
 import numpy as np
 
 from sixpole_hil.client import Sample, Status
-from sixpole_hil.errors import SixpoleError
-
-
-class OdriveError(SixpoleError):
-    """The virtual ODrive did not answer as the protocol says."""
+from sixpole_hil.errors import OdriveError
 
 
 def odrive_config(
