@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "odrive_core.h"
+#include "sixpole/emu.h"
 
 static int failures;
 static int checks;
@@ -592,6 +593,90 @@ static void test_closed_loop_plant(void)
     CHECK(r.s.axis_state == SP_ODRIVE_STATE_CLOSED_LOOP);
 }
 
+
+/* Through the emulator core (sp_emu_*): configuration errors name their key, a poll is
+ * queued as a reply, Set_Input_* is a lockstep trigger, a step sends that step's cyclic
+ * frames, rejections map to the generic outcomes. */
+static void test_through_emulator(void)
+{
+    sp_component_t comp[2] = {{0.012, 0.0, 0.0, 0.002}, {0.030, 850.0, 0.35, 0.01}};
+    sp_chain_t chain;
+    sp_plant_t plant;
+    sp_real_t coeff[SP_COEFF_LEN(2)];
+    sp_real_t x[SP_STATE_LEN(2)];
+    double work[SP_WORK_LEN(2)];
+    sp_emu_config_t cfg;
+    sp_emu_t emu;
+    sp_emu_key_t key;
+    sp_can_frame_t f;
+    sp_can_frame_t out[SP_EMU_MAX_FRAMES(2)];
+    size_t n;
+    int k;
+
+    chain.components = comp;
+    chain.n_masses = 2;
+    CHECK(sp_plant_init(&plant, &chain, STEP_S, sp_method_zoh, coeff, SP_COEFF_LEN(2), work,
+                        SP_WORK_LEN(2), NULL) >= 0);
+    sp_emu_config_default(&cfg);
+    cfg.profile = sp_profile_odrive;
+    cfg.node_id = 63u;
+    CHECK(sp_emu_init(&emu, &plant, &cfg, x, SP_STATE_LEN(2), &key) == SP_ERR_ARGUMENT &&
+          key == sp_emu_key_node_id);
+    cfg.node_id = NODE;
+    cfg.odrive.load_node_id = 4;
+    cfg.odrive.vel_limit = -1.0;
+    CHECK(sp_emu_init(&emu, &plant, &cfg, x, SP_STATE_LEN(2), &key) == SP_ERR_ARGUMENT &&
+          key == sp_emu_key_vel_limit);
+    cfg.odrive.vel_limit = 50.0;
+    CHECK(sp_emu_init(&emu, &plant, &cfg, x, SP_STATE_LEN(2), &key) == SP_OK);
+
+    memset(&f, 0, sizeof f);
+    f.id = SP_ODRIVE_ID(NODE, SP_ODRIVE_GET_ENCODER_ESTIMATES);
+    f.flags = SP_CAN_REMOTE;
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_request);
+    CHECK(sp_emu_take_replies(&emu, out, SP_EMU_MAX_FRAMES(2)) == 1u && out[0].id == 0x69u);
+
+    n = sp_emu_step(&emu, out, SP_EMU_MAX_FRAMES(2));
+    CHECK(n == 4u && out[0].id == 0x61u && out[1].id == 0x81u && out[2].id == 0x69u &&
+          out[3].id == 0x89u);
+
+    memset(&f, 0, sizeof f);
+    f.id = SP_ODRIVE_ID(NODE, SP_ODRIVE_SET_CONTROLLER_MODE);
+    f.len = 8;
+    f.data[0] = (uint8_t)SP_ODRIVE_CONTROL_TORQUE;
+    f.data[4] = (uint8_t)SP_ODRIVE_INPUT_PASSTHROUGH;
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_command);
+    f.id = SP_ODRIVE_ID(NODE, SP_ODRIVE_SET_AXIS_STATE);
+    f.len = 4;
+    memset(f.data, 0, 8);
+    f.data[0] = (uint8_t)SP_ODRIVE_STATE_CLOSED_LOOP;
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_command);
+    f.id = SP_ODRIVE_ID(NODE, SP_ODRIVE_SET_INPUT_TORQUE);
+    f32_to(f.data, 0.3f);
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_trigger);
+    CHECK(sp_emu_rx_triggers(&emu, sp_rx_trigger));
+    for (k = 1; k < 10; ++k) {
+        n = sp_emu_step(&emu, out, SP_EMU_MAX_FRAMES(2));
+        CHECK(n == 0u);
+    }
+    CHECK_CLOSE(emu.u[SP_U_TORQUE(1)], 0.3, 1e-7);
+    n = sp_emu_step(&emu, out, SP_EMU_MAX_FRAMES(2));
+    CHECK(n == 2u && out[0].id == 0x69u && out[1].id == 0x89u);
+    /* Nine steps of 0.3 N m on the motor: it turns forward. */
+    CHECK(f32_at(out[0].data + 4) > 0.0f && f32_at(out[0].data) > 0.0f);
+
+    f.len = 2;
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_wrong_length);
+    f.len = 4;
+    f32_to(f.data, (float)NAN);
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_not_finite);
+    f.id = SP_ODRIVE_ID(NODE, 0x04u);
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_bad_command);
+    f.id = SP_ODRIVE_ID(NODE + 10u, SP_ODRIVE_SET_INPUT_TORQUE);
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_unknown_id);
+    CHECK(emu.counts.rx[sp_rx_wrong_length] == 1u && emu.counts.rx[sp_rx_bad_command] == 1u);
+}
+
 int main(void)
 {
     test_identifiers_and_boot();
@@ -603,6 +688,7 @@ int main(void)
     test_version_05();
     test_load_node_and_check();
     test_closed_loop_plant();
+    test_through_emulator();
     printf("test_odrive: %d checks, %d failed\n", checks, failures);
     return failures == 0 ? 0 : 1;
 }
