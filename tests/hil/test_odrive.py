@@ -1,9 +1,10 @@
 """The ODrive CANSimple profile on a real vcan interface, driven by the third-party client
 odrive-can (`ODriveCAN`, always with a socketcan bus on the test's interface): it brings the
 virtual axis from IDLE to closed loop, commands torque and reads encoder estimates whose
-speeds equal `sixpole-sim run` to float32 resolution, and whose positions match an exact
-zero-order-hold reference of the angle built here with scipy. Error paths: torque is ignored
-in IDLE, Estop and Clear_Errors, the axis watchdog, bad frames counted by cause.
+speeds and positions equal `sixpole-sim run --angles` to float32 resolution, and an
+exact zero-order-hold reference of the angle built here with scipy to one float32 unit.
+Error paths: torque is ignored in IDLE, Estop and Clear_Errors, the axis watchdog, bad
+frames counted by cause.
 
 Lockstep makes the runs deterministic: every Set_Input_* runs one step, and with both
 cyclic messages at one step each step answers with a Heartbeat and encoder estimates."""
@@ -12,7 +13,10 @@ from __future__ import annotations
 
 import asyncio
 import math
+import re
 import struct
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -22,7 +26,7 @@ import can
 import numpy as np
 import scipy.linalg
 from odrive_can.odrive import ODriveCAN
-from test_emulator import TWO_MASS, sixpole_sim_run, write_config
+from test_emulator import TWO_MASS, write_config
 
 from sixpole_hil.emulator import RunningEmulator
 from sixpole_hil.plant import Plant
@@ -45,6 +49,29 @@ def lockstep_config(tmp_path: Path, **extra: object) -> Path:
     }
     keys.update(extra)
     return write_config(tmp_path, TWO_MASS, keys, "odrive.yaml")
+
+
+def sim_with_angles(build: Path, tmp_path: Path, tau_1: list[float]) -> np.ndarray:
+    """Rows t, w_1, w_2, M_1, M_2, Mc_1, Mc_2, theta_1, theta_2 of `sixpole-sim run
+    --angles` for the motor torques tau_1 (row k at kT)."""
+    plant_path = tmp_path / "sim-plant.yaml"
+    plant_path.write_text(TWO_MASS)
+    inputs = tmp_path / "sim-input.csv"
+    inputs.write_text("tau_1\n" + "".join(f"{t!r}\n" for t in tau_1))
+    proc = subprocess.run(
+        [
+            str(build / "bin" / "sixpole-sim"),
+            *("run", str(plant_path), "--input", str(inputs), "--angles"),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert proc.returncode == 0, f"sixpole-sim run: {proc.stderr}"
+    header, *rows = proc.stdout.splitlines()
+    assert header.split(",")[7] == "theta_1", header
+    return np.array([[float(v) for v in r.split(",")] for r in rows])
 
 
 def exact_motor_angle(plant: Plant, tau_1: list[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -165,13 +192,17 @@ def test_closed_loop_torque_matches_sixpole_sim(
     stats = emu.stop()
     assert stats["steps"] == len(applied) == len(feedback)
 
-    sim = sixpole_sim_run(sixpole_build, tmp_path, TWO_MASS, {"tau_1": applied})
+    sim = sim_with_angles(sixpole_build, tmp_path, applied)
     w_sim = sim[: len(applied), 1]
+    theta_sim = sim[: len(applied), 7]
     vel = np.array([v for _, v in feedback])
     pos = np.array([p for p, _ in feedback])
     for k, (v, w) in enumerate(zip(vel, w_sim, strict=True)):
         want = w / (2.0 * math.pi)
         assert abs(v - want) <= 0.5 * f32_ulp(want), (k, v, want)
+    for k, (p, theta) in enumerate(zip(pos, theta_sim, strict=True)):
+        want = theta / (2.0 * math.pi)
+        assert abs(p - want) <= 0.5 * f32_ulp(want) + 1e-15, (k, p, want)
     assert np.max(np.abs(vel)) > 0.3, "the motor never moved"
 
     w_ref, theta_ref = exact_motor_angle(two_mass, applied)
@@ -180,10 +211,9 @@ def test_closed_loop_torque_matches_sixpole_sim(
     ref = w_ref / (2.0 * math.pi)
     ulps = np.spacing(np.abs(ref).astype(np.float32)).astype(float)
     assert np.all(np.abs(vel - ref) <= ulps), np.max(np.abs(vel - ref) / ulps)
-    # Until the plant carries exact angles (sp_plant_angle), the profile integrates the
-    # motor angle from the speeds at both ends of a step (trapezoidal rule), which at this
-    # plant's 50 Hz shaft mode stays within 3e-6 turn of the exact ZOH angle.
-    np.testing.assert_allclose(pos, theta_ref / (2.0 * math.pi), rtol=0, atol=3e-6)
+    ulps = np.spacing(np.abs(theta_ref / (2.0 * math.pi)).astype(np.float32)).astype(float)
+    err = np.abs(pos - theta_ref / (2.0 * math.pi))
+    assert np.all(err <= ulps), np.max(err / ulps)
 
 
 def test_estop_clear_errors_and_bad_frames(emulator: Start, tmp_path: Path) -> None:
@@ -320,10 +350,6 @@ def test_pi_loop_through_odrive_can_matches_offline(
 def test_readme_odrive_example(emulator: Start, tmp_path: Path) -> None:
     """The README's ODrive example runs as written against a realtime emulator configured
     with the README's can: section, and sees the motor turn."""
-    import re
-    import subprocess
-    import sys
-
     readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     section = readme[readme.index("## Pointing an ODrive controller at the emulator\n") :]
     can_yaml = re.findall(r"```yaml\n(.*?)```", section, flags=re.S)[0]

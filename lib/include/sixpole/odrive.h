@@ -179,8 +179,9 @@ typedef struct {
     long meas_turns[2];
     double meas_fraction[2];
     double meas_vel_turns_s[2];
-    /* The angle of the motor and load mass at the current instant, whole turns apart from
-     * the fraction, integrated from their speeds by the trapezoidal rule. */
+    /* For a plant made without angles (sp_chain_t.angles = 0): the angle of the motor and
+     * load mass at the current instant, whole turns apart from the fraction, integrated
+     * from their speeds by the trapezoidal rule. A plant with angles gives them exactly. */
     long angle_turns[2];
     double angle_fraction[2];
 } sp_odrive_t;

@@ -919,7 +919,8 @@ static int load_mass(const sp_emu_t *emu)
     return m > 0 ? m : emu->plant->n_masses;
 }
 
-/* The measurement at the current instant (emu->step). */
+/* The measurement at the current instant (emu->step): the plant's own exact angles when
+ * it integrates them (sixpole-emu makes it so for this profile), else the profile's. */
 static void measure(const sp_emu_t *emu, odrive_meas_t *m)
 {
     const sp_odrive_t *s = &emu->drive.odrive;
@@ -927,20 +928,33 @@ static void measure(const sp_emu_t *emu, odrive_meas_t *m)
 
     for (e = 0; e < 2; ++e) {
         int mass = e == ODRIVE_MOTOR ? 1 : load_mass(emu);
-        m->turns[e] = s->angle_turns[e];
-        m->fraction[e] = s->angle_fraction[e];
         m->vel_turns_s[e] = (double)emu->x[mass - 1] / TWO_PI;
+        if (emu->plant->angles) {
+            if (sp_plant_angle(emu->plant, emu->x, mass, &m->turns[e], &m->fraction[e]) !=
+                SP_OK) {
+                /* Only a diverged plant has no valid angle: report NaN, as it is. */
+                m->turns[e] = 0;
+                m->fraction[e] = NAN;
+            }
+        } else {
+            m->turns[e] = s->angle_turns[e];
+            m->fraction[e] = s->angle_fraction[e];
+        }
     }
 }
 
-/* Advances the angles by one step: the speeds at the step's start (emu->y) and end (the
- * state), by the trapezoidal rule, with whole turns carried out of the fraction. */
+/* For a plant without angles: advances the profile's angles by one step from the speeds at
+ * the step's start (emu->y) and end (the state), by the trapezoidal rule, with whole turns
+ * carried out of the fraction. */
 static void advance_angles(sp_emu_t *emu)
 {
     sp_odrive_t *s = &emu->drive.odrive;
     double step_s = emu->plant->step_s;
     int e;
 
+    if (emu->plant->angles) {
+        return;
+    }
     for (e = 0; e < 2; ++e) {
         int mass = e == ODRIVE_MOTOR ? 1 : load_mass(emu);
         double w0 = (double)emu->y[SP_Y_SPEED(emu->plant->n_masses, mass)];

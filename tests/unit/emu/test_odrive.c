@@ -547,6 +547,7 @@ static void test_closed_loop_plant(void)
 
     chain.components = &comp;
     chain.n_masses = 1;
+    chain.angles = 0;
     CHECK(sp_plant_init(&plant, &chain, STEP_S, sp_method_zoh, coeff, SP_COEFF_LEN(1), work,
                         SP_WORK_LEN(1), NULL) >= 0);
     sp_state_zero(&plant, x);
@@ -611,10 +612,15 @@ static void test_through_emulator(void)
     sp_can_frame_t f;
     sp_can_frame_t out[SP_EMU_MAX_FRAMES(2)];
     size_t n;
+    long turns;
+    long turns2;
+    double fraction;
+    double fraction2;
     int k;
 
     chain.components = comp;
     chain.n_masses = 2;
+    chain.angles = 1;
     CHECK(sp_plant_init(&plant, &chain, STEP_S, sp_method_zoh, coeff, SP_COEFF_LEN(2), work,
                         SP_WORK_LEN(2), NULL) >= 0);
     sp_emu_config_default(&cfg);
@@ -660,8 +666,13 @@ static void test_through_emulator(void)
         CHECK(n == 0u);
     }
     CHECK_CLOSE(emu.u[SP_U_TORQUE(1)], 0.3, 1e-7);
+    /* The estimates of step 10 are the plant's exact angles at that instant. */
+    CHECK(sp_plant_angle(&plant, x, 1, &turns, &fraction) == SP_OK);
+    CHECK(sp_plant_angle(&plant, x, 2, &turns2, &fraction2) == SP_OK);
     n = sp_emu_step(&emu, out, SP_EMU_MAX_FRAMES(2));
     CHECK(n == 2u && out[0].id == 0x69u && out[1].id == 0x89u);
+    CHECK(same(f32_at(out[0].data), (float)((double)turns + fraction)));
+    CHECK(same(f32_at(out[1].data), (float)((double)turns2 + fraction2)));
     /* Nine steps of 0.3 N m on the motor: it turns forward. */
     CHECK(f32_at(out[0].data + 4) > 0.0f && f32_at(out[0].data) > 0.0f);
 
