@@ -342,7 +342,9 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 /// multiple of output_every, in the protocol's order, STATUS last; a drive: each cyclic
 /// message on the steps that are multiples of its period in steps, counted from step 0).
 /// Returns the number of frames written, never more than out_len (pass
-/// SP_EMU_MAX_FRAMES(n) to always get them all; native: 0 or sp_emu_frames_per_output).
+/// SP_EMU_MAX_FRAMES(n) to always get them all; native: 0 when k is not an output step,
+/// else sp_emu_frames_per_output, or 2 (STATUS_COUNTS and STATUS only) while CTRL_OUTPUT
+/// is off).
 /// Cost: one sp_step plus O(n). Cannot fail by contract.
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 
