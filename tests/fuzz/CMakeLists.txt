@@ -52,6 +52,11 @@ sixpole_fuzz_harness(emu_receive CORPUS emu_receive
 sixpole_fuzz_harness(emu_receive_float CORPUS emu_receive
                      SOURCES fuzz_emu_receive.c LIBS sixpole::sixpole_float)
 
+# The ODrive CANSimple command decoder and controller (lib/src/emu/odrive_core.h).
+sixpole_fuzz_harness(odrive_decoder CORPUS odrive_decoder
+                     SOURCES fuzz_odrive.c INCLUDES ${PROJECT_SOURCE_DIR}/lib/src/emu
+                     LIBS sixpole::sixpole)
+
 # The list scripts/fuzz reads: one "harness corpus" per line.
 set(_list "")
 foreach(entry ${SIXPOLE_FUZZ_NAMES})

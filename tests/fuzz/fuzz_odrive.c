@@ -9,16 +9,13 @@
  * current_lim x torque_constant, a rejection changed no setpoint, a poll's answer is a
  * DLC-8 data frame on the polled identifier, and IDLE means zero torque.
  *
- * Seed corpus: tests/fuzz/corpus/odrive_decoder/. Until the fuzz stage builds it:
- *   clang -std=c99 -fsanitize=fuzzer,address,undefined -Ilib/include -Ilib/src/emu \
- *     tests/fuzz/fuzz_odrive.c lib/src/emu/profile_odrive.c lib/src/emu/emu_codec.c \
- *     lib/src/emu/emu_core.c lib/src/model/chain.c (and the other model sources) -lm */
+ * Seed corpus: tests/fuzz/corpus/odrive_decoder/. */
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
-#include <stdlib.h>
 #include <string.h>
 
+#include "fuzz_check.h"
 #include "odrive_core.h"
 
 #define NODE 5u
@@ -54,9 +51,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     cfg.watchdog_timeout_s = 0.005;
     cfg.load_node_id = 9;
-    if (odrive_check(&cfg, NODE, 2, STEP_S, &key) != 0) {
-        abort();
-    }
+    FUZZ_REQUIRE(odrive_check(&cfg, NODE, 2, STEP_S, &key) == 0, "the harness's configuration");
     odrive_init(&s, &cfg, STEP_S, &m);
 
     while (at < size) {
@@ -78,30 +73,25 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             memcpy(f.data, data + at + 4, 8);
             at += 12u;
             r = odrive_receive(&s, &cfg, NODE, &f, &m, &reply, &cause);
-            if (r == odrive_rx_request &&
-                (reply.id != f.id || reply.len != 8u || reply.flags != 0u)) {
-                abort();
-            }
-            if (r == odrive_rx_rejected &&
-                (memcmp(&before.params, &s.params, sizeof s.params) != 0 ||
-                 memcmp(&before.input_pos, &s.input_pos, sizeof s.input_pos) != 0 ||
-                 memcmp(&before.input_torque, &s.input_torque, sizeof s.input_torque) != 0)) {
-                abort();
-            }
-            if (r == odrive_rx_foreign && memcmp(&before, &s, sizeof s) != 0) {
-                abort();
-            }
+            FUZZ_REQUIRE(r != odrive_rx_request ||
+                             (reply.id == f.id && reply.len == 8u && reply.flags == 0u),
+                         "a poll is answered by a DLC-8 data frame on its identifier");
+            FUZZ_REQUIRE(r != odrive_rx_rejected ||
+                             (memcmp(&before.params, &s.params, sizeof s.params) == 0 &&
+                              memcmp(&before.input_pos, &s.input_pos, sizeof s.input_pos) == 0 &&
+                              memcmp(&before.input_torque, &s.input_torque,
+                                     sizeof s.input_torque) == 0),
+                         "a rejected frame changes no parameter or setpoint");
+            FUZZ_REQUIRE(r != odrive_rx_foreign || memcmp(&before, &s, sizeof s) == 0,
+                         "another node's frame changes nothing");
         } else if (op == 2u) {
             sp_can_frame_t out[ODRIVE_CYCLIC_MAX];
             double t = odrive_control(&s, &cfg, STEP_S, &m);
             double lim = s.params.current_lim * cfg.torque_constant;
-            if (!in_limit(t, lim)) {
-                abort();
-            }
-            if (odrive_cyclic(&s, &cfg, NODE, k++, &m, out, ODRIVE_CYCLIC_MAX) >
-                ODRIVE_CYCLIC_MAX) {
-                abort();
-            }
+            FUZZ_REQUIRE(in_limit(t, lim), "the torque is finite and within the current limit");
+            FUZZ_REQUIRE(odrive_cyclic(&s, &cfg, NODE, k++, &m, out, ODRIVE_CYCLIC_MAX) <=
+                             ODRIVE_CYCLIC_MAX,
+                         "at most ODRIVE_CYCLIC_MAX cyclic frames");
         } else {
             int32_t turns;
             if (size - at < 12u) {
@@ -119,12 +109,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             }
             at += 12u;
         }
-        if (s.axis_state != SP_ODRIVE_STATE_IDLE && s.axis_state != SP_ODRIVE_STATE_CLOSED_LOOP) {
-            abort();
-        }
-        if (s.axis_state == SP_ODRIVE_STATE_IDLE && (s.torque_nm > 0.0 || s.torque_nm < 0.0)) {
-            abort();
-        }
+        FUZZ_REQUIRE(s.axis_state == SP_ODRIVE_STATE_IDLE ||
+                         s.axis_state == SP_ODRIVE_STATE_CLOSED_LOOP,
+                     "the axis is IDLE or in closed loop");
+        FUZZ_REQUIRE(s.axis_state != SP_ODRIVE_STATE_IDLE ||
+                         (!(s.torque_nm > 0.0) && !(s.torque_nm < 0.0)),
+                     "no torque in IDLE");
     }
     return 0;
 }

@@ -14,6 +14,8 @@
 /* Get_Temperature: the thermal model is not part of the plant; report a constant. */
 #define AMBIENT_C 25.0
 #define TWO_PI 6.283185307179586
+/* Positions a host may set: whole turns must fit a 32-bit long. */
+#define POSITION_MAX_TURNS 2147483647.0
 
 static void add_saturating(uint32_t *count)
 {
@@ -744,6 +746,9 @@ odrive_rx_t odrive_receive(sp_odrive_t *s, const sp_odrive_config_t *c, unsigned
             if (get_f32(f, 0u, &a) != 0) {
                 return reject(s, sp_odrive_bad_not_finite, cause);
             }
+            if (!(fabs(a) < POSITION_MAX_TURNS)) {
+                return reject(s, sp_odrive_bad_value, cause);
+            }
             set_position(s, m, ODRIVE_LOAD, a);
             return odrive_rx_accepted;
         }
@@ -893,6 +898,9 @@ odrive_rx_t odrive_receive(sp_odrive_t *s, const sp_odrive_config_t *c, unsigned
             if (get_f32(f, 0u, &a) != 0) {
                 return reject(s, sp_odrive_bad_not_finite, cause);
             }
+            if (!(fabs(a) < POSITION_MAX_TURNS)) {
+                return reject(s, sp_odrive_bad_value, cause);
+            }
             set_position(s, m, ODRIVE_MOTOR, a);
         }
         /* In position control the setpoint follows the new estimate, so the shaft does not
@@ -934,7 +942,7 @@ static void measure(const sp_emu_t *emu, odrive_meas_t *m)
                 SP_OK) {
                 /* Only a diverged plant has no valid angle: report NaN, as it is. */
                 m->turns[e] = 0;
-                m->fraction[e] = NAN;
+                m->fraction[e] = (double)NAN;
             }
         } else {
             m->turns[e] = s->angle_turns[e];

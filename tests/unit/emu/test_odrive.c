@@ -424,6 +424,10 @@ static void test_position_reboot(void)
     CHECK_CLOSE(odrive_pos_turns(&r.s, &r.m, 0), -0.5, 0.0);
     r.m.fraction[0] = 0.375;
     CHECK_CLOSE(odrive_pos_turns(&r.s, &r.m, 0), -0.25, 0.0);
+    /* A position whose whole turns do not fit a long is refused (found by fuzzing). */
+    CHECK(send_f32(&r, SP_ODRIVE_SET_ABSOLUTE_POSITION, -1.2e37f, 0.0f) == odrive_rx_rejected);
+    CHECK(r.cause == sp_odrive_bad_value);
+    CHECK_CLOSE(odrive_pos_turns(&r.s, &r.m, 0), -0.25, 0.0);
     CHECK(odrive_cyclic(&r.s, &r.cfg, NODE, 0u, &r.m, out, ODRIVE_CYCLIC_MAX) == 2u);
     CHECK(same(f32_at(out[1].data), -0.25f));
 
