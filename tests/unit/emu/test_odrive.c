@@ -82,13 +82,14 @@ static void f32_to(uint8_t *p, float v)
     p[3] = (uint8_t)(u >> 24);
 }
 
-static float f32_at(const uint8_t *p)
+/* The float32 at p, widened (every float is a double exactly). */
+static double f32_at(const uint8_t *p)
 {
     uint32_t u = (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
                  ((uint32_t)p[3] << 24);
     float v;
     memcpy(&v, &u, sizeof v);
-    return v;
+    return (double)v;
 }
 
 static uint32_t u32_at(const uint8_t *p)
@@ -207,9 +208,9 @@ static void test_torque_path(void)
     CHECK(send_f32(&r, SP_ODRIVE_SET_INPUT_TORQUE, 0.25f, 0.0f) == odrive_rx_trigger);
     CHECK(same(control(&r), 0.0));
     CHECK(poll(&r, SP_ODRIVE_GET_IQ, 8) == odrive_rx_request);
-    CHECK(same(f32_at(r.reply.data), 0.0f) && same(f32_at(r.reply.data + 4), 0.0f));
+    CHECK(same(f32_at(r.reply.data), 0.0) && same(f32_at(r.reply.data + 4), 0.0));
     CHECK(poll(&r, SP_ODRIVE_GET_TORQUES, 0) == odrive_rx_request);
-    CHECK(same(f32_at(r.reply.data), 0.0f));
+    CHECK(same(f32_at(r.reply.data), 0.0));
 
     arm_torque_mode(&r);
     /* 0.25 N m is inside the velocity clamp (2 - 0) / 6 and the 10 A x 0.04 N m/A. */
@@ -365,13 +366,13 @@ static void test_polls_and_bad_frames(void)
     /* Polls of any DLC. */
     CHECK(poll(&r, SP_ODRIVE_GET_ENCODER_ESTIMATES, 0) == odrive_rx_request);
     CHECK(r.reply.id == 0x69u && r.reply.len == 8u && r.reply.flags == 0u);
-    CHECK(same(f32_at(r.reply.data), 3.5f) && same(f32_at(r.reply.data + 4), -1.25f));
+    CHECK(same(f32_at(r.reply.data), 3.5) && same(f32_at(r.reply.data + 4), -1.25));
     CHECK(poll(&r, SP_ODRIVE_GET_ENCODER_ESTIMATES, 8) == odrive_rx_request);
     CHECK(poll(&r, SP_ODRIVE_GET_VERSION, 3) == odrive_rx_request);
     CHECK(r.reply.data[0] == 2u && r.reply.data[4] == 0u && r.reply.data[5] == 6u &&
           r.reply.data[6] == 10u);
     CHECK(poll(&r, SP_ODRIVE_GET_BUS_VOLTAGE_CURRENT, 8) == odrive_rx_request);
-    CHECK(same(f32_at(r.reply.data), 24.0f));
+    CHECK(same(f32_at(r.reply.data), 24.0));
     CHECK(poll(&r, SP_ODRIVE_GET_TEMPERATURE, 8) == odrive_rx_request);
 
     /* Bad frames by cause. */
@@ -429,7 +430,7 @@ static void test_position_reboot(void)
     CHECK(r.cause == sp_odrive_bad_value);
     CHECK_CLOSE(odrive_pos_turns(&r.s, &r.m, 0), -0.25, 0.0);
     CHECK(odrive_cyclic(&r.s, &r.cfg, NODE, 0u, &r.m, out, ODRIVE_CYCLIC_MAX) == 2u);
-    CHECK(same(f32_at(out[1].data), -0.25f));
+    CHECK(same(f32_at(out[1].data), -0.25));
 
     /* Reboot: back to IDLE, position 0 where the shaft is, parameters as saved. */
     arm_torque_mode(&r);
@@ -502,14 +503,14 @@ static void test_load_node_and_check(void)
     r.m.vel_turns_s[1] = 0.75;
     CHECK(odrive_cyclic(&r.s, &r.cfg, NODE, 0u, &r.m, out, ODRIVE_CYCLIC_MAX) == 4u);
     CHECK(out[1].id == 0x81u && out[1].data[4] == 1u);
-    CHECK(out[3].id == 0x89u && same(f32_at(out[3].data), 2.5f) &&
-          same(f32_at(out[3].data + 4), 0.75f));
+    CHECK(out[3].id == 0x89u && same(f32_at(out[3].data), 2.5) &&
+          same(f32_at(out[3].data + 4), 0.75));
     memset(&f, 0, sizeof f);
     f.id = SP_ODRIVE_ID(4u, SP_ODRIVE_GET_ENCODER_ESTIMATES);
     f.flags = SP_CAN_REMOTE;
     CHECK(odrive_receive(&r.s, &r.cfg, NODE, &f, &r.m, &r.reply, &r.cause) ==
           odrive_rx_request);
-    CHECK(r.reply.id == 0x89u && same(f32_at(r.reply.data), 2.5f));
+    CHECK(r.reply.id == 0x89u && same(f32_at(r.reply.data), 2.5));
     f.id = SP_ODRIVE_ID(4u, SP_ODRIVE_SET_INPUT_TORQUE);
     f.flags = 0u;
     f.len = 4u;
@@ -675,10 +676,10 @@ static void test_through_emulator(void)
     CHECK(sp_plant_angle(&plant, x, 2, &turns2, &fraction2) == SP_OK);
     n = sp_emu_step(&emu, out, SP_EMU_MAX_FRAMES(2));
     CHECK(n == 2u && out[0].id == 0x69u && out[1].id == 0x89u);
-    CHECK(same(f32_at(out[0].data), (float)((double)turns + fraction)));
-    CHECK(same(f32_at(out[1].data), (float)((double)turns2 + fraction2)));
+    CHECK(same(f32_at(out[0].data), (double)(float)((double)turns + fraction)));
+    CHECK(same(f32_at(out[1].data), (double)(float)((double)turns2 + fraction2)));
     /* Nine steps of 0.3 N m on the motor: it turns forward. */
-    CHECK(f32_at(out[0].data + 4) > 0.0f && f32_at(out[0].data) > 0.0f);
+    CHECK(f32_at(out[0].data + 4) > 0.0 && f32_at(out[0].data) > 0.0);
 
     f.len = 2;
     CHECK(sp_emu_receive(&emu, &f) == sp_rx_wrong_length);
