@@ -6,16 +6,29 @@ set(SIXPOLE_LIB_SOURCES
   src/model/chain.c
   src/model/plant.c
   src/model/step.c
+  src/model/angle.c
   src/model/component.c
   src/emu/emu_codec.c
   src/emu/emu_core.c
+  src/emu/emu_layout.c
   src/emu/emu_pace.c
   src/emu/profile_native.c
   src/emu/profile_odrive.c
   src/emu/profile_cia402.c
 )
 
-find_library(SIXPOLE_LIBM m)
+# libm where the toolchain has one. A link test asks the compiler itself, so -m32 and other
+# multilib builds find their own (find_library looks in the host's folders only and
+# misses /usr/lib32); a toolchain file may name it beforehand (cmake/arm-none-eabi.cmake).
+if(NOT DEFINED SIXPOLE_LIBM)
+  include(CheckLibraryExists)
+  check_library_exists(m cos "" SIXPOLE_HAVE_LIBM)
+  if(SIXPOLE_HAVE_LIBM)
+    set(SIXPOLE_LIBM m CACHE STRING "libm as the compiler driver names it")
+  else()
+    set(SIXPOLE_LIBM "" CACHE STRING "libm as the compiler driver names it (none here)")
+  endif()
+endif()
 
 set(SIXPOLE_MAX_MASSES 64 CACHE STRING
     "Largest chain of the library build (SP_MAX_MASSES, 1 to 64): sizes sp_plant_t and sp_emu_t; programs take it from the generated sixpole/config.h")
@@ -71,7 +84,7 @@ function(sixpole_add_variant name real_float)
   if(SIXPOLE_LIBM)
     target_link_libraries(${name} PUBLIC m)
   endif()
-  set_target_properties(${name} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+  set_target_properties(${name} PROPERTIES C_STANDARD ${SIXPOLE_C_STANDARD} C_EXTENSIONS OFF)
 endfunction()
 
 sixpole_add_variant(sixpole 0)

@@ -280,7 +280,7 @@ def test_angles_header_runs(
     exe = tmp_path / "spin"
     build = subprocess.run(
         [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", f"-DSP_REAL_FLOAT={flag}",
-         f"-I{REPO / 'lib' / 'include'}", f"-I{tmp_path}", str(tmp_path / "spin.c"),
+         *library_includes(sixpole_build), f"-I{tmp_path}", str(tmp_path / "spin.c"),
          str(lib), "-lm", "-o", str(exe)],
         check=False, capture_output=True, text=True,
     )  # fmt: skip

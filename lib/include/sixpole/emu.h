@@ -11,6 +11,11 @@
 /// both wrap it: they move frames between the bus and sp_emu_receive / sp_emu_step, and
 /// pace the steps.
 ///
+/// Pointer arguments must be valid unless a function's comment says what NULL does: the
+/// functions of the per-frame and per-step path do not check them. Stack figures are
+/// measured with gcc -O2 -fstack-usage on x86-64, callees included (smaller on a
+/// Cortex-M4); "cost" counts the work in the plant size n.
+///
 /// Like the rest of the library it never allocates and never touches the OS, stdio, errno
 /// or time. An sp_emu_t holds everything per instance (the held inputs, counters and
 /// watchdog); the plant coefficients and the state buffer belong to the caller. Functions
@@ -45,6 +50,11 @@ extern "C" {
 #define sp_emu_rx_rejected sp_emu_rx_rejected_f
 #define sp_emu_rx_triggers sp_emu_rx_triggers_f
 #define sp_emu_take_replies sp_emu_take_replies_f
+#define sp_emu_out_kind sp_emu_out_kind_f
+#define sp_emu_out_selected sp_emu_out_selected_f
+#define sp_emu_out_factor sp_emu_out_factor_f
+#define sp_emu_message sp_emu_message_f
+#define sp_emu_id_clash sp_emu_id_clash_f
 #define sp_emu_id sp_emu_id_f
 #define sp_emu_frames_per_output sp_emu_frames_per_output_f
 #define sp_emu_all_values sp_emu_all_values_f
@@ -85,6 +95,7 @@ typedef struct {
 #define SP_EMU_OFS_TORQUE 0x00u   ///< CMD_TORQUE_<i> at SP_EMU_OFS_TORQUE + (i-1)
 #define SP_EMU_OFS_W0 0x40u       ///< CMD_W0
 #define SP_EMU_OFS_CONTROL 0x41u  ///< CONTROL
+#define SP_EMU_OFS_ANGLE 0x60u    ///< OUT_ANGLE_<i> at SP_EMU_OFS_ANGLE + (i-1)/2
 #define SP_EMU_OFS_SPEED 0x80u    ///< OUT_SPEED_<i> at SP_EMU_OFS_SPEED + (i-1)/2
 #define SP_EMU_OFS_ELASTIC 0xA0u  ///< OUT_ELASTIC_<i>
 #define SP_EMU_OFS_SHAFT 0xC0u    ///< OUT_SHAFT_<i>
@@ -98,14 +109,26 @@ typedef struct {
 #define SP_EMU_FRAME_LEN 8
 /// Largest number of values in OUT_ALL (64 bytes of 32-bit values).
 #define SP_EMU_ALL_MAX_VALUES 16
+/// The output kinds of the native profile, in the order their frames go out. Each is a
+/// row of the protocol table (sp_emu_out_kind); the encoder, the DBC writer and the
+/// configuration reader iterate over the rows.
+typedef enum {
+    sp_emu_out_speed = 0,  ///< OUT_SPEED_<i>: w_i
+    sp_emu_out_elastic,    ///< OUT_ELASTIC_<i>: Mc_i
+    sp_emu_out_shaft,      ///< OUT_SHAFT_<i>: M_i
+    sp_emu_out_angle,      ///< OUT_ANGLE_<i>: theta_i (needs a plant with angles)
+    sp_emu_out_count
+} sp_emu_out_t;
+
 /// Frames a drive profile (odrive, cia402) sends in one step at most.
 #define SP_EMU_PROFILE_MAX_FRAMES 8
 /// Largest number of frames one step produces for an n-mass plant in any profile (the
 /// native profile on classic CAN with every output selected, plus the two status frames;
 /// at least SP_EMU_PROFILE_MAX_FRAMES). Size sp_emu_step's buffer so.
-#define SP_EMU_MAX_FRAMES(n)                                                                \
-    ((3 * (((n) + 1) / 2) + 2) > SP_EMU_PROFILE_MAX_FRAMES ? (3 * (((n) + 1) / 2) + 2)       \
-                                                           : SP_EMU_PROFILE_MAX_FRAMES)
+#define SP_EMU_MAX_FRAMES(n)                                                            \
+    ((sp_emu_out_count * (((n) + 1) / 2) + 2) > SP_EMU_PROFILE_MAX_FRAMES                \
+         ? (sp_emu_out_count * (((n) + 1) / 2) + 2)                                      \
+         : SP_EMU_PROFILE_MAX_FRAMES)
 /// Depth of the reply queue: frames a profile answers at once to one received frame
 /// (a remote-frame poll, an SDO response, an NMT boot-up), taken with sp_emu_take_replies.
 #define SP_EMU_REPLY_MAX 8
@@ -150,9 +173,11 @@ typedef struct {
     int send_speed;             ///< 1: send SPEED_<i>
     int send_elastic;           ///< 1: send ELASTIC_<i>
     int send_shaft;             ///< 1: send SHAFT_<i>
+    int send_angle;             ///< 1: send ANGLE_<i>
     int lockstep;               ///< 1: report ST_LOCKSTEP (the caller drives the steps)
     double speed_factor;        ///< rad/s per bit, > 0
     double moment_factor;       ///< N m per bit, > 0
+    double angle_factor;        ///< rad per bit, > 0
     double torque_limit_nm;     ///< > 0; larger commands are rejected
     double w0_limit_rad_s;      ///< > 0; larger CMD_W0 is rejected
     double watchdog_timeout_s;  ///< >= 0; 0 turns the watchdog off
@@ -169,6 +194,7 @@ typedef enum {
     sp_emu_key_outputs,          ///< the send_* selection: more values than OUT_ALL holds
     sp_emu_key_speed_factor,
     sp_emu_key_moment_factor,
+    sp_emu_key_angle_factor,
     sp_emu_key_torque_limit,
     sp_emu_key_w0_limit,
     sp_emu_key_watchdog_timeout,
@@ -259,81 +285,116 @@ typedef struct {
     } drive;
 } sp_emu_t;
 
-/// Writes v to p[0..3], least significant byte first.
+/// Writes v to p[0..3], least significant byte first. O(1); stack under 32 bytes.
 void sp_can_put_u32(uint8_t *p, uint32_t v);
-/// Reads a little-endian 32-bit value from p[0..3].
+/// Reads a little-endian 32-bit value from p[0..3]. O(1); stack under 32 bytes.
 uint32_t sp_can_get_u32(const uint8_t *p);
 
 /// The IEEE 754 binary32 bit pattern nearest to v (round to nearest, ties to even;
 /// overflow gives infinity, NaN gives the quiet NaN 0x7FC00000), computed arithmetically
-/// so it does not depend on the host's float format.
+/// so it does not depend on the host's float format. Cannot fail. O(1); stack under 100
+/// bytes.
 uint32_t sp_can_f32_bits(double v);
-/// The value of a binary32 bit pattern. Returns 0 and sets *v for a finite pattern;
-/// returns -1 and leaves *v alone for an infinity or a NaN.
-int sp_can_f32_value(uint32_t bits, double *v);
+/// The value of a binary32 bit pattern. Returns SP_OK and sets *v for a finite pattern;
+/// returns SP_ERR_NUMERIC and leaves *v alone for an infinity or a NaN. O(1); stack
+/// under 64 bytes.
+sp_status_t sp_can_f32_value(uint32_t bits, double *v);
 
 /// The raw 32-bit signal value of a physical value: round(v / factor) half away from
 /// zero, saturated to +-SP_CAN_RAW_MAX; a NaN gives SP_CAN_RAW_INVALID. Adds 1 to
-/// *saturated when it saturated or v is NaN. factor must be > 0.
+/// *saturated (saturating at UINT32_MAX) when it saturated or v is NaN. factor must be
+/// > 0 (not checked: sp_emu_init checks the configured factors). O(1); stack under 32
+/// bytes.
 int32_t sp_can_quantize(double v, double factor, uint32_t *saturated);
 
 /// The smallest CAN FD data length (0..8, 12, 16, 20, 24, 32, 48, 64) holding len bytes;
-/// 64 for len > 64.
+/// 64 for len > 64. O(1); stack under 32 bytes.
 uint8_t sp_can_fd_length(size_t len);
 
 /// Fills cfg with the defaults of PROTOCOL.md (native profile, node 1, base 0x100,
 /// 11-bit, classic, K = 1, speed and elastic moments, factors 1e-4, limits at the encoding
-/// range, watchdog 0.1 s to 0 N m, realtime; each drive profile's defaults in its member).
+/// range, watchdog 0.1 s to 0 N m, realtime; each drive profile's defaults in its member;
+/// the output kinds' defaults from the protocol table). Cannot fail. O(1); stack under
+/// 64 bytes.
 void sp_emu_config_default(sp_emu_config_t *cfg);
 
 /// Static names: the configuration key as written in the `can:` section ("base_id"),
 /// the snake_case name of an outcome ("counter_stale") and of a profile ("native", as
-/// `can.profile` spells it). Never NULL.
+/// `can.profile` spells it). Never NULL: a value outside its enum gives "unknown ...".
+/// O(1); stack under 32 bytes.
 const char *sp_emu_key_name(sp_emu_key_t key);
 const char *sp_emu_rx_name(sp_rx_t r);
 const char *sp_emu_profile_name(sp_emu_profile_t profile);
 
-/// 1 when the outcome is a rejection (the frame changed nothing), else 0.
+/// 1 when the outcome is a rejection (the frame changed nothing), else 0 (1 for a value
+/// outside the enum). O(1); stack under 32 bytes.
 int sp_emu_rx_rejected(sp_rx_t r);
 
 /// 1 when, in lockstep, the outcome of a received frame runs output_every steps
 /// (sp_rx_motor, sp_rx_trigger), else 0. emu may be NULL (the answer does not depend on
-/// it today; profiles may make it).
+/// it today; profiles may make it). O(1); stack under 32 bytes.
 int sp_emu_rx_triggers(const sp_emu_t *emu, sp_rx_t r);
 
-/// The identifier of an offset (SP_EMU_OFS_*) in this profile.
+/// The identifier of an offset (SP_EMU_OFS_*) of the native profile: base_id + offset.
+/// O(1); stack under 32 bytes.
 uint32_t sp_emu_id(const sp_emu_config_t *cfg, unsigned offset);
 
 /// Frames one output step produces for an n-mass plant with this profile (outputs plus
-/// the two status frames), at most SP_EMU_MAX_FRAMES(n).
+/// the two status frames), at most SP_EMU_MAX_FRAMES(n). O(1) in n (it iterates the
+/// output kinds); stack under 100 bytes.
 size_t sp_emu_frames_per_output(const sp_emu_config_t *cfg, int n_masses);
 
-/// Number of 32-bit values in OUT_ALL for an n-mass plant.
+/// Number of 32-bit values in OUT_ALL for an n-mass plant (n times the selected kinds).
+/// O(1) in n; stack under 100 bytes.
 int sp_emu_all_values(const sp_emu_config_t *cfg, int n_masses);
+
+/// Two identifier ranges of one configuration that overlap.
+typedef struct {
+    uint32_t id;            ///< the first identifier both use
+    sp_emu_key_t first;     ///< key behind the range listed first
+    sp_emu_key_t second;    ///< key behind the other (the one sp_emu_init reports)
+} sp_emu_clash_t;
+
+/// Checks that no two identifiers the configuration puts on the bus for this plant are
+/// equal (11-bit and 29-bit identifiers never clash). Returns SP_OK, or SP_ERR_ARGUMENT
+/// with *clash filled (clash may be NULL) when two overlap, or when a pointer is NULL.
+/// sp_emu_init runs it after the profile's own checks. Cost: O(r^2) for the r < 16
+/// identifier ranges of the profile; stack under 450 bytes.
+sp_status_t sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant,
+                            sp_emu_clash_t *clash);
 
 /// Sets up an emulator for a plant and a profile, with the caller's state buffer
 /// (state_len >= SP_STATE_LEN(n) elements). The plant and the state must outlive the
 /// emulator; cfg is copied. Puts the emulator in its start state (as sp_emu_reset).
 /// Returns SP_OK, or SP_ERR_ARGUMENT (a null pointer, or a bad value with *key naming the
 /// configuration key), SP_ERR_STORAGE (state_len too short) or SP_ERR_COUNT (more masses
-/// than the identifier block holds, *key = sp_emu_key_plant). key may be NULL.
-int sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
-                sp_real_t *state, size_t state_len, sp_emu_key_t *key);
+/// than the identifier block holds, *key = sp_emu_key_plant); an output kind selected
+/// that needs angles (sp_emu_out_kind_t.needs_angles) from a plant without them is
+/// SP_ERR_ARGUMENT with key outputs; a profile not built in and
+/// an identifier clash are SP_ERR_ARGUMENT with the key behind it. key may be NULL; emu,
+/// cfg or state NULL give SP_ERR_ARGUMENT (key none), plant NULL SP_ERR_ARGUMENT with key
+/// plant. Cost: O(n) plus the clash check; stack under 600 bytes.
+sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
+                        sp_real_t *state, size_t state_len, sp_emu_key_t *key);
 
 /// Back to the start state: zero plant state, zero held load torques and w_0, motor
 /// torque at the watchdog value, counters unsynchronised, watchdog tripped (if on), step
-/// index 0. Counts and the output switch are kept. Cannot fail by contract.
+/// index 0, reply queue empty; a drive profile back to its power-on state. Counts and
+/// the output switch are kept. Cannot fail by contract. Cost: O(n); stack under 100
+/// bytes.
 void sp_emu_reset(sp_emu_t *emu);
 
 /// Decodes, checks and applies one received frame (PROTOCOL.md: hold, counters,
 /// watchdog, CONTROL). Returns the outcome and counts it in counts.rx; a rejected frame
 /// changes nothing else. Frames the profile answers at once are queued: take them with
-/// sp_emu_take_replies after every call. Cost: O(1). Cannot fail by contract.
+/// sp_emu_take_replies after every call. Cannot fail by contract. Cost: O(1) (a CONTROL
+/// reset: O(n)); stack under 250 bytes.
 sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame);
 
 /// Moves the queued replies (oldest first, at most out_len) to out and returns their
 /// number; replies that did not fit stay queued. A reply queued while the queue holds
-/// SP_EMU_REPLY_MAX frames is dropped and counted in counts.tx_dropped. Cost: O(queued).
+/// SP_EMU_REPLY_MAX frames is dropped and counted in counts.tx_dropped. out may be NULL
+/// only with out_len 0. Cannot fail. Cost: O(SP_EMU_REPLY_MAX); stack under 32 bytes.
 size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 
 /// Runs step k = emu->step: the profile sets the held inputs (native: advances the
@@ -345,30 +406,105 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 /// SP_EMU_MAX_FRAMES(n) to always get them all; native: 0 when k is not an output step,
 /// else sp_emu_frames_per_output, or 2 (STATUS_COUNTS and STATUS only) while CTRL_OUTPUT
 /// is off).
-/// Cost: one sp_step plus O(n). Cannot fail by contract.
+/// Cost: one sp_step plus O(n); stack: sp_step's plus under 250 bytes (about 1.1 KB in
+/// all with SP_MAX_MASSES 64). Cannot fail by contract.
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 
 /// Encodes the frames of one output step from outputs y (SP_NY(n) values) and the
 /// current status, tagged with step index step, and clears the events reported in
 /// STATUS. sp_emu_step calls it; it is public so that tests and other schedulers can
-/// encode chosen values. Returns the number of frames written (at most out_len).
+/// encode chosen values. Returns the number of frames written (at most out_len). Cannot
+/// fail. Cost: O(n); stack under 250 bytes.
 size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_frame_t *out,
                      size_t out_len);
 
 /// The caller reports missed deadlines (realtime pacing) and dropped transmit frames;
-/// both appear in the next STATUS and in counts.
+/// both appear in the next STATUS and in counts (saturating). Cannot fail. O(1); stack
+/// under 32 bytes.
 void sp_emu_overrun(sp_emu_t *emu, uint32_t missed);
 void sp_emu_tx_dropped(sp_emu_t *emu, uint32_t dropped);
 
 /// Command frames as a controller sends them (for tests and embedded controllers):
 /// CMD_TORQUE_<mass> (mass 1..n) with torque_nm as float32, CMD_W0, and CONTROL.
-/// FD is set on the frame when the profile is CAN FD.
-void sp_emu_encode_torque(const sp_emu_config_t *cfg, int mass, double torque_nm,
-                          uint8_t counter, sp_can_frame_t *frame);
+/// FD is set on the frame when the profile is CAN FD. sp_emu_encode_torque returns
+/// SP_OK, or SP_ERR_ARGUMENT (frame untouched) for a mass outside 1..64 (the identifier
+/// block); the others cannot fail. O(1); stack under 100 bytes.
+sp_status_t sp_emu_encode_torque(const sp_emu_config_t *cfg, int mass, double torque_nm,
+                                 uint8_t counter, sp_can_frame_t *frame);
 void sp_emu_encode_w0(const sp_emu_config_t *cfg, double w0_rad_s, uint8_t counter,
                       sp_can_frame_t *frame);
 void sp_emu_encode_control(const sp_emu_config_t *cfg, int reset, int output,
                            sp_can_frame_t *frame);
+
+/// One output kind of the native profile: on classic CAN, messages OUT_<kind>_<i>
+/// (i = 1, 3, 5, ...) at identifier offset + (i-1)/2 carry signals <signal>_<i> and
+/// <signal>_<i+1> (32-bit signed, factor from factor_key, unit); on CAN FD the selected
+/// kinds' values follow each other in OUT_ALL in this table's order.
+typedef struct {
+    const char *kind;            ///< message name part, "SPEED"
+    const char *signal;          ///< signal name part, "SPEED"
+    const char *quantity;        ///< what it is, in the model's notation ("w_i")
+    unsigned offset;             ///< identifier offset of the frame of masses 1 and 2
+    int y_block;                 ///< slice of y: mass i is y[y_block * n + i - 1]
+    const char *unit;            ///< DBC unit ("rad/s", "N m")
+    const char *send_key;        ///< `can:` key that selects it ("send_speed")
+    int send_default;            ///< 1: selected by default
+    size_t send_member;          ///< offsetof(sp_emu_config_t, <int member of send_key>)
+    const char *factor_key;      ///< `can:` key of its factor ("speed_factor")
+    sp_emu_key_t factor_key_id;  ///< the same key as sp_emu_init reports it
+    double factor_default;       ///< default factor, unit per bit
+    size_t factor_member;        ///< offsetof(sp_emu_config_t, <double member of factor_key>)
+    int needs_angles;            ///< 1: its slice is only set by a plant with angles
+} sp_emu_out_kind_t;
+
+/// The row of an output kind; NULL when kind is not below sp_emu_out_count. Static
+/// storage; O(1).
+const sp_emu_out_kind_t *sp_emu_out_kind(sp_emu_out_t kind);
+
+/// 1 when cfg selects the output kind (its send_* member is nonzero), else 0; 0 for a
+/// kind outside the table. cfg must not be NULL. O(1).
+int sp_emu_out_selected(const sp_emu_config_t *cfg, sp_emu_out_t kind);
+
+/// The factor (unit per bit) cfg gives the output kind; 0 for a kind outside the table.
+/// cfg must not be NULL. O(1).
+double sp_emu_out_factor(const sp_emu_config_t *cfg, sp_emu_out_t kind);
+
+/// Types of the signals of the command and status messages.
+typedef enum {
+    sp_emu_sig_unsigned = 0,  ///< unsigned integer
+    sp_emu_sig_float32        ///< IEEE 754 binary32, range +- the limit named by limit_key
+} sp_emu_sig_type_t;
+
+/// One signal of a command or status message. In a message with one instance per mass,
+/// the signal's name is name, the mass number, then suffix (TORQUE_2_CNT).
+typedef struct {
+    const char *name;          ///< name, or its part before the mass number
+    const char *suffix;        ///< after the mass number ("" when none or not per mass)
+    int start_bit;             ///< DBC start bit (little-endian)
+    int bits;                  ///< length in bits
+    sp_emu_sig_type_t type;
+    double min;                ///< physical range of an unsigned signal
+    double max;
+    sp_emu_key_t limit_key;    ///< float32: torque_limit or w0_limit gives the range
+    const char *unit;          ///< DBC unit ("" when none)
+} sp_emu_signal_t;
+
+/// One command or status message of the native profile (the output messages are the
+/// output kinds' rows and OUT_ALL).
+typedef struct {
+    const char *name;          ///< DBC name, or its part before the mass number
+    unsigned offset;           ///< identifier offset (of mass 1 when per mass)
+    int per_mass;              ///< 1: one message per mass i at offset + i - 1
+    int to_emulator;           ///< 1: controller -> emulator (goes before the outputs)
+    const char *comment;       ///< DBC comment (of mass 1's message), or NULL
+    const sp_emu_signal_t *signals;
+    int n_signals;
+} sp_emu_message_t;
+
+/// The i-th command or status message (i from 0), in the order of PROTOCOL.md's message
+/// table: the commands, then the status messages; NULL for i past the last. Static
+/// storage; O(1).
+const sp_emu_message_t *sp_emu_message(int i);
 
 /// A decoded STATUS frame.
 typedef struct {
@@ -377,9 +513,11 @@ typedef struct {
     unsigned overruns;   ///< saturating 16-bit count
 } sp_emu_status_t;
 
-/// Decodes STATUS. Returns 0, or -1 when the frame is not this profile's STATUS.
-int sp_emu_decode_status(const sp_emu_config_t *cfg, const sp_can_frame_t *frame,
-                         sp_emu_status_t *status);
+/// Decodes STATUS. Returns SP_OK, or SP_ERR_ARGUMENT (status untouched) when the frame
+/// is not this profile's STATUS (identifier, 11/29-bit kind or length). O(1); stack under
+/// 64 bytes.
+sp_status_t sp_emu_decode_status(const sp_emu_config_t *cfg, const sp_can_frame_t *frame,
+                                 sp_emu_status_t *status);
 
 #ifdef __cplusplus
 }

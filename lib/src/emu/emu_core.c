@@ -41,12 +41,8 @@ void sp_emu_config_default(sp_emu_config_t *cfg)
     cfg->extended = 0;
     cfg->fd = 0;
     cfg->output_every = 1;
-    cfg->send_speed = 1;
-    cfg->send_elastic = 1;
-    cfg->send_shaft = 0;
     cfg->lockstep = 0;
-    cfg->speed_factor = 1.0e-4;
-    cfg->moment_factor = 1.0e-4;
+    emu_layout_defaults(cfg);
     cfg->torque_limit_nm = (double)SP_CAN_RAW_MAX * cfg->moment_factor;
     cfg->w0_limit_rad_s = (double)SP_CAN_RAW_MAX * cfg->speed_factor;
     cfg->watchdog_timeout_s = 0.1;
@@ -55,43 +51,56 @@ void sp_emu_config_default(sp_emu_config_t *cfg)
     emu_cia402_config_default(&cfg->cia402);
 }
 
+/* Keys by value; an output kind's factor key is named by its row of the protocol
+ * table, so a new kind with a factor of its own needs no entry here. */
+static const char *const key_names[sp_emu_key_count] = {
+    [sp_emu_key_none] = "none",
+    [sp_emu_key_base_id] = "base_id",
+    [sp_emu_key_output_every] = "output_every",
+    [sp_emu_key_outputs] = "send_*",
+    [sp_emu_key_torque_limit] = "torque_limit",
+    [sp_emu_key_w0_limit] = "w0_limit",
+    [sp_emu_key_watchdog_timeout] = "watchdog_timeout",
+    [sp_emu_key_watchdog_torque] = "watchdog_torque",
+    [sp_emu_key_profile] = "profile",
+    [sp_emu_key_node_id] = "node_id",
+    [sp_emu_key_odrive_version] = "odrive_version",
+    [sp_emu_key_load_node_id] = "load_node_id",
+    [sp_emu_key_load_mass] = "load_mass",
+    [sp_emu_key_heartbeat_period] = "heartbeat_period",
+    [sp_emu_key_encoder_period] = "encoder_period",
+    [sp_emu_key_control_mode] = "control_mode",
+    [sp_emu_key_input_mode] = "input_mode",
+    [sp_emu_key_pos_gain] = "pos_gain",
+    [sp_emu_key_vel_gain] = "vel_gain",
+    [sp_emu_key_vel_integrator_gain] = "vel_integrator_gain",
+    [sp_emu_key_vel_integrator_limit] = "vel_integrator_limit",
+    [sp_emu_key_vel_limit] = "vel_limit",
+    [sp_emu_key_vel_limit_tolerance] = "vel_limit_tolerance",
+    [sp_emu_key_current_lim] = "current_lim",
+    [sp_emu_key_torque_constant] = "torque_constant",
+    [sp_emu_key_torque_lim] = "torque_lim",
+    [sp_emu_key_bus_voltage] = "bus_voltage",
+    [sp_emu_key_encoder_cpr] = "encoder_cpr",
+    [sp_emu_key_rated_torque] = "rated_torque",
+    [sp_emu_key_increments_per_rev] = "increments_per_rev",
+    [sp_emu_key_plant] = "masses",
+};
+
 const char *sp_emu_key_name(sp_emu_key_t key)
 {
-    switch (key) {
-    case sp_emu_key_none: return "none";
-    case sp_emu_key_base_id: return "base_id";
-    case sp_emu_key_output_every: return "output_every";
-    case sp_emu_key_outputs: return "send_speed/send_elastic/send_shaft";
-    case sp_emu_key_speed_factor: return "speed_factor";
-    case sp_emu_key_moment_factor: return "moment_factor";
-    case sp_emu_key_torque_limit: return "torque_limit";
-    case sp_emu_key_w0_limit: return "w0_limit";
-    case sp_emu_key_watchdog_timeout: return "watchdog_timeout";
-    case sp_emu_key_watchdog_torque: return "watchdog_torque";
-    case sp_emu_key_profile: return "profile";
-    case sp_emu_key_node_id: return "node_id";
-    case sp_emu_key_odrive_version: return "odrive_version";
-    case sp_emu_key_load_node_id: return "load_node_id";
-    case sp_emu_key_load_mass: return "load_mass";
-    case sp_emu_key_heartbeat_period: return "heartbeat_period";
-    case sp_emu_key_encoder_period: return "encoder_period";
-    case sp_emu_key_control_mode: return "control_mode";
-    case sp_emu_key_input_mode: return "input_mode";
-    case sp_emu_key_pos_gain: return "pos_gain";
-    case sp_emu_key_vel_gain: return "vel_gain";
-    case sp_emu_key_vel_integrator_gain: return "vel_integrator_gain";
-    case sp_emu_key_vel_integrator_limit: return "vel_integrator_limit";
-    case sp_emu_key_vel_limit: return "vel_limit";
-    case sp_emu_key_vel_limit_tolerance: return "vel_limit_tolerance";
-    case sp_emu_key_current_lim: return "current_lim";
-    case sp_emu_key_torque_constant: return "torque_constant";
-    case sp_emu_key_torque_lim: return "torque_lim";
-    case sp_emu_key_bus_voltage: return "bus_voltage";
-    case sp_emu_key_encoder_cpr: return "encoder_cpr";
-    case sp_emu_key_rated_torque: return "rated_torque";
-    case sp_emu_key_increments_per_rev: return "increments_per_rev";
-    case sp_emu_key_plant: return "masses";
-    case sp_emu_key_count: break;
+    int k;
+
+    if ((unsigned)key >= (unsigned)sp_emu_key_count) {
+        return "unknown key";
+    }
+    if (key_names[key] != NULL) {
+        return key_names[key];
+    }
+    for (k = 0; k < (int)sp_emu_out_count; ++k) {
+        if (sp_emu_out_kind((sp_emu_out_t)k)->factor_key_id == key) {
+            return sp_emu_out_kind((sp_emu_out_t)k)->factor_key;
+        }
     }
     return "unknown key";
 }
@@ -157,7 +166,7 @@ int sp_emu_rx_triggers(const sp_emu_t *emu, sp_rx_t r)
     return r == sp_rx_motor || r == sp_rx_trigger;
 }
 
-static int fail(sp_emu_key_t *key, sp_emu_key_t which, int status)
+static sp_status_t fail(sp_emu_key_t *key, sp_emu_key_t which, sp_status_t status)
 {
     *key = which;
     return status;
@@ -174,8 +183,43 @@ static int check_profile(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp
     return fail(key, sp_emu_key_profile, SP_ERR_ARGUMENT);
 }
 
-int sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
-                sp_real_t *state, size_t state_len, sp_emu_key_t *key)
+sp_status_t sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant,
+                            sp_emu_clash_t *clash)
+{
+    emu_id_range_t r[EMU_MAX_ID_RANGES];
+    size_t count = 0u;
+    size_t a;
+    size_t b;
+
+    if (cfg == NULL || plant == NULL) {
+        return SP_ERR_ARGUMENT;
+    }
+    switch (cfg->profile) {
+    case sp_profile_native: count = emu_native_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
+    case sp_profile_odrive: count = emu_odrive_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
+    case sp_profile_cia402: count = emu_cia402_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
+    case sp_profile_count: break;
+    }
+    for (b = 1u; b < count; ++b) {
+        for (a = 0u; a < b; ++a) {
+            /* Ranges [first, first + count) overlap when each starts before the other
+             * ends; the counts are small, so the sums cannot wrap. */
+            if (r[a].extended == r[b].extended && r[a].first < r[b].first + r[b].count &&
+                r[b].first < r[a].first + r[a].count) {
+                if (clash != NULL) {
+                    clash->id = r[a].first > r[b].first ? r[a].first : r[b].first;
+                    clash->first = r[a].key;
+                    clash->second = r[b].key;
+                }
+                return SP_ERR_ARGUMENT;
+            }
+        }
+    }
+    return SP_OK;
+}
+
+sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
+                        sp_real_t *state, size_t state_len, sp_emu_key_t *key)
 {
     sp_emu_key_t ignored = sp_emu_key_none;
     int n;
@@ -204,7 +248,13 @@ int sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *c
     }
     status = check_profile(cfg, plant, key);
     if (status != SP_OK) {
-        return status;
+        return (sp_status_t)status;
+    }
+    {
+        sp_emu_clash_t clash;
+        if (sp_emu_id_clash(cfg, plant, &clash) != SP_OK) {
+            return fail(key, clash.second, SP_ERR_ARGUMENT);
+        }
     }
 
     emu->plant = plant;

@@ -1093,3 +1093,31 @@ size_t emu_odrive_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, siz
     advance_angles(emu);
     return count;
 }
+
+/* CANSimple gives every node the 32 standard identifiers node_id << 5 | cmd; the load
+ * encoder is a node of its own, so its block must not overlap the drive's. */
+static size_t add_node(emu_id_range_t *out, size_t count, size_t max, unsigned node,
+                       sp_emu_key_t key)
+{
+    if (count < max) {
+        out[count].first = (uint32_t)node << 5;
+        out[count].count = 32u;
+        out[count].extended = 0;
+        out[count].key = key;
+        ++count;
+    }
+    return count;
+}
+
+size_t emu_odrive_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size_t max)
+{
+    size_t count;
+
+    (void)n;
+    count = add_node(out, 0u, max, cfg->node_id, sp_emu_key_node_id);
+    if (cfg->odrive.load_node_id >= 0) {
+        count = add_node(out, count, max, (unsigned)cfg->odrive.load_node_id,
+                         sp_emu_key_load_node_id);
+    }
+    return count;
+}

@@ -639,6 +639,21 @@ static void test_through_emulator(void)
     CHECK(sp_emu_init(&emu, &plant, &cfg, x, SP_STATE_LEN(2), &key) == SP_ERR_ARGUMENT &&
           key == sp_emu_key_vel_limit);
     cfg.odrive.vel_limit = 50.0;
+    /* Each node owns the 32 identifiers node << 5 | cmd: a load encoder on the drive's node
+     * overlaps all of them, one on the next node none. */
+    {
+        sp_emu_clash_t clash;
+        CHECK(sp_emu_id_clash(&cfg, &plant, &clash) == SP_OK);
+        cfg.odrive.load_node_id = (int)NODE + 1;
+        CHECK(sp_emu_id_clash(&cfg, &plant, &clash) == SP_OK);
+        cfg.odrive.load_node_id = (int)NODE;
+        CHECK(sp_emu_id_clash(&cfg, &plant, &clash) == SP_ERR_ARGUMENT);
+        CHECK(clash.id == SP_ODRIVE_ID(NODE, 0u) && clash.first == sp_emu_key_node_id &&
+              clash.second == sp_emu_key_load_node_id);
+        CHECK(sp_emu_init(&emu, &plant, &cfg, x, SP_STATE_LEN(2), &key) == SP_ERR_ARGUMENT &&
+              key == sp_emu_key_load_node_id);
+        cfg.odrive.load_node_id = 4;
+    }
     CHECK(sp_emu_init(&emu, &plant, &cfg, x, SP_STATE_LEN(2), &key) == SP_OK);
 
     memset(&f, 0, sizeof f);

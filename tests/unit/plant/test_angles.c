@@ -79,7 +79,8 @@ static void test_rigid_mass_closed_form(void)
         }
         /* Float: the fraction's rounding (2^-24 turn) adds up over the steps, at most
          * half an ulp of 1 per step. */
-        const double bound = SP_REAL_IS_FLOAT ? (steps + 1) * 0.5 * (double)FLT_EPSILON + 1e-6 : 1e-12;
+        const double bound =
+            SP_REAL_IS_FLOAT ? (steps + 1) * 0.5 * (double)FLT_EPSILON + 1e-6 : 1e-12;
         CHECK_CLOSE(worst, 0.0, bound);
         CHECK_CLOSE(worst_y, 0.0, bound * TWO_PI);
     }
@@ -183,6 +184,8 @@ static void test_resolution_after_a_million_turns(void)
                 sp_step(&p, xa, u, ya);
                 sp_step(&p, xb, u, yb);
                 for (int i = 1; i <= 2; ++i) {
+                    // Bit for bit is the claim: only the whole turns differ.
+                    // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c)
                     same &= memcmp(&xa[SP_X_FRACTION(2, i)], &xb[SP_X_FRACTION(2, i)],
                                    sizeof xa[0]) == 0;
                     same &= (long)xb[SP_X_TURNS(2, i)] - (long)xa[SP_X_TURNS(2, i)] ==
@@ -196,6 +199,8 @@ static void test_resolution_after_a_million_turns(void)
                 CHECK(sp_plant_angle(&p, xa, i, &ta, &fa) == SP_OK);
                 CHECK(sp_plant_angle(&p, xb, i, &tb, &fb) == SP_OK);
                 CHECK(tb - ta == (long)offsets[o]);
+                // The same bits, as above.
+                // NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c)
                 CHECK(memcmp(&fa, &fb, sizeof fa) == 0);
                 CHECK(ta != 0);
             }
