@@ -12,7 +12,8 @@
 #include "sixpole/sixpole.h"
 
 #define PF_NAME_LEN 32
-#define PF_ERROR_LEN 512
+/* Room for an unknown-key message listing every key of the can: section. */
+#define PF_ERROR_LEN 1024
 
 /// A parsed YAML file; keeps the document so several readers can take their sections.
 typedef struct {
