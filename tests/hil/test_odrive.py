@@ -51,17 +51,13 @@ def lockstep_config(tmp_path: Path, **extra: object) -> Path:
     return write_config(tmp_path, TWO_MASS, keys, "odrive.yaml")
 
 
-def sim_with_angles(build: Path, tmp_path: Path, tau_1: list[float]) -> np.ndarray:
+def sim_with_angles(build: Path, config: Path, inputs: Path) -> np.ndarray:
     """Rows t, w_1, w_2, M_1, M_2, Mc_1, Mc_2, theta_1, theta_2 of `sixpole-sim run
-    --angles` for the motor torques tau_1 (row k at kT)."""
-    plant_path = tmp_path / "sim-plant.yaml"
-    plant_path.write_text(TWO_MASS)
-    inputs = tmp_path / "sim-input.csv"
-    inputs.write_text("tau_1\n" + "".join(f"{t!r}\n" for t in tau_1))
+    --angles` replaying the emulator's `--input-log` (row k at kT)."""
     proc = subprocess.run(
         [
             str(build / "bin" / "sixpole-sim"),
-            *("run", str(plant_path), "--input", str(inputs), "--angles"),
+            *("run", str(config), "--input", str(inputs), "--angles"),
         ],
         capture_output=True,
         text=True,
@@ -156,7 +152,9 @@ class Axis:
 def test_closed_loop_torque_matches_sixpole_sim(
     emulator: Start, sixpole_build: Path, tmp_path: Path, two_mass: Plant
 ) -> None:
-    emu = emulator(lockstep_config(tmp_path))
+    config = lockstep_config(tmp_path)
+    inputs = tmp_path / "inputs.csv"
+    emu = emulator(config, "--input-log", str(inputs))
     applied: list[float] = []
     tau = [0.0] * 3 + [1.2] * 150 + [-0.6] * 120 + [0.3] * 130
 
@@ -192,7 +190,11 @@ def test_closed_loop_torque_matches_sixpole_sim(
     stats = emu.stop()
     assert stats["steps"] == len(applied) == len(feedback)
 
-    sim = sim_with_angles(sixpole_build, tmp_path, applied)
+    # The emulator's own record of the torque held at each step is what the sixpole-sim
+    # replay uses; it is the float32 value the test sent, and 0 while IDLE.
+    logged = np.loadtxt(inputs, delimiter=",", skiprows=1, ndmin=2)
+    np.testing.assert_array_equal(logged[:, 1], np.array(applied))
+    sim = sim_with_angles(sixpole_build, config, inputs)
     w_sim = sim[: len(applied), 1]
     theta_sim = sim[: len(applied), 7]
     vel = np.array([v for _, v in feedback])
