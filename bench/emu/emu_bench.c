@@ -486,7 +486,7 @@ static int write_odrive_config(const options_t *o, const char *path)
         fprintf(stderr, "sixpole-emu-bench: %s: %s\n", in == NULL ? o->config : path,
                 strerror(errno));
         if (in != NULL) {
-            fclose(in);
+            (void)fclose(in); /* opened for reading: a failed close loses nothing */
         }
         return -1;
     }
@@ -500,7 +500,7 @@ static int write_odrive_config(const options_t *o, const char *path)
     if (ferror(in) || fclose(out) != 0) {
         rc = -1;
     }
-    fclose(in);
+    (void)fclose(in); /* opened for reading: a failed close loses nothing */
     return rc;
 }
 
