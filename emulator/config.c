@@ -60,13 +60,75 @@ static const key_row_t key_table[] = {
      sp_emu_key_watchdog_timeout, ANY_PROFILE},
     {"watchdog_torque", to_double, CAN(watchdog_torque_nm), 0, 0, sp_emu_key_watchdog_torque,
      ANY_PROFILE},
+    /* ODrive CANSimple (odrive.h); keep this block contiguous. */
     {"odrive_version", to_odrive_version, CAN(odrive.version), 0, 0,
      sp_emu_key_odrive_version, sp_profile_odrive},
+    {"load_node_id", to_int, CAN(odrive.load_node_id), -1, 0x3E, sp_emu_key_load_node_id,
+     sp_profile_odrive},
+    {"load_mass", to_int, CAN(odrive.load_mass), 0, SP_MAX_MASSES, sp_emu_key_load_mass,
+     sp_profile_odrive},
+    {"heartbeat_period", to_double, CAN(odrive.heartbeat_period_s), 0, 0,
+     sp_emu_key_heartbeat_period, sp_profile_odrive},
+    {"encoder_period", to_double, CAN(odrive.encoder_period_s), 0, 0,
+     sp_emu_key_encoder_period, sp_profile_odrive},
+    {"control_mode", to_unsigned, CAN(odrive.control_mode), 1, 3, sp_emu_key_control_mode,
+     sp_profile_odrive},
+    {"input_mode", to_unsigned, CAN(odrive.input_mode), 0, 1, sp_emu_key_input_mode,
+     sp_profile_odrive},
+    {"pos_gain", to_double, CAN(odrive.pos_gain), 0, 0, sp_emu_key_pos_gain,
+     sp_profile_odrive},
+    {"vel_gain", to_double, CAN(odrive.vel_gain), 0, 0, sp_emu_key_vel_gain,
+     sp_profile_odrive},
+    {"vel_integrator_gain", to_double, CAN(odrive.vel_integrator_gain), 0, 0,
+     sp_emu_key_vel_integrator_gain, sp_profile_odrive},
+    {"vel_integrator_limit", to_double, CAN(odrive.vel_integrator_limit), 0, 0,
+     sp_emu_key_vel_integrator_limit, sp_profile_odrive},
+    {"vel_limit", to_double, CAN(odrive.vel_limit), 0, 0, sp_emu_key_vel_limit,
+     sp_profile_odrive},
+    {"vel_limit_tolerance", to_double, CAN(odrive.vel_limit_tolerance), 0, 0,
+     sp_emu_key_vel_limit_tolerance, sp_profile_odrive},
+    {"enable_vel_limit", to_bool, CAN(odrive.enable_vel_limit), 0, 1, sp_emu_key_none,
+     sp_profile_odrive},
+    {"enable_torque_mode_vel_limit", to_bool, CAN(odrive.enable_torque_mode_vel_limit), 0, 1,
+     sp_emu_key_none, sp_profile_odrive},
+    {"enable_overspeed_error", to_bool, CAN(odrive.enable_overspeed_error), 0, 1,
+     sp_emu_key_none, sp_profile_odrive},
+    {"current_lim", to_double, CAN(odrive.current_lim), 0, 0, sp_emu_key_current_lim,
+     sp_profile_odrive},
+    {"torque_constant", to_double, CAN(odrive.torque_constant), 0, 0,
+     sp_emu_key_torque_constant, sp_profile_odrive},
+    {"torque_lim", to_double, CAN(odrive.torque_lim), 0, 0, sp_emu_key_torque_lim,
+     sp_profile_odrive},
+    {"bus_voltage", to_double, CAN(odrive.bus_voltage), 0, 0, sp_emu_key_bus_voltage,
+     sp_profile_odrive},
+    {"encoder_cpr", to_double, CAN(odrive.encoder_cpr), 0, 0, sp_emu_key_encoder_cpr,
+     sp_profile_odrive},
     {"rated_torque", to_double, CAN(cia402.rated_torque_nm), 0, 0, sp_emu_key_rated_torque,
      sp_profile_cia402},
     {"increments_per_rev", to_uint32, CAN(cia402.increments_per_rev), 1, 0x7FFFFFFFL,
      sp_emu_key_increments_per_rev, sp_profile_cia402},
 };
+
+/* What an integer key's range means, where "min to max" alone would not say it. */
+static const struct {
+    const char *name;
+    const char *what;
+} range_words[] = {
+    {"load_node_id", "a node id 0 to 62, or -1 for none"},
+    {"load_mass", "a mass number (0: the last mass)"},
+    {"control_mode", "1 (torque), 2 (velocity) or 3 (position)"},
+    {"input_mode", "0 (inactive) or 1 (passthrough)"},
+};
+
+static const char *range_what(const char *name)
+{
+    for (size_t i = 0; i < sizeof range_words / sizeof range_words[0]; ++i) {
+        if (strcmp(range_words[i].name, name) == 0) {
+            return range_words[i].what;
+        }
+    }
+    return NULL;
+}
 
 #define N_TABLE_KEYS (sizeof key_table / sizeof key_table[0])
 /* The table's keys, then each output kind's send_* key, then each distinct factor key. */
@@ -178,6 +240,12 @@ static int store(emu_config_t *cfg, const key_row_t *row, const pf_field_t *f,
     case to_unsigned:
     case to_uint32:
         if (raw->i < row->min || raw->i > row->max) {
+            const char *what = range_what(row->name);
+            if (what != NULL) {
+                snprintf(err->text, sizeof err->text, "%s:%d: can.%s: must be %s (got %ld)",
+                         path, f->line, row->name, what, raw->i);
+                return -1;
+            }
             snprintf(err->text, sizeof err->text, "%s:%d: can.%s: must be %ld to %ld (got %ld)",
                      path, f->line, row->name, row->min, row->max, raw->i);
             return -1;
@@ -230,11 +298,11 @@ static int store(emu_config_t *cfg, const key_row_t *row, const pf_field_t *f,
         c = choice(raw->text, version_words, 2);
         if (c < 0) {
             snprintf(err->text, sizeof err->text,
-                     "%s:%d: can.odrive_version: must be \"0.5\" or \"0.6\" (got '%s')", path,
+                     "%s:%d: can.odrive_version: must be \"0.6\" or \"0.5\" (got '%s')", path,
                      f->line, raw->text);
             return -1;
         }
-        *(sp_odrive_version_t *)(void *)dest = c == 0 ? sp_odrive_v0_6 : sp_odrive_v0_5;
+        *(sp_odrive_version_t *)(void *)dest = c == 0 ? sp_odrive_v06 : sp_odrive_v05;
         return 0;
     }
     return 0;
@@ -338,6 +406,10 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         if (wl == NULL || !wl->seen) {
             cfg->can.w0_limit_rad_s = (double)SP_CAN_RAW_MAX * cfg->can.speed_factor;
         }
+        /* ODrive's axis watchdog is off unless configured (the native default is 0.1 s). */
+        const pf_field_t *wt = field_of(set, "watchdog_timeout");
+        cfg->can.odrive.watchdog_timeout_s =
+            wt != NULL && wt->seen ? cfg->can.watchdog_timeout_s : 0.0;
         cfg->lines.section = (int)can->start_mark.line + 1;
         note_lines(cfg, set);
     }
@@ -405,6 +477,37 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
         snprintf(text, len, "%u is not a node id of profile %s", c->node_id,
                  sp_emu_profile_name(c->profile));
         break;
+    case sp_emu_key_load_node_id:
+        snprintf(text, len, "%d must differ from node_id %u and needs a second mass",
+                 c->odrive.load_node_id, c->node_id);
+        break;
+    case sp_emu_key_load_mass:
+        snprintf(text, len, "the load encoder needs a mass 2 to %d (got %d)",
+                 cfg->plant_file.n_masses, c->odrive.load_mass);
+        break;
+    case sp_emu_key_heartbeat_period:
+    case sp_emu_key_encoder_period:
+        snprintf(text, len, "must be 0 (off) or a positive period in s");
+        break;
+    case sp_emu_key_vel_limit_tolerance:
+        snprintf(text, len, "must be at least 1 (got %g)", c->odrive.vel_limit_tolerance);
+        break;
+    case sp_emu_key_pos_gain:
+    case sp_emu_key_vel_gain:
+    case sp_emu_key_vel_integrator_gain:
+        snprintf(text, len, "must be a gain >= 0");
+        break;
+    case sp_emu_key_vel_integrator_limit:
+    case sp_emu_key_vel_limit:
+    case sp_emu_key_current_lim:
+    case sp_emu_key_torque_constant:
+    case sp_emu_key_torque_lim:
+    case sp_emu_key_bus_voltage:
+    case sp_emu_key_encoder_cpr:
+        snprintf(text, len, "must be a positive number");
+        break;
+    case sp_emu_key_control_mode:
+    case sp_emu_key_input_mode:
     case sp_emu_key_odrive_version:
     case sp_emu_key_rated_torque:
     case sp_emu_key_increments_per_rev:
@@ -420,9 +523,10 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
                      const char *const override[sp_emu_key_count], pf_error_t *err)
 {
     const int n = cfg->plant_file.n_masses;
-    /* The plant integrates the angles only when an output kind sent needs them: the
+    /* The plant integrates the angles only when an output kind sent needs them or the
+     * profile reports positions (ODrive: the motor's and the load encoder's angle); the
      * others stay bit for bit and at the speed they have without. */
-    int angles = 0;
+    int angles = cfg->can.profile == sp_profile_odrive;
     for (int k = 0; k < (int)sp_emu_out_count; ++k) {
         angles |= sp_emu_out_selected(&cfg->can, (sp_emu_out_t)k) &&
                   sp_emu_out_kind((sp_emu_out_t)k)->needs_angles;

@@ -220,6 +220,10 @@ static void frame_formats(writer_t *w)
 
 int emu_dbc_write(FILE *out, const emu_config_t *cfg)
 {
+    if (cfg->can.profile == sp_profile_odrive) {
+        return emu_dbc_write_odrive(out, &cfg->can.odrive, cfg->can.node_id, cfg->path);
+    }
+
     writer_t *w = calloc(1, sizeof *w);
     if (w == NULL) {
         return -1;

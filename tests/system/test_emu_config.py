@@ -47,7 +47,7 @@ def key_line(tmp_path: Path, key: str) -> int:
         (["send_shaft: true", "fd: true", "speed_factor: 1e-3"], "send_shaft", None),
         (["rated_torque: 2.0"], "rated_torque", "a key of profile cia402"),
         (["odrive_version: '0.5'"], "odrive_version", "a key of profile odrive"),
-        (["profile: odrive", "odrive_version: '0.7'"], "odrive_version", 'must be "0.5" or "0.6"'),
+        (["profile: odrive", "odrive_version: '0.7'"], "odrive_version", 'must be "0.6" or "0.5"'),
         (["profile: cia402", "increments_per_rev: 0"], "increments_per_rev", "must be 1 to"),
     ],
 )

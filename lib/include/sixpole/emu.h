@@ -201,8 +201,25 @@ typedef enum {
     sp_emu_key_watchdog_torque,
     sp_emu_key_profile,          ///< an unknown profile, or one not built into the library
     sp_emu_key_node_id,
-    /* ODrive profile keys */
+    /* ODrive profile keys (odrive.h; watchdog_timeout is shared with native) */
     sp_emu_key_odrive_version,
+    sp_emu_key_load_node_id,
+    sp_emu_key_load_mass,
+    sp_emu_key_heartbeat_period,
+    sp_emu_key_encoder_period,
+    sp_emu_key_control_mode,
+    sp_emu_key_input_mode,
+    sp_emu_key_pos_gain,
+    sp_emu_key_vel_gain,
+    sp_emu_key_vel_integrator_gain,
+    sp_emu_key_vel_integrator_limit,
+    sp_emu_key_vel_limit,
+    sp_emu_key_vel_limit_tolerance,
+    sp_emu_key_current_lim,
+    sp_emu_key_torque_constant,
+    sp_emu_key_torque_lim,
+    sp_emu_key_bus_voltage,
+    sp_emu_key_encoder_cpr,
     /* CiA 402 profile keys */
     sp_emu_key_rated_torque,
     sp_emu_key_increments_per_rev,
