@@ -9,6 +9,11 @@ set(SIXPOLE_LIB_SOURCES
   src/model/component.c
   src/emu/emu_codec.c
   src/emu/emu_core.c
+  src/emu/canopen_od.c
+  src/emu/canopen_sdo.c
+  src/emu/canopen_nmt.c
+  src/emu/canopen_pdo.c
+  src/emu/profile_cia402.c
 )
 
 find_library(SIXPOLE_LIBM m)

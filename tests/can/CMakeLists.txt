@@ -7,3 +7,11 @@ foreach(variant sixpole sixpole_float)
   add_test(NAME emu_core_${variant}
            COMMAND test_emu_${variant} ${CMAKE_CURRENT_SOURCE_DIR}/vectors.csv)
 endforeach()
+# The CANopen slave and CiA 402 drive with frames only; it reaches the slave's internal
+# interface (lib/src/emu/canopen.h) to drive it without the emulator shell.
+foreach(variant sixpole sixpole_float)
+  add_executable(test_cia402_${variant} test_cia402.c)
+  target_include_directories(test_cia402_${variant} PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/emu)
+  target_link_libraries(test_cia402_${variant} PRIVATE sixpole::${variant} sixpole_warnings)
+  add_test(NAME cia402_${variant} COMMAND test_cia402_${variant})
+endforeach()

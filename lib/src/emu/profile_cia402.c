@@ -1,0 +1,316 @@
+/* The CiA 402 drive on the CANopen slave: the power state machine (CiA 402, 6.1), the
+ * torque modes profile torque (4, ramped by 0x6087) and cyclic synchronous torque (10,
+ * plus the offset 0x60B2), the monitors that notice a silent master, and the slave's
+ * entry points for the emulator. Torque reaches the plant only in OPERATION ENABLED. */
+#include <math.h>
+
+#include "canopen.h"
+
+#define CW_FAULT_RESET 0x80u
+
+void co_drive_reset(sp_cia402_t *d)
+{
+    /* NOT READY TO SWITCH ON passes at once: a virtual drive needs no self-test. */
+    d->state = (uint8_t)sp_cia402_switch_on_disabled;
+    d->controlword = 0u;
+    d->reset_bit = 0u;
+    d->mode = 0;
+    d->target_permille = 0;
+    d->offset_permille = 0;
+    d->max_permille = (uint16_t)d->cfg.max_torque_permille;
+    d->slope_permille_s = 0u;
+    d->abort_option = 1;
+    d->quick_stop_option = 2;
+    d->error_code = 0u;
+    d->demand_permille = 0.0;
+    d->limited = 0u;
+}
+
+void co_drive_control(sp_cia402_t *d)
+{
+    unsigned cw = d->controlword;
+    uint8_t reset = (uint8_t)((cw & CW_FAULT_RESET) != 0u);
+    int rising = reset && !d->reset_bit;
+    int disable_voltage = (cw & 0x02u) == 0u;
+    int quick_stop = (cw & 0x06u) == 0x02u;
+    int shutdown = (cw & 0x07u) == 0x06u;
+    int switch_on = (cw & 0x0Fu) == 0x07u;
+    int enable = (cw & 0x0Fu) == 0x0Fu;
+    sp_cia402_state_t s = (sp_cia402_state_t)d->state;
+    sp_cia402_state_t next = s;
+
+    d->reset_bit = reset;
+    switch (s) {
+    case sp_cia402_fault:
+        if (rising) {
+            next = sp_cia402_switch_on_disabled;
+            d->error_code = 0u;
+            d->error_register = 0u;
+            co_emcy(d, CO_EMCY_RESET);
+        }
+        break;
+    case sp_cia402_switch_on_disabled:
+        if (shutdown) {
+            next = sp_cia402_ready_to_switch_on;
+        }
+        break;
+    case sp_cia402_ready_to_switch_on:
+        if (disable_voltage || quick_stop) {
+            next = sp_cia402_switch_on_disabled;
+        } else if (switch_on) {
+            next = sp_cia402_switched_on;
+        } else if (enable) {
+            next = sp_cia402_operation_enabled;
+        }
+        break;
+    case sp_cia402_switched_on:
+        if (disable_voltage || quick_stop) {
+            next = sp_cia402_switch_on_disabled;
+        } else if (shutdown) {
+            next = sp_cia402_ready_to_switch_on;
+        } else if (enable) {
+            next = sp_cia402_operation_enabled;
+        }
+        break;
+    case sp_cia402_operation_enabled:
+        if (disable_voltage) {
+            next = sp_cia402_switch_on_disabled;
+        } else if (quick_stop) {
+            next = sp_cia402_quick_stop_active;
+        } else if (shutdown) {
+            next = sp_cia402_ready_to_switch_on;
+        } else if (switch_on) {
+            next = sp_cia402_switched_on;
+        }
+        break;
+    case sp_cia402_quick_stop_active:
+        if (disable_voltage) {
+            next = sp_cia402_switch_on_disabled;
+        } else if (enable && d->quick_stop_option >= 5) {
+            next = sp_cia402_operation_enabled;
+        }
+        break;
+    case sp_cia402_not_ready:
+    case sp_cia402_fault_reaction_active: break;
+    }
+    if (next == sp_cia402_operation_enabled && s != sp_cia402_operation_enabled) {
+        d->demand_permille = 0.0;
+    }
+    d->state = (uint8_t)next;
+}
+
+uint16_t co_statusword(const sp_cia402_t *d)
+{
+    unsigned sw = 0x0200u;
+
+    switch ((sp_cia402_state_t)d->state) {
+    case sp_cia402_not_ready: sw = 0x0000u; break;
+    case sp_cia402_switch_on_disabled: sw |= 0x0040u; break;
+    case sp_cia402_ready_to_switch_on: sw |= 0x0031u; break;
+    case sp_cia402_switched_on: sw |= 0x0033u; break;
+    case sp_cia402_operation_enabled: sw |= 0x0037u; break;
+    case sp_cia402_quick_stop_active: sw |= 0x0017u; break;
+    case sp_cia402_fault_reaction_active: sw |= 0x001Fu; break;
+    case sp_cia402_fault: sw |= 0x0008u; break;
+    }
+    if (d->error_register != 0u && d->state != (uint8_t)sp_cia402_fault) {
+        sw |= 0x0080u;
+    }
+    if (d->state == (uint8_t)sp_cia402_operation_enabled) {
+        if (d->mode == 10) {
+            sw |= 0x1000u;
+        } else if (d->mode == 4 &&
+                   fabs(d->demand_permille - (double)d->target_permille) < 0.5) {
+            sw |= 0x0400u;
+        }
+    }
+    if (d->limited) {
+        sw |= 0x0800u;
+    }
+    return (uint16_t)sw;
+}
+
+void co_power_on(sp_cia402_t *d, const sp_cia402_config_t *cfg, unsigned node_id,
+                 const sp_plant_t *plant)
+{
+    int i;
+
+    d->cfg = *cfg;
+    d->node_id = (uint8_t)node_id;
+    d->n_masses = plant->n_masses;
+    d->step_s = plant->step_s;
+    d->tx_len = 0u;
+    for (i = 0; i < (int)sp_co_rx_count; ++i) {
+        d->counts.rx[i] = 0u;
+    }
+    d->counts.sdo_aborts = 0u;
+    d->counts.rpdo_rejected = 0u;
+    d->counts.emcy = 0u;
+    d->counts.tx_dropped = 0u;
+    co_reset_app(d);
+}
+
+static sp_co_rx_t classify(sp_cia402_t *d, const co_io_t *io, const sp_can_frame_t *f,
+                           uint8_t *answer, int *answered)
+{
+    uint32_t id = f->id;
+    int k;
+
+    *answered = 0;
+    if ((f->flags & (SP_CAN_REMOTE | SP_CAN_EXTENDED | SP_CAN_FD)) != 0u) {
+        return sp_co_rx_frame_kind;
+    }
+    if (id == 0u) {
+        return co_nmt_receive(d, f);
+    }
+    if (d->nmt == (uint8_t)sp_co_nmt_initialising) {
+        return sp_co_rx_bad_state;
+    }
+    if (id == (d->sync_cob & 0x7FFu)) {
+        return co_sync_receive(d, f);
+    }
+    if (id == CO_FC_SDO_RX + d->node_id) {
+        if (f->len != 8u) {
+            return sp_co_rx_wrong_length;
+        }
+        if (d->nmt == (uint8_t)sp_co_nmt_stopped) {
+            return sp_co_rx_bad_state;
+        }
+        *answered = co_sdo_receive(d, io, f->data, answer);
+        return sp_co_rx_sdo;
+    }
+    for (k = 0; k < SP_CO_PDO_COUNT; ++k) {
+        const sp_co_pdo_t *p = &d->rpdo[k];
+        if ((p->cob_id & CO_COB_INVALID) == 0u && id == (p->cob_id & 0x7FFu)) {
+            return co_pdo_receive(d, k, f);
+        }
+    }
+    if (d->hb_limit > 0u && id == CO_FC_HEARTBEAT + ((d->hb_consumer >> 16) & 0x7Fu)) {
+        return co_heartbeat_receive(d, f);
+    }
+    return sp_co_rx_unknown_id;
+}
+
+sp_co_rx_t co_receive(sp_cia402_t *d, const co_io_t *io, const sp_can_frame_t *f,
+                      sp_can_frame_t *out, size_t out_len, size_t *n_out)
+{
+    uint8_t answer[8];
+    int answered = 0;
+    size_t at = 0u;
+    sp_co_rx_t r = classify(d, io, f, answer, &answered);
+    size_t i;
+
+    co_add(&d->counts.rx[r], 1u);
+    if (answered) {
+        if (at < out_len) {
+            out[at].id = CO_FC_SDO_TX + d->node_id;
+            out[at].flags = 0u;
+            out[at].len = 8u;
+            for (i = 0; i < SP_CAN_MAX_LEN; ++i) {
+                out[at].data[i] = i < 8u ? answer[i] : 0u;
+            }
+            ++at;
+        } else {
+            co_add(&d->counts.tx_dropped, 1u);
+        }
+    }
+    *n_out = co_flush(d, out, at, out_len);
+    return r;
+}
+
+static int expired(uint32_t *age, uint32_t limit)
+{
+    if (*age < UINT32_MAX) {
+        *age += 1u;
+    }
+    return *age >= limit;
+}
+
+static void monitor(sp_cia402_t *d)
+{
+    int operational = d->nmt == (uint8_t)sp_co_nmt_operational;
+    int k;
+
+    if (operational && d->sync_limit > 0u && d->sync_seen && expired(&d->sync_age, d->sync_limit)) {
+        d->sync_seen = 0u;
+        co_comm_loss(d, CO_EMCY_SYNC);
+    }
+    for (k = 0; k < SP_CO_PDO_COUNT; ++k) {
+        sp_co_pdo_t *p = &d->rpdo[k];
+        if (operational && p->event_ms > 0u && p->seen &&
+            expired(&p->age, co_steps(d, 1e-3 * (double)p->event_ms))) {
+            p->seen = 0u;
+            co_comm_loss(d, CO_EMCY_RPDO_TIMEOUT);
+        }
+    }
+    if (d->hb_limit > 0u && d->hb_seen && expired(&d->hb_age, d->hb_limit)) {
+        d->hb_seen = 0u;
+        co_comm_loss(d, CO_EMCY_HEARTBEAT);
+    }
+}
+
+static double clamp(double v, double limit, uint8_t *limited)
+{
+    if (v > limit) {
+        *limited = 1u;
+        return limit;
+    }
+    if (v < -limit) {
+        *limited = 1u;
+        return -limit;
+    }
+    return v;
+}
+
+double co_before_step(sp_cia402_t *d)
+{
+    double limit = (double)d->max_permille;
+    double goal;
+
+    monitor(d);
+    d->limited = 0u;
+    if (d->state != (uint8_t)sp_cia402_operation_enabled || (d->mode != 4 && d->mode != 10)) {
+        d->demand_permille = 0.0;
+        /* Torque is already off, so the stop the quick stop option asks for is done. */
+        if (d->state == (uint8_t)sp_cia402_quick_stop_active && d->quick_stop_option < 5) {
+            d->state = (uint8_t)sp_cia402_switch_on_disabled;
+        }
+        return 0.0;
+    }
+    if (d->mode == 10) {
+        goal = (double)d->target_permille + (double)d->offset_permille;
+        d->demand_permille = clamp(goal, limit, &d->limited);
+    } else {
+        double step = (double)d->slope_permille_s * d->step_s;
+        goal = clamp((double)d->target_permille, limit, &d->limited);
+        if (d->slope_permille_s == 0u || fabs(goal - d->demand_permille) <= step) {
+            d->demand_permille = goal;
+        } else {
+            d->demand_permille += goal > d->demand_permille ? step : -step;
+        }
+    }
+    return d->demand_permille * 1e-3 * d->cfg.rated_torque_nm;
+}
+
+size_t co_after_step(sp_cia402_t *d, const co_io_t *io, uint32_t k, sp_can_frame_t *out,
+                     size_t out_len)
+{
+    size_t at = co_flush(d, out, 0u, out_len);
+
+    if (d->hb_period > 0u && k % d->hb_period == 0u) {
+        if (at < out_len) {
+            size_t i;
+            out[at].id = CO_FC_HEARTBEAT + d->node_id;
+            out[at].flags = 0u;
+            out[at].len = 1u;
+            for (i = 0; i < SP_CAN_MAX_LEN; ++i) {
+                out[at].data[i] = 0u;
+            }
+            out[at].data[0] = d->nmt;
+            ++at;
+        } else {
+            co_add(&d->counts.tx_dropped, 1u);
+        }
+    }
+    return co_pdo_step(d, io, k, out, at, out_len);
+}
