@@ -31,6 +31,7 @@ extern "C" {
 #define sp_cia402_object_count sp_cia402_object_count_f
 #define sp_cia402_object sp_cia402_object_f
 #define sp_co_rx_name sp_co_rx_name_f
+#define sp_cia402_default sp_cia402_default_f
 #endif
 
 /// Number of receive and of transmit PDOs.
@@ -234,6 +235,7 @@ typedef struct {
     int64_t high;             ///< highest value (strings: the longest length)
     const char *object_name;  ///< name of the index (static)
     const char *name;         ///< name of the sub-index (static; the index's for a VAR)
+    uint8_t numbered;         ///< 1: several sub-indices share the name (append the number)
 } sp_co_object_t;
 
 /// Fills cfg with the profile's defaults: rated torque 1 N m, 65536 increments per
@@ -253,6 +255,14 @@ size_t sp_cia402_object_count(int n_masses);
 /// sub-index order) of the dictionary for an n-mass plant. Returns 0, or -1 when i is
 /// out of range (*obj untouched). Cost: O(number of table rows).
 int sp_cia402_object(int n_masses, size_t i, sp_co_object_t *obj);
+
+/// The power-on value of one entry for a drive with configuration cfg (accepted by the
+/// emulator's checks) at node_id on an n-mass plant, as little-endian bytes (*len of them,
+/// at most SP_CO_VALUE_MAX, into buf); plant quantities read 0. Returns 0, or the SDO
+/// abort code of a missing entry (0x06020000, 0x06090011). Cost: a power-on of a drive
+/// on the stack (about 1 KiB) plus a table search.
+uint32_t sp_cia402_default(const sp_cia402_config_t *cfg, unsigned node_id, int n_masses,
+                           uint16_t index, uint8_t sub, uint8_t *buf, size_t *len);
 
 #ifdef __cplusplus
 }

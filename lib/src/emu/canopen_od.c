@@ -689,6 +689,7 @@ int sp_cia402_object(int n_masses, size_t i, sp_co_object_t *obj)
                     obj->high = s->high;
                     obj->object_name = s->object_name;
                     obj->name = s->name;
+                    obj->numbered = (uint8_t)(last != s->sub);
                     return 0;
                 }
                 start += span;

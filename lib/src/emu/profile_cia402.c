@@ -150,6 +150,20 @@ void co_power_on(sp_cia402_t *d, const sp_cia402_config_t *cfg, unsigned node_id
     co_reset_app(d);
 }
 
+uint32_t sp_cia402_default(const sp_cia402_config_t *cfg, unsigned node_id, int n_masses,
+                           uint16_t index, uint8_t sub, uint8_t *buf, size_t *len)
+{
+    sp_cia402_t d;
+    sp_plant_t plant;
+
+    /* Only the mass count and a step are read at power-on; the step only turns times
+     * into step counts, which no entry shows. */
+    plant.n_masses = n_masses;
+    plant.step_s = 1e-3;
+    co_power_on(&d, cfg, node_id, &plant);
+    return co_read(&d, NULL, index, sub, buf, len);
+}
+
 static sp_co_rx_t classify(sp_cia402_t *d, const co_io_t *io, const sp_can_frame_t *f,
                            uint8_t *answer, int *answered)
 {
