@@ -9,6 +9,8 @@ set(SIXPOLE_LIB_SOURCES
   src/model/component.c
   src/emu/emu_codec.c
   src/emu/emu_core.c
+  src/emu/profile_native.c
+  src/emu/profile_odrive.c
   src/emu/canopen_od.c
   src/emu/canopen_sdo.c
   src/emu/canopen_nmt.c

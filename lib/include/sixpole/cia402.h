@@ -41,7 +41,7 @@ extern "C" {
 /// Longest value of a string object (0x1008, 0x2100) and of one SDO transfer, in bytes.
 #define SP_CO_VALUE_MAX 32
 /// Frames the slave holds for the caller between calls (boot-up, EMCY).
-#define SP_CO_TX_QUEUE 4
+#define SP_CO_TX_QUEUE 3
 /// Largest number of frames one step produces: the queue, a heartbeat, every TPDO.
 #define SP_CIA402_STEP_FRAMES (SP_CO_TX_QUEUE + 1 + SP_CO_PDO_COUNT)
 /// Largest number of frames one received frame produces (an SDO answer plus the queue).
@@ -51,9 +51,7 @@ extern "C" {
 typedef struct {
     double rated_torque_nm;        ///< > 0, `rated_torque`; 0x6076 = 1000 x this (mN m)
     uint32_t increments_per_rev;   ///< >= 1, `increments_per_rev` (0x608F sub 1)
-    unsigned heartbeat_ms;         ///< 0..65535, `heartbeat_ms`: 0x1017 at power-on, 0 off
-    uint32_t sync_period_us;       ///< `sync_period_us`: 0x1006 at power-on, 0 unmonitored
-    unsigned max_torque_permille;  ///< 0..65535, `max_torque`: 0x6072 at power-on
+    uint16_t heartbeat_ms;         ///< `heartbeat_ms`: 0x1017 at power-on, 0 off
 } sp_cia402_config_t;
 
 /// The configuration value sp_cia402 checks found at fault.
@@ -62,8 +60,6 @@ typedef enum {
     sp_cia402_param_node_id,             ///< outside 1..127
     sp_cia402_param_rated_torque,        ///< not positive, or 1000 x it beyond 32 bits
     sp_cia402_param_increments_per_rev,  ///< zero
-    sp_cia402_param_heartbeat,           ///< beyond 16 bits
-    sp_cia402_param_max_torque,          ///< beyond 16 bits
     sp_cia402_param_plant,               ///< more masses than a sub-index counts (254)
     sp_cia402_param_count
 } sp_cia402_param_t;
@@ -239,7 +235,7 @@ typedef struct {
 } sp_co_object_t;
 
 /// Fills cfg with the profile's defaults: rated torque 1 N m, 65536 increments per
-/// revolution, heartbeat 100 ms, SYNC unmonitored, max torque 1000 per mille.
+/// revolution, heartbeat 100 ms.
 void sp_cia402_config_default(sp_cia402_config_t *cfg);
 
 /// The configuration key of a parameter ("rated_torque"); never NULL.

@@ -66,12 +66,12 @@ void co_reset_comm(sp_cia402_t *d)
 {
     d->error_register = 0u;
     d->sync_cob = 0x80u;
-    d->cycle_us = d->cfg.sync_period_us;
-    d->sync_limit = co_steps(d, 1.5e-6 * (double)d->cycle_us);
+    d->cycle_us = 0u;
+    d->sync_limit = 0u;
     d->sync_age = 0u;
     d->sync_seen = 0u;
     d->sync_due = 0u;
-    d->heartbeat_ms = (uint16_t)d->cfg.heartbeat_ms;
+    d->heartbeat_ms = d->cfg.heartbeat_ms;
     d->hb_period = co_steps(d, 1e-3 * (double)d->heartbeat_ms);
     d->hb_consumer = 0u;
     d->hb_limit = 0u;

@@ -247,10 +247,6 @@ int co_check(const sp_cia402_config_t *cfg, unsigned node_id, const sp_plant_t *
         *param = sp_cia402_param_rated_torque;
     } else if (cfg->increments_per_rev < 1u || cfg->increments_per_rev > 0x7FFFFFFFu) {
         *param = sp_cia402_param_increments_per_rev;
-    } else if (cfg->heartbeat_ms > 65535u) {
-        *param = sp_cia402_param_heartbeat;
-    } else if (cfg->max_torque_permille > 65535u) {
-        *param = sp_cia402_param_max_torque;
     } else if (plant == NULL || plant->n_masses < 1 || plant->n_masses > 254) {
         *param = sp_cia402_param_plant;
     }
@@ -610,8 +606,6 @@ void sp_cia402_config_default(sp_cia402_config_t *cfg)
     cfg->rated_torque_nm = 1.0;
     cfg->increments_per_rev = 65536u;
     cfg->heartbeat_ms = 100u;
-    cfg->sync_period_us = 0u;
-    cfg->max_torque_permille = 1000u;
 }
 
 const char *sp_cia402_param_name(sp_cia402_param_t param)
@@ -621,8 +615,6 @@ const char *sp_cia402_param_name(sp_cia402_param_t param)
     case sp_cia402_param_node_id: return "node_id";
     case sp_cia402_param_rated_torque: return "rated_torque";
     case sp_cia402_param_increments_per_rev: return "increments_per_rev";
-    case sp_cia402_param_heartbeat: return "heartbeat_ms";
-    case sp_cia402_param_max_torque: return "max_torque";
     case sp_cia402_param_plant: return "masses";
     case sp_cia402_param_count: break;
     }

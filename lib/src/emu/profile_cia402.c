@@ -5,6 +5,7 @@
 #include <math.h>
 
 #include "canopen.h"
+#include "emu_internal.h"
 
 #define CW_FAULT_RESET 0x80u
 
@@ -17,7 +18,7 @@ void co_drive_reset(sp_cia402_t *d)
     d->mode = 0;
     d->target_permille = 0;
     d->offset_permille = 0;
-    d->max_permille = (uint16_t)d->cfg.max_torque_permille;
+    d->max_permille = 1000u;
     d->slope_permille_s = 0u;
     d->abort_option = 1;
     d->quick_stop_option = 2;
@@ -327,4 +328,87 @@ size_t co_after_step(sp_cia402_t *d, const co_io_t *io, uint32_t k, sp_can_frame
         }
     }
     return co_pdo_step(d, io, k, out, at, out_len);
+}
+
+/* ------------------------------------------------ the profile inside sp_emu_t ---- */
+
+static void view(const sp_emu_t *emu, co_io_t *io)
+{
+    io->plant = emu->plant;
+    io->x = emu->x;
+    io->y = emu->y;
+    io->step = emu->step - 1u;
+    /* Angles arrive with sp_plant_angle (interface 1); until then positions read 0. */
+    io->angle = NULL;
+}
+
+void emu_cia402_config_default(sp_cia402_config_t *cfg)
+{
+    sp_cia402_config_default(cfg);
+}
+
+int emu_cia402_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key)
+{
+    sp_cia402_param_t param;
+
+    if (co_check(&cfg->cia402, cfg->node_id, plant, &param) == 0) {
+        return SP_OK;
+    }
+    switch (param) {
+    case sp_cia402_param_node_id: *key = sp_emu_key_node_id; break;
+    case sp_cia402_param_rated_torque: *key = sp_emu_key_rated_torque; break;
+    case sp_cia402_param_increments_per_rev: *key = sp_emu_key_increments_per_rev; break;
+    case sp_cia402_param_none:
+    case sp_cia402_param_plant:
+    case sp_cia402_param_count: *key = sp_emu_key_plant; return SP_ERR_COUNT;
+    }
+    return SP_ERR_ARGUMENT;
+}
+
+void emu_cia402_reset(sp_emu_t *emu)
+{
+    co_power_on(&emu->drive.cia402, &emu->cfg.cia402, emu->cfg.node_id, emu->plant);
+}
+
+sp_rx_t emu_cia402_receive(sp_emu_t *emu, const sp_can_frame_t *f)
+{
+    sp_can_frame_t out[SP_CIA402_REPLY_FRAMES];
+    size_t n = 0u;
+    size_t i;
+    co_io_t io;
+    sp_co_rx_t r;
+
+    view(emu, &io);
+    r = co_receive(&emu->drive.cia402, &io, f, out, SP_CIA402_REPLY_FRAMES, &n);
+    for (i = 0; i < n; ++i) {
+        emu_queue_reply(emu, &out[i]);
+    }
+    switch (r) {
+    case sp_co_rx_sync: return sp_rx_trigger;
+    case sp_co_rx_sdo: return n > 0u ? sp_rx_request : sp_rx_command;
+    case sp_co_rx_nmt:
+    case sp_co_rx_rpdo:
+    case sp_co_rx_heartbeat: return sp_rx_command;
+    case sp_co_rx_unknown_id: return sp_rx_unknown_id;
+    case sp_co_rx_wrong_length:
+    case sp_co_rx_frame_kind: return sp_rx_wrong_length;
+    case sp_co_rx_bad_state: return sp_rx_bad_state;
+    case sp_co_rx_bad_command:
+    case sp_co_rx_count: break;
+    }
+    return sp_rx_bad_command;
+}
+
+void emu_cia402_before_step(sp_emu_t *emu)
+{
+    emu->u[SP_U_TORQUE(1)] = (sp_real_t)co_before_step(&emu->drive.cia402);
+}
+
+size_t emu_cia402_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n)
+{
+    co_io_t io;
+
+    view(emu, &io);
+    io.step = k;
+    return co_after_step(&emu->drive.cia402, &io, k, out, n);
 }

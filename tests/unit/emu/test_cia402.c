@@ -885,10 +885,78 @@ static void test_check(void)
     c.increments_per_rev = 0u;
     CHECK(co_check(&c, 1u, &plant, &p) != 0 && p == sp_cia402_param_increments_per_rev, "inc 0");
     sp_cia402_config_default(&c);
-    c.heartbeat_ms = 70000u;
-    CHECK(co_check(&c, 1u, &plant, &p) != 0 && p == sp_cia402_param_heartbeat, "heartbeat");
-    sp_cia402_config_default(&c);
     CHECK(co_check(&c, 127u, &plant, &p) == 0, "defaults");
+}
+
+/* The profile inside sp_emu_t: dispatch, outcomes, replies and the steps of a SYNC. */
+static void test_emu_profile(void)
+{
+    sp_emu_config_t ecfg;
+    sp_emu_t emu;
+    sp_real_t state[SP_STATE_LEN(2)];
+    sp_can_frame_t f;
+    sp_can_frame_t frames[SP_EMU_MAX_FRAMES(2)];
+    sp_can_frame_t replies[SP_EMU_REPLY_MAX];
+    sp_emu_key_t key;
+    size_t n;
+    size_t i;
+    int tpdo = 0;
+
+    sp_emu_config_default(&ecfg);
+    ecfg.profile = sp_profile_cia402;
+    ecfg.node_id = 0u;
+    CHECK(sp_emu_init(&emu, &plant, &ecfg, state, SP_STATE_LEN(2), &key) == SP_ERR_ARGUMENT &&
+              key == sp_emu_key_node_id,
+          "node 0 rejected as node_id");
+    ecfg.node_id = NODE;
+    ecfg.cia402.rated_torque_nm = -1.0;
+    CHECK(sp_emu_init(&emu, &plant, &ecfg, state, SP_STATE_LEN(2), &key) == SP_ERR_ARGUMENT &&
+              key == sp_emu_key_rated_torque,
+          "negative rated torque");
+    ecfg.cia402.rated_torque_nm = 2.0;
+    ecfg.output_every = 4;
+    CHECK(sp_emu_init(&emu, &plant, &ecfg, state, SP_STATE_LEN(2), &key) == SP_OK, "init");
+
+    memset(&f, 0, sizeof f);
+    f.id = 0x600u + NODE;
+    f.len = 8u;
+    f.data[0] = 0x40u;
+    f.data[1] = 0x02u;
+    f.data[2] = 0x65u;
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_request, "SDO is a request");
+    n = sp_emu_take_replies(&emu, replies, SP_EMU_REPLY_MAX);
+    CHECK(n == 2u && replies[0].id == 0x585u && le32(replies[0].data + 4) == 0x208u &&
+              replies[1].id == 0x705u && replies[1].data[0] == 0u,
+          "SDO answer, then the boot-up still queued (%u)", (unsigned)n);
+    f.id = 0u;
+    f.len = 2u;
+    f.data[0] = 0x01u;
+    f.data[1] = NODE;
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_command, "NMT start");
+    f.id = 0x80u;
+    f.len = 0u;
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_trigger && sp_emu_rx_triggers(&emu, sp_rx_trigger),
+          "SYNC triggers");
+    for (i = 0; i < 4u; ++i) {
+        size_t j;
+        n = sp_emu_step(&emu, frames, sizeof frames / sizeof frames[0]);
+        for (j = 0; j < n; ++j) {
+            if (frames[j].id == 0x180u + NODE) {
+                CHECK(i == 0u, "TPDO1 after the first step of the SYNC");
+                ++tpdo;
+            }
+        }
+    }
+    CHECK(tpdo == 1, "one TPDO1 per SYNC");
+    f.id = 0x205u;
+    f.len = 3u;
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_wrong_length &&
+              emu.counts.rx[sp_rx_wrong_length] == 1u,
+          "short RPDO counted by the core");
+    f.id = 0x600u + NODE;
+    f.len = 8u;
+    f.data[0] = 0x80u;
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_command, "client abort is no request");
 }
 
 int main(void)
@@ -906,6 +974,7 @@ int main(void)
     test_position();
     test_dictionary_listing();
     test_check();
+    test_emu_profile();
     printf("test_cia402: %d checks, %d failed\n", checks, failures);
     return failures == 0 ? 0 : 1;
 }
