@@ -41,11 +41,14 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
     double torque_limit = 0.0, w0_limit = 0.0;
     double watchdog_timeout = cfg->can.watchdog_timeout_s;
     double watchdog_torque = cfg->can.watchdog_torque_nm;
+    double rated_torque = cfg->can.cia402.rated_torque_nm;
+    long increments_per_rev = (long)cfg->can.cia402.increments_per_rev;
+    long heartbeat_ms = (long)cfg->can.cia402.heartbeat_ms;
     enum {
         f_interface, f_base_id, f_extended, f_fd, f_output_every, f_send_speed,
         f_send_elastic, f_send_shaft, f_speed_factor, f_moment_factor, f_torque_limit,
         f_w0_limit, f_watchdog_timeout, f_watchdog_torque, f_tx_full, f_profile, f_node_id,
-        f_count
+        f_rated_torque, f_increments_per_rev, f_heartbeat_ms, f_count
     };
     pf_field_t fields[f_count] = {
         {"interface", pf_string, interface, sizeof interface, 0, 0, 0},
@@ -65,6 +68,9 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         {"tx_full", pf_string, tx_full, sizeof tx_full, 0, 0, 0},
         {"profile", pf_string, profile, sizeof profile, 0, 0, 0},
         {"node_id", pf_int, &node_id, 0, 0, 0, 0},
+        {"rated_torque", pf_double, &rated_torque, 0, 0, 0, 0},
+        {"increments_per_rev", pf_int, &increments_per_rev, 0, 0, 0, 0},
+        {"heartbeat_ms", pf_int, &heartbeat_ms, 0, 0, 0, 0},
     };
     int rc = pf_map_read(&doc, can, "can", fields, f_count, err);
     if (rc == 0 && fields[f_interface].seen) {
@@ -122,7 +128,22 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
                  fields[f_output_every].line, output_every);
         rc = -1;
     }
+    if (rc == 0 && (increments_per_rev < 0 || increments_per_rev > 0x7FFFFFFFL)) {
+        snprintf(err->text, sizeof err->text,
+                 "%s:%d: can.increments_per_rev: must be 1 to 2147483647 (got %ld)", path,
+                 fields[f_increments_per_rev].line, increments_per_rev);
+        rc = -1;
+    }
+    if (rc == 0 && (heartbeat_ms < 0 || heartbeat_ms > 65535L)) {
+        snprintf(err->text, sizeof err->text,
+                 "%s:%d: can.heartbeat_ms: must be 0 to 65535 (got %ld)", path,
+                 fields[f_heartbeat_ms].line, heartbeat_ms);
+        rc = -1;
+    }
     if (rc == 0) {
+        cfg->can.cia402.rated_torque_nm = rated_torque;
+        cfg->can.cia402.increments_per_rev = (uint32_t)increments_per_rev;
+        cfg->can.cia402.heartbeat_ms = (uint16_t)heartbeat_ms;
         cfg->can.node_id = (unsigned)node_id;
         cfg->can.base_id = (uint32_t)base_id;
         cfg->can.extended = extended;
@@ -155,6 +176,8 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         cfg->lines.of_key[sp_emu_key_watchdog_torque] = fields[f_watchdog_torque].line;
         cfg->lines.of_key[sp_emu_key_profile] = fields[f_profile].line;
         cfg->lines.of_key[sp_emu_key_node_id] = fields[f_node_id].line;
+        cfg->lines.of_key[sp_emu_key_rated_torque] = fields[f_rated_torque].line;
+        cfg->lines.of_key[sp_emu_key_increments_per_rev] = fields[f_increments_per_rev].line;
     }
     pf_close(&doc);
     return rc;
@@ -212,9 +235,17 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
         snprintf(text, len, "%u is not a node id of profile %s", c->node_id,
                  sp_emu_profile_name(c->profile));
         break;
-    case sp_emu_key_odrive_version:
     case sp_emu_key_rated_torque:
+        snprintf(text, len,
+                 "must be a positive torque in N m of at least 1 mN m and at most 4294967 N m "
+                 "(0x6076 holds it in mN m; got %g)",
+                 c->cia402.rated_torque_nm);
+        break;
     case sp_emu_key_increments_per_rev:
+        snprintf(text, len, "must be at least 1 (got %lu)",
+                 (unsigned long)c->cia402.increments_per_rev);
+        break;
+    case sp_emu_key_odrive_version:
         snprintf(text, len, "invalid for profile %s", sp_emu_profile_name(c->profile));
         break;
     case sp_emu_key_none:

@@ -5,6 +5,7 @@
 
 #include "config.h"
 #include "dbc.h"
+#include "eds.h"
 #include "emu_main.h"
 
 static void print_usage(FILE *out)
@@ -20,6 +21,7 @@ static void print_usage(FILE *out)
             "Commands:\n"
             "  run   run the emulator on a SocketCAN interface (realtime or lockstep)\n"
             "  dbc   print the DBC file of CONFIG's profile on stdout\n"
+            "  eds   print the EDS of CONFIG's CiA 402 drive on stdout\n"
             "\n"
             "'sixpole-emu COMMAND --help' describes each command.\n"
             "Exit status: 0 on success, 1 when CONFIG is invalid or CAN cannot be used,\n"
@@ -84,6 +86,74 @@ int emu_dbc(int argc, char **argv)
     return 0;
 }
 
+static void print_eds_usage(FILE *out)
+{
+    fprintf(out,
+            "Usage: sixpole-emu eds CONFIG\n"
+            "\n"
+            "Prints the EDS (CiA 306 electronic data sheet) of the CiA 402 drive that\n"
+            "`sixpole-emu run CONFIG` impersonates (can.profile: cia402): every object of its\n"
+            "dictionary with data type, access, PDO mapping, limits and the power-on value\n"
+            "for CONFIG's node_id, rated_torque, increments_per_rev, heartbeat_ms and plant\n"
+            "(one sub-index per mass in the manufacturer objects 0x2000..0x2004). A CANopen\n"
+            "master loads it as it is, e.g. canopen's BaseNode402(node_id, 'drive.eds').\n"
+            "\n"
+            "Options:\n"
+            "  -h, --help   this text\n"
+            "\n"
+            "Exit status: 0 on success, 1 when CONFIG is invalid or not a cia402 profile,\n"
+            "2 on bad arguments.\n");
+}
+
+static int emu_eds(int argc, char **argv)
+{
+    static const struct option options[] = {
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    int opt;
+    optind = 1;
+    while ((opt = getopt_long(argc, argv, "h", options, NULL)) != -1) {
+        if (opt == 'h') {
+            print_eds_usage(stdout);
+            return 0;
+        }
+        print_eds_usage(stderr);
+        return 2;
+    }
+    if (optind != argc - 1) {
+        fprintf(stderr, "sixpole-emu eds: expected one CONFIG file (see --help)\n");
+        return 2;
+    }
+    emu_config_t cfg;
+    pf_error_t err;
+    sp_emu_t emu;
+    sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
+    if (emu_config_load(argv[optind], &cfg, &err) != 0 ||
+        emu_config_setup(&cfg, &emu, x, sizeof x / sizeof x[0], NULL, &err) != 0) {
+        fprintf(stderr, "sixpole-emu: %s\n", err.text);
+        emu_config_free(&cfg);
+        return 1;
+    }
+    if (cfg.can.profile != sp_profile_cia402) {
+        fprintf(stderr,
+                "sixpole-emu eds: %s: can.profile is %s; an EDS describes a CANopen drive "
+                "(set can.profile: cia402)\n",
+                argv[optind], sp_emu_profile_name(cfg.can.profile));
+        emu_config_free(&cfg);
+        return 1;
+    }
+    const char *base = strrchr(argv[optind], '/');
+    const int rc = emu_eds_write(stdout, &cfg.can.cia402, cfg.can.node_id,
+                                 cfg.plant_file.n_masses, base != NULL ? base + 1 : argv[optind]);
+    emu_config_free(&cfg);
+    if (rc != 0 || fflush(stdout) != 0) {
+        perror("sixpole-emu eds: stdout");
+        return 1;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 2) {
@@ -101,6 +171,10 @@ int main(int argc, char **argv)
     if (strcmp(cmd, "dbc") == 0) {
         return emu_dbc(argc - 1, argv + 1);
     }
-    fprintf(stderr, "sixpole-emu: unknown command '%s' (expected run or dbc; see --help)\n", cmd);
+    if (strcmp(cmd, "eds") == 0) {
+        return emu_eds(argc - 1, argv + 1);
+    }
+    fprintf(stderr, "sixpole-emu: unknown command '%s' (expected run, dbc or eds; see --help)\n",
+            cmd);
     return 2;
 }
