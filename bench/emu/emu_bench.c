@@ -8,6 +8,9 @@
  *     sends CMD_TORQUE_1 and times the first reply frame and the closing STATUS, against
  *     a bare C echo process that answers each frame with one frame, and with as many
  *     frames as the emulator's reply holds (one sendmmsg, as the emulator sends a step).
+ *  3. The same for the CiA 402 profile in the same run: SYNC to the first TPDO and to the
+ *     last TPDO of the step (its default mapping sends two), and an SDO upload to its
+ *     answer, against the same echo baselines and beside the native figures.
  *
  * The rounds alternate baseline and emulator so slow drifts of the machine hit both.
  * Runs under scripts/vcan-run when the kernel has no CAN. Prints a table; exit status 0
@@ -37,9 +40,13 @@
 #define STATUS_ID (BASE_ID + 0xFFu)
 #define MAX_ROUNDS 9
 
+/* Node of the CiA 402 configuration the benchmark expects (examples/cia402.yaml). */
+#define CIA402_NODE 1u
+
 typedef struct {
     const char *emulator;
     const char *config;
+    const char *cia402_config;
     const char *interface;
     double step_s;
     long steps;
@@ -63,6 +70,8 @@ static void print_usage(FILE *out)
         "Options:\n"
         "  -e, --emulator PATH     sixpole-emu (default: next to this program)\n"
         "  -f, --config FILE       emulator configuration (default: %s)\n"
+        "  -C, --cia402-config F   CiA 402 configuration, node 1, heartbeat off during the\n"
+        "                          run (default: %s)\n"
         "  -i, --interface NAME    CAN interface (default vcan0)\n"
         "  -t, --step S            plant step of the configuration, s (default 0.001)\n"
         "  -n, --steps N           steps per wake-latency round (default 4000)\n"
@@ -73,7 +82,7 @@ static void print_usage(FILE *out)
         "  -p, --priority P        SCHED_FIFO priority for all timed processes\n"
         "  -c, --cpu N             pin all timed processes to CPU N\n"
         "  -h, --help              this text\n",
-        EMU_BENCH_DEFAULT_CONFIG, MAX_ROUNDS);
+        EMU_BENCH_DEFAULT_CONFIG, EMU_BENCH_CIA402_CONFIG, MAX_ROUNDS);
 }
 
 static int64_t now_ns(void)
@@ -178,8 +187,8 @@ static int bare_sleep_loop(const options_t *o, pair_t *out)
 /* Starts sixpole-emu; waits for its ready line on stderr. Returns the pid or -1, and in
  * *err its stderr, to be read to the end (drain_emulator) so the summary it writes when
  * it stops finds a reader. */
-static pid_t start_emulator(const options_t *o, const char *mode, long steps,
-                            const char *json, FILE **err_out)
+static pid_t start_emulator(const options_t *o, const char *config, const char *mode,
+                            long steps, const char *json, FILE **err_out)
 {
     int fds[2];
     const pid_t pid = fork_with_pipe(fds);
@@ -192,7 +201,7 @@ static pid_t start_emulator(const options_t *o, const char *mode, long steps,
         int argc = 0;
         argv[argc++] = o->emulator;
         argv[argc++] = "run";
-        argv[argc++] = o->config;
+        argv[argc++] = config;
         argv[argc++] = "--mode";
         argv[argc++] = mode;
         argv[argc++] = "--interface";
@@ -289,7 +298,7 @@ static int read_json_pair(const char *path, const char *key, pair_t *out)
 static int emulator_wake(const options_t *o, const char *json, pair_t *out)
 {
     FILE *err = NULL;
-    const pid_t pid = start_emulator(o, "realtime", o->steps, json, &err);
+    const pid_t pid = start_emulator(o, o->config, "realtime", o->steps, json, &err);
     if (pid < 0) {
         return -1;
     }
@@ -397,9 +406,27 @@ typedef struct {
     pair_t last;
 } latency_t;
 
-/* Sends CMD_TORQUE_1 frames (0 N m, rolling counter) one at a time and times the first
- * answer frame and the STATUS that closes the answer. */
-static int round_trips(const options_t *o, latency_t *out)
+/* One kind of request: the frame sent (byte counter_byte, if >= 0, carries a rolling
+ * counter), the identifier of the frame that closes the answer, and one to ignore (the
+ * request itself, should the interface echo it). */
+typedef struct {
+    canid_t id;
+    unsigned char dlc;
+    unsigned char data[8];
+    int counter_byte;
+    canid_t last_id;
+} probe_t;
+
+static const probe_t native_probe = {BASE_ID, 8, {0}, 4, STATUS_ID};
+/* SYNC, answered by TPDO1 and TPDO2 of the default mapping. */
+static const probe_t sync_probe = {0x080u, 0, {0}, -1, 0x280u + CIA402_NODE};
+/* SDO upload of the statusword. */
+static const probe_t sdo_probe = {0x600u + CIA402_NODE, 8, {0x40, 0x41, 0x60, 0}, -1,
+                                  0x580u + CIA402_NODE};
+
+/* Sends the probe's frame one at a time and times the first answer frame and the frame
+ * that closes the answer. */
+static int round_trips(const options_t *o, const probe_t *p, latency_t *out)
 {
     const int s = open_can(o->interface);
     if (s < 0) {
@@ -416,9 +443,12 @@ static int round_trips(const options_t *o, latency_t *out)
     for (long k = 0; k < o->round_trips && rc == 0; ++k) {
         struct can_frame cmd;
         memset(&cmd, 0, sizeof cmd);
-        cmd.can_id = BASE_ID;
-        cmd.can_dlc = 8;
-        cmd.data[4] = (unsigned char)(k & 0xFF);
+        cmd.can_id = p->id;
+        cmd.can_dlc = p->dlc;
+        memcpy(cmd.data, p->data, sizeof cmd.data);
+        if (p->counter_byte >= 0) {
+            cmd.data[p->counter_byte] = (unsigned char)(k & 0xFF);
+        }
         const int64_t t0 = now_ns();
         if (send(s, &cmd, sizeof cmd, 0) != (ssize_t)sizeof cmd) {
             perror("send");
@@ -434,14 +464,14 @@ static int round_trips(const options_t *o, latency_t *out)
                 break;
             }
             const int64_t t = now_ns();
-            if (in.can_id == BASE_ID) {
+            if (in.can_id == p->id) {
                 continue;
             }
             if (!got_first) {
                 emu_hist_add(&first, t - t0);
                 got_first = 1;
             }
-            if (in.can_id == STATUS_ID) {
+            if (in.can_id == p->last_id) {
                 emu_hist_add(&last, t - t0);
                 break;
             }
@@ -451,6 +481,36 @@ static int round_trips(const options_t *o, latency_t *out)
     out->last = quantiles(&last);
     emu_hist_free(&first);
     emu_hist_free(&last);
+    close(s);
+    return rc;
+}
+
+/* Starts the CiA 402 node: heartbeat off (0x1017 = 0, so no heartbeat shares a step's
+ * answer), then NMT start, so that SYNC is answered by TPDOs. */
+static int nmt_start(const options_t *o)
+{
+    const int s = open_can(o->interface);
+    if (s < 0) {
+        return -1;
+    }
+    struct can_frame f;
+    memset(&f, 0, sizeof f);
+    f.can_id = 0x600u + CIA402_NODE;
+    f.can_dlc = 8;
+    f.data[0] = 0x2B;
+    f.data[1] = 0x17;
+    f.data[2] = 0x10;
+    int rc = send(s, &f, sizeof f, 0) == (ssize_t)sizeof f ? 0 : -1;
+    memset(&f, 0, sizeof f);
+    f.can_id = 0;
+    f.can_dlc = 2;
+    f.data[0] = 0x01;
+    f.data[1] = CIA402_NODE;
+    rc = (rc == 0 && send(s, &f, sizeof f, 0) == (ssize_t)sizeof f) ? 0 : -1;
+    /* The answer to the first SYNC must not be mistaken for boot-up or heartbeat frames
+     * still queued: let them pass first. */
+    struct timespec pause = {0, 50000000};
+    nanosleep(&pause, NULL);
     close(s);
     return rc;
 }
@@ -493,10 +553,12 @@ static void row(const char *what, const char *base_name, pair_t *base, pair_t *e
 int main(int argc, char **argv)
 {
     static char self_dir_emu[4096];
-    options_t o = {NULL, EMU_BENCH_DEFAULT_CONFIG, "vcan0", 0.001, 4000, 2000, 5, 0, -1, 5};
+    options_t o = {NULL, EMU_BENCH_DEFAULT_CONFIG, EMU_BENCH_CIA402_CONFIG, "vcan0", 0.001, 4000,
+                   2000, 5, 0, -1, 5};
     static const struct option options[] = {
         {"emulator", required_argument, NULL, 'e'},
         {"config", required_argument, NULL, 'f'},
+        {"cia402-config", required_argument, NULL, 'C'},
         {"interface", required_argument, NULL, 'i'},
         {"step", required_argument, NULL, 't'},
         {"steps", required_argument, NULL, 'n'},
@@ -509,10 +571,11 @@ int main(int argc, char **argv)
         {NULL, 0, NULL, 0},
     };
     int opt;
-    while ((opt = getopt_long(argc, argv, "e:f:i:t:n:r:R:k:p:c:h", options, NULL)) != -1) {
+    while ((opt = getopt_long(argc, argv, "e:f:C:i:t:n:r:R:k:p:c:h", options, NULL)) != -1) {
         switch (opt) {
         case 'e': o.emulator = optarg; break;
         case 'f': o.config = optarg; break;
+        case 'C': o.cia402_config = optarg; break;
         case 'i': o.interface = optarg; break;
         case 't': o.step_s = strtod(optarg, NULL); break;
         case 'n': o.steps = strtol(optarg, NULL, 10); break;
@@ -551,6 +614,7 @@ int main(int argc, char **argv)
 
     pair_t bare[MAX_ROUNDS], emu_wake[MAX_ROUNDS];
     pair_t echo1_p[MAX_ROUNDS], echon_p[MAX_ROUNDS], emu_first[MAX_ROUNDS], emu_last[MAX_ROUNDS];
+    pair_t echo2_p[MAX_ROUNDS], co_first[MAX_ROUNDS], co_last[MAX_ROUNDS], co_sdo[MAX_ROUNDS];
     int ok = 1;
     for (int r = 0; r < o.rounds && ok; ++r) {
         fprintf(stderr, "round %d/%d: wake latency (bare, emulator)\n", r + 1, o.rounds);
@@ -565,20 +629,20 @@ int main(int argc, char **argv)
                 o.rounds, o.reply_frames);
         latency_t l;
         pid_t pid = start_echo(&o, 1);
-        ok = pid > 0 && round_trips(&o, &l) == 0;
+        ok = pid > 0 && round_trips(&o, &native_probe, &l) == 0;
         if (pid > 0) {
             stop_child(pid);
         }
         echo1_p[r] = l.first;
         pid = ok ? start_echo(&o, o.reply_frames) : -1;
-        ok = ok && pid > 0 && round_trips(&o, &l) == 0;
+        ok = ok && pid > 0 && round_trips(&o, &native_probe, &l) == 0;
         if (pid > 0) {
             stop_child(pid);
         }
         echon_p[r] = l.last;
         FILE *err = NULL;
-        pid = ok ? start_emulator(&o, "lockstep", 0, json, &err) : -1;
-        ok = ok && pid > 0 && round_trips(&o, &l) == 0;
+        pid = ok ? start_emulator(&o, o.config, "lockstep", 0, json, &err) : -1;
+        ok = ok && pid > 0 && round_trips(&o, &native_probe, &l) == 0;
         if (pid > 0) {
             (void)drain_emulator(pid, err, 1);
         }
@@ -591,6 +655,34 @@ int main(int argc, char **argv)
                     echo1_p[r].p50, echo1_p[r].p99, o.reply_frames, echon_p[r].p50,
                     echon_p[r].p99, emu_first[r].p50, emu_first[r].p99, emu_last[r].p50,
                     emu_last[r].p99);
+        }
+    }
+    for (int r = 0; r < o.rounds && ok; ++r) {
+        fprintf(stderr, "round %d/%d: CiA 402 round trips (echo x2, SYNC, SDO)\n", r + 1,
+                o.rounds);
+        latency_t l;
+        pid_t pid = start_echo(&o, 2);
+        ok = pid > 0 && round_trips(&o, &native_probe, &l) == 0;
+        if (pid > 0) {
+            stop_child(pid);
+        }
+        echo2_p[r] = l.last;
+        FILE *err = NULL;
+        pid = ok ? start_emulator(&o, o.cia402_config, "lockstep", 0, json, &err) : -1;
+        ok = ok && pid > 0 && nmt_start(&o) == 0 && round_trips(&o, &sync_probe, &l) == 0;
+        co_first[r] = l.first;
+        co_last[r] = l.last;
+        ok = ok && round_trips(&o, &sdo_probe, &l) == 0;
+        co_sdo[r] = l.last;
+        if (pid > 0) {
+            (void)drain_emulator(pid, err, 1);
+        }
+        if (ok) {
+            fprintf(stderr,
+                    "  echo x2 p50 %.1f p99 %.1f, SYNC->TPDO1 p50 %.1f p99 %.1f, SYNC->TPDO2 "
+                    "p50 %.1f p99 %.1f, SDO p50 %.1f p99 %.1f us\n",
+                    echo2_p[r].p50, echo2_p[r].p99, co_first[r].p50, co_first[r].p99,
+                    co_last[r].p50, co_last[r].p99, co_sdo[r].p50, co_sdo[r].p99);
         }
     }
     unlink(json);
@@ -611,5 +703,9 @@ int main(int argc, char **argv)
     char name[32];
     snprintf(name, sizeof name, "C echo, %d frames", o.reply_frames);
     row("command -> STATUS (whole reply)", name, echon_p, emu_last, o.rounds);
+    row("cia402 SYNC -> TPDO1", "C echo, 1 frame", echo1_p, co_first, o.rounds);
+    row("cia402 SYNC -> TPDO2 (whole reply)", "C echo, 2 frames", echo2_p, co_last, o.rounds);
+    row("cia402 SDO upload -> answer", "C echo, 1 frame", echo1_p, co_sdo, o.rounds);
+    row("cia402 SYNC -> TPDO1", "native first reply", emu_first, co_first, o.rounds);
     return 0;
 }
