@@ -155,6 +155,7 @@ typedef struct {
     uint32_t cycle_us;               ///< 0x1006
     uint16_t heartbeat_ms;           ///< 0x1017
     uint32_t hb_consumer;            ///< 0x1016 sub 1: node << 16 | ms
+    float load_nm[SP_MAX_MASSES];    ///< 0x2010: torque added to mass i (N m)
     uint8_t label[SP_CO_VALUE_MAX];  ///< 0x2100
     uint8_t label_len;
     sp_co_pdo_t rpdo[SP_CO_PDO_COUNT];

@@ -34,6 +34,7 @@ enum {
     V_STEP,
     V_RX_COUNT,
     V_LAST_ABORT,
+    V_LOAD,
     V_LABEL,
     V_ERROR_CODE,
     V_ABORT_OPTION,
@@ -150,6 +151,9 @@ static const co_row_t rows[] = {
      "Received frames by outcome", "Frames of outcome"},
     {0x2007, 1, 0, 0, VAR, U32, RO, 0, V_LAST_ABORT, 0, U32MAX, "Last SDO abort code",
      "Last SDO abort code"},
+    {0x2010, 1, 0, 0, ARR, U8, RO, 0, V_MASS_COUNT, 0, U8MAX, "Load torque", highest},
+    {0x2010, 1, 1, CO_SUB_MASSES, ARR, R32, RW, RX, V_LOAD, 0, 0, "Load torque",
+     "Load torque on mass"},
     {0x2100, 1, 0, 0, VAR, STR, RW, 0, V_LABEL, 0, SP_CO_VALUE_MAX, "Drive label",
      "Drive label"},
     {0x6007, 1, 0, 0, VAR, I16, RW, 0, V_ABORT_OPTION, 0, 3, "Abort connection option code",
@@ -342,6 +346,7 @@ static uint32_t get_value(const sp_cia402_t *d, const co_io_t *io, const co_row_
     case V_STEP: return io != NULL ? io->step : 0u;
     case V_RX_COUNT: return d->counts.rx[sub - 1u];
     case V_LAST_ABORT: return d->last_abort;
+    case V_LOAD: return sp_can_f32_bits((double)d->load_nm[sub - 1u]);
     case V_ERROR_CODE: return d->error_code;
     case V_ABORT_OPTION: return (uint32_t)(int32_t)d->abort_option;
     case V_CONTROLWORD: return d->controlword;
@@ -594,6 +599,15 @@ uint32_t co_write(sp_cia402_t *d, uint16_t index, uint8_t sub, const uint8_t *bu
     if (is_signed(r->type)) {
         uint32_t sign = 1u << (8u * size - 1u);
         sv = (v & sign) != 0u ? (int64_t)v - ((int64_t)sign << 1) : (int64_t)v;
+    }
+    if (r->type == SP_CO_REAL32) {
+        double value;
+        /* Loads are plant inputs: a non-finite one would poison the state for good. */
+        if (sp_can_f32_value(v, &value) != 0) {
+            return CO_ABORT_RANGE;
+        }
+        d->load_nm[sub - 1u] = (float)value;
+        return 0u;
     }
     if (sv < r->low || sv > r->high) {
         return CO_ABORT_RANGE;

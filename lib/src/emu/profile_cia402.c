@@ -11,6 +11,8 @@
 
 void co_drive_reset(sp_cia402_t *d)
 {
+    int i;
+
     /* NOT READY TO SWITCH ON passes at once: a virtual drive needs no self-test. */
     d->state = (uint8_t)sp_cia402_switch_on_disabled;
     d->controlword = 0u;
@@ -25,6 +27,9 @@ void co_drive_reset(sp_cia402_t *d)
     d->error_code = 0u;
     d->demand_permille = 0.0;
     d->limited = 0u;
+    for (i = 0; i < SP_MAX_MASSES; ++i) {
+        d->load_nm[i] = 0.0f;
+    }
 }
 
 void co_drive_control(sp_cia402_t *d)
@@ -401,7 +406,14 @@ sp_rx_t emu_cia402_receive(sp_emu_t *emu, const sp_can_frame_t *f)
 
 void emu_cia402_before_step(sp_emu_t *emu)
 {
-    emu->u[SP_U_TORQUE(1)] = (sp_real_t)co_before_step(&emu->drive.cia402);
+    const sp_cia402_t *d = &emu->drive.cia402;
+    int i;
+    double drive_nm = co_before_step(&emu->drive.cia402);
+
+    emu->u[SP_U_TORQUE(1)] = (sp_real_t)(drive_nm + (double)d->load_nm[0]);
+    for (i = 2; i <= emu->plant->n_masses; ++i) {
+        emu->u[SP_U_TORQUE(i)] = (sp_real_t)d->load_nm[i - 1];
+    }
 }
 
 size_t emu_cia402_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n)

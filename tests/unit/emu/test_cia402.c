@@ -25,6 +25,11 @@ static int checks;
     } while (0)
 
 #define NODE 5u
+
+static int same(double a, double b)
+{
+    return !(a < b) && !(a > b);
+}
 #define STEP_S 1e-3
 #define PI 3.14159265358979323846
 
@@ -866,7 +871,7 @@ static void test_dictionary_listing(void)
     }
     CHECK(bad == 0, "every listed entry readable, in order (%d bad)", bad);
     CHECK(sp_cia402_object(2, count, &obj) == -1, "past the end");
-    CHECK(sp_cia402_object_count(3) == count + 5u, "one more mass, five more entries");
+    CHECK(sp_cia402_object_count(3) == count + 6u, "one more mass, six more entries");
 }
 
 static void test_check(void)
@@ -957,6 +962,24 @@ static void test_emu_profile(void)
     f.len = 8u;
     f.data[0] = 0x80u;
     CHECK(sp_emu_receive(&emu, &f) == sp_rx_command, "client abort is no request");
+
+    /* Load torques (0x2010) are plant inputs of every mass; a NaN is refused. */
+    (void)sp_emu_take_replies(&emu, replies, SP_EMU_REPLY_MAX);
+    f.data[0] = 0x23u;
+    f.data[1] = 0x10u;
+    f.data[2] = 0x20u;
+    f.data[3] = 2u;
+    sp_can_put_u32(f.data + 4, sp_can_f32_bits(-1.5));
+    (void)sp_emu_receive(&emu, &f);
+    n = sp_emu_take_replies(&emu, replies, SP_EMU_REPLY_MAX);
+    (void)sp_emu_step(&emu, frames, sizeof frames / sizeof frames[0]);
+    CHECK(n >= 1u && replies[0].data[0] == 0x60u && same(emu.u[SP_U_TORQUE(2)], -1.5),
+          "load on mass 2");
+    sp_can_put_u32(f.data + 4, 0x7FC00000u);
+    (void)sp_emu_receive(&emu, &f);
+    n = sp_emu_take_replies(&emu, replies, SP_EMU_REPLY_MAX);
+    CHECK(n >= 1u && replies[0].data[0] == 0x80u && le32(replies[0].data + 4) == 0x06090030u,
+          "NaN load refused");
 }
 
 int main(void)
