@@ -1,6 +1,9 @@
 """The demo: a speed controller closes the loop over CAN around the emulated two-mass drive
 for a speed step and then a load step, beside its offline prediction. The PI controller by
 default; `--controller damped` adds feedback of the twist rate that damps the shaft mode.
+`--profile cia402` closes the same loop through CANopen: the emulator impersonates a CiA 402
+servo drive and the PyPI `canopen` package is the master (cyclic synchronous torque on
+SYNC, with the EDS that `sixpole-emu eds` exports).
 
     python -m sixpole_hil.demo --build build --config examples/two-mass.yaml --out out/demo.png
 
@@ -11,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -26,6 +30,32 @@ from sixpole_hil.metrics import summarise
 from sixpole_hil.offline import OfflinePlant
 from sixpole_hil.plant import read_plant
 from sixpole_hil.plot import plot_trace, save
+
+CIA402_NODE = 1
+
+
+def cia402_config(plant_path: Path, tmp: Path, channel: str, rated_nm: float) -> Path:
+    """The plant of `plant_path` as a CiA 402 drive at node 1 whose rated torque is the
+    torque limit (so 1000 per mille is the largest command)."""
+    plant = plant_path.read_text().split("\ncan:\n", 1)[0].rstrip("\n")
+    path = tmp / "cia402.yaml"
+    path.write_text(
+        f"{plant}\ncan:\n  interface: {channel}\n  profile: cia402\n"
+        f"  node_id: {CIA402_NODE}\n  rated_torque: {rated_nm!r}\n  heartbeat_ms: 0\n"
+    )
+    return path
+
+
+def export_eds(build: Path, config: Path) -> str:
+    proc = subprocess.run(
+        [str(build / "bin" / "sixpole-emu"), "eds", str(config)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if proc.returncode != 0:
+        raise SixpoleHilError(f"sixpole-emu eds {config}: {proc.stderr.strip()}")
+    return proc.stdout
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,6 +81,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--zeta", type=float, default=0.5, help="shaft-mode damping ratio for --controller damped"
     )
+    p.add_argument(
+        "--profile",
+        choices=("native", "cia402"),
+        default="native",
+        help="native (default): sixpole's own protocol; cia402: a CANopen CiA 402 drive "
+        "driven by the canopen package",
+    )
     args = p.parse_args(argv)
 
     try:
@@ -73,17 +110,35 @@ def main(argv: list[str] | None = None) -> int:
             return pi
 
         with tempfile.TemporaryDirectory(prefix="sixpole-demo-") as tmp:
+            config = args.config
+            if args.profile == "cia402":
+                config = cia402_config(args.config, Path(tmp), args.channel, args.torque_limit)
             emu = start_emulator(
                 args.build / "bin" / "sixpole-emu",
-                args.config,
+                config,
                 mode="lockstep",
                 channel=args.channel,
                 stats_path=Path(tmp) / "stats.json",
             )
             try:
-                with emu.client() as client:
-                    client.reset()
-                    trace = run_closed_loop(client, controller(), profile)
+                if args.profile == "cia402":
+                    # canopen is an extra (hil[test]); only this profile needs it.
+                    from sixpole_hil.canopen_drive import Cia402Drive
+
+                    eds = Path(tmp) / "drive.eds"
+                    eds.write_text(export_eds(args.build, config))
+                    with Cia402Drive(
+                        eds,
+                        node_id=CIA402_NODE,
+                        channel=args.channel,
+                        rated_torque_nm=args.torque_limit,
+                        n_masses=plant.n,
+                    ) as drive:
+                        trace = run_closed_loop(drive, controller(), profile)
+                else:
+                    with emu.client() as client:
+                        client.reset()
+                        trace = run_closed_loop(client, controller(), profile)
             finally:
                 stats = emu.stop()
         offline = run_closed_loop(OfflinePlant(plant), controller(), profile)
@@ -94,8 +149,9 @@ def main(argv: list[str] | None = None) -> int:
     name = "PI speed control" if args.controller == "pi" else "PI with active damping"
     summary = summarise(trace, plant, profile)
     dev = float(np.nanmax(np.abs(trace.speeds[:, 0] - offline.speeds[:, 0])))
+    over = "CANopen CiA 402 (canopen master)" if args.profile == "cia402" else "CAN"
     print(
-        f"sixpole demo: {plant.path}, {name} over CAN ({args.channel}, lockstep), "
+        f"sixpole demo: {plant.path}, {name} over {over} ({args.channel}, lockstep), "
         f"{profile.n_steps} steps of {1e3 * plant.step_s:g} ms"
     )
     print(
