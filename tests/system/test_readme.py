@@ -90,6 +90,7 @@ def test_library_example_builds_and_matches_the_simulator(
 SHELL_COMMANDS = [
     *blocks(section("sixpole-sim"), "sh")[0].splitlines(),
     blocks(section("sixpole-emu"), "sh")[0].splitlines()[0],
+    blocks(section("A CANopen servo drive (CiA 402)"), "sh")[0].splitlines()[0],
 ]
 
 
@@ -106,4 +107,4 @@ def test_shell_commands_run_as_written(command: str, sixpole_build: Path) -> Non
     assert proc.stderr == "", "a README example should run without warnings"
     target = ROOT / command.split("> ")[1]
     header = target.read_text().splitlines()[0]
-    assert header.startswith(("t,", "f,", "VERSION")), header
+    assert header.startswith(("t,", "f,", "VERSION", "[FileInfo]")), header
