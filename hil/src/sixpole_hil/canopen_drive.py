@@ -28,11 +28,7 @@ import numpy as np
 from canopen.profiles.p402 import BaseNode402
 
 from sixpole_hil.client import Sample, Status
-from sixpole_hil.errors import EmulatorTimeout, SixpoleHilError
-
-
-class Cia402Error(SixpoleHilError):
-    """The drive refused a step of the set-up (an SDO abort, a state it did not reach)."""
+from sixpole_hil.errors import DriveSetupError, EmulatorTimeout
 
 
 class _Frames(can.Listener):
@@ -84,7 +80,7 @@ class Cia402Drive:
             self._set_up()
         except canopen.SdoAbortedError as exc:
             self.network.disconnect()
-            raise Cia402Error(f"node {self.node_id} refused the set-up: {exc}") from exc
+            raise DriveSetupError(f"node {self.node_id} refused the set-up: {exc}") from exc
         except canopen.SdoCommunicationError as exc:
             self.network.disconnect()
             raise EmulatorTimeout(
@@ -106,7 +102,7 @@ class Cia402Drive:
         node.nmt.state = "PRE-OPERATIONAL"
         rated = node.sdo[0x6076].raw
         if rated != round(1000 * self.rated_torque_nm):
-            raise Cia402Error(
+            raise DriveSetupError(
                 f"node {self.node_id} has a rated torque of {rated} mN m, not "
                 f"{1000 * self.rated_torque_nm:g}: pass its can.rated_torque"
             )
@@ -136,7 +132,7 @@ class Cia402Drive:
             node.sdo[0x6040].raw = controlword
             status = node.sdo[0x6041].raw
             if status & 0x6F != state:
-                raise Cia402Error(
+                raise DriveSetupError(
                     f"node {self.node_id}: controlword 0x{controlword:02X} left statusword "
                     f"0x{status:04X}"
                 )
@@ -165,22 +161,19 @@ class Cia402Drive:
         if self.n > 1:
             elastic_v[1] = elastic
             shaft_v[1] = shaft
+        # The drive's fault stands where the native profile reports its watchdog: in both
+        # the motor torque is off.
+        signals = {
+            "ST_WATCHDOG": int((status & 0x4F) == 0x08),
+            "ST_SATURATED": int(bool(status & 0x0800)),
+            "ST_LOCKSTEP": 1,
+            "ST_OUTPUT": 1,
+        }
         return Sample(
             step=step,
-            speeds=speeds,
-            elastic=elastic_v,
-            shaft=shaft_v,
-            status=Status(
-                step=step,
-                watchdog=(status & 0x4F) == 0x08,
-                overrun=False,
-                saturated=bool(status & 0x0800),
-                rejected=False,
-                tx_dropped=False,
-                output=True,
-                lockstep=True,
-                overruns=0,
-            ),
+            outputs={"SPEED": speeds, "ELASTIC": elastic_v, "SHAFT": shaft_v},
+            status=Status(step=step, signals=signals),
+            n_masses=self.n,
             received_s=time.monotonic(),
         )
 

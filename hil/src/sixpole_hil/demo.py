@@ -54,7 +54,7 @@ def export_eds(build: Path, config: Path) -> str:
         check=False,
     )
     if proc.returncode != 0:
-        raise SixpoleHilError(f"sixpole-emu eds {config}: {proc.stderr.strip()}")
+        raise SixpoleError(f"sixpole-emu eds {config}: {proc.stderr.strip()}")
     return proc.stdout
 
 

@@ -9,6 +9,7 @@
     +-- ClientStateError          an EmulatorClient used before open() / outside `with`
     +-- PlantFileError            a plant file that cannot be read (file and key named)
     +-- DataFileError             a CSV or CAN log that cannot be read (file and line named)
+    +-- DriveSetupError           a CANopen drive refused its set-up (abort code named)
     +-- NoOscillationError        a signal with no oscillation to measure (also a ValueError)
 
 Arguments that are wrong whatever the outside world does (a mass number out of range, a
@@ -54,6 +55,11 @@ class PlantFileError(SixpoleError):
 
 class DataFileError(SixpoleError):
     """A CSV file or CAN log could not be read; the message names the file and line."""
+
+
+class DriveSetupError(SixpoleError):
+    """A CANopen drive (the cia402 profile) answered the set-up with an SDO abort, or did
+    not reach the power state it was commanded to."""
 
 
 class NoOscillationError(SixpoleError, ValueError):
