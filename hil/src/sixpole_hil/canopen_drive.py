@@ -28,7 +28,7 @@ import numpy as np
 from canopen.profiles.p402 import BaseNode402
 
 from sixpole_hil.client import Sample, Status
-from sixpole_hil.errors import DriveSetupError, EmulatorTimeout
+from sixpole_hil.errors import BusError, DriveSetupError, EmulatorTimeout
 
 
 class _Frames(can.Listener):
@@ -67,13 +67,18 @@ class Cia402Drive:
         self.increments = increments_per_rev
         self.timeout_s = timeout_s
         self.network = canopen.Network()
-        self.node = BaseNode402(node_id, str(self.eds))
+        # canopen's profile and PDO classes carry no annotations.
+        self.node = BaseNode402(node_id, str(self.eds))  # type: ignore[no-untyped-call]
         self._frames = _Frames({0x180 + node_id, 0x280 + node_id, 0x380 + node_id})
         self._steps = 0
 
     def __enter__(self) -> Cia402Drive:
         self.network.connect(interface="socketcan", channel=self.channel)
-        self.network.notifier.add_listener(self._frames)
+        notifier = self.network.notifier
+        if notifier is None:
+            self.network.disconnect()
+            raise BusError(f"canopen opened {self.channel} without a notifier")
+        notifier.add_listener(self._frames)
         self.network.add_node(self.node)
         self.node.sdo.RESPONSE_TIMEOUT = self.timeout_s
         try:
@@ -106,8 +111,8 @@ class Cia402Drive:
                 f"node {self.node_id} has a rated torque of {rated} mN m, not "
                 f"{1000 * self.rated_torque_nm:g}: pass its can.rated_torque"
             )
-        node.tpdo.read()
-        node.rpdo.read()
+        node.tpdo.read()  # type: ignore[no-untyped-call]
+        node.rpdo.read()  # type: ignore[no-untyped-call]
         last = self.n
         maps = {
             node.rpdo[1]: [(0x6040, 0), (0x6071, 0)],
@@ -122,8 +127,8 @@ class Cia402Drive:
                 pdo.add_variable(index, sub)
             pdo.trans_type = 1
             pdo.enabled = True
-        node.pdo.save()
-        node.setup_402_state_machine(read_pdos=False)
+        node.pdo.save()  # type: ignore[no-untyped-call]
+        node.setup_402_state_machine(read_pdos=False)  # type: ignore[no-untyped-call]
         node.rpdo[1]["Controlword"].raw = 0x0F
         node.rpdo[1]["Target torque"].raw = 0
         node.rpdo[2][0].raw = 0.0
