@@ -26,7 +26,12 @@ import pytest
 from canopen.profiles.p402 import BaseNode402
 from canopen.sdo.exceptions import SdoAbortedError
 
+from sixpole_hil.canopen_drive import Cia402Drive
+from sixpole_hil.controllers import PiSpeedController
 from sixpole_hil.emulator import RunningEmulator
+from sixpole_hil.loop import Profile, run_closed_loop
+from sixpole_hil.offline import OfflinePlant
+from sixpole_hil.plant import read_plant
 
 Start = Callable[..., RunningEmulator]
 
@@ -338,3 +343,47 @@ def test_sync_loss_faults_the_drive(
         node.sdo[0x6040].raw = 0x80
         assert node.sdo[0x6041].raw & 0x4F == 0x40
         assert node.sdo[0x603F].raw == 0
+
+
+def test_pi_loop_through_canopen_follows_the_offline_plant(
+    emulator: Start, sixpole_build: Path, vcan_channel: str, tmp_path: Path
+) -> None:
+    """The demo's loop (hil/src/sixpole_hil/canopen_drive.py): a PI speed controller through
+    the canopen master, with a load step on mass 2 through 0x2010, against the offline
+    plant. The drive takes torque in per mille of the rated torque (10 N m here, so 5 mN m
+    rounding at most per step) and reports speed in increments/s: the two runs agree to
+    what that rounding can accumulate over the run, and the loop reaches its setpoint."""
+    rated = 10.0
+    config = tmp_path / "pi.yaml"
+    config.write_text(
+        TWO_MASS + f"can:\n  interface: {vcan_channel}\n  profile: cia402\n  node_id: 3\n"
+        f"  rated_torque: {rated}\n  heartbeat_ms: 0\n"
+    )
+    eds = export_eds(sixpole_build, config)
+    emulator(config, mode="lockstep")
+    plant = read_plant(config)
+    profile = Profile(
+        duration_s=0.6,
+        step_s=plant.step_s,
+        setpoint_rad_s=30.0,
+        setpoint_at_s=0.02,
+        load_nm=-3.0,
+        load_at_s=0.4,
+        load_mass=2,
+    )
+    inertia = sum(m.inertia for m in plant.masses)
+
+    def controller() -> PiSpeedController:
+        return PiSpeedController.tuned(inertia, 40.0, plant.step_s, rated)
+
+    with Cia402Drive(
+        eds, node_id=3, channel=vcan_channel, rated_torque_nm=rated, n_masses=2
+    ) as drive:
+        trace = run_closed_loop(drive, controller(), profile)
+    offline = run_closed_loop(OfflinePlant(plant, quantize=False), controller(), profile)
+    assert list(trace.t) == list(offline.t), "one step per SYNC, from step 0"
+    w = trace.speeds[:, 0]
+    assert abs(w[round(0.39 / plant.step_s)] - 30.0) < 0.5, "tracks the setpoint"
+    # 5 mN m per step on 0.042 kg m^2 over 600 steps bounds the drift at 0.07 rad/s.
+    assert np.max(np.abs(w - offline.speeds[:, 0])) < 0.07
+    assert np.max(np.abs(trace.speeds[:, 1] - offline.speeds[:, 1])) < 0.07
