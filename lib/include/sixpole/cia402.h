@@ -156,6 +156,8 @@ typedef struct {
     uint16_t heartbeat_ms;           ///< 0x1017
     uint32_t hb_consumer;            ///< 0x1016 sub 1: node << 16 | ms
     float load_nm[SP_MAX_MASSES];    ///< 0x2010: torque added to mass i (N m)
+    long turns[SP_MAX_MASSES];       ///< angle of mass i at the start of the last step:
+    double fraction[SP_MAX_MASSES];  ///< whole turns and fraction (sp_plant_angle)
     uint8_t label[SP_CO_VALUE_MAX];  ///< 0x2100
     uint8_t label_len;
     sp_co_pdo_t rpdo[SP_CO_PDO_COUNT];

@@ -40,17 +40,15 @@
 #define co_add co_add_f
 #endif
 
-/* The plant as the drive sees it: its coefficients, state and the outputs of the last
- * step (SP_NY(n) values), the index of that step, and how to read an exact angle (the
- * signature of sp_plant_angle: turns plus a fraction of a turn of a 1-based mass). */
-typedef int (*co_angle_fn)(const sp_plant_t *plant, const sp_real_t *x, int mass, long *turns,
-                           double *fraction);
+/* The plant as the drive sees it: the outputs of the last step (SP_NY(n) values), the
+ * index of that step, and the angle of every mass at the start of that step as whole
+ * turns and a fraction of a turn (element i - 1 for mass i; NULL: all angles 0). */
 typedef struct {
     const sp_plant_t *plant;
-    const sp_real_t *x;
     const sp_real_t *y;
     uint32_t step;
-    co_angle_fn angle;
+    const long *turns;
+    const double *fraction;
 } co_io_t;
 
 /* Abort codes (CiA 301, 7.2.4.3.17). */

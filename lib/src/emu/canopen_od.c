@@ -291,8 +291,9 @@ static void angle_of(const co_io_t *io, int mass, long *turns, double *fraction)
 {
     *turns = 0;
     *fraction = 0.0;
-    if (have_plant(io) && io->angle != NULL && io->x != NULL) {
-        (void)io->angle(io->plant, io->x, mass, turns, fraction);
+    if (have_plant(io) && io->turns != NULL && io->fraction != NULL) {
+        *turns = io->turns[mass - 1];
+        *fraction = io->fraction[mass - 1];
     }
 }
 

@@ -146,6 +146,10 @@ void co_power_on(sp_cia402_t *d, const sp_cia402_config_t *cfg, unsigned node_id
     d->n_masses = plant->n_masses;
     d->step_s = plant->step_s;
     d->tx_len = 0u;
+    for (i = 0; i < SP_MAX_MASSES; ++i) {
+        d->turns[i] = 0;
+        d->fraction[i] = 0.0;
+    }
     for (i = 0; i < (int)sp_co_rx_count; ++i) {
         d->counts.rx[i] = 0u;
     }
@@ -340,11 +344,10 @@ size_t co_after_step(sp_cia402_t *d, const co_io_t *io, uint32_t k, sp_can_frame
 static void view(const sp_emu_t *emu, co_io_t *io)
 {
     io->plant = emu->plant;
-    io->x = emu->x;
     io->y = emu->y;
     io->step = emu->step - 1u;
-    /* Angles arrive with sp_plant_angle (interface 1); until then positions read 0. */
-    io->angle = NULL;
+    io->turns = emu->drive.cia402.turns;
+    io->fraction = emu->drive.cia402.fraction;
 }
 
 void emu_cia402_config_default(sp_cia402_config_t *cfg)
@@ -406,7 +409,7 @@ sp_rx_t emu_cia402_receive(sp_emu_t *emu, const sp_can_frame_t *f)
 
 void emu_cia402_before_step(sp_emu_t *emu)
 {
-    const sp_cia402_t *d = &emu->drive.cia402;
+    sp_cia402_t *d = &emu->drive.cia402;
     int i;
     double drive_nm = co_before_step(&emu->drive.cia402);
 
@@ -414,6 +417,9 @@ void emu_cia402_before_step(sp_emu_t *emu)
     for (i = 2; i <= emu->plant->n_masses; ++i) {
         emu->u[SP_U_TORQUE(i)] = (sp_real_t)d->load_nm[i - 1];
     }
+    /* Positions belong to the instant of the step's outputs y[k], which the state holds
+     * only before the step. Angles arrive with sp_plant_angle (interface 1); until then
+     * they stay 0. */
 }
 
 size_t emu_cia402_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n)

@@ -49,18 +49,17 @@ static uint32_t k_next;
 static sp_can_frame_t out[16];
 static size_t n_out;
 
-/* The angle the fake encoder reports for every mass (tests set it). */
-static long fake_turns;
-static double fake_fraction;
+/* The angles the plant view reports (tests set them): mass i at i x turns turns plus the
+ * same fraction. */
+static long turns_of[2];
+static double fraction_of[2];
 
-static int fake_angle(const sp_plant_t *p, const sp_real_t *state, int mass, long *turns,
-                      double *fraction)
+static void set_angles(long turns, double fraction)
 {
-    (void)p;
-    (void)state;
-    *turns = fake_turns * mass;
-    *fraction = fake_fraction;
-    return 0;
+    turns_of[0] = turns;
+    turns_of[1] = 2 * turns;
+    fraction_of[0] = fraction;
+    fraction_of[1] = fraction;
 }
 
 static void make_plant(void)
@@ -99,13 +98,12 @@ static void power_on(void)
     memset(y, 0, sizeof y);
     co_power_on(&d, &cfg, NODE, &plant);
     io.plant = &plant;
-    io.x = x;
     io.y = y;
     io.step = 0u;
-    io.angle = fake_angle;
+    io.turns = turns_of;
+    io.fraction = fraction_of;
     k_next = 0u;
-    fake_turns = 0;
-    fake_fraction = 0.0;
+    set_angles(0, 0.0);
 }
 
 static sp_co_rx_t send(uint32_t id, const uint8_t *data, uint8_t len, uint8_t flags)
@@ -828,8 +826,7 @@ static void test_position(void)
                 ((unsigned long long)((long long)turns[i] * inc + part)) & 0xFFFFFFFFull;
             unsigned long long want2 =
                 ((unsigned long long)((long long)turns[i] * 2 * inc + part)) & 0xFFFFFFFFull;
-            fake_turns = turns[i];
-            fake_fraction = fractions[j];
+            set_angles(turns[i], fractions[j]);
             CHECK(get(0x6064, 0) == (uint32_t)want, "position of %ld + %g turns", turns[i],
                   fractions[j]);
             CHECK(get(0x2001, 2) == (uint32_t)want2, "position of mass 2");
@@ -973,7 +970,7 @@ static void test_emu_profile(void)
     (void)sp_emu_receive(&emu, &f);
     n = sp_emu_take_replies(&emu, replies, SP_EMU_REPLY_MAX);
     (void)sp_emu_step(&emu, frames, sizeof frames / sizeof frames[0]);
-    CHECK(n >= 1u && replies[0].data[0] == 0x60u && same(emu.u[SP_U_TORQUE(2)], -1.5),
+    CHECK(n >= 1u && replies[0].data[0] == 0x60u && same((double)emu.u[SP_U_TORQUE(2)], -1.5),
           "load on mass 2");
     sp_can_put_u32(f.data + 4, 0x7FC00000u);
     (void)sp_emu_receive(&emu, &f);
