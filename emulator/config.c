@@ -259,7 +259,8 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
                      const char *const override[sp_emu_key_count], pf_error_t *err)
 {
     const int n = cfg->plant_file.n_masses;
-    sp_chain_t chain = {cfg->plant_file.components, n, 0};
+    /* A CiA 402 drive reports positions: its plant integrates the angles. */
+    sp_chain_t chain = {cfg->plant_file.components, n, cfg->can.profile == sp_profile_cia402};
     const size_t coeff_len = (size_t)SP_COEFF_LEN(n);
     const size_t work_len = (size_t)SP_WORK_LEN(n);
     sp_diag_t diag = {0, sp_param_none};

@@ -161,7 +161,9 @@ def remap(node: BaseNode402) -> None:
     node.setup_402_state_machine(read_pdos=True)
 
 
-def sim_speeds(build: Path, tmp_path: Path, tau1: np.ndarray) -> np.ndarray:
+def sim_run(build: Path, tmp_path: Path, tau1: np.ndarray) -> np.ndarray:
+    """Rows t, w_1..w_2, M_1..M_2, Mc_1..Mc_2, theta_1..theta_2 of `sixpole-sim run
+    --angles` (row k at kT) on the two-mass plant with motor torques tau1."""
     plant = tmp_path / "sim-plant.yaml"
     plant.write_text(TWO_MASS)
     inputs = tmp_path / "sim-input.csv"
@@ -169,7 +171,14 @@ def sim_speeds(build: Path, tmp_path: Path, tau1: np.ndarray) -> np.ndarray:
         "tau_1,tau_2\n" + "".join(f"{v!r},0.0\n" for v in tau1.astype(float).tolist())
     )
     proc = subprocess.run(
-        [str(build / "bin" / "sixpole-sim"), "run", str(plant), "--input", str(inputs)],
+        [
+            str(build / "bin" / "sixpole-sim"),
+            "run",
+            str(plant),
+            "--input",
+            str(inputs),
+            "--angles",
+        ],
         capture_output=True,
         text=True,
         check=False,
@@ -177,7 +186,7 @@ def sim_speeds(build: Path, tmp_path: Path, tau1: np.ndarray) -> np.ndarray:
     )
     assert proc.returncode == 0, proc.stderr
     rows = [[float(v) for v in line.split(",")] for line in proc.stdout.splitlines()[1:]]
-    return np.array(rows)[:, 1]  # w_1 of row k (time kT)
+    return np.array(rows)
 
 
 def wait_for(cond: Callable[[], bool], what: str, timeout_s: float = 20.0) -> None:
@@ -225,11 +234,16 @@ def test_basenode402_cyclic_synchronous_torque(
     enabled = np.array([(sw & 0x6F) == 0x27 for sw, _, _ in tpdo1])
     assert set(torque_permille[~enabled]) <= {0.0}, "torque only in operation enabled"
     assert {350.0, -200.0, 600.0} <= set(torque_permille[enabled])
-    w1 = sim_speeds(sixpole_build, tmp_path, torque_permille / 1000.0 * RATED_NM)
+    sim = sim_run(sixpole_build, tmp_path, torque_permille / 1000.0 * RATED_NM)
     velocity = np.array([v for _, v in tpdo2], dtype=float)
-    expected = w1[: len(velocity)] * INCREMENTS / (2 * np.pi)
+    expected = sim[: len(velocity), 1] * INCREMENTS / (2 * np.pi)
     assert np.max(np.abs(velocity - expected)) <= 0.5 + 1e-6
     assert np.max(np.abs(velocity)) > 1000, "the plant moved"
+    # Position actual: theta_1 in increments, a 32-bit counter.
+    position = np.array([p for p, _ in tpdo2], dtype=float)
+    theta = sim[: len(position), 7] * INCREMENTS / (2 * np.pi)
+    assert np.max(np.abs(position - theta)) <= 0.5 + 1e-6
+    assert np.max(np.abs(position)) > 1000, "the shaft turned"
     stats = emu.stop()
     assert stats["steps"] == len(steps)
 

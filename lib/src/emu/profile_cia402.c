@@ -418,8 +418,14 @@ void emu_cia402_before_step(sp_emu_t *emu)
         emu->u[SP_U_TORQUE(i)] = (sp_real_t)d->load_nm[i - 1];
     }
     /* Positions belong to the instant of the step's outputs y[k], which the state holds
-     * only before the step. Angles arrive with sp_plant_angle (interface 1); until then
-     * they stay 0. */
+     * only before the step. A plant without angles (or a diverged one) reads 0. */
+    for (i = 1; i <= emu->plant->n_masses; ++i) {
+        if (sp_plant_angle(emu->plant, emu->x, i, &d->turns[i - 1], &d->fraction[i - 1]) !=
+            SP_OK) {
+            d->turns[i - 1] = 0;
+            d->fraction[i - 1] = 0.0;
+        }
+    }
 }
 
 size_t emu_cia402_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n)

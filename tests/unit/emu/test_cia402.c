@@ -76,6 +76,7 @@ static void make_plant(void)
     }
     chain.components = comp;
     chain.n_masses = 2;
+    chain.angles = 1;
     if (sp_plant_init(&plant, &chain, STEP_S, sp_method_zoh, coeff, sizeof coeff / sizeof coeff[0],
                       work, sizeof work / sizeof work[0], &diag) < 0) {
         fprintf(stderr, "sp_plant_init failed\n");
@@ -977,6 +978,30 @@ static void test_emu_profile(void)
     n = sp_emu_take_replies(&emu, replies, SP_EMU_REPLY_MAX);
     CHECK(n >= 1u && replies[0].data[0] == 0x80u && le32(replies[0].data + 4) == 0x06090030u,
           "NaN load refused");
+
+    /* Position actual is the angle of mass 1 at the instant of the last step's outputs
+     * (y holds theta_1 in rad there), with 0.5 N m on the motor through 0x2010 sub 1 and
+     * the load set above. */
+    f.data[0] = 0x23u;
+    f.data[3] = 1u;
+    sp_can_put_u32(f.data + 4, sp_can_f32_bits(0.5));
+    (void)sp_emu_receive(&emu, &f);
+    (void)sp_emu_take_replies(&emu, replies, SP_EMU_REPLY_MAX);
+    for (i = 0; i < 400u; ++i) {
+        (void)sp_emu_step(&emu, frames, sizeof frames / sizeof frames[0]);
+    }
+    f.data[0] = 0x40u;
+    f.data[1] = 0x64u;
+    f.data[2] = 0x60u;
+    f.data[3] = 0u;
+    (void)sp_emu_receive(&emu, &f);
+    n = sp_emu_take_replies(&emu, replies, SP_EMU_REPLY_MAX);
+    {
+        double theta = (double)emu.y[SP_Y_ANGLE(2, 1)] * 65536.0 / (2.0 * PI);
+        double pos = n >= 1u ? (double)(int32_t)le32(replies[0].data + 4) : 0.0;
+        CHECK(fabs(theta) > 1000.0 && fabs(pos - theta) <= 1.0, "0x6064 %g for theta %g", pos,
+              theta);
+    }
 }
 
 int main(void)
