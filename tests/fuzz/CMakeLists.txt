@@ -52,6 +52,12 @@ sixpole_fuzz_harness(emu_receive CORPUS emu_receive
 sixpole_fuzz_harness(emu_receive_float CORPUS emu_receive
                      SOURCES fuzz_emu_receive.c LIBS sixpole::sixpole_float)
 
+# The cia402 profile (CANopen slave) through the same core, both variants, one corpus.
+sixpole_fuzz_harness(canopen CORPUS canopen
+                     SOURCES fuzz_canopen.c LIBS sixpole::sixpole)
+sixpole_fuzz_harness(canopen_float CORPUS canopen
+                     SOURCES fuzz_canopen.c LIBS sixpole::sixpole_float)
+
 # The list scripts/fuzz reads: one "harness corpus" per line.
 set(_list "")
 foreach(entry ${SIXPOLE_FUZZ_NAMES})

@@ -56,7 +56,7 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
             comp[i].damping_nms_rad = i == 0 ? 0.0 : 0.35;
             comp[i].friction_nms_rad = 0.01;
         }
-        sp_chain_t chain = {comp, n};
+        sp_chain_t chain = {comp, n, 1}; /* as sixpole-emu builds a cia402 plant */
         FUZZ_REQUIRE(sp_plant_init(&plants[n - 1], &chain, 1e-3, sp_method_zoh, coeff[n - 1],
                                    SP_COEFF_LEN(MAX_N), work, SP_WORK_LEN(MAX_N), NULL) >= 0,
                      "test plant");
