@@ -44,7 +44,8 @@ static void print_dbc_usage(FILE *out)
             "Options:\n"
             "  -h, --help   this text\n"
             "\n"
-            "Exit status: 0 on success, 1 when CONFIG is invalid, 2 on bad arguments.\n");
+            "Exit status: 0 on success, 1 when CONFIG is invalid or of profile cia402 (see\n"
+            "`sixpole-emu eds`), 2 on bad arguments.\n");
 }
 
 int emu_dbc(int argc, char **argv)
@@ -74,6 +75,17 @@ int emu_dbc(int argc, char **argv)
     if (emu_config_load(argv[optind], &cfg, &err) != 0 ||
         emu_config_setup(&cfg, &emu, x, sizeof x / sizeof x[0], NULL, &err) != 0) {
         fprintf(stderr, "sixpole-emu: %s\n", err.text);
+        emu_config_free(&cfg);
+        return 1;
+    }
+    if (cfg.can.profile == sp_profile_cia402) {
+        /* A CANopen drive's frames are described by its dictionary, not by the native
+         * profile's messages. */
+        const int line = cfg.lines.of_key[sp_emu_key_profile];
+        fprintf(stderr,
+                "sixpole-emu: %s:%d: can.profile: a cia402 drive has no DBC (the DBC describes "
+                "the native profile); use `sixpole-emu eds %s` for its dictionary\n",
+                argv[optind], line > 0 ? line : 1, argv[optind]);
         emu_config_free(&cfg);
         return 1;
     }

@@ -65,14 +65,14 @@ int pf_open(pf_doc_t *doc, const char *path, pf_error_t *err)
     }
     yaml_parser_t parser;
     if (!yaml_parser_initialize(&parser)) {
-        fclose(f);
+        (void)fclose(f);
         snprintf(err->text, sizeof err->text, "%s: out of memory", path);
         return -1;
     }
     yaml_parser_set_input_file(&parser, f);
     const int status = load(doc, &parser, err);
     yaml_parser_delete(&parser);
-    fclose(f);
+    (void)fclose(f);
     return status;
 }
 
@@ -283,7 +283,7 @@ int pf_map_read(pf_doc_t *doc, yaml_node_t *map, const char *context, pf_field_t
             }
         }
         if (f == NULL) {
-            char known[256] = "";
+            char known[PF_ERROR_LEN] = "";
             for (size_t i = 0; i < n_fields; ++i) {
                 const size_t at = strlen(known);
                 snprintf(known + at, sizeof known - at, "%s%s", i > 0 ? ", " : "",

@@ -1,8 +1,9 @@
 """The cia402 profile on a real vcan interface, driven by the PyPI `canopen` package's
 BaseNode402 master with the EDS that `sixpole-emu eds` exports: it remaps the PDOs by
 SDO, brings the drive to OPERATION ENABLED, runs cyclic synchronous torque on SYNC, and
-the velocity actual values it reads match `sixpole-sim run` on the torques the drive
-reported applying, to the integer quantisation. Error paths: SDO aborts for missing,
+the velocity and position actual values it reads match `sixpole-sim run --angles`
+replaying the inputs the emulator logged (`--input-log`), which in turn hold the torques
+the drive reported applying, to the integer quantisation. Error paths: SDO aborts for missing,
 read-only and wrong-length objects, torque ignored outside OPERATION ENABLED, the fault
 when SYNC stops (realtime mode), and bad frames counted by cause.
 
@@ -161,15 +162,12 @@ def remap(node: BaseNode402) -> None:
     node.setup_402_state_machine(read_pdos=True)
 
 
-def sim_run(build: Path, tmp_path: Path, tau1: np.ndarray) -> np.ndarray:
+def sim_run(build: Path, tmp_path: Path, inputs: Path) -> np.ndarray:
     """Rows t, w_1..w_2, M_1..M_2, Mc_1..Mc_2, theta_1..theta_2 of `sixpole-sim run
-    --angles` (row k at kT) on the two-mass plant with motor torques tau1."""
+    --angles` (row k at kT) on the two-mass plant, replaying the inputs CSV that
+    `sixpole-emu run --input-log` wrote."""
     plant = tmp_path / "sim-plant.yaml"
     plant.write_text(TWO_MASS)
-    inputs = tmp_path / "sim-input.csv"
-    inputs.write_text(
-        "tau_1,tau_2\n" + "".join(f"{v!r},0.0\n" for v in tau1.astype(float).tolist())
-    )
     proc = subprocess.run(
         [
             str(build / "bin" / "sixpole-sim"),
@@ -202,7 +200,8 @@ def test_basenode402_cyclic_synchronous_torque(
 ) -> None:
     config = drive_config(tmp_path, vcan_channel)
     eds = export_eds(sixpole_build, config)
-    emu = emulator(config, mode="lockstep")
+    inputs = tmp_path / "inputs.csv"
+    emu = emulator(config, "--input-log", str(inputs), mode="lockstep")
     with master(vcan_channel, eds) as (network, node, rec):
         remap(node)
         assert node.sdo[0x1A00][1].raw == 0x60410010
@@ -234,7 +233,14 @@ def test_basenode402_cyclic_synchronous_torque(
     enabled = np.array([(sw & 0x6F) == 0x27 for sw, _, _ in tpdo1])
     assert set(torque_permille[~enabled]) <= {0.0}, "torque only in operation enabled"
     assert {350.0, -200.0, 600.0} <= set(torque_permille[enabled])
-    sim = sim_run(sixpole_build, tmp_path, torque_permille / 1000.0 * RATED_NM)
+    stats = emu.stop()
+    assert stats["steps"] == len(steps)
+    # The input log holds the torque the drive applied at every step: the one TPDO1
+    # reports (per mille of the rated torque).
+    logged = np.loadtxt(inputs, delimiter=",", skiprows=1, ndmin=2)
+    assert len(logged) == len(steps)
+    np.testing.assert_allclose(logged[:, 1], torque_permille / 1000.0 * RATED_NM, rtol=1e-12)
+    sim = sim_run(sixpole_build, tmp_path, inputs)
     velocity = np.array([v for _, v in tpdo2], dtype=float)
     expected = sim[: len(velocity), 1] * INCREMENTS / (2 * np.pi)
     assert np.max(np.abs(velocity - expected)) <= 0.5 + 1e-6
@@ -244,8 +250,6 @@ def test_basenode402_cyclic_synchronous_torque(
     theta = sim[: len(position), 7] * INCREMENTS / (2 * np.pi)
     assert np.max(np.abs(position - theta)) <= 0.5 + 1e-6
     assert np.max(np.abs(position)) > 1000, "the shaft turned"
-    stats = emu.stop()
-    assert stats["steps"] == len(steps)
 
 
 def test_error_paths(

@@ -436,3 +436,38 @@ size_t emu_cia402_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, siz
     io.step = k;
     return co_after_step(&emu->drive.cia402, &io, k, out, n);
 }
+
+static size_t add_id(emu_id_range_t *out, size_t count, size_t max, uint32_t id,
+                     sp_emu_key_t key)
+{
+    if (count < max) {
+        out[count].first = id;
+        out[count].count = 1u;
+        out[count].extended = 0;
+        out[count].key = key;
+        ++count;
+    }
+    return count;
+}
+
+/* The predefined connection set of the node at power-on (CiA 301 7.3.5): NMT and SYNC,
+ * which belong to the profile, then the node's EMCY, PDOs, SDO pair and heartbeat. A
+ * master remapping a COB-ID by SDO later is its own business. */
+size_t emu_cia402_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size_t max)
+{
+    const uint32_t node = (uint32_t)cfg->node_id;
+    size_t count = 0u;
+    uint32_t k;
+
+    (void)n;
+    count = add_id(out, count, max, 0x000u, sp_emu_key_profile);
+    count = add_id(out, count, max, 0x080u, sp_emu_key_profile);
+    count = add_id(out, count, max, CO_FC_EMCY + node, sp_emu_key_node_id);
+    for (k = 0u; k < (uint32_t)SP_CO_PDO_COUNT; ++k) {
+        count = add_id(out, count, max, 0x180u + 0x100u * k + node, sp_emu_key_node_id);
+        count = add_id(out, count, max, 0x200u + 0x100u * k + node, sp_emu_key_node_id);
+    }
+    count = add_id(out, count, max, CO_FC_SDO_TX + node, sp_emu_key_node_id);
+    count = add_id(out, count, max, CO_FC_SDO_RX + node, sp_emu_key_node_id);
+    return add_id(out, count, max, CO_FC_HEARTBEAT + node, sp_emu_key_node_id);
+}

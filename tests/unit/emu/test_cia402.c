@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "canopen.h"
+#include "emu_internal.h"
 
 static int failures;
 static int checks;
@@ -891,6 +892,58 @@ static void test_check(void)
     CHECK(co_check(&c, 127u, &plant, &p) == 0, "defaults");
 }
 
+/* The identifiers the drive puts on the bus are CiA 301's predefined connection set,
+ * written out here from the standard's table: distinct for every valid node id, and a
+ * node id whose EMCY would be SYNC (0, which co_check also refuses) is a clash. */
+static void test_ids(void)
+{
+    sp_emu_config_t ecfg;
+    emu_id_range_t r[EMU_MAX_ID_RANGES];
+    sp_emu_clash_t clash;
+    unsigned node;
+    int all_match = 1;
+    int none_clash = 1;
+
+    sp_emu_config_default(&ecfg);
+    ecfg.profile = sp_profile_cia402;
+    for (node = 1u; node <= 127u; ++node) {
+        const uint32_t expect[] = {0x000u,        0x080u,        0x080u + node, 0x180u + node,
+                                   0x200u + node, 0x280u + node, 0x300u + node, 0x380u + node,
+                                   0x400u + node, 0x480u + node, 0x500u + node, 0x580u + node,
+                                   0x600u + node, 0x700u + node};
+        const size_t n_expect = sizeof expect / sizeof expect[0];
+        size_t i;
+        size_t n;
+
+        ecfg.node_id = node;
+        n = emu_cia402_ids(&ecfg, 2, r, EMU_MAX_ID_RANGES);
+        if (n != n_expect) {
+            all_match = 0;
+            continue;
+        }
+        for (i = 0u; i < n; ++i) {
+            size_t j;
+            int found = 0;
+            for (j = 0u; j < n_expect; ++j) {
+                found |= r[i].first == expect[j];
+            }
+            if (!found || r[i].count != 1u || r[i].extended) {
+                all_match = 0;
+            }
+        }
+        if (sp_emu_id_clash(&ecfg, &plant, &clash) != SP_OK) {
+            none_clash = 0;
+        }
+    }
+    CHECK(all_match, "the predefined connection set of nodes 1 to 127");
+    CHECK(none_clash, "no clash for nodes 1 to 127");
+    ecfg.node_id = 0u;
+    CHECK(sp_emu_id_clash(&ecfg, &plant, &clash) == SP_ERR_ARGUMENT && clash.id == 0x080u &&
+              clash.first == sp_emu_key_profile && clash.second == sp_emu_key_node_id,
+          "EMCY of node 0 is SYNC");
+    CHECK(emu_cia402_ids(&ecfg, 2, r, 3u) == 3u, "at most max ranges");
+}
+
 /* The profile inside sp_emu_t: dispatch, outcomes, replies and the steps of a SYNC. */
 static void test_emu_profile(void)
 {
@@ -1020,6 +1073,7 @@ int main(void)
     test_dictionary_listing();
     test_check();
     test_emu_profile();
+    test_ids();
     printf("test_cia402: %d checks, %d failed\n", checks, failures);
     return failures == 0 ? 0 : 1;
 }

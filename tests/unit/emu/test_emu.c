@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "emu_internal.h"
 #include "sixpole/emu.h"
 
 static int failures;
@@ -127,6 +128,10 @@ static void parse_profile(char **fields, int n_fields, int line)
     profile_t *p;
     int i;
 
+    if (n_fields < 2) {
+        fprintf(stderr, "vectors:%d: a profile line needs a name\n", line);
+        exit(2);
+    }
     if (n_profiles == MAX_PROFILES) {
         fprintf(stderr, "vectors:%d: too many profiles\n", line);
         exit(2);
@@ -395,7 +400,13 @@ static void vector_rx(const profile_t *p, const char *message, const sp_can_fram
         mass = 0;
     } else {
         char name[32];
-        mass = atoi(message + strlen("CMD_TORQUE_"));
+        char *end = NULL;
+        mass = (int)strtol(message + strlen("CMD_TORQUE_"), &end, 10);
+        if (end == message + strlen("CMD_TORQUE_") || *end != '\0') {
+            fprintf(stderr, "vectors:%d: no mass number in %s\n", line, message);
+            ++failures;
+            return;
+        }
         snprintf(name, sizeof name, "TORQUE_%d", mass);
         (void)lookup(sig, n_sig, NULL, 0, name, &v);
         snprintf(name, sizeof name, "TORQUE_%d_CNT", mass);
@@ -515,7 +526,7 @@ static int run_vectors(const char *path)
         }
         ++vectors;
     }
-    fclose(fp);
+    (void)fclose(fp);
     return vectors;
 }
 
@@ -549,9 +560,9 @@ static void test_f32(void)
               special[i], (unsigned long)sp_can_f32_bits(special[i]),
               (unsigned long)host_bits(special[i]));
     }
-    CHECK(sp_can_f32_bits(NAN) == 0x7FC00000u, "NaN pattern");
-    CHECK(sp_can_f32_bits(INFINITY) == 0x7F800000u, "+inf pattern");
-    CHECK(sp_can_f32_bits(-INFINITY) == 0xFF800000u, "-inf pattern");
+    CHECK(sp_can_f32_bits((double)NAN) == 0x7FC00000u, "NaN pattern");
+    CHECK(sp_can_f32_bits((double)INFINITY) == 0x7F800000u, "+inf pattern");
+    CHECK(sp_can_f32_bits(-(double)INFINITY) == 0xFF800000u, "-inf pattern");
 
     /* Random patterns across all exponents: the value of each finite pattern must come
      * back as the same pattern, and random doubles must round as the host rounds. */
@@ -581,8 +592,8 @@ static void test_f32(void)
         }
     }
     CHECK(mismatches == 0, "%d float32 mismatches against the host", mismatches);
-    CHECK(sp_can_f32_value(0x7F800000u, &v) == -1, "+inf decodes as finite");
-    CHECK(sp_can_f32_value(0xFFC00001u, &v) == -1, "NaN decodes as finite");
+    CHECK(sp_can_f32_value(0x7F800000u, &v) == SP_ERR_NUMERIC, "+inf decodes as finite");
+    CHECK(sp_can_f32_value(0xFFC00001u, &v) == SP_ERR_NUMERIC, "NaN decodes as finite");
 }
 
 static void test_quantize(void)
@@ -602,9 +613,9 @@ static void test_quantize(void)
     CHECK(sp_can_quantize(2147483647.5, 1.0, &sat) == 2147483647, "saturates high");
     CHECK(sp_can_quantize(-2147483648.0, 1.0, &sat) == -2147483647, "saturates low, never -2^31");
     CHECK(sp_can_quantize(1e300, 1e-4, &sat) == 2147483647, "huge saturates");
-    CHECK(sp_can_quantize(INFINITY, 1e-4, &sat) == 2147483647, "+inf saturates");
-    CHECK(sp_can_quantize(-INFINITY, 1e-4, &sat) == -2147483647, "-inf saturates");
-    CHECK(sp_can_quantize(NAN, 1e-4, &sat) == (int32_t)SP_CAN_RAW_INVALID, "NaN is the invalid raw");
+    CHECK(sp_can_quantize((double)INFINITY, 1e-4, &sat) == 2147483647, "+inf saturates");
+    CHECK(sp_can_quantize(-(double)INFINITY, 1e-4, &sat) == -2147483647, "-inf saturates");
+    CHECK(sp_can_quantize((double)NAN, 1e-4, &sat) == (int32_t)SP_CAN_RAW_INVALID, "NaN is the invalid raw");
     CHECK(sat == 6u, "six saturations counted, got %lu", (unsigned long)sat);
     CHECK(sp_can_fd_length(0) == 0 && sp_can_fd_length(8) == 8 && sp_can_fd_length(9) == 12 &&
               sp_can_fd_length(24) == 24 && sp_can_fd_length(25) == 32 &&
@@ -932,9 +943,9 @@ static void test_init_errors(void)
     EXPECT_KEY(cfg.output_every = 0, SP_ERR_ARGUMENT, sp_emu_key_output_every);
     EXPECT_KEY((cfg.fd = 1, cfg.send_shaft = 1), SP_OK, sp_emu_key_none);
     EXPECT_KEY(cfg.speed_factor = 0.0, SP_ERR_ARGUMENT, sp_emu_key_speed_factor);
-    EXPECT_KEY(cfg.moment_factor = NAN, SP_ERR_ARGUMENT, sp_emu_key_moment_factor);
+    EXPECT_KEY(cfg.moment_factor = (double)NAN, SP_ERR_ARGUMENT, sp_emu_key_moment_factor);
     EXPECT_KEY(cfg.torque_limit_nm = -1.0, SP_ERR_ARGUMENT, sp_emu_key_torque_limit);
-    EXPECT_KEY(cfg.w0_limit_rad_s = INFINITY, SP_ERR_ARGUMENT, sp_emu_key_w0_limit);
+    EXPECT_KEY(cfg.w0_limit_rad_s = (double)INFINITY, SP_ERR_ARGUMENT, sp_emu_key_w0_limit);
     EXPECT_KEY(cfg.watchdog_timeout_s = -0.1, SP_ERR_ARGUMENT, sp_emu_key_watchdog_timeout);
     EXPECT_KEY(cfg.watchdog_timeout_s = 1e9, SP_ERR_ARGUMENT, sp_emu_key_watchdog_timeout);
     EXPECT_KEY((cfg.torque_limit_nm = 1.0, cfg.watchdog_torque_nm = 1.5), SP_ERR_ARGUMENT,
@@ -980,7 +991,6 @@ static void test_fd_too_many(void)
         chain.components = comp;
         chain.n_masses = n;
         chain.angles = 0;
-    chain.angles = 0;
         CHECK(sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(6), work,
                             SP_WORK_LEN(6), NULL) >= 0,
               "%d-mass plant", n);
@@ -1024,7 +1034,12 @@ static void test_outcomes_and_replies(void)
     make_plant(&tp, 2, 1e-3);
     sp_emu_config_default(&cfg);
     CHECK(sp_emu_init(&emu, &tp.plant, &cfg, tp.x, SP_STATE_LEN(2), NULL) == SP_OK, "init");
-    sp_emu_encode_torque(&cfg, 1, 0.5, 1u, &f);
+    f.id = 0x7FFu;
+    CHECK(sp_emu_encode_torque(&cfg, 0, 0.5, 1u, &f) == SP_ERR_ARGUMENT && f.id == 0x7FFu,
+          "mass 0 has no command");
+    CHECK(sp_emu_encode_torque(&cfg, 65, 0.5, 1u, &f) == SP_ERR_ARGUMENT, "mass 65");
+    CHECK(sp_emu_encode_torque(&cfg, 64, 0.5, 1u, &f) == SP_OK && f.id == 0x13Fu, "mass 64");
+    CHECK(sp_emu_encode_torque(&cfg, 1, 0.5, 1u, &f) == SP_OK, "mass 1");
     CHECK(sp_emu_receive(&emu, &f) == sp_rx_motor, "torque");
     CHECK(sp_emu_receive(&emu, &f) == sp_rx_counter_repeat, "repeat");
     f.flags = SP_CAN_REMOTE;
@@ -1035,6 +1050,154 @@ static void test_outcomes_and_replies(void)
     CHECK(sp_emu_take_replies(&emu, replies, SP_EMU_REPLY_MAX) == 0u, "native replies");
     CHECK(emu.counts.rx[sp_rx_counter_repeat] == 1u && emu.counts.rx[sp_rx_wrong_length] == 1u,
           "counted by cause");
+}
+
+/* The protocol table: every output kind's slice of y is the SP_Y_* index of its quantity,
+ * names and keys are distinct, and for every plant size and output selection the native
+ * identifiers are distinct (sp_emu_id_clash finds nothing) and inside the block. */
+static void test_layout(void)
+{
+    sp_plant_t plant;
+    sp_emu_config_t cfg;
+    sp_emu_clash_t clash;
+    const sp_emu_message_t *m;
+    int n;
+    int k;
+    int j;
+    unsigned sel;
+
+    CHECK(sp_emu_out_kind(sp_emu_out_count) == NULL && sp_emu_message(-1) == NULL, "bounds");
+    for (n = 1; n <= 9; ++n) {
+        for (j = 1; j <= n; ++j) {
+            CHECK(sp_emu_out_kind(sp_emu_out_speed)->y_block * n + j - 1 == SP_Y_SPEED(n, j),
+                  "speed slice");
+            CHECK(sp_emu_out_kind(sp_emu_out_elastic)->y_block * n + j - 1 ==
+                      SP_Y_ELASTIC(n, j),
+                  "elastic slice");
+            CHECK(sp_emu_out_kind(sp_emu_out_shaft)->y_block * n + j - 1 == SP_Y_SHAFT(n, j),
+                  "shaft slice");
+            CHECK(sp_emu_out_kind(sp_emu_out_angle)->y_block * n + j - 1 == SP_Y_ANGLE(n, j),
+                  "angle slice");
+        }
+    }
+    for (k = 0; k < (int)sp_emu_out_count; ++k) {
+        const sp_emu_out_kind_t *a = sp_emu_out_kind((sp_emu_out_t)k);
+        CHECK(a->y_block >= 0 && a->y_block * 1 < SP_NY(1), "%s slice inside y", a->kind);
+        CHECK(strcmp(sp_emu_key_name(a->factor_key_id), a->factor_key) == 0, "%s factor key",
+              a->kind);
+        for (j = k + 1; j < (int)sp_emu_out_count; ++j) {
+            const sp_emu_out_kind_t *b = sp_emu_out_kind((sp_emu_out_t)j);
+            CHECK(strcmp(a->kind, b->kind) != 0 && strcmp(a->send_key, b->send_key) != 0 &&
+                      a->y_block != b->y_block,
+                  "%s and %s distinct", a->kind, b->kind);
+        }
+    }
+    for (j = 0; (m = sp_emu_message(j)) != NULL; ++j) {
+        CHECK(m->n_signals > 0 && m->offset < SP_EMU_ID_SPAN, "%s", m->name);
+    }
+
+    /* The identifiers depend on the mass count only: a plant record with n set stands for
+     * every plant of that size (the coefficients of 64 masses would not fit the M4). */
+    memset(&plant, 0, sizeof plant);
+    for (n = 1; n <= 64; n = n < 8 ? n + 1 : 2 * n) {
+        plant.n_masses = n;
+        for (sel = 0; sel < (1u << sp_emu_out_count); ++sel) {
+            sp_emu_config_default(&cfg);
+            for (k = 0; k < (int)sp_emu_out_count; ++k) {
+                *(int *)(void *)((char *)&cfg + sp_emu_out_kind((sp_emu_out_t)k)->send_member) =
+                    (int)((sel >> k) & 1u);
+            }
+            for (cfg.fd = 0; cfg.fd <= 1; ++cfg.fd) {
+                CHECK(sp_emu_id_clash(&cfg, &plant, &clash) == SP_OK,
+                      "%d masses, selection %u, fd %d: 0x%lX of %s and %s", n, sel, cfg.fd,
+                      (unsigned long)clash.id, sp_emu_key_name(clash.first),
+                      sp_emu_key_name(clash.second));
+            }
+        }
+    }
+    CHECK(sp_emu_id_clash(NULL, &plant, &clash) == SP_ERR_ARGUMENT, "null configuration");
+
+    for (k = 0; k < (int)sp_emu_key_count; ++k) {
+        CHECK(strcmp(sp_emu_key_name((sp_emu_key_t)k), "unknown key") != 0, "key %d unnamed",
+              k);
+        for (j = k + 1; j < (int)sp_emu_key_count; ++j) {
+            CHECK(strcmp(sp_emu_key_name((sp_emu_key_t)k), sp_emu_key_name((sp_emu_key_t)j)) !=
+                      0 ||
+                      strcmp(sp_emu_key_name((sp_emu_key_t)k), "moment_factor") == 0,
+                  "keys %d and %d share the name %s", k, j, sp_emu_key_name((sp_emu_key_t)k));
+        }
+    }
+    CHECK(strcmp(sp_emu_key_name(sp_emu_key_count), "unknown key") == 0, "past the enum");
+}
+
+/* Cyclic periods in steps (emu_period_steps): the nearest whole step, at least one, 0 for
+ * off; at a 1 ms step, 100 ms is 100 steps and 0.4 ms rounds up to one. */
+static void test_period_steps(void)
+{
+    test_plant_t tp;
+
+    make_plant(&tp, 2, 1e-3);
+    CHECK(emu_period_steps(&tp.plant, 0.1) == 100u, "100 ms");
+    CHECK(emu_period_steps(&tp.plant, 0.01) == 10u, "10 ms");
+    CHECK(emu_period_steps(&tp.plant, 0.0104) == 10u, "10.4 ms rounds to 10");
+    CHECK(emu_period_steps(&tp.plant, 0.0106) == 11u, "10.6 ms rounds to 11");
+    CHECK(emu_period_steps(&tp.plant, 0.0004) == 1u, "below a step: every step");
+    CHECK(emu_period_steps(&tp.plant, 0.0) == 0u && emu_period_steps(&tp.plant, -1.0) == 0u,
+          "off");
+    CHECK(emu_period_steps(&tp.plant, 1e30) == UINT32_MAX, "saturates");
+}
+
+/* OUT_ANGLE_1 of a free mass (J = 0.01 kg m^2, no friction) under 0.5 N m from rest:
+ * theta = tau t^2 / (2 J) = 25 t^2 rad, exact under the hold; the frame carries it, the
+ * plant without angles is refused, and the kind is off by default. */
+static void test_angle_kind(void)
+{
+    static sp_component_t comp[1] = {{0.01, 0.0, 0.0, 0.0}};
+    static sp_real_t coeff[SP_COEFF_LEN(1)];
+    static double work[SP_WORK_LEN(1)];
+    sp_real_t x[SP_STATE_LEN(1)];
+    sp_can_frame_t out[SP_EMU_MAX_FRAMES(1)];
+    sp_chain_t chain = {comp, 1, 0};
+    sp_plant_t plant;
+    sp_emu_t emu;
+    sp_emu_config_t cfg;
+    sp_emu_key_t key;
+    sp_can_frame_t f;
+    int k;
+
+    sp_emu_config_default(&cfg);
+    CHECK(!cfg.send_angle && same(cfg.angle_factor, 1e-4), "angle off by default");
+    cfg.send_speed = 0;
+    cfg.send_elastic = 0;
+    cfg.send_angle = 1;
+    cfg.watchdog_timeout_s = 0.0;
+    CHECK(sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(1), work,
+                        SP_WORK_LEN(1), NULL) >= 0,
+          "plant without angles");
+    CHECK(sp_emu_init(&emu, &plant, &cfg, x, SP_STATE_LEN(1), &key) == SP_ERR_ARGUMENT &&
+              key == sp_emu_key_outputs,
+          "angles from a plant without them: key %s", sp_emu_key_name(key));
+    chain.angles = 1;
+    CHECK(sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff, SP_COEFF_LEN(1), work,
+                        SP_WORK_LEN(1), NULL) >= 0,
+          "plant with angles");
+    CHECK(sp_emu_init(&emu, &plant, &cfg, x, SP_STATE_LEN(1), &key) == SP_OK, "init %s",
+          sp_emu_key_name(key));
+    CHECK(sp_emu_encode_torque(&cfg, 1, 0.5, 1u, &f) == SP_OK &&
+              sp_emu_receive(&emu, &f) == sp_rx_motor,
+          "torque");
+    for (k = 0; k <= 400; ++k) {
+        size_t n = sp_emu_step(&emu, out, SP_EMU_MAX_FRAMES(1));
+        double t = (double)k * 1e-3;
+        int32_t raw;
+        CHECK(n == 3u && out[0].id == 0x100u + SP_EMU_OFS_ANGLE, "step %d: %lu frames", k,
+              (unsigned long)n);
+        raw = (int32_t)sp_can_get_u32(out[0].data);
+        CHECK(fabs((double)raw * 1e-4 - 25.0 * t * t) <= 1e-4 * (SP_REAL_IS_FLOAT ? 2.0 : 0.5) +
+                                                          1e-6 * 25.0 * t * t,
+              "step %d: theta %.6f rad, closed form %.6f", k, (double)raw * 1e-4,
+              25.0 * t * t);
+    }
 }
 
 int main(int argc, char **argv)
@@ -1057,6 +1220,9 @@ int main(int argc, char **argv)
     test_init_errors();
     test_fd_too_many();
     test_outcomes_and_replies();
+    test_layout();
+    test_period_steps();
+    test_angle_kind();
     printf("%s: %d vectors, %d checks, %d failures (%s kernel)\n", argv[0], vectors, checks,
            failures, SP_REAL_IS_FLOAT ? "float" : "double");
     return failures == 0 ? 0 : 1;
