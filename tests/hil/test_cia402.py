@@ -398,7 +398,9 @@ def test_pi_loop_through_canopen_follows_the_offline_plant(
         eds, node_id=3, channel=vcan_channel, rated_torque_nm=rated, n_masses=2
     ) as drive:
         trace = run_closed_loop(drive, controller(), profile)
-    offline = run_closed_loop(OfflinePlant(plant, quantize=False), controller(), profile)
+    offline = run_closed_loop(
+        OfflinePlant(plant, quantize=False, all_outputs=True), controller(), profile
+    )
     assert list(trace.t) == list(offline.t), "one step per SYNC, from step 0"
     w = trace.speeds[:, 0]
     assert abs(w[round(0.39 / plant.step_s)] - 30.0) < 0.5, "tracks the setpoint"

@@ -29,14 +29,15 @@ class RunningEmulator:
         self,
         process: subprocess.Popen[str],
         config: Path,
-        dbc: Database,
+        binary: Path,
         channel: str,
         stats_path: Path,
         command: list[str],
     ) -> None:
         self.process = process
         self.config = config
-        self.dbc = dbc
+        self.binary = binary
+        self._dbc: Database | None = None
         self.channel = channel
         self.stats_path = stats_path
         self.command = command
@@ -55,6 +56,14 @@ class RunningEmulator:
             if line.startswith(READY_PREFIX):
                 self._ready.set()
         self._ready.set()  # EOF: wake the waiter so it can see the exit
+
+    @property
+    def dbc(self) -> Database:
+        """The DBC of the native profile this emulator speaks, read from `sixpole-emu dbc`
+        on first use (a cia402 drive has none: DbcError naming `sixpole-emu eds`)."""
+        if self._dbc is None:
+            self._dbc = load_dbc(self.config, self.binary)
+        return self._dbc
 
     @property
     def stderr(self) -> str:
@@ -137,12 +146,12 @@ def start_emulator(
 ) -> RunningEmulator:
     """Starts `sixpole-emu run CONFIG --mode MODE --stats-json FILE --interface CHANNEL
     EXTRA...` (no --interface when EXTRA has one) and returns once it is ready. Raises
-    EmulatorNotFoundError when `binary` is missing, DbcError when it rejects CONFIG, and
-    EmulatorStartError with its stderr when it exits first or takes too long. `on_start`
-    sees the process before the wait, so a caller can still clean up after a failure."""
+    EmulatorNotFoundError when `binary` is missing and EmulatorStartError with its stderr
+    when it exits first (an invalid CONFIG names the file, line and key) or takes too
+    long. `on_start` sees the process before the wait, so a caller can still clean up
+    after a failure."""
     binary = check_emulator(binary)
     config = Path(config)
-    dbc = load_dbc(config, binary)
     command = [str(binary), "run", str(config), "--mode", mode, "--stats-json", str(stats_path)]
     if "--interface" not in extra_args:
         command += ["--interface", channel]
@@ -154,7 +163,7 @@ def start_emulator(
         stderr=subprocess.PIPE,
         text=True,
     )
-    emu = RunningEmulator(process, config, dbc, channel, Path(stats_path), command)
+    emu = RunningEmulator(process, config, binary, channel, Path(stats_path), command)
     if on_start is not None:
         on_start(emu)
     emu.wait_ready(ready_timeout_s)
