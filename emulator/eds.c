@@ -62,7 +62,9 @@ static void put_default(FILE *out, const sp_co_object_t *o, const uint8_t *buf, 
 
     if (o->type == SP_CO_VISIBLE_STRING) {
         fputs("DefaultValue=", out);
-        fwrite(buf, 1, len, out);
+        if (fwrite(buf, 1, len, out) != len) {
+            return; /* the stream's error flag is checked when the file is closed */
+        }
         fputc('\n', out);
         return;
     }

@@ -306,15 +306,23 @@ static double y_of(const co_io_t *io, int index)
 static uint32_t get_value(const sp_cia402_t *d, const co_io_t *io, const co_row_t *r,
                           uint16_t index, uint8_t sub)
 {
-    const sp_co_pdo_t *p = NULL;
     int n = d->n_masses;
     uint32_t sat = 0u;
     long turns;
     double fraction;
 
-    if (index >= 0x1400u && index < 0x1C00u) {
-        unsigned k = (unsigned)(index & 0xFFu);
-        p = (index < 0x1800u) ? &d->rpdo[k] : &d->tpdo[k];
+    if (index >= 0x1400u && index < 0x1C00u && (index & 0xFFu) < (unsigned)SP_CO_PDO_COUNT) {
+        const unsigned k = (unsigned)(index & 0xFFu);
+        const sp_co_pdo_t *p = (index < 0x1800u) ? &d->rpdo[k] : &d->tpdo[k];
+        switch (r->var) {
+        case V_PDO_COB: return p->cob_id;
+        case V_PDO_TYPE: return p->type;
+        case V_PDO_INHIBIT: return p->inhibit_100us;
+        case V_PDO_EVENT: return p->event_ms;
+        case V_MAP_COUNT: return p->n_map;
+        case V_MAP_ENTRY: return p->map[sub - 1u];
+        default: break;
+        }
     }
     switch (r->var) {
     case V_COUNT: return (uint32_t)r->low;
@@ -329,12 +337,6 @@ static uint32_t get_value(const sp_cia402_t *d, const co_io_t *io, const co_row_
     case V_PRODUCT: return 0x402u;
     case V_REVISION: return 1u;
     case V_SERIAL: return d->node_id;
-    case V_PDO_COB: return p->cob_id;
-    case V_PDO_TYPE: return p->type;
-    case V_PDO_INHIBIT: return p->inhibit_100us;
-    case V_PDO_EVENT: return p->event_ms;
-    case V_MAP_COUNT: return p->n_map;
-    case V_MAP_ENTRY: return p->map[sub - 1u];
     case V_SPEED: return sp_can_f32_bits(y_of(io, SP_Y_SPEED(n, sub)));
     case V_POSITION_OF:
         angle_of(io, sub, &turns, &fraction);
@@ -353,7 +355,7 @@ static uint32_t get_value(const sp_cia402_t *d, const co_io_t *io, const co_row_
     case V_CONTROLWORD: return d->controlword;
     case V_STATUSWORD: return co_statusword(d);
     case V_QS_OPTION: return (uint32_t)(int32_t)d->quick_stop_option;
-    case V_MODE: return (uint32_t)(int32_t)d->mode;
+    case V_MODE:
     case V_MODE_DISPLAY: return (uint32_t)(int32_t)d->mode;
     case V_POSITION:
         angle_of(io, 1, &turns, &fraction);

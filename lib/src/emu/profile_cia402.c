@@ -164,7 +164,7 @@ uint32_t sp_cia402_default(const sp_cia402_config_t *cfg, unsigned node_id, int 
                            uint16_t index, uint8_t sub, uint8_t *buf, size_t *len)
 {
     sp_cia402_t d;
-    sp_plant_t plant;
+    sp_plant_t plant = {0};
 
     /* Only the mass count and a step are read at power-on; the step only turns times
      * into step counts, which no entry shows. */

@@ -599,6 +599,7 @@ static void test_lockstep_pdos(void)
             CHECK(0, "TPDO2 and TPDO3 answer the SYNC");
         }
         torque = step();
+        CHECK(fabs(torque - 0.4 * 2.5) < 1e-12, "the torque holds between SYNCs: %g", torque);
         CHECK(find(0x180u + NODE) == NULL, "no TPDO without a SYNC");
     }
 
