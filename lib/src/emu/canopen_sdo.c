@@ -75,12 +75,14 @@ static void upload_segment(sp_cia402_t *d, const uint8_t *req, uint8_t *a)
     }
     left = s->size - s->done;
     n = left < 7u ? left : 7u;
-    for (i = 0; i < 8u; ++i) {
-        a[i] = 0u;
-    }
     a[0] = (uint8_t)(((unsigned)t << 4) | ((7u - n) << 1) | (left <= 7u ? 1u : 0u));
-    for (i = 0; i < n; ++i) {
-        a[1 + i] = s->buf[s->done + i];
+    /* The bytes after the last one the segment carries are sent as zeros. */
+    for (i = 0; i < 7u; ++i) {
+        /* n >= 1 here: the segment that reaches the size ends the transfer (active = 0
+         * below), so a request that finds it active has bytes left; cppcheck does not
+         * follow that across calls. */
+        // cppcheck-suppress knownConditionTrueFalse
+        a[1 + i] = i < n ? s->buf[s->done + i] : 0u;
     }
     s->done += n;
     s->toggle ^= 1u;
