@@ -14,6 +14,7 @@ typedef enum {
     to_int = 0,      /* int member, range min..max */
     to_unsigned,     /* unsigned member, range min..max */
     to_uint32,       /* uint32_t member, range min..max */
+    to_uint16,       /* uint16_t member, range min..max */
     to_double,       /* double member (sp_emu_init checks the value) */
     to_bool,         /* int member, 0 or 1 */
     to_interface,    /* the interface name */
@@ -107,6 +108,8 @@ static const key_row_t key_table[] = {
      sp_profile_cia402},
     {"increments_per_rev", to_uint32, CAN(cia402.increments_per_rev), 1, 0x7FFFFFFFL,
      sp_emu_key_increments_per_rev, sp_profile_cia402},
+    {"heartbeat_ms", to_uint16, CAN(cia402.heartbeat_ms), 0, 65535L, sp_emu_key_none,
+     sp_profile_cia402},
 };
 
 /* What an integer key's range means, where "min to max" alone would not say it. */
@@ -156,6 +159,7 @@ static pf_type_t read_type(target_t t)
     case to_int:
     case to_unsigned:
     case to_uint32:
+    case to_uint16:
         return pf_int;
     case to_double:
         return pf_double;
@@ -239,6 +243,7 @@ static int store(emu_config_t *cfg, const key_row_t *row, const pf_field_t *f,
     case to_int:
     case to_unsigned:
     case to_uint32:
+    case to_uint16:
         if (raw->i < row->min || raw->i > row->max) {
             const char *what = range_what(row->name);
             if (what != NULL) {
@@ -254,8 +259,10 @@ static int store(emu_config_t *cfg, const key_row_t *row, const pf_field_t *f,
             *(int *)(void *)dest = (int)raw->i;
         } else if (row->target == to_unsigned) {
             *(unsigned *)(void *)dest = (unsigned)raw->i;
-        } else {
+        } else if (row->target == to_uint32) {
             *(uint32_t *)(void *)dest = (uint32_t)raw->i;
+        } else {
+            *(uint16_t *)(void *)dest = (uint16_t)raw->i;
         }
         return 0;
     case to_double:
@@ -506,11 +513,19 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
     case sp_emu_key_encoder_cpr:
         snprintf(text, len, "must be a positive number");
         break;
+    case sp_emu_key_rated_torque:
+        snprintf(text, len,
+                 "must be a positive torque in N m of at least 1 mN m and at most 4294967 N m "
+                 "(0x6076 holds it in mN m; got %g)",
+                 c->cia402.rated_torque_nm);
+        break;
+    case sp_emu_key_increments_per_rev:
+        snprintf(text, len, "must be at least 1 (got %lu)",
+                 (unsigned long)c->cia402.increments_per_rev);
+        break;
     case sp_emu_key_control_mode:
     case sp_emu_key_input_mode:
     case sp_emu_key_odrive_version:
-    case sp_emu_key_rated_torque:
-    case sp_emu_key_increments_per_rev:
         snprintf(text, len, "invalid for profile %s", sp_emu_profile_name(c->profile));
         break;
     default:
@@ -524,9 +539,10 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
 {
     const int n = cfg->plant_file.n_masses;
     /* The plant integrates the angles only when an output kind sent needs them or the
-     * profile reports positions (ODrive: the motor's and the load encoder's angle); the
-     * others stay bit for bit and at the speed they have without. */
-    int angles = cfg->can.profile == sp_profile_odrive;
+     * profile reports positions (ODrive: the motor's and the load encoder's angle; a
+     * CiA 402 drive's position actual); the others stay bit for bit and at the speed they
+     * have without. */
+    int angles = cfg->can.profile == sp_profile_odrive || cfg->can.profile == sp_profile_cia402;
     for (int k = 0; k < (int)sp_emu_out_count; ++k) {
         angles |= sp_emu_out_selected(&cfg->can, (sp_emu_out_t)k) &&
                   sp_emu_out_kind((sp_emu_out_t)k)->needs_angles;

@@ -14,6 +14,10 @@ set(SIXPOLE_LIB_SOURCES
   src/emu/emu_pace.c
   src/emu/profile_native.c
   src/emu/profile_odrive.c
+  src/emu/canopen_od.c
+  src/emu/canopen_sdo.c
+  src/emu/canopen_nmt.c
+  src/emu/canopen_pdo.c
   src/emu/profile_cia402.c
 )
 

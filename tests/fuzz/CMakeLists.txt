@@ -56,6 +56,11 @@ sixpole_fuzz_harness(emu_receive_float CORPUS emu_receive
 sixpole_fuzz_harness(odrive_decoder CORPUS odrive_decoder
                      SOURCES fuzz_odrive.c INCLUDES ${PROJECT_SOURCE_DIR}/lib/src/emu
                      LIBS sixpole::sixpole)
+# The cia402 profile (CANopen slave) through the same core, both variants, one corpus.
+sixpole_fuzz_harness(canopen CORPUS canopen
+                     SOURCES fuzz_canopen.c LIBS sixpole::sixpole)
+sixpole_fuzz_harness(canopen_float CORPUS canopen
+                     SOURCES fuzz_canopen.c LIBS sixpole::sixpole_float)
 
 # The list scripts/fuzz reads: one "harness corpus" per line.
 set(_list "")

@@ -49,6 +49,10 @@ def key_line(tmp_path: Path, key: str) -> int:
         (["odrive_version: '0.5'"], "odrive_version", "a key of profile odrive"),
         (["profile: odrive", "odrive_version: '0.7'"], "odrive_version", 'must be "0.6" or "0.5"'),
         (["profile: cia402", "increments_per_rev: 0"], "increments_per_rev", "must be 1 to"),
+        (["profile: cia402", "heartbeat_ms: 65536"], "heartbeat_ms", "must be 0 to 65535"),
+        (["profile: cia402", "heartbeat_ms: -1"], "heartbeat_ms", "must be 0 to 65535 (got -1)"),
+        (["heartbeat_ms: 100"], "heartbeat_ms", "a key of profile cia402"),
+        (["profile: cia402", "node_id: 5"], "profile", "use `sixpole-emu eds"),
     ],
 )
 def test_bad_key_named_with_file_and_line(
@@ -70,7 +74,7 @@ def test_bad_key_named_with_file_and_line(
 def test_drive_profile_selected_or_refused_by_name(sixpole_emu: Path, tmp_path: Path) -> None:
     """A drive profile either loads or is refused naming can.profile (not built yet) or
     another key of the file; never a crash or an unnamed error."""
-    for profile in ("odrive", "cia402"):
+    for profile in ("odrive",):
         done = run_dbc(sixpole_emu, tmp_path, [f"profile: {profile}", "node_id: 5"])
         if done.returncode == 0:
             assert "BO_ " in done.stdout

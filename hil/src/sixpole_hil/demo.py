@@ -3,6 +3,9 @@ for a speed step and then a load step, beside its offline prediction. The PI con
 default; `--controller damped` adds feedback of the twist rate that damps the shaft mode.
 `--profile odrive` closes the PI loop through the emulator's virtual ODrive instead, with
 the third-party client odrive-can (CANSimple has no load torque: the speed step only).
+`--profile cia402` closes the same loop through CANopen: the emulator impersonates a CiA 402
+servo drive and the PyPI `canopen` package is the master (cyclic synchronous torque on
+SYNC, with the EDS that `sixpole-emu eds` exports).
 
     python -m sixpole_hil.demo --build build --config examples/two-mass.yaml --out out/demo.png
 
@@ -13,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -29,6 +33,32 @@ from sixpole_hil.odrive import OdriveStepper, odrive_config
 from sixpole_hil.offline import OfflinePlant
 from sixpole_hil.plant import read_plant
 from sixpole_hil.plot import plot_trace, save
+
+CIA402_NODE = 1
+
+
+def cia402_config(plant_path: Path, tmp: Path, channel: str, rated_nm: float) -> Path:
+    """The plant of `plant_path` as a CiA 402 drive at node 1 whose rated torque is the
+    torque limit (so 1000 per mille is the largest command)."""
+    plant = plant_path.read_text().split("\ncan:\n", 1)[0].rstrip("\n")
+    path = tmp / "cia402.yaml"
+    path.write_text(
+        f"{plant}\ncan:\n  interface: {channel}\n  profile: cia402\n"
+        f"  node_id: {CIA402_NODE}\n  rated_torque: {rated_nm!r}\n  heartbeat_ms: 0\n"
+    )
+    return path
+
+
+def export_eds(build: Path, config: Path) -> str:
+    proc = subprocess.run(
+        [str(build / "bin" / "sixpole-emu"), "eds", str(config)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if proc.returncode != 0:
+        raise SixpoleError(f"sixpole-emu eds {config}: {proc.stderr.strip()}")
+    return proc.stdout
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -52,13 +82,14 @@ def main(argv: list[str] | None = None) -> int:
         help="pi (default), or damped: PI plus twist-rate feedback for the shaft mode",
     )
     p.add_argument(
-        "--profile",
-        choices=("native", "odrive"),
-        default="native",
-        help="native (default), or odrive: the PI loop through odrive-can and the ODrive profile",
+        "--zeta", type=float, default=0.5, help="shaft-mode damping ratio for --controller damped"
     )
     p.add_argument(
-        "--zeta", type=float, default=0.5, help="shaft-mode damping ratio for --controller damped"
+        "--profile",
+        choices=("native", "odrive", "cia402"),
+        default="native",
+        help="native (default): sixpole's own protocol; odrive: the PI loop through odrive-can "
+        "and the ODrive profile; cia402: a CANopen CiA 402 drive driven by the canopen package",
     )
     args = p.parse_args(argv)
     odrive = args.profile == "odrive"
@@ -93,6 +124,8 @@ def main(argv: list[str] | None = None) -> int:
                     torque_limit_nm=args.torque_limit,
                     channel=args.channel,
                 )
+            elif args.profile == "cia402":
+                config = cia402_config(args.config, Path(tmp), args.channel, args.torque_limit)
             emu = start_emulator(
                 args.build / "bin" / "sixpole-emu",
                 config,
@@ -104,14 +137,30 @@ def main(argv: list[str] | None = None) -> int:
                 if odrive:
                     with OdriveStepper(args.channel, 0, n_masses=plant.n) as axis:
                         trace = run_closed_loop(axis, controller(), profile)
+                elif args.profile == "cia402":
+                    # canopen is an extra (hil[test]); only this profile needs it.
+                    from sixpole_hil.canopen_drive import Cia402Drive
+
+                    eds = Path(tmp) / "drive.eds"
+                    eds.write_text(export_eds(args.build, config))
+                    with Cia402Drive(
+                        eds,
+                        node_id=CIA402_NODE,
+                        channel=args.channel,
+                        rated_torque_nm=args.torque_limit,
+                        n_masses=plant.n,
+                    ) as drive:
+                        trace = run_closed_loop(drive, controller(), profile)
                 else:
                     with emu.client() as client:
                         client.reset()
                         trace = run_closed_loop(client, controller(), profile)
             finally:
                 stats = emu.stop()
-        # The ODrive profile's DBC has no native outputs: predict with the plant alone.
-        offline_plant = OfflinePlant(plant) if odrive else OfflinePlant(plant, emu.dbc)
+        # The drive profiles have no native outputs (ODrive's DBC is ODrive's, a CiA 402
+        # drive has an EDS instead): predict with the plant alone.
+        native = args.profile == "native"
+        offline_plant = OfflinePlant(plant, emu.dbc) if native else OfflinePlant(plant)
         offline = run_closed_loop(offline_plant, controller(), profile)
     except SixpoleError as exc:
         print(f"demo: {exc}", file=sys.stderr)
@@ -122,8 +171,9 @@ def main(argv: list[str] | None = None) -> int:
         name += " through odrive-can (ODrive profile)"
     summary = summarise(trace, plant, profile)
     dev = float(np.nanmax(np.abs(trace.speeds[:, 0] - offline.speeds[:, 0])))
+    over = "CANopen CiA 402 (canopen master)" if args.profile == "cia402" else "CAN"
     print(
-        f"sixpole demo: {plant.path}, {name} over CAN ({args.channel}, lockstep), "
+        f"sixpole demo: {plant.path}, {name} over {over} ({args.channel}, lockstep), "
         f"{profile.n_steps} steps of {1e3 * plant.step_s:g} ms"
     )
     load_text = (

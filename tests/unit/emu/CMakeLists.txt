@@ -9,6 +9,14 @@ foreach(variant sixpole sixpole_float)
   add_test(NAME emu_core_${variant}
            COMMAND test_emu_${variant} ${CMAKE_CURRENT_SOURCE_DIR}/vectors.csv)
 endforeach()
+# The CANopen slave and CiA 402 drive with frames only; it reaches the slave's internal
+# interface (lib/src/emu/canopen.h) to drive it without the emulator shell.
+foreach(variant sixpole sixpole_float)
+  add_executable(test_cia402_${variant} test_cia402.c)
+  target_include_directories(test_cia402_${variant} PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/emu)
+  target_link_libraries(test_cia402_${variant} PRIVATE sixpole::${variant} sixpole_warnings)
+  add_test(NAME cia402_${variant} COMMAND test_cia402_${variant})
+endforeach()
 
 # The ODrive CANSimple profile's core (lib/src/emu/odrive_core.h), frames and a real plant.
 foreach(variant sixpole sixpole_float)
