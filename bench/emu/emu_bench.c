@@ -8,7 +8,11 @@
  *     sends CMD_TORQUE_1 and times the first reply frame and the closing STATUS, against
  *     a bare C echo process that answers each frame with one frame, and with as many
  *     frames as the emulator's reply holds (one sendmmsg, as the emulator sends a step).
- *  3. The same for the CiA 402 profile in the same run: SYNC to the first TPDO and to the
+ *  3. The same for the ODrive profile (`can.profile: odrive`, node 0, Heartbeat and
+ *     encoder estimates every step): Set_Input_Torque to the first answer (Heartbeat) and
+ *     to Get_Encoder_Estimates, in the same rounds as the native profile, so the two
+ *     profiles' command-to-response latencies are compared in one run.
+ *  4. The same for the CiA 402 profile in the same run: SYNC to the first TPDO and to the
  *     last TPDO of the step (its default mapping sends two), and an SDO upload to its
  *     answer, against the same echo baselines and beside the native figures.
  *
@@ -38,6 +42,9 @@
 
 #define BASE_ID 0x100u
 #define STATUS_ID (BASE_ID + 0xFFu)
+/* The ODrive round: node 0, Set_Input_Torque in, Get_Encoder_Estimates closing a step. */
+#define ODRIVE_TORQUE_ID 0x0Eu
+#define ODRIVE_ESTIMATES_ID 0x09u
 #define MAX_ROUNDS 9
 
 /* Node of the CiA 402 configuration the benchmark expects (examples/cia402.yaml). */
@@ -420,6 +427,9 @@ typedef struct {
 } probe_t;
 
 static const probe_t native_probe = {BASE_ID, 8, {0}, 4, STATUS_ID};
+/* ODrive Set_Input_Torque of 0 N m (float32 0, zero torque feed-forward), answered by the
+ * Heartbeat and closed by Get_Encoder_Estimates. */
+static const probe_t odrive_probe = {ODRIVE_TORQUE_ID, 8, {0}, -1, ODRIVE_ESTIMATES_ID};
 /* SYNC, answered by TPDO1 and TPDO2 of the default mapping. */
 static const probe_t sync_probe = {0x080u, 0, {0}, -1, 0x280u + CIA402_NODE};
 /* SDO upload of the statusword. */
@@ -484,6 +494,37 @@ static int round_trips(const options_t *o, const probe_t *p, latency_t *out)
     emu_hist_free(&first);
     emu_hist_free(&last);
     close(s);
+    return rc;
+}
+
+/* Writes the plant of the native configuration with a `can:` section for the ODrive
+ * profile (node 0, both cyclic messages every step) to path. Returns 0 or -1. */
+static int write_odrive_config(const options_t *o, const char *path)
+{
+    FILE *in = fopen(o->config, "r");
+    FILE *out = in != NULL ? fopen(path, "w") : NULL;
+    char line[1024];
+    int rc = 0;
+
+    if (in == NULL || out == NULL) {
+        fprintf(stderr, "sixpole-emu-bench: %s: %s\n", in == NULL ? o->config : path,
+                strerror(errno));
+        if (in != NULL) {
+            (void)fclose(in); /* opened for reading: a failed close loses nothing */
+        }
+        return -1;
+    }
+    while (fgets(line, sizeof line, in) != NULL && strncmp(line, "can:", 4) != 0) {
+        fputs(line, out);
+    }
+    fprintf(out,
+            "can:\n  interface: %s\n  profile: odrive\n  node_id: 0\n"
+            "  heartbeat_period: %.17g\n  encoder_period: %.17g\n  vel_limit: 1000.0\n",
+            o->interface, o->step_s, o->step_s);
+    if (ferror(in) || fclose(out) != 0) {
+        rc = -1;
+    }
+    (void)fclose(in); /* opened for reading: a failed close loses nothing */
     return rc;
 }
 
@@ -621,6 +662,15 @@ int main(int argc, char **argv)
     pair_t bare[MAX_ROUNDS], emu_wake[MAX_ROUNDS];
     pair_t echo1_p[MAX_ROUNDS], echon_p[MAX_ROUNDS], emu_first[MAX_ROUNDS], emu_last[MAX_ROUNDS];
     pair_t echo2_p[MAX_ROUNDS], co_first[MAX_ROUNDS], co_last[MAX_ROUNDS], co_sdo[MAX_ROUNDS];
+    pair_t od_first[MAX_ROUNDS], od_last[MAX_ROUNDS];
+    char od_config[] = "/tmp/sixpole-emu-bench-odrive-XXXXXX";
+    const int ofd = mkstemp(od_config);
+    if (ofd < 0) {
+        perror("mkstemp");
+        unlink(json);
+        return 1;
+    }
+    close(ofd);
     int ok = 1;
     for (int r = 0; r < o.rounds && ok; ++r) {
         fprintf(stderr, "round %d/%d: wake latency (bare, emulator)\n", r + 1, o.rounds);
@@ -631,7 +681,7 @@ int main(int argc, char **argv)
         }
     }
     for (int r = 0; r < o.rounds && ok; ++r) {
-        fprintf(stderr, "round %d/%d: round trips (echo x1, echo x%d, emulator)\n", r + 1,
+        fprintf(stderr, "round %d/%d: round trips (echo x1, echo x%d, emulator, odrive)\n", r + 1,
                 o.rounds, o.reply_frames);
         latency_t l;
         pid_t pid = start_echo(&o, 1);
@@ -654,6 +704,16 @@ int main(int argc, char **argv)
         }
         emu_first[r] = l.first;
         emu_last[r] = l.last;
+        if (ok && r == 0) {
+            ok = write_odrive_config(&o, od_config) == 0;
+        }
+        pid = ok ? start_emulator(&o, od_config, "lockstep", 0, json, &err) : -1;
+        ok = ok && pid > 0 && round_trips(&o, &odrive_probe, &l) == 0;
+        if (pid > 0) {
+            (void)drain_emulator(pid, err, 1);
+        }
+        od_first[r] = l.first;
+        od_last[r] = l.last;
         if (ok) {
             fprintf(stderr,
                     "  echo x1 p50 %.1f p99 %.1f, echo x%d p50 %.1f p99 %.1f, emulator first "
@@ -661,6 +721,10 @@ int main(int argc, char **argv)
                     echo1_p[r].p50, echo1_p[r].p99, o.reply_frames, echon_p[r].p50,
                     echon_p[r].p99, emu_first[r].p50, emu_first[r].p99, emu_last[r].p50,
                     emu_last[r].p99);
+            fprintf(stderr,
+                    "  odrive: Heartbeat p50 %.1f p99 %.1f, encoder estimates p50 %.1f "
+                    "p99 %.1f us\n",
+                    od_first[r].p50, od_first[r].p99, od_last[r].p50, od_last[r].p99);
         }
     }
     for (int r = 0; r < o.rounds && ok; ++r) {
@@ -692,6 +756,7 @@ int main(int argc, char **argv)
         }
     }
     unlink(json);
+    unlink(od_config);
     if (!ok) {
         fprintf(stderr, "sixpole-emu-bench: measurement failed\n");
         return 1;
@@ -713,5 +778,9 @@ int main(int argc, char **argv)
     row("cia402 SYNC -> TPDO2 (whole reply)", "C echo, 2 frames", echo2_p, co_last, o.rounds);
     row("cia402 SDO upload -> answer", "C echo, 1 frame", echo1_p, co_sdo, o.rounds);
     row("cia402 SYNC -> TPDO1", "native first reply", emu_first, co_first, o.rounds);
+    printf("\nODrive profile against the native one (baseline = native, emu = odrive):\n");
+    row("command -> first reply frame", "native first frame", emu_first, od_first, o.rounds);
+    row("command -> whole reply", "native STATUS", emu_last, od_last, o.rounds);
+    row("odrive command -> first frame", "C echo, 1 frame", echo1_p, od_first, o.rounds);
     return 0;
 }
