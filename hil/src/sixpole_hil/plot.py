@@ -232,13 +232,27 @@ def plot_trace(
     ax.legend(loc="upper right", fontsize=8)
     ax = axes[2]
     n = trace.elastic.shape[1]
+    plotted = 0
     for i in range(n):
         if np.any(np.nan_to_num(trace.elastic[:, i])):
             ax.plot(t, trace.elastic[:, i], lw=0.9, label=f"elastic moment $M_{{c{i + 1}}}$")
+            plotted += 1
     ax.set_ylabel("shaft moment (N m)")
     ax.set_xlabel("time (s)")
     note = None if resonance_hz is None else f"rings at {resonance_hz:.1f} Hz at the torque limit"
-    ax.legend(loc="upper right", fontsize=8, title=note, title_fontsize=8)
+    if plotted:
+        ax.legend(loc="upper right", fontsize=8, title=note, title_fontsize=8)
+    else:
+        # A drive profile (ODrive) reports no shaft moments: say so instead of a blank axis.
+        ax.text(
+            0.5,
+            0.5,
+            "no shaft moments in this trace",
+            ha="center",
+            va="center",
+            transform=ax.transAxes,
+            fontsize=9,
+        )
     for ax in axes:
         ax.grid(True, alpha=0.3)
     fig.suptitle(title)
