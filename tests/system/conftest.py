@@ -23,6 +23,16 @@ def library_includes(build: Path) -> list[str]:
     return [f"-I{REPO / 'lib' / 'include'}", f"-I{build / 'lib' / 'include'}"]
 
 
+def build_c_flags(build: Path) -> list[str]:
+    """The C flags the build was configured with (CMAKE_C_FLAGS), so that a program linked
+    with its archives is compiled alike: the sanitizer build's archives need the
+    sanitizers' runtime."""
+    for line in (build / "CMakeCache.txt").read_text().splitlines():
+        if line.startswith("CMAKE_C_FLAGS:"):
+            return line.split("=", 1)[1].split()
+    return []
+
+
 def plant_part(path: Path) -> str:
     """The text of plant file `path` without its emulator `can:` section."""
     return path.read_text().split("\ncan:\n", 1)[0] + "\n"

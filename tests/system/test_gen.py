@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from conftest import PlantWriter, chain_masses, library_includes
+from conftest import PlantWriter, build_c_flags, chain_masses, library_includes
 from reference import Chain, Mass, continuous_model, zoh
 
 TWO_MASS = Chain(
@@ -280,6 +280,7 @@ def test_angles_header_runs(
     exe = tmp_path / "spin"
     build = subprocess.run(
         [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", f"-DSP_REAL_FLOAT={flag}",
+         *build_c_flags(sixpole_build),
          *library_includes(sixpole_build), f"-I{tmp_path}", str(tmp_path / "spin.c"),
          str(lib), "-lm", "-o", str(exe)],
         check=False, capture_output=True, text=True,
