@@ -12,7 +12,7 @@
 ///   phi_i' = w_{i-1} - w_i
 /// Mass 1 is free when c_1 = b_1 = 0, otherwise tied through shaft 1 to the speed source
 /// w_0. The last end is free (M_{n+1} = 0). A drive torque tau_i accelerates mass i; the
-/// seed's load torque is M_i = -tau_i.
+/// paper's load torque is M_i = -tau_i.
 ///
 /// Inputs   u = [tau_1 .. tau_n, w_0]                          (SP_NU(n) values)
 /// Outputs  y = [w_1 .. w_n, M_1 .. M_n, Mc_1 .. Mc_n, theta_1 .. theta_n]

@@ -49,7 +49,7 @@ size_t sp_plant_coeff_used(const sp_plant_t *plant)
     return angle_offset(plant) + angle_coeffs(plant);
 }
 
-/* The seed's component-wise scheme: each component sees its neighbours' w_{i-1} and
+/* The paper's component-wise scheme: each component sees its neighbours' w_{i-1} and
  * M_{i+1} as inputs held over the step, so only its own two states are discretised. */
 static int discretise_components(const sp_chain_t *chain, double step_s, double *coeff,
                                  double *work)
