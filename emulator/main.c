@@ -48,7 +48,11 @@ static void print_dbc_usage(FILE *out)
             "`sixpole-emu eds`), 2 on bad arguments.\n");
 }
 
-int emu_dbc(int argc, char **argv)
+/* The command line of a subcommand that takes one CONFIG and --help: parses it, loads
+ * and checks CONFIG into cfg. Returns -1 when cfg is ready, else the exit status (0 after
+ * --help; 1 for an invalid CONFIG, message printed; 2 for bad arguments). */
+static int read_one_config(const char *command, void (*usage)(FILE *), int argc, char **argv,
+                           emu_config_t *cfg)
 {
     static const struct option options[] = {
         {"help", no_argument, NULL, 'h'},
@@ -58,25 +62,34 @@ int emu_dbc(int argc, char **argv)
     optind = 1;
     while ((opt = getopt_long(argc, argv, "h", options, NULL)) != -1) {
         if (opt == 'h') {
-            print_dbc_usage(stdout);
+            usage(stdout);
             return 0;
         }
-        print_dbc_usage(stderr);
+        usage(stderr);
         return 2;
     }
     if (optind != argc - 1) {
-        fprintf(stderr, "sixpole-emu dbc: expected one CONFIG file (see --help)\n");
+        fprintf(stderr, "sixpole-emu %s: expected one CONFIG file (see --help)\n", command);
         return 2;
     }
-    emu_config_t cfg;
     pf_error_t err;
     sp_emu_t emu;
     sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
-    if (emu_config_load(argv[optind], &cfg, &err) != 0 ||
-        emu_config_setup(&cfg, &emu, x, sizeof x / sizeof x[0], NULL, &err) != 0) {
+    if (emu_config_load(argv[optind], cfg, &err) != 0 ||
+        emu_config_setup(cfg, &emu, x, sizeof x / sizeof x[0], NULL, &err) != 0) {
         fprintf(stderr, "sixpole-emu: %s\n", err.text);
-        emu_config_free(&cfg);
+        emu_config_free(cfg);
         return 1;
+    }
+    return -1;
+}
+
+int emu_dbc(int argc, char **argv)
+{
+    emu_config_t cfg;
+    const int parsed = read_one_config("dbc", print_dbc_usage, argc, argv, &cfg);
+    if (parsed >= 0) {
+        return parsed;
     }
     if (cfg.can.profile == sp_profile_cia402) {
         /* A CANopen drive's frames are described by its dictionary, not by the native
@@ -119,33 +132,10 @@ static void print_eds_usage(FILE *out)
 
 static int emu_eds(int argc, char **argv)
 {
-    static const struct option options[] = {
-        {"help", no_argument, NULL, 'h'},
-        {NULL, 0, NULL, 0},
-    };
-    int opt;
-    optind = 1;
-    while ((opt = getopt_long(argc, argv, "h", options, NULL)) != -1) {
-        if (opt == 'h') {
-            print_eds_usage(stdout);
-            return 0;
-        }
-        print_eds_usage(stderr);
-        return 2;
-    }
-    if (optind != argc - 1) {
-        fprintf(stderr, "sixpole-emu eds: expected one CONFIG file (see --help)\n");
-        return 2;
-    }
     emu_config_t cfg;
-    pf_error_t err;
-    sp_emu_t emu;
-    sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
-    if (emu_config_load(argv[optind], &cfg, &err) != 0 ||
-        emu_config_setup(&cfg, &emu, x, sizeof x / sizeof x[0], NULL, &err) != 0) {
-        fprintf(stderr, "sixpole-emu: %s\n", err.text);
-        emu_config_free(&cfg);
-        return 1;
+    const int parsed = read_one_config("eds", print_eds_usage, argc, argv, &cfg);
+    if (parsed >= 0) {
+        return parsed;
     }
     if (cfg.can.profile != sp_profile_cia402) {
         fprintf(stderr,

@@ -7,32 +7,9 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "../check.h"
 #include "odrive_core.h"
 #include "sixpole/emu.h"
-
-static int failures;
-static int checks;
-
-#define CHECK(cond)                                                                   \
-    do {                                                                              \
-        ++checks;                                                                     \
-        if (!(cond)) {                                                                \
-            ++failures;                                                               \
-            printf("%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond);           \
-        }                                                                             \
-    } while (0)
-
-#define CHECK_CLOSE(got, want, tol)                                                   \
-    do {                                                                              \
-        const double got_ = (double)(got);                                            \
-        const double want_ = (double)(want);                                          \
-        ++checks;                                                                     \
-        if (!(fabs(got_ - want_) <= (tol))) {                                         \
-            ++failures;                                                               \
-            printf("%s:%d: %s = %.17g, expected %.17g\n", __FILE__, __LINE__, #got,   \
-                   got_, want_);                                                      \
-        }                                                                             \
-    } while (0)
 
 #define NODE 3u
 #define STEP_S 1.0e-3
@@ -720,6 +697,5 @@ int main(void)
     test_load_node_and_check();
     test_closed_loop_plant();
     test_through_emulator();
-    printf("test_odrive: %d checks, %d failed\n", checks, failures);
-    return failures == 0 ? 0 : 1;
+    return check_report("test_odrive");
 }

@@ -5,7 +5,7 @@
  * sp_pace_overran, as sixpole-emu and the firmware do. */
 #include <stdint.h>
 
-#include "../plant/check.h"
+#include "../check.h"
 #include "sixpole/pace.h"
 
 #define MAX_STEPS 64
