@@ -30,6 +30,7 @@
 #include "sixpole/cia402.h"
 #include "sixpole/odrive.h"
 #include "sixpole/sixpole.h"
+#include "sixpole/userdbc.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -156,6 +157,7 @@ typedef enum {
     sp_profile_native = 0,  ///< sixpole's own protocol (PROTOCOL.md, native profile)
     sp_profile_odrive,      ///< ODrive CANSimple (odrive.h)
     sp_profile_cia402,      ///< CANopen CiA 301 slave with the CiA 402 drive profile (cia402.h)
+    sp_profile_udbc,        ///< the user's own DBC layout (userdbc.h); `can.profile: dbc`
     sp_profile_count
 } sp_emu_profile_t;
 
@@ -184,6 +186,7 @@ typedef struct {
     double watchdog_torque_nm;  ///< motor torque while tripped, abs <= torque_limit_nm
     sp_odrive_config_t odrive;  ///< odrive profile
     sp_cia402_config_t cia402;  ///< cia402 profile
+    const sp_udbc_table_t *udbc; ///< udbc profile: the layout (caller's, outlives the emulator)
 } sp_emu_config_t;
 
 /// Which configuration key sp_emu_init found at fault.
@@ -282,6 +285,7 @@ typedef struct {
     union {
         sp_odrive_t odrive;                     ///< profile odrive
         sp_cia402_t cia402;                     ///< profile cia402
+        sp_udbc_t udbc;                         ///< profile udbc
     } drive;
 } sp_emu_t;
 

@@ -132,6 +132,7 @@ const char *sp_emu_profile_name(sp_emu_profile_t profile)
     case sp_profile_native: return "native";
     case sp_profile_odrive: return "odrive";
     case sp_profile_cia402: return "cia402";
+    case sp_profile_udbc: return "dbc";
     case sp_profile_count: break;
     }
     return "unknown profile";
@@ -178,6 +179,7 @@ static int check_profile(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp
     case sp_profile_native: return emu_native_check(cfg, plant, key);
     case sp_profile_odrive: return emu_odrive_check(cfg, plant, key);
     case sp_profile_cia402: return emu_cia402_check(cfg, plant, key);
+    case sp_profile_udbc:
     case sp_profile_count: break;
     }
     return fail(key, sp_emu_key_profile, SP_ERR_ARGUMENT);
@@ -198,6 +200,7 @@ sp_status_t sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant,
     case sp_profile_native: count = emu_native_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
     case sp_profile_odrive: count = emu_odrive_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
     case sp_profile_cia402: count = emu_cia402_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
+    case sp_profile_udbc:
     case sp_profile_count: break;
     }
     for (b = 1u; b < count; ++b) {
@@ -291,6 +294,7 @@ void sp_emu_reset(sp_emu_t *emu)
     case sp_profile_native: emu_native_reset(emu); break;
     case sp_profile_odrive: emu_odrive_reset(emu); break;
     case sp_profile_cia402: emu_cia402_reset(emu); break;
+    case sp_profile_udbc:
     case sp_profile_count: break;
     }
 }
@@ -303,6 +307,7 @@ sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
     case sp_profile_native: r = emu_native_receive(emu, frame); break;
     case sp_profile_odrive: r = emu_odrive_receive(emu, frame); break;
     case sp_profile_cia402: r = emu_cia402_receive(emu, frame); break;
+    case sp_profile_udbc:
     case sp_profile_count: break;
     }
     emu_add_saturating(&emu->counts.rx[r], 1u);
@@ -335,6 +340,7 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     case sp_profile_native: emu_native_before_step(emu); break;
     case sp_profile_odrive: emu_odrive_before_step(emu); break;
     case sp_profile_cia402: emu_cia402_before_step(emu); break;
+    case sp_profile_udbc:
     case sp_profile_count: break;
     }
     sp_step(emu->plant, emu->x, emu->u, emu->y);
@@ -344,6 +350,7 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     case sp_profile_native: return emu_native_after_step(emu, k, out, out_len);
     case sp_profile_odrive: return emu_odrive_after_step(emu, k, out, out_len);
     case sp_profile_cia402: return emu_cia402_after_step(emu, k, out, out_len);
+    case sp_profile_udbc:
     case sp_profile_count: break;
     }
     return 0u;
