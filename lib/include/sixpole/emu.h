@@ -43,6 +43,10 @@ extern "C" {
 #define sp_can_f32_bits sp_can_f32_bits_f
 #define sp_can_f32_value sp_can_f32_value_f
 #define sp_can_quantize sp_can_quantize_f
+#define sp_can_f32_limit sp_can_f32_limit_f
+#define sp_can_scale_init sp_can_scale_init_f
+#define sp_can_quantize_real sp_can_quantize_real_f
+#define sp_can_f32_real sp_can_f32_real_f
 #define sp_can_fd_length sp_can_fd_length_f
 #define sp_emu_config_default sp_emu_config_default_f
 #define sp_emu_key_name sp_emu_key_name_f
@@ -310,6 +314,43 @@ sp_status_t sp_can_f32_value(uint32_t bits, double *v);
 /// > 0 (not checked: sp_emu_init checks the configured factors). O(1); stack under 32
 /// bytes.
 int32_t sp_can_quantize(double v, double factor, uint32_t *saturated);
+
+/// An output factor prepared once (sp_can_scale_init) for sp_can_quantize_real: the
+/// factor, and the integers with which the float variant computes the double
+/// quantisation without double arithmetic (a single-precision FPU has none).
+typedef struct {
+    double factor;          ///< unit per bit, > 0
+    uint64_t significand;   ///< factor = significand 2^exponent, 2^52 <= significand < 2^53
+    uint64_t reciprocal;    ///< floor(2^K / significand) in [2^63, 2^64) (K = 116, 115 for 2^52)
+    int exponent;           ///< see significand
+    int point;              ///< K + exponent + 124: fraction bits of the scaled product less
+                            ///< the value's biased exponent
+} sp_can_scale_t;
+
+/// Prepares factor (> 0 and finite, not checked; sp_emu_init checks the configured
+/// factors) for sp_can_quantize_real. Cannot fail. Cost: a 117-step integer long
+/// division; stack under 64 bytes.
+void sp_can_scale_init(sp_can_scale_t *scale, double factor);
+
+/// sp_can_quantize(v, scale->factor, saturated) for a value of the build's real type, with
+/// the same result for every value: the double variant calls it; the float variant
+/// computes it from the bits of v with 32x32-bit multiplies and 64-bit integer shifts (no
+/// double arithmetic), exactly (lib/src/emu/emu_codec.c has the proof). Cannot fail. Cost
+/// O(1): in the float variant about 40 instructions on a Cortex-M4, a few hundred for the
+/// rare values within 2^-50 (relative) of a rounding threshold; stack under 100 bytes.
+int32_t sp_can_quantize_real(sp_real_t v, const sp_can_scale_t *scale, uint32_t *saturated);
+
+/// The value of a binary32 pattern in the build's real type: sp_can_f32_value in the
+/// double variant; in the float variant the float with these bits (no conversion).
+/// Returns SP_OK, or SP_ERR_NUMERIC (v untouched) for an infinity or a NaN. O(1); stack
+/// under 64 bytes.
+sp_status_t sp_can_f32_real(uint32_t bits, sp_real_t *v);
+
+/// The largest binary32 magnitude pattern (sign bit clear) whose value is at most limit
+/// (>= 0), 0x7F7FFFFF when limit is beyond every finite float, 0 for a negative or NaN
+/// limit. A finite pattern b has |value| > limit exactly when (b & 0x7FFFFFFF) exceeds it,
+/// since binary32 magnitudes order as their patterns. O(1); stack under 100 bytes.
+uint32_t sp_can_f32_limit(double limit);
 
 /// The smallest CAN FD data length (0..8, 12, 16, 20, 24, 32, 48, 64) holding len bytes;
 /// 64 for len > 64. O(1); stack under 32 bytes.

@@ -20,4 +20,15 @@ static inline void emu_frame_start(const sp_emu_config_t *cfg, unsigned offset,
     }
 }
 
+/* The magnitude bits of a binary32 pattern. */
+#define EMU_F32_MAGNITUDE 0x7FFFFFFFu
+
+/* 1 when the finite binary32 pattern bits has a magnitude above the limit that
+ * sp_can_f32_limit prepared; the same as fabs(value) > limit for the limit it was made
+ * from. */
+static inline int emu_f32_exceeds(uint32_t bits, uint32_t limit_bits)
+{
+    return (bits & EMU_F32_MAGNITUDE) > limit_bits;
+}
+
 #endif

@@ -32,3 +32,17 @@ foreach(variant sixpole sixpole_float)
   target_link_libraries(test_pace_${variant} PRIVATE sixpole::${variant} sixpole_warnings)
   add_test(NAME pace_${variant} COMMAND test_pace_${variant})
 endforeach()
+
+# The float variant's per-step codec (integer arithmetic on the float's bits) against the
+# double code: every float32 pattern for the default factor, and threshold-directed
+# sampling for many factors (test_quantize.c).
+add_executable(test_quantize test_quantize.c)
+target_link_libraries(test_quantize PRIVATE sixpole::sixpole_float sixpole_warnings)
+if(CMAKE_CROSSCOMPILING)
+  # The M4 compiles the same code: a thinned sample there (the reference is software
+  # double), the whole set on the host.
+  add_test(NAME emu_quantize_sampled COMMAND test_quantize sampled 64)
+else()
+  add_test(NAME emu_quantize_sampled COMMAND test_quantize sampled)
+  add_test(NAME emu_quantize_exhaustive COMMAND test_quantize exhaustive)
+endif()
