@@ -8,18 +8,14 @@ set(SIXPOLE_FIRMWARE_PLANT ${PROJECT_SOURCE_DIR}/examples/two-mass.yaml CACHE FI
 set(SIXPOLE_FIRMWARE_MAX_MASSES 8 CACHE STRING
     "SP_MAX_MASSES of the firmware's library build (sizes sp_plant_t and the step's stack)")
 
-# The float library again, configured for the firmware's SP_MAX_MASSES: its own
-# sixpole/config.h, so the firmware and this library agree on the size of sp_plant_t and
-# sp_emu_t, and its functions carry the value in their names (sp_step_f_m8).
-get_target_property(_lib_sources sixpole_float SOURCES)
-get_target_property(_lib_dir sixpole_float SOURCE_DIR)
-list(TRANSFORM _lib_sources PREPEND ${_lib_dir}/)
-set(_fw_config ${CMAKE_CURRENT_BINARY_DIR}/config)
-sixpole_config_header(${_fw_config} ${SIXPOLE_FIRMWARE_MAX_MASSES})
-add_library(sixpole_firmware_lib STATIC ${_lib_sources})
-target_include_directories(sixpole_firmware_lib PUBLIC ${_lib_dir}/include ${_fw_config})
-target_compile_definitions(sixpole_firmware_lib PUBLIC SP_REAL_FLOAT=1)
-target_link_libraries(sixpole_firmware_lib PRIVATE sixpole_warnings)
+set(SIXPOLE_FIRMWARE_PROFILES native CACHE STRING
+    "Profiles of the firmware's library build (as SIXPOLE_PROFILES: 'all' or a list; native is always built)")
+
+# The float library again, configured for the firmware's SP_MAX_MASSES and profiles: its
+# own sixpole/config.h, so the firmware and this library agree on the size of sp_plant_t
+# and sp_emu_t, and its functions carry the value in their names (sp_step_f_m8).
+sixpole_library(sixpole_firmware_lib 1 ${SIXPOLE_FIRMWARE_MAX_MASSES}
+                PROFILES ${SIXPOLE_FIRMWARE_PROFILES})
 
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(SIXPOLE_FIRMWARE_DIR ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "")
@@ -34,10 +30,15 @@ function(sixpole_firmware_plant header yaml)
     COMMENT "sixpole-gen: ${yaml}")
 endfunction()
 
-# sixpole_add_firmware(TARGET YAML): the firmware example for the plant of YAML, as
-# TARGET.elf with its link map TARGET.map. The plant integrates the angles of its masses
-# (sixpole-gen --angles), so the core has them for the controller.
+# sixpole_add_firmware(TARGET YAML [LIBRARY LIB]): the firmware example for the plant of
+# YAML, as TARGET.elf with its link map TARGET.map, linked with LIB (a float
+# sixpole_library, default sixpole_firmware_lib). The plant integrates the angles of its
+# masses (sixpole-gen --angles), so the core has them for the controller.
 function(sixpole_add_firmware target yaml)
+  cmake_parse_arguments(PARSE_ARGV 2 arg "" "LIBRARY" "")
+  if(NOT arg_LIBRARY)
+    set(arg_LIBRARY sixpole_firmware_lib)
+  endif()
   set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/${target}-generated)
   file(MAKE_DIRECTORY ${gen_dir})
   sixpole_firmware_plant(${gen_dir}/plant_gen.h ${yaml} --angles)
@@ -45,7 +46,7 @@ function(sixpole_add_firmware target yaml)
   add_executable(${target} ${src}/main.c ${SIXPOLE_BSP_DIR}/can_qemu.c ${gen_dir}/plant_gen.h)
   set_target_properties(${target} PROPERTIES SUFFIX .elf)
   target_include_directories(${target} PRIVATE ${gen_dir} ${src})
-  target_link_libraries(${target} PRIVATE sixpole_firmware_lib sixpole_bsp_bare sixpole_warnings)
+  target_link_libraries(${target} PRIVATE ${arg_LIBRARY} sixpole_bsp_bare sixpole_warnings)
   target_link_options(${target} PRIVATE -Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/${target}.map)
 endfunction()
 

@@ -1,6 +1,7 @@
 # The portable library, built twice: double (sixpole::sixpole) and float
 # (sixpole::sixpole_float, SP_REAL_FLOAT=1). Both are tested in every run.
-set(SIXPOLE_LIB_SOURCES
+# The model and the emulator core with its native profile: in every build.
+set(SIXPOLE_LIB_CORE_SOURCES
   src/model/status.c
   src/model/linalg.c
   src/model/chain.c
@@ -13,13 +14,56 @@ set(SIXPOLE_LIB_SOURCES
   src/emu/emu_layout.c
   src/emu/emu_pace.c
   src/emu/profile_native.c
-  src/emu/profile_odrive.c
-  src/emu/canopen_od.c
-  src/emu/canopen_sdo.c
-  src/emu/canopen_nmt.c
-  src/emu/canopen_pdo.c
-  src/emu/profile_cia402.c
 )
+list(TRANSFORM SIXPOLE_LIB_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+set(SIXPOLE_LIB_CORE_SOURCES ${SIXPOLE_LIB_CORE_SOURCES} CACHE INTERNAL "")
+
+# The drive profiles, each of which a library build may leave out (SIXPOLE_PROFILES).
+# sixpole_profile(NAME FN [CONFIG] SOURCE...): the profile that can.profile spells NAME,
+# whose functions (emu_internal.h) are emu_FN_check, emu_FN_reset, ...; CONFIG when it
+# has a member sp_FN_config_t in sp_emu_config_t (emu_FN_config_default). A left-out
+# profile gets the functions of src/emu/profile_absent.c instead, whose check makes
+# sp_emu_init reject it with key profile. A new profile is one line here.
+set(SIXPOLE_PROFILES_KNOWN "" CACHE INTERNAL "")
+function(sixpole_profile name fn)
+  cmake_parse_arguments(PARSE_ARGV 2 arg "CONFIG" "" "")
+  set(sources ${arg_UNPARSED_ARGUMENTS})
+  list(TRANSFORM sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+  set(known ${SIXPOLE_PROFILES_KNOWN})
+  list(APPEND known ${name})
+  list(REMOVE_DUPLICATES known)
+  set(SIXPOLE_PROFILES_KNOWN ${known} CACHE INTERNAL "")
+  set(SIXPOLE_PROFILE_${name}_FN ${fn} CACHE INTERNAL "")
+  set(SIXPOLE_PROFILE_${name}_CONFIG ${arg_CONFIG} CACHE INTERNAL "")
+  set(SIXPOLE_PROFILE_${name}_SOURCES ${sources} CACHE INTERNAL "")
+endfunction()
+sixpole_profile(odrive odrive CONFIG src/emu/profile_odrive.c)
+sixpole_profile(cia402 cia402 CONFIG src/emu/canopen_od.c src/emu/canopen_sdo.c
+                src/emu/canopen_nmt.c src/emu/canopen_pdo.c src/emu/profile_cia402.c)
+
+set(SIXPOLE_PROFILES all CACHE STRING
+    "Profiles of the library build: 'all', or a list of can.profile names (native is always built; a firmware that speaks native only gives 'native')")
+
+# sixpole_profiles_resolve(OUT LIST): the drive profiles that LIST (as SIXPOLE_PROFILES)
+# selects; an unknown name is an error that lists the known ones.
+function(sixpole_profiles_resolve out list)
+  if(list STREQUAL "all")
+    set(${out} ${SIXPOLE_PROFILES_KNOWN} PARENT_SCOPE)
+    return()
+  endif()
+  set(selected "")
+  foreach(p IN LISTS list)
+    if(p STREQUAL "native")
+      continue()
+    endif()
+    if(NOT p IN_LIST SIXPOLE_PROFILES_KNOWN)
+      string(REPLACE ";" ", " known "native;${SIXPOLE_PROFILES_KNOWN}")
+      message(FATAL_ERROR "profile '${p}' in the profile list '${list}' is not one of the library's profiles: ${known} (or 'all')")
+    endif()
+    list(APPEND selected ${p})
+  endforeach()
+  set(${out} ${selected} PARENT_SCOPE)
+endfunction()
 
 # libm where the toolchain has one. A link test asks the compiler itself, so -m32 and other
 # multilib builds find their own (find_library looks in the host's folders only and
@@ -37,14 +81,29 @@ endif()
 set(SIXPOLE_MAX_MASSES 64 CACHE STRING
     "Largest chain of the library build (SP_MAX_MASSES, 1 to 64): sizes sp_plant_t and sp_emu_t; programs take it from the generated sixpole/config.h")
 
-# sixpole_config_header(DIR MAX): writes DIR/sixpole/config.h for a library build with
-# SP_MAX_MASSES = MAX. For a value other than the default every public function gets the
-# value in its name: the functions are the ones the headers name for the float variant
-# (#define sp_x sp_x_f), which is every public function.
+# sixpole_config_header(DIR MAX [PROFILES LIST]): writes DIR/sixpole/config.h for a
+# library build with SP_MAX_MASSES = MAX and the profiles of LIST (default 'all'). For a
+# value other than the default every public function gets the value in its name: the
+# functions are the ones the headers name for the float variant (#define sp_x sp_x_f),
+# which is every public function.
 function(sixpole_config_header dir max)
+  cmake_parse_arguments(PARSE_ARGV 2 arg "" "" "PROFILES")
+  if(NOT DEFINED arg_PROFILES)
+    set(arg_PROFILES all)
+  endif()
   if(NOT max MATCHES "^[1-9][0-9]*$" OR max GREATER 64)
     message(FATAL_ERROR "SIXPOLE_MAX_MASSES is '${max}': it must be a whole number from 1 to 64")
   endif()
+  sixpole_profiles_resolve(selected "${arg_PROFILES}")
+  set(SIXPOLE_CONFIG_PROFILES "")
+  foreach(p IN LISTS SIXPOLE_PROFILES_KNOWN)
+    string(TOUPPER ${SIXPOLE_PROFILE_${p}_FN} upper)
+    if(p IN_LIST selected)
+      string(APPEND SIXPOLE_CONFIG_PROFILES "#define SP_CONFIG_PROFILE_${upper} 1\n")
+    else()
+      string(APPEND SIXPOLE_CONFIG_PROFILES "#define SP_CONFIG_PROFILE_${upper} 0\n")
+    endif()
+  endforeach()
   set(include_dir ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/include/sixpole)
   file(GLOB headers ${include_dir}/*.h)
   set_property(DIRECTORY ${CMAKE_CURRENT_FUNCTION_LIST_DIR} APPEND PROPERTY
@@ -74,11 +133,61 @@ function(sixpole_config_header dir max)
 endfunction()
 
 set(SIXPOLE_CONFIG_DIR ${CMAKE_CURRENT_BINARY_DIR}/include CACHE INTERNAL "")
-sixpole_config_header(${SIXPOLE_CONFIG_DIR} ${SIXPOLE_MAX_MASSES})
+sixpole_config_header(${SIXPOLE_CONFIG_DIR} ${SIXPOLE_MAX_MASSES} PROFILES ${SIXPOLE_PROFILES})
 
+# sixpole_library_sources(OUT DIR LIST): the sources of a library build with the
+# profiles of LIST: the core, the selected profiles', and for each left-out profile a
+# file in DIR that compiles src/emu/profile_absent.c for it.
+function(sixpole_library_sources out dir list)
+  sixpole_profiles_resolve(selected "${list}")
+  set(sources ${SIXPOLE_LIB_CORE_SOURCES})
+  foreach(p IN LISTS SIXPOLE_PROFILES_KNOWN)
+    if(p IN_LIST selected)
+      list(APPEND sources ${SIXPOLE_PROFILE_${p}_SOURCES})
+    else()
+      set(fn ${SIXPOLE_PROFILE_${p}_FN})
+      if(SIXPOLE_PROFILE_${p}_CONFIG)
+        set(config 1)
+      else()
+        set(config 0)
+      endif()
+      set(stub ${dir}/profile_absent_${fn}.c)
+      file(CONFIGURE OUTPUT ${stub} CONTENT
+"/* Generated by lib/CMakeLists.txt: the ${p} profile is not built into this library. */
+#define EMU_ABSENT ${fn}
+#define EMU_ABSENT_CONFIG ${config}
+#include \"${SIXPOLE_LIB_DIR}/src/emu/profile_absent.c\"
+")
+      list(APPEND sources ${stub})
+    endif()
+  endforeach()
+  set(${out} ${sources} PARENT_SCOPE)
+endfunction()
+set(SIXPOLE_LIB_DIR ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "")
+
+# sixpole_library(NAME REAL_FLOAT MAX_MASSES PROFILES LIST [OPTIONS...]): a further
+# library build for a firmware or a benchmark, with its own sixpole/config.h (in the
+# binary folder NAME-config), the profiles of LIST and compile OPTIONS (-Os, ...).
+function(sixpole_library name real_float max)
+  cmake_parse_arguments(PARSE_ARGV 3 arg "" "" "PROFILES;OPTIONS")
+  set(dir ${CMAKE_CURRENT_BINARY_DIR}/${name}-config)
+  sixpole_config_header(${dir} ${max} PROFILES ${arg_PROFILES})
+  sixpole_library_sources(sources ${dir} "${arg_PROFILES}")
+  add_library(${name} STATIC ${sources})
+  target_include_directories(${name} PUBLIC ${SIXPOLE_LIB_DIR}/include ${dir})
+  target_compile_definitions(${name} PUBLIC SP_REAL_FLOAT=${real_float})
+  target_compile_options(${name} PRIVATE ${arg_OPTIONS})
+  target_link_libraries(${name} PRIVATE sixpole_warnings)
+  if(SIXPOLE_LIBM)
+    target_link_libraries(${name} PUBLIC ${SIXPOLE_LIBM})
+  endif()
+endfunction()
+
+sixpole_library_sources(SIXPOLE_LIB_SOURCES ${SIXPOLE_CONFIG_DIR} "${SIXPOLE_PROFILES}")
 function(sixpole_add_variant name real_float)
   add_library(${name} STATIC ${SIXPOLE_LIB_SOURCES})
   add_library(sixpole::${name} ALIAS ${name})
+
   target_include_directories(${name} PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<BUILD_INTERFACE:${SIXPOLE_CONFIG_DIR}>

@@ -5,7 +5,9 @@
  * instruction and SysTick counts it at the board's 25 MHz: one tick is 40 instructions.
  * Each loop runs N times and 0 times in the same program; the report takes the
  * difference over N. Prints one line:
- *   emu_bench N -> "n N step T0 TN emu T0 TN receive T0 TN calibration I C raw R" */
+ *   emu_bench N -> "n N step T0 TN emu T0 TN receive T0 TN quantize T0 TN
+ *                   calibration I C raw R"
+ * (quantize: one sp_can_quantize_real of an output speed, the encoder's inner call). */
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -44,6 +46,7 @@ static sp_real_t eb_y[PLANT_NY];
 static sp_emu_t eb_emu;
 static sp_can_frame_t eb_out[SP_EMU_MAX_FRAMES(PLANT_N_MASSES)];
 static sp_can_frame_t eb_cmd[EB_FRAMES];
+static volatile int32_t eb_sink;
 
 static uint64_t run_steps(long n)
 {
@@ -68,6 +71,18 @@ static uint64_t run_receive(long n)
     const uint64_t t0 = now();
     for (long k = 0; k < n; ++k) {
         (void)sp_emu_receive(&eb_emu, &eb_cmd[(unsigned long)k % EB_FRAMES]);
+    }
+    return now() - t0;
+}
+
+/* One output value: the speeds of the moving plant, as the encoder quantises them. */
+static uint64_t run_quantize(long n)
+{
+    uint32_t saturated = 0u;
+    const uint64_t t0 = now();
+    for (long k = 0; k < n; ++k) {
+        eb_sink = sp_can_quantize_real(eb_emu.y[(unsigned long)k & 1u], &eb_emu.out_scale[0],
+                                    &saturated);
     }
     return now() - t0;
 }
@@ -121,11 +136,14 @@ int main(int argc, char **argv)
     const uint64_t emun = run_emu(steps);
     const uint64_t rx0 = run_receive(0);
     const uint64_t rxn = run_receive(steps);
-    printf("n %ld step %llu %llu emu %llu %llu receive %llu %llu calibration %u %llu "
-           "raw %ld\n",
+    const uint64_t q0 = run_quantize(0);
+    const uint64_t qn = run_quantize(steps);
+    printf("n %ld step %llu %llu emu %llu %llu receive %llu %llu quantize %llu %llu "
+           "calibration %u %llu raw %ld\n",
            steps, (unsigned long long)step0, (unsigned long long)stepn,
            (unsigned long long)emu0, (unsigned long long)emun, (unsigned long long)rx0,
-           (unsigned long long)rxn, EB_CALIBRATION, (unsigned long long)(c1 - c0),
-           (long)sp_can_get_u32(eb_out[0].data));
+           (unsigned long long)rxn, (unsigned long long)q0, (unsigned long long)qn,
+           EB_CALIBRATION, (unsigned long long)(c1 - c0),
+           (long)sp_can_get_u32(eb_out[0].data) + 0L * (long)eb_sink);
     return 0;
 }

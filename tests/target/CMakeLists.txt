@@ -162,6 +162,25 @@ add_test(NAME m4_firmware
                  ${SIXPOLE_FIRMWARE_PLANT} ${SIXPOLE_HOST_SIM}
                  ${CMAKE_CURRENT_BINARY_DIR}/firmware-run)
 
+# No soft-float double reachable from sp_emu_step and sp_emu_receive: the probes of
+# bench/m4 link only those two with the native-only float library at -O2 and -Os, and
+# with the firmware's library build; the same probe with sp_emu_init must show doubles.
+add_executable(test_m4_probe_init ${PROJECT_SOURCE_DIR}/bench/m4/probe.c)
+target_compile_definitions(test_m4_probe_init PRIVATE PROBE_INIT)
+add_executable(test_m4_probe_firmware ${PROJECT_SOURCE_DIR}/bench/m4/probe.c)
+foreach(_probe test_m4_probe_init test_m4_probe_firmware)
+  set_target_properties(${_probe} PROPERTIES SUFFIX .elf)
+  target_link_libraries(${_probe} PRIVATE sixpole_firmware_lib sixpole_bsp_bare sixpole_warnings)
+endforeach()
+foreach(_probe bench_m4_probe_float_O2 bench_m4_probe_float_Os test_m4_probe_firmware)
+  add_test(NAME m4_no_double_${_probe}
+           COMMAND ${CMAKE_COMMAND} -DNM=${SIXPOLE_M4_NM} -DELF=$<TARGET_FILE:${_probe}>
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check-no-double.cmake)
+endforeach()
+add_test(NAME m4_no_double_counter_test
+         COMMAND ${CMAKE_COMMAND} -DNM=${SIXPOLE_M4_NM} -DELF=$<TARGET_FILE:test_m4_probe_init>
+                 -DEXPECT=double -P ${CMAKE_CURRENT_SOURCE_DIR}/check-no-double.cmake)
+
 # Every test executable of the suite, here and in the unit tests' folders, runs on the M4
 # with the board support's newlib runtime (firmware/bsp/mps2-an386).
 foreach(_dir unit/plant unit/component unit/emu target)

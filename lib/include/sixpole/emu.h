@@ -156,6 +156,23 @@ typedef enum {
 #define SP_CAN_RAW_MAX 2147483647L
 #define SP_CAN_RAW_INVALID (-SP_CAN_RAW_MAX - 1L)
 
+/// An output factor prepared once (sp_can_scale_init) for sp_can_quantize_real: the
+/// factor, and the integers with which the float variant computes the double
+/// quantisation without double arithmetic (a single-precision FPU has none).
+typedef struct {
+    double factor;          ///< unit per bit, > 0
+    uint64_t significand;   ///< factor = significand 2^exponent, 2^52 <= significand < 2^53
+    uint64_t reciprocal;    ///< floor(2^K / significand) in [2^63, 2^64) (K = 116, 115 for 2^52)
+    int exponent;           ///< see significand
+    int point;              ///< K + exponent + 124: fraction bits of the scaled product less
+                            ///< the value's biased exponent
+    uint32_t zero_below;    ///< binary32 magnitudes below this pattern quantise to 0
+    uint32_t float_below;   ///< below this (and from zero_below) the float path applies
+    uint32_t saturate_from; ///< magnitudes from this pattern on saturate (inf included)
+    float recip_hi;         ///< 1 / factor as float, and the float nearest the rest
+    float recip_lo;
+} sp_can_scale_t;
+
 /// The protocol an emulator speaks (`can.profile`).
 typedef enum {
     sp_profile_native = 0,  ///< sixpole's own protocol (PROTOCOL.md, native profile)
@@ -286,6 +303,12 @@ typedef struct {
     sp_emu_counts_t counts;
     sp_can_frame_t replies[SP_EMU_REPLY_MAX];   ///< queued answers, oldest first
     size_t n_replies;                           ///< frames in replies
+    /* Derived from cfg at sp_emu_init, so that the per-frame and per-step path needs no
+     * double arithmetic (software on a single-precision FPU). */
+    sp_can_scale_t out_scale[sp_emu_out_count]; ///< each output kind's factor, prepared
+    uint32_t torque_limit_bits;                 ///< torque_limit_nm as sp_can_f32_limit
+    uint32_t w0_limit_bits;                     ///< w0_limit_rad_s as sp_can_f32_limit
+    sp_real_t watchdog_torque;                  ///< watchdog_torque_nm in the real type
     union {
         sp_odrive_t odrive;                     ///< profile odrive
         sp_cia402_t cia402;                     ///< profile cia402
@@ -315,29 +338,19 @@ sp_status_t sp_can_f32_value(uint32_t bits, double *v);
 /// bytes.
 int32_t sp_can_quantize(double v, double factor, uint32_t *saturated);
 
-/// An output factor prepared once (sp_can_scale_init) for sp_can_quantize_real: the
-/// factor, and the integers with which the float variant computes the double
-/// quantisation without double arithmetic (a single-precision FPU has none).
-typedef struct {
-    double factor;          ///< unit per bit, > 0
-    uint64_t significand;   ///< factor = significand 2^exponent, 2^52 <= significand < 2^53
-    uint64_t reciprocal;    ///< floor(2^K / significand) in [2^63, 2^64) (K = 116, 115 for 2^52)
-    int exponent;           ///< see significand
-    int point;              ///< K + exponent + 124: fraction bits of the scaled product less
-                            ///< the value's biased exponent
-} sp_can_scale_t;
-
 /// Prepares factor (> 0 and finite, not checked; sp_emu_init checks the configured
 /// factors) for sp_can_quantize_real. Cannot fail. Cost: a 117-step integer long
-/// division; stack under 64 bytes.
+/// division and three 32-step bisections with sp_can_quantize (double arithmetic, set-up
+/// only); stack under 100 bytes.
 void sp_can_scale_init(sp_can_scale_t *scale, double factor);
 
 /// sp_can_quantize(v, scale->factor, saturated) for a value of the build's real type, with
 /// the same result for every value: the double variant calls it; the float variant
 /// computes it from the bits of v with 32x32-bit multiplies and 64-bit integer shifts (no
 /// double arithmetic), exactly (lib/src/emu/emu_codec.c has the proof). Cannot fail. Cost
-/// O(1): in the float variant about 40 instructions on a Cortex-M4, a few hundred for the
-/// rare values within 2^-50 (relative) of a rounding threshold; stack under 100 bytes.
+/// O(1): in the float variant about 30 instructions on a Cortex-M4 for raw values below
+/// 2^21, about 90 above, a few hundred for the rare values within 2^-22 of a rounding
+/// threshold; stack under 100 bytes.
 int32_t sp_can_quantize_real(sp_real_t v, const sp_can_scale_t *scale, uint32_t *saturated);
 
 /// The value of a binary32 pattern in the build's real type: sp_can_f32_value in the

@@ -181,8 +181,37 @@ int32_t sp_can_quantize(double v, double factor, uint32_t *saturated)
 #define POINT_SATURATE 30
 #define POINT_ZERO 64
 /* Bound on the distance between the value and the double quotient fl(v / factor)
- * scaled alike, in units of its last bit (below 2^9 + 3; see sp_can_quantize_real). */
+ * scaled alike, in units of its last bit (below 2^9 + 3; see quantize_exact). */
 #define QUOTIENT_MARGIN 2048u
+/* The float path serves raw values below 2^21, for factors from 2^-100 to 2^100 (its
+ * products stay normal floats there). */
+#define FLOAT_PATH_RAW 2097152
+#define FLOAT_PATH_FACTOR_EXP 100
+#define FLOAT_PATH_BAND 2.384185791015625e-07f /* 2^-22 */
+
+/* The least binary32 magnitude pattern from which sp_can_quantize(value, factor) reaches
+ * raw (or, with raw 0, saturates); F32_INF when no finite one does. The double result is
+ * monotonic in the magnitude, so bisection finds it. */
+static uint32_t first_pattern(double factor, int32_t raw)
+{
+    uint32_t lo = 0u;
+    uint32_t hi = F32_INF;
+
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2u;
+        uint32_t saturated = 0u;
+        double v = 0.0;
+        int32_t q;
+        (void)sp_can_f32_value(mid, &v);
+        q = sp_can_quantize(v, factor, &saturated);
+        if (raw == 0 ? saturated > 0u : q >= raw) {
+            hi = mid;
+        } else {
+            lo = mid + 1u;
+        }
+    }
+    return lo;
+}
 
 void sp_can_scale_init(sp_can_scale_t *scale, double factor)
 {
@@ -212,6 +241,21 @@ void sp_can_scale_init(sp_can_scale_t *scale, double factor)
     }
     scale->reciprocal = quotient;
     scale->point = log2 + scale->exponent + F32_INT_BIAS - PRODUCT_DROP;
+
+    scale->zero_below = first_pattern(factor, 1);
+    scale->saturate_from = first_pattern(factor, 0);
+    scale->float_below = scale->zero_below;
+    scale->recip_hi = 0.0f;
+    scale->recip_lo = 0.0f;
+    if (factor >= ldexp(1.0, -FLOAT_PATH_FACTOR_EXP) &&
+        factor <= ldexp(1.0, FLOAT_PATH_FACTOR_EXP)) {
+        double recip = 1.0 / factor;
+        uint32_t below = first_pattern(factor, FLOAT_PATH_RAW);
+        scale->float_below = below < scale->saturate_from ? below : scale->saturate_from;
+        scale->recip_hi = (float)recip;
+        /* recip - recip_hi is exact in double (the two are within 2^-24 of each other). */
+        scale->recip_lo = (float)(recip - (double)scale->recip_hi);
+    }
 }
 
 #if SP_REAL_IS_FLOAT
@@ -338,7 +382,8 @@ static int32_t saturate(uint32_t negative, uint32_t *saturated)
     return negative ? (int32_t)-SP_CAN_RAW_MAX : (int32_t)SP_CAN_RAW_MAX;
 }
 
-/* Equal to sp_can_quantize((double)v, scale->factor) for every float v. Proof:
+/* Equal to sp_can_quantize((double)v, scale->factor) for every float v with the pattern
+ * bits (sp_can_quantize_real takes the values outside its float path here). Proof:
  *
  * Write |v| = m 2^(b - 150) with 2^23 <= m < 2^24 (subnormals normalised), the factor
  * F = s 2^E (s the 53-bit significand) and R = floor(2^K / s) in [2^63, 2^64). The
@@ -358,9 +403,11 @@ static int32_t saturate(uint32_t negative, uint32_t *saturated)
  *   narrower than 1) and reaches_next decides exactly whether q_d reached the threshold.
  * Signs are symmetric in both (division, round half away); NaN, infinities and zeros
  * are handled before. */
-int32_t sp_can_quantize_real(sp_real_t v, const sp_can_scale_t *scale, uint32_t *saturated)
+#if defined(__GNUC__)
+__attribute__((noinline)) /* keeps the float path's registers few */
+#endif
+static int32_t quantize_exact(uint32_t bits, const sp_can_scale_t *scale, uint32_t *saturated)
 {
-    uint32_t bits = real_bits(v);
     uint32_t negative = bits & F32_SIGN;
     uint32_t m = bits & F32_FRACTION_MASK;
     int b = (int)((bits >> F32_FRACTION_BITS) & F32_EXP_SPECIAL);
@@ -406,6 +453,50 @@ int32_t sp_can_quantize_real(sp_real_t v, const sp_can_scale_t *scale, uint32_t 
         return saturate(negative, saturated);
     }
     return negative ? -(int32_t)lo : (int32_t)lo;
+}
+
+/* The float path, for |v| in [zero_below, float_below): below zero_below the double
+ * result is 0 and from saturate_from on it saturates (both found at set-up with the
+ * double code itself); the rest and the undecided cases go to quantize_exact. Proof of
+ * the float path, with q = |v| / F exact and a = |v|:
+ *
+ * R1 = recip_hi and R2 = recip_lo satisfy R1 + R2 = (1/F)(1 + h), |h| < 1.04 2^-48 (1/F
+ * in double, R1 its float, R2 the float of the exact difference). p = fl(a R1), and the
+ * fused e = a R1 - p is exact (no underflow: q >= 1/4 and F within 2^+-100 keep every
+ * product a normal float). c = fl(e + fl(a R2)) errs by at most 2.1 q 2^-48 + 1.01 q 2^-48,
+ * so |p + c - q| < 4.2 q 2^-48 and |p + c - fl(q)| < 1.01 q 2^-45 < 1.02 2^-24 for
+ * q < 2^21 (float_below keeps the double result below 2^21). i = floor(p) (truncation of
+ * p >= 0) and p - i are exact; g = fl((p - i) + c) errs by at most 2^-24 as |g| < 1.3, so
+ * |g - (fl(q) - i)| < 2^-22.9. Outside the band |g - 1/2| < 2^-22, fl(q) - i lies on the
+ * same side of 1/2 as g, and within (-0.26, 1.26); floor(fl(q) + 0.5) is then i + 1 when
+ * g > 1/2, else i. That is the reference for fl(q) >= 1/2; below 1/2 the reference is 0
+ * (a >= zero_below rules it out) except at fl(q) = 0.5 - 2^-54, which is in the band. */
+int32_t sp_can_quantize_real(sp_real_t v, const sp_can_scale_t *scale, uint32_t *saturated)
+{
+    uint32_t bits = real_bits(v);
+    uint32_t magnitude = bits & (F32_SIGN - 1u);
+
+    if (magnitude < scale->zero_below) {
+        return 0;
+    }
+    if (magnitude < scale->float_below) {
+        float a = fabsf(v);
+        float p = a * scale->recip_hi;
+        float c = fmaf(a, scale->recip_hi, -p) + a * scale->recip_lo;
+        int32_t i = (int32_t)p;
+        float g = (p - (float)i) + c;
+        if (g < 0.5f - FLOAT_PATH_BAND || g > 0.5f + FLOAT_PATH_BAND) {
+            i += g > 0.5f ? 1 : 0;
+            return (bits & F32_SIGN) ? -i : i;
+        }
+    } else if (magnitude >= scale->saturate_from) {
+        if (magnitude > F32_INF) {
+            (void)saturate(0u, saturated);
+            return (int32_t)SP_CAN_RAW_INVALID;
+        }
+        return saturate(bits & F32_SIGN, saturated);
+    }
+    return quantize_exact(bits, scale, saturated);
 }
 
 #else

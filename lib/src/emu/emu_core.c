@@ -276,6 +276,7 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     for (i = 0; i < SP_NY(SP_MAX_MASSES); ++i) {
         emu->y[i] = (sp_real_t)0;
     }
+    emu_native_prepare(emu);
     sp_emu_reset(emu);
     return SP_OK;
 }

@@ -5,7 +5,10 @@
 #include "sixpole/emu.h"
 
 /* Identifier, flags of the profile (29-bit, FD with bit rate switch), the standard 8-byte
- * length and all data bytes zero, so reserved bytes go out as zero. */
+ * length and those 8 data bytes zero, so reserved bytes go out as zero. Bytes past len
+ * are not part of the frame (sp_can_frame_t) and are left alone: clearing all 64 would
+ * cost more than the rest of a classic frame. A caller that lengthens the frame clears
+ * what it adds. */
 static inline void emu_frame_start(const sp_emu_config_t *cfg, unsigned offset,
                                    sp_can_frame_t *frame)
 {
@@ -15,7 +18,7 @@ static inline void emu_frame_start(const sp_emu_config_t *cfg, unsigned offset,
     frame->flags = (uint8_t)((cfg->extended ? SP_CAN_EXTENDED : 0u) |
                              (cfg->fd ? (SP_CAN_FD | SP_CAN_BRS) : 0u));
     frame->len = SP_EMU_FRAME_LEN;
-    for (i = 0; i < SP_CAN_MAX_LEN; ++i) {
+    for (i = 0; i < SP_EMU_FRAME_LEN; ++i) {
         frame->data[i] = 0u;
     }
 }

@@ -14,6 +14,12 @@ int emu_native_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu
 int emu_odrive_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key);
 int emu_cia402_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key);
 
+/* Derives from emu->cfg what the per-frame and per-step path of the native profile uses
+ * (prepared factors, binary32 limits, the watchdog's steps and torque), so that path
+ * needs no double arithmetic. sp_emu_init calls it for every profile, after the checks
+ * and before sp_emu_reset. */
+void emu_native_prepare(sp_emu_t *emu);
+
 /* The profile's start state (power-on), after the core has zeroed the plant state, the
  * held inputs, the step index and the reply queue. */
 void emu_native_reset(sp_emu_t *emu);

@@ -142,20 +142,33 @@ size_t emu_native_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, si
     return count;
 }
 
+void emu_native_prepare(sp_emu_t *emu)
+{
+    const sp_emu_config_t *cfg = &emu->cfg;
+    int k;
+
+    for (k = 0; k < (int)sp_emu_out_count; ++k) {
+        sp_can_scale_init(&emu->out_scale[k], sp_emu_out_factor(cfg, (sp_emu_out_t)k));
+    }
+    emu->torque_limit_bits = sp_can_f32_limit(cfg->torque_limit_nm);
+    emu->w0_limit_bits = sp_can_f32_limit(cfg->w0_limit_rad_s);
+    emu->watchdog_torque = (sp_real_t)cfg->watchdog_torque_nm;
+    /* A timeout is valid for whole steps: a command is honoured for at least the
+     * configured time, never less (the check keeps this below 2^32). */
+    emu->watchdog_limit = (uint32_t)ceil(cfg->watchdog_timeout_s / emu->plant->step_s);
+}
+
 void emu_native_reset(sp_emu_t *emu)
 {
     int i;
 
-    /* A timeout is valid for whole steps: a command is honoured for at least the
-     * configured time, never less (the check keeps this below 2^32). */
-    emu->watchdog_limit = (uint32_t)ceil(emu->cfg.watchdog_timeout_s / emu->plant->step_s);
     for (i = 0; i <= SP_MAX_MASSES; ++i) {
         emu->synced[i] = 0u;
         emu->last_counter[i] = 0u;
     }
     emu->tripped = emu->watchdog_limit > 0u;
     if (emu->tripped) {
-        emu->u[SP_U_TORQUE(1)] = (sp_real_t)emu->cfg.watchdog_torque_nm;
+        emu->u[SP_U_TORQUE(1)] = emu->watchdog_torque;
     }
     emu->watchdog_age = 0u;
 }
@@ -166,9 +179,10 @@ sp_rx_t emu_native_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
     int n = emu->plant->n_masses;
     int extended = (frame->flags & SP_CAN_EXTENDED) != 0u;
     uint32_t offset;
+    uint32_t bits;
+    uint32_t limit_bits;
     int slot;
-    double value;
-    double limit;
+    sp_real_t value;
     uint8_t counter;
 
     if (extended != (cfg->extended != 0) || frame->id < cfg->base_id ||
@@ -178,13 +192,13 @@ sp_rx_t emu_native_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
     offset = frame->id - cfg->base_id;
     if (offset < (uint32_t)n) {
         slot = (int)offset;
-        limit = cfg->torque_limit_nm;
+        limit_bits = emu->torque_limit_bits;
     } else if (offset == SP_EMU_OFS_W0) {
         slot = W0_SLOT;
-        limit = cfg->w0_limit_rad_s;
+        limit_bits = emu->w0_limit_bits;
     } else if (offset == SP_EMU_OFS_CONTROL) {
         slot = -1;
-        limit = 0.0;
+        limit_bits = 0u;
     } else {
         return sp_rx_unknown_id;
     }
@@ -201,10 +215,13 @@ sp_rx_t emu_native_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
         return sp_rx_control;
     }
 
-    if (sp_can_f32_value(sp_can_get_u32(frame->data), &value) != 0) {
+    /* The limits were turned into binary32 bounds at init: comparing the pattern is
+     * exactly fabs(value) > limit, without double arithmetic. */
+    bits = sp_can_get_u32(frame->data);
+    if (sp_can_f32_real(bits, &value) != SP_OK) {
         return sp_rx_not_finite;
     }
-    if (fabs(value) > limit) {
+    if (emu_f32_exceeds(bits, limit_bits)) {
         return sp_rx_out_of_range;
     }
     counter = frame->data[4];
@@ -221,10 +238,10 @@ sp_rx_t emu_native_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
     emu->last_counter[slot] = counter;
 
     if (slot == W0_SLOT) {
-        emu->u[SP_U_W0(n)] = (sp_real_t)value;
+        emu->u[SP_U_W0(n)] = value;
         return sp_rx_command;
     }
-    emu->u[slot] = (sp_real_t)value;
+    emu->u[slot] = value;
     if (slot == 0) {
         emu->tripped = 0;
         emu->watchdog_age = 0u;
@@ -238,7 +255,7 @@ void emu_native_before_step(sp_emu_t *emu)
     if (emu->watchdog_limit > 0u && !emu->tripped) {
         if (emu->watchdog_age >= emu->watchdog_limit) {
             emu->tripped = 1;
-            emu->u[SP_U_TORQUE(1)] = (sp_real_t)emu->cfg.watchdog_torque_nm;
+            emu->u[SP_U_TORQUE(1)] = emu->watchdog_torque;
             emu->synced[0] = 0u;
             emu_add_saturating(&emu->counts.watchdog_trips, 1u);
         } else {
@@ -270,17 +287,17 @@ static size_t put_pairs(sp_emu_t *emu, const sp_real_t *y, sp_emu_out_t kind,
     const sp_emu_out_kind_t *row = sp_emu_out_kind(kind);
     int n = emu->plant->n_masses;
     const sp_real_t *v = y + row->y_block * n;
-    double factor = sp_emu_out_factor(&emu->cfg, kind);
+    const sp_can_scale_t *scale = &emu->out_scale[kind];
     uint32_t saturated = 0u;
     int i;
 
     for (i = 0; i < n && count < out_len; i += 2) {
         sp_can_frame_t *f = &out[count++];
         emu_frame_start(&emu->cfg, row->offset + (unsigned)(i / 2), f);
-        sp_can_put_u32(f->data, (uint32_t)sp_can_quantize((double)v[i], factor, &saturated));
+        sp_can_put_u32(f->data, (uint32_t)sp_can_quantize_real(v[i], scale, &saturated));
         if (i + 1 < n) {
             sp_can_put_u32(f->data + 4,
-                           (uint32_t)sp_can_quantize((double)v[i + 1], factor, &saturated));
+                           (uint32_t)sp_can_quantize_real(v[i + 1], scale, &saturated));
         }
     }
     note_saturated(emu, saturated);
@@ -306,15 +323,20 @@ static size_t put_all(sp_emu_t *emu, const sp_real_t *y, sp_can_frame_t *out, si
     f = &out[count++];
     emu_frame_start(cfg, SP_EMU_OFS_ALL, f);
     f->len = sp_can_fd_length((size_t)values * 4u);
+    /* The padding up to the FD length goes out as zeros too. */
+    for (at = SP_EMU_FRAME_LEN; at < f->len; ++at) {
+        f->data[at] = 0u;
+    }
+    at = 0u;
     for (k = 0; k < (int)sp_emu_out_count; ++k) {
         const sp_real_t *v = y + sp_emu_out_kind((sp_emu_out_t)k)->y_block * n;
-        double factor = sp_emu_out_factor(cfg, (sp_emu_out_t)k);
+        const sp_can_scale_t *scale = &emu->out_scale[k];
         if (!sp_emu_out_selected(cfg, (sp_emu_out_t)k)) {
             continue;
         }
         for (i = 0; i < n; ++i) {
             sp_can_put_u32(f->data + at,
-                           (uint32_t)sp_can_quantize((double)v[i], factor, &saturated));
+                           (uint32_t)sp_can_quantize_real(v[i], scale, &saturated));
             at += 4u;
         }
     }
