@@ -306,6 +306,9 @@ typedef struct {
     /* Derived from cfg at sp_emu_init, so that the per-frame and per-step path needs no
      * double arithmetic (software on a single-precision FPU). */
     sp_can_scale_t out_scale[sp_emu_out_count]; ///< each output kind's factor, prepared
+    uint8_t out_order[sp_emu_out_count];        ///< the selected kinds, in table order
+    uint8_t n_out;                              ///< number of selected kinds
+    uint8_t frame_flags;                        ///< SP_CAN_* flags of the profile's frames
     uint32_t torque_limit_bits;                 ///< torque_limit_nm as sp_can_f32_limit
     uint32_t w0_limit_bits;                     ///< w0_limit_rad_s as sp_can_f32_limit
     sp_real_t watchdog_torque;                  ///< watchdog_torque_nm in the real type

@@ -18,9 +18,6 @@
 #endif
 #endif
 
-#define BYTE_MASK 0xFFu
-#define BITS_PER_BYTE 8
-
 /* IEEE 754 binary32: sign, 8 exponent bits (bias 127), 23 fraction bits. */
 #define F32_SIGN 0x80000000u
 #define F32_FRACTION_BITS 23
@@ -43,16 +40,12 @@
 
 void sp_can_put_u32(uint8_t *p, uint32_t v)
 {
-    p[0] = (uint8_t)(v & BYTE_MASK);
-    p[1] = (uint8_t)((v >> BITS_PER_BYTE) & BYTE_MASK);
-    p[2] = (uint8_t)((v >> (2 * BITS_PER_BYTE)) & BYTE_MASK);
-    p[3] = (uint8_t)((v >> (3 * BITS_PER_BYTE)) & BYTE_MASK);
+    emu_put_u32(p, v);
 }
 
 uint32_t sp_can_get_u32(const uint8_t *p)
 {
-    return (uint32_t)p[0] | ((uint32_t)p[1] << BITS_PER_BYTE) |
-           ((uint32_t)p[2] << (2 * BITS_PER_BYTE)) | ((uint32_t)p[3] << (3 * BITS_PER_BYTE));
+    return emu_get_u32(p);
 }
 
 /* Rounds a non-negative value to the nearest integer, ties to even, as binary32
@@ -274,14 +267,7 @@ static uint32_t real_bits(sp_real_t v)
 
 sp_status_t sp_can_f32_real(uint32_t bits, sp_real_t *v)
 {
-    f32_word_t w;
-
-    if ((bits & F32_INF) == F32_INF) {
-        return SP_ERR_NUMERIC;
-    }
-    w.u = bits;
-    *v = w.f;
-    return SP_OK;
+    return emu_f32_real(bits, v);
 }
 
 typedef struct {
@@ -466,11 +452,12 @@ static int32_t quantize_exact(uint32_t bits, const sp_can_scale_t *scale, uint32
  * product a normal float). c = fl(e + fl(a R2)) errs by at most 2.1 q 2^-48 + 1.01 q 2^-48,
  * so |p + c - q| < 4.2 q 2^-48 and |p + c - fl(q)| < 1.01 q 2^-45 < 1.02 2^-24 for
  * q < 2^21 (float_below keeps the double result below 2^21). i = floor(p) (truncation of
- * p >= 0) and p - i are exact; g = fl((p - i) + c) errs by at most 2^-24 as |g| < 1.3, so
- * |g - (fl(q) - i)| < 2^-22.9. Outside the band |g - 1/2| < 2^-22, fl(q) - i lies on the
- * same side of 1/2 as g, and within (-0.26, 1.26); floor(fl(q) + 0.5) is then i + 1 when
- * g > 1/2, else i. That is the reference for fl(q) >= 1/2; below 1/2 the reference is 0
- * (a >= zero_below rules it out) except at fl(q) = 0.5 - 2^-54, which is in the band. */
+ * p >= 0) and p - i are exact; g = fl((p - i) + c) errs by at most 2^-24 as |g| < 1.3,
+ * and t = fl(g - 1/2) by at most 2^-25 more, so |t - (fl(q) - i - 1/2)| < 0.67 2^-22.
+ * Outside the band |t| <= 2^-22, fl(q) - i - 1/2 has the sign of t, and fl(q) - i lies
+ * within (-0.26, 1.26); floor(fl(q) + 0.5) is then i + 1 when t > 0, else i. That is the
+ * reference for fl(q) >= 1/2; below 1/2 the reference is 0 (a >= zero_below rules it out)
+ * except at fl(q) = 0.5 - 2^-54, which is in the band. */
 int32_t sp_can_quantize_real(sp_real_t v, const sp_can_scale_t *scale, uint32_t *saturated)
 {
     uint32_t bits = real_bits(v);
@@ -484,9 +471,9 @@ int32_t sp_can_quantize_real(sp_real_t v, const sp_can_scale_t *scale, uint32_t 
         float p = a * scale->recip_hi;
         float c = fmaf(a, scale->recip_hi, -p) + a * scale->recip_lo;
         int32_t i = (int32_t)p;
-        float g = (p - (float)i) + c;
-        if (g < 0.5f - FLOAT_PATH_BAND || g > 0.5f + FLOAT_PATH_BAND) {
-            i += g > 0.5f ? 1 : 0;
+        float t = ((p - (float)i) + c) - 0.5f;
+        if (fabsf(t) > FLOAT_PATH_BAND) {
+            i += t > 0.0f ? 1 : 0;
             return (bits & F32_SIGN) ? -i : i;
         }
     } else if (magnitude >= scale->saturate_from) {

@@ -147,9 +147,15 @@ void emu_native_prepare(sp_emu_t *emu)
     const sp_emu_config_t *cfg = &emu->cfg;
     int k;
 
+    emu->n_out = 0u;
     for (k = 0; k < (int)sp_emu_out_count; ++k) {
         sp_can_scale_init(&emu->out_scale[k], sp_emu_out_factor(cfg, (sp_emu_out_t)k));
+        if (sp_emu_out_selected(cfg, (sp_emu_out_t)k)) {
+            emu->out_order[emu->n_out++] = (uint8_t)k;
+        }
     }
+    emu->frame_flags = (uint8_t)((cfg->extended ? SP_CAN_EXTENDED : 0u) |
+                                 (cfg->fd ? (SP_CAN_FD | SP_CAN_BRS) : 0u));
     emu->torque_limit_bits = sp_can_f32_limit(cfg->torque_limit_nm);
     emu->w0_limit_bits = sp_can_f32_limit(cfg->w0_limit_rad_s);
     emu->watchdog_torque = (sp_real_t)cfg->watchdog_torque_nm;
@@ -217,8 +223,8 @@ sp_rx_t emu_native_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
 
     /* The limits were turned into binary32 bounds at init: comparing the pattern is
      * exactly fabs(value) > limit, without double arithmetic. */
-    bits = sp_can_get_u32(frame->data);
-    if (sp_can_f32_real(bits, &value) != SP_OK) {
+    bits = emu_get_u32(frame->data);
+    if (emu_f32_real(bits, &value) != SP_OK) {
         return sp_rx_not_finite;
     }
     if (emu_f32_exceeds(bits, limit_bits)) {
@@ -288,17 +294,21 @@ static size_t put_pairs(sp_emu_t *emu, const sp_real_t *y, sp_emu_out_t kind,
     int n = emu->plant->n_masses;
     const sp_real_t *v = y + row->y_block * n;
     const sp_can_scale_t *scale = &emu->out_scale[kind];
+    uint32_t id = emu->cfg.base_id + (uint32_t)row->offset;
     uint32_t saturated = 0u;
     int i;
 
+    /* The frame is written whole here (as emu_frame_start would): this is the loop of the
+     * per-step path. */
     for (i = 0; i < n && count < out_len; i += 2) {
         sp_can_frame_t *f = &out[count++];
-        emu_frame_start(&emu->cfg, row->offset + (unsigned)(i / 2), f);
-        sp_can_put_u32(f->data, (uint32_t)sp_can_quantize_real(v[i], scale, &saturated));
-        if (i + 1 < n) {
-            sp_can_put_u32(f->data + 4,
-                           (uint32_t)sp_can_quantize_real(v[i + 1], scale, &saturated));
-        }
+        f->id = id++;
+        f->flags = emu->frame_flags;
+        f->len = SP_EMU_FRAME_LEN;
+        emu_put_u32(f->data, (uint32_t)sp_can_quantize_real(v[i], scale, &saturated));
+        emu_put_u32(f->data + 4, i + 1 < n ? (uint32_t)sp_can_quantize_real(v[i + 1], scale,
+                                                                            &saturated)
+                                           : 0u);
     }
     note_saturated(emu, saturated);
     return count;
@@ -353,16 +363,14 @@ size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_fr
     unsigned flags;
     uint32_t overruns;
     sp_can_frame_t *f;
-    int k;
+    unsigned k;
 
     if (emu->output_on) {
         if (cfg->fd) {
             count = put_all(emu, y, out, count, out_len);
         } else {
-            for (k = 0; k < (int)sp_emu_out_count; ++k) {
-                if (sp_emu_out_selected(cfg, (sp_emu_out_t)k)) {
-                    count = put_pairs(emu, y, (sp_emu_out_t)k, out, count, out_len);
-                }
+            for (k = 0; k < emu->n_out; ++k) {
+                count = put_pairs(emu, y, (sp_emu_out_t)emu->out_order[k], out, count, out_len);
             }
         }
     }
@@ -386,7 +394,7 @@ size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_fr
                 (emu->output_on ? SP_EMU_ST_OUTPUT : 0u) |
                 (cfg->lockstep ? SP_EMU_ST_LOCKSTEP : 0u);
         overruns = c->overruns > 65535u ? 65535u : c->overruns;
-        sp_can_put_u32(f->data, step);
+        emu_put_u32(f->data, step);
         f->data[4] = (uint8_t)flags;
         f->data[5] = (uint8_t)(overruns & 0xFFu);
         f->data[6] = (uint8_t)(overruns >> 8);
