@@ -9,7 +9,7 @@ target_include_directories(sixpole_sim_loop_float PRIVATE ${PROJECT_SOURCE_DIR}/
 target_link_libraries(sixpole_sim_loop_float PRIVATE sixpole::sixpole_float PkgConfig::YAML
                       sixpole_warnings)
 add_executable(sixpole-sim sim/main.c sim/cli.c sim/run.c sim/inputs.c sim/loop.c sim/transient.c
-               sim/freq.c
+               sim/freq.c sim/output.c
                $<TARGET_OBJECTS:sixpole_sim_loop_float>)
 target_link_libraries(sixpole-sim PRIVATE sixpole_plantfile sixpole::sixpole sixpole_warnings
                       $<TARGET_FILE:sixpole_float>)

@@ -84,9 +84,10 @@ def opentorsion_time(n: int, steps: int, reps: int) -> float:
     return statistics.median(samples)
 
 
-def sim_cli_time(build: Path, steps: int, reps: int) -> float | None:
+def sim_cli_time(build: Path, steps: int, reps: int, fmt: str = "csv") -> float | None:
     """Median seconds of `sixpole-sim run` on the two-mass example for `steps` steps,
-    process start, YAML, discretisation and CSV output included (None without the CLI)."""
+    process start, YAML, discretisation and output in `fmt` (csv or npy) included (None
+    without the CLI)."""
     sim = build / "bin" / "sixpole-sim"
     if not sim.is_file():
         return None
@@ -101,7 +102,7 @@ def sim_cli_time(build: Path, steps: int, reps: int) -> float | None:
         for _ in range(reps):
             t0 = time.perf_counter()
             subprocess.run(
-                [str(sim), "run", str(path), "--steps", str(steps)],
+                [str(sim), "run", str(path), "--steps", str(steps), "--format", fmt],
                 stdout=subprocess.DEVNULL,
                 check=True,
             )
@@ -162,6 +163,12 @@ def main() -> int:
             f"{cli * 1e3:.1f} ms ({cli / (10 * steps) * 1e9:.0f} ns/step); openTorsion dsim "
             f"without output: {ot2 * 1e3:.1f} ms; ratio {ot2 / cli:.1f}"
         )
+        npy = sim_cli_time(args.build, 10 * steps, reps, "npy")
+        if npy is not None:
+            print(
+                f"the same run with --format npy: {npy * 1e3:.1f} ms "
+                f"({npy / (10 * steps) * 1e9:.0f} ns/step); {cli / npy:.1f}x faster than CSV"
+            )
     two = kernel[("double", "zoh", 2)].step_ns
     print()
     print(f"target: two-mass step < 30 ns: {two:.1f} ns -> {'met' if two < 30 else 'NOT met'}")

@@ -1,20 +1,50 @@
 #include "loop.h"
 
+#include "output.h"
 #include "sixpole/sixpole.h"
+
+#if SP_REAL_IS_FLOAT && defined(__SSE__)
+#include <pmmintrin.h>
+#include <xmmintrin.h>
+#endif
 
 #if SP_REAL_IS_FLOAT
 #define SIM_LOOP sim_loop_float
-#define SIM_FORMAT "%.9g" /* enough digits to round-trip a float */
+#define SIM_DIGITS 9 /* enough to round-trip a float */
 #else
 #define SIM_LOOP sim_loop_double
-#define SIM_FORMAT "%.17g"
+#define SIM_DIGITS 17
 #endif
 
 static sp_real_t coeff[SP_COEFF_LEN(SP_MAX_MASSES)];
+
+/* In float, the responses of masses far from an input decay through the subnormal range,
+ * where x86 arithmetic is many times slower; flushing them to zero changes values below
+ * 1.2e-38 only. The coefficients are computed in double before this, exactly as without
+ * it. Returns the previous control word for sim_fast_float_end. */
+static unsigned sim_fast_float_begin(void)
+{
+#if SP_REAL_IS_FLOAT && defined(__SSE__)
+    const unsigned saved = _mm_getcsr();
+    _mm_setcsr(saved | (unsigned)_MM_FLUSH_ZERO_ON | (unsigned)_MM_DENORMALS_ZERO_ON);
+    return saved;
+#else
+    return 0u;
+#endif
+}
+
+static void sim_fast_float_end(unsigned saved)
+{
+#if SP_REAL_IS_FLOAT && defined(__SSE__)
+    _mm_setcsr(saved);
+#else
+    (void)saved;
+#endif
+}
 static double work[SP_WORK_LEN(SP_MAX_MASSES)];
 
 int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int angles,
-             const double *inputs, long rows, long steps, FILE *out)
+             const double *inputs, long rows, long steps, int format, FILE *out)
 {
     const sp_chain_t chain = {plant->components, plant->n_masses, angles};
     sp_plant_t p;
@@ -53,33 +83,27 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
     for (int j = 0; j < nu; ++j) {
         u[j] = (sp_real_t)0;
     }
-    fputs("t", out);
-    for (int j = 1; j <= n; ++j) {
-        fprintf(out, ",w_%d", j);
+    if (sim_output_begin(out, (sim_format_t)format, n, angles, steps + 1) != 0) {
+        fprintf(stderr, "%s: error writing the output\n", plant_path);
+        return 1;
     }
-    for (int j = 1; j <= n; ++j) {
-        fprintf(out, ",M_%d", j);
-    }
-    for (int j = 1; j <= n; ++j) {
-        fprintf(out, ",Mc_%d", j);
-    }
-    for (int j = 1; angles && j <= n; ++j) {
-        fprintf(out, ",theta_%d", j);
-    }
-    fputc('\n', out);
+    const int count = 1 + SP_Y_ANGLE(n, 1) + (angles ? n : 0);
+    double row[SIM_MAX_COLUMNS];
+    const unsigned csr = sim_fast_float_begin();
     for (long k = 0; k <= steps; ++k) {
         if (rows > 0) {
-            const double *row = inputs + (k < rows ? k : rows - 1) * nu;
+            const double *in = inputs + (k < rows ? k : rows - 1) * nu;
             for (int j = 0; j < nu; ++j) {
-                u[j] = (sp_real_t)row[j];
+                u[j] = (sp_real_t)in[j];
             }
         }
         sp_step(&p, x, u, y);
-        fprintf(out, "%.17g", (double)k * plant->step_s);
-        for (int j = 0; j < SP_Y_ANGLE(n, 1) + (angles ? n : 0); ++j) {
-            fprintf(out, "," SIM_FORMAT, (double)y[j]);
+        row[0] = (double)k * plant->step_s;
+        for (int j = 1; j < count; ++j) {
+            row[j] = (double)y[j - 1];
         }
-        fputc('\n', out);
+        sim_output_row(out, (sim_format_t)format, row, count, SIM_DIGITS);
     }
+    sim_fast_float_end(csr);
     return 0;
 }

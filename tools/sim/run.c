@@ -6,6 +6,7 @@
 #include "cli.h"
 #include "inputs.h"
 #include "loop.h"
+#include "output.h"
 #include "sim.h"
 
 static void print_usage(FILE *out)
@@ -13,7 +14,7 @@ static void print_usage(FILE *out)
     fprintf(out,
         "Usage: sixpole-sim run PLANT.yaml [--input U.csv] [--steps N]\n"
         "                      [--method zoh|tustin|component] [--real double|float]\n"
-        "                      [--angles]\n"
+        "                      [--angles] [--format csv|npy]\n"
         "\n"
         "Simulates the chain of PLANT.yaml from the zero state at its fixed step T and\n"
         "prints CSV on stdout with the header\n"
@@ -39,9 +40,18 @@ static void print_usage(FILE *out)
         "  -a, --angles        also integrate the absolute angle of every mass and append\n"
         "                      the columns theta_1,...,theta_n (rad, from 0 at t = 0; row\n"
         "                      k is the angle at t = kT, like the other columns)\n"
+        "  -f, --format F      csv (default): the CSV text above; npy: the same columns\n"
+        "                      as a NumPy .npy file, a (N+1) x columns little-endian\n"
+        "                      float64 matrix (numpy.load reads it; no header names,\n"
+        "                      the column order is the CSV header's), many times\n"
+        "                      faster than CSV for long runs: sixpole-sim run ... -f npy\n"
+        "                      > out.npy\n"
         "  -h, --help          this text\n"
         "\n"
-        "Numbers are printed with full precision (%%.17g in double, %%.9g in float).\n"
+        "CSV numbers are printed with full precision (%%.17g in double, %%.9g in float);\n"
+        ".npy stores them exactly. In float the kernel runs with flush-to-zero and\n"
+        "denormals-are-zero (x86 SSE): subnormal numbers in the far masses' responses\n"
+        "would otherwise slow it down many times over.\n"
         "Exit status: 0 on success, 1 for an invalid plant or input file, 2 for bad\n"
         "arguments.\n");
 }
@@ -51,7 +61,8 @@ int sim_run(int argc, char **argv)
     static const struct option opts[] = {
         {"input", required_argument, NULL, 'i'},  {"steps", required_argument, NULL, 'n'},
         {"method", required_argument, NULL, 'm'}, {"real", required_argument, NULL, 'r'},
-        {"angles", no_argument, NULL, 'a'},       {"help", no_argument, NULL, 'h'},
+        {"angles", no_argument, NULL, 'a'},       {"format", required_argument, NULL, 'f'},
+        {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
     const char *input = NULL;
@@ -59,9 +70,10 @@ int sim_run(int argc, char **argv)
     int method = sp_method_zoh;
     int use_float = 0;
     int angles = 0;
+    sim_format_t format = sim_csv;
     int c;
     optind = 1;
-    while ((c = getopt_long(argc, argv, "i:n:m:r:ah", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "i:n:m:r:af:h", opts, NULL)) != -1) {
         switch (c) {
         case 'i':
             input = optarg;
@@ -98,6 +110,16 @@ int sim_run(int argc, char **argv)
             break;
         case 'a':
             angles = 1;
+            break;
+        case 'f':
+            if (strcmp(optarg, "csv") == 0) {
+                format = sim_csv;
+            } else if (strcmp(optarg, "npy") == 0) {
+                format = sim_npy;
+            } else {
+                fprintf(stderr, "sixpole-sim run: --format %s: expected csv or npy\n", optarg);
+                return 2;
+            }
             break;
         case 'h':
             print_usage(stdout);
@@ -140,10 +162,14 @@ int sim_run(int argc, char **argv)
             return 2;
         }
     }
+    /* A large buffer: the rows go out in few writes, whichever the format. */
+    static char out_buffer[1 << 16];
+    setvbuf(stdout, out_buffer, _IOFBF, sizeof out_buffer);
     const int status =
-        use_float ? sim_loop_float(&plant, plant_path, method, angles, inputs, rows, steps, stdout)
+        use_float ? sim_loop_float(&plant, plant_path, method, angles, inputs, rows, steps,
+                                   (int)format, stdout)
                   : sim_loop_double(&plant, plant_path, method, angles, inputs, rows, steps,
-                                    stdout);
+                                    (int)format, stdout);
     sim_inputs_free(&table);
     if (fflush(stdout) != 0 || ferror(stdout)) {
         fprintf(stderr, "sixpole-sim run: error writing the output\n");
