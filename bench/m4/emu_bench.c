@@ -6,8 +6,9 @@
  * Each loop runs N times and 0 times in the same program; the report takes the
  * difference over N. Prints one line:
  *   emu_bench N -> "n N step T0 TN emu T0 TN receive T0 TN quantize T0 TN
- *                   calibration I C raw R"
- * (quantize: one sp_can_quantize_real of an output speed, the encoder's inner call). */
+ *                   status T0 TN calibration I C raw R"
+ * (quantize: one sp_can_quantize_real of an output speed, what the encoder does per value;
+ * status: sp_emu_step with CTRL_OUTPUT off, the plant step and the two status frames). */
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -138,12 +139,18 @@ int main(int argc, char **argv)
     const uint64_t rxn = run_receive(steps);
     const uint64_t q0 = run_quantize(0);
     const uint64_t qn = run_quantize(steps);
+    /* CTRL_OUTPUT off: the step with its two status frames only. */
+    sp_can_frame_t quiet;
+    sp_emu_encode_control(&eb_emu.cfg, 0, 0, &quiet);
+    (void)sp_emu_receive(&eb_emu, &quiet);
+    const uint64_t s0 = run_emu(0);
+    const uint64_t sn = run_emu(steps);
     printf("n %ld step %llu %llu emu %llu %llu receive %llu %llu quantize %llu %llu "
-           "calibration %u %llu raw %ld\n",
+           "status %llu %llu calibration %u %llu raw %ld\n",
            steps, (unsigned long long)step0, (unsigned long long)stepn,
            (unsigned long long)emu0, (unsigned long long)emun, (unsigned long long)rx0,
            (unsigned long long)rxn, (unsigned long long)q0, (unsigned long long)qn,
-           EB_CALIBRATION, (unsigned long long)(c1 - c0),
+           (unsigned long long)s0, (unsigned long long)sn, EB_CALIBRATION, (unsigned long long)(c1 - c0),
            (long)sp_can_get_u32(eb_out[0].data) + 0L * (long)eb_sink);
     return 0;
 }

@@ -33,7 +33,7 @@ set(_forbidden malloc free calloc realloc aligned_alloc posix_memalign sbrk _sbr
     perror stdin stdout stderr _impure_ptr __errno __errno_location errno abort exit
     time clock gettimeofday clock_gettime)
 set(_libm acos asin atan atan2 cos sin tan cosh sinh tanh exp exp2 expm1 log log10 log1p
-    log2 pow sqrt cbrt hypot fabs floor ceil fmod frexp ldexp modf round trunc fmin fmax
+    log2 pow sqrt cbrt hypot fabs floor ceil fmod frexp ldexp modf round trunc fmin fmax fma
     copysign nextafter scalbn ilogb
     __fpclassifyd __fpclassifyf __isinfd __isnand __isinff __isnanf __finite __isinf __isnan
     __fpclassify finite isinf isnan)

@@ -38,6 +38,16 @@
 /* ldexp(frexp mantissa, 24) is the significand with the hidden bit as an integer. */
 #define F32_SIGNIFICAND_BITS 24
 
+/* Rounding: the half, and the parity of a whole number for ties to even. */
+#define ROUND_HALF 0.5
+#define PARITY 2.0
+
+/* STATUS: step (bytes 0..3), flags, overruns (16 bits, little-endian). */
+#define STATUS_FLAGS_BYTE 4
+#define STATUS_OVERRUNS_BYTE 5
+/* The counter byte of CMD_TORQUE_<i> and CMD_W0, after the float32. */
+#define CMD_COUNTER_BYTE 4
+
 void sp_can_put_u32(uint8_t *p, uint32_t v)
 {
     emu_put_u32(p, v);
@@ -55,13 +65,13 @@ static double round_half_even(double a)
 {
     double whole = floor(a);
     double frac = a - whole;
-    if (frac > 0.5) {
+    if (frac > ROUND_HALF) {
         return whole + 1.0;
     }
-    if (frac < 0.5) {
+    if (frac < ROUND_HALF) {
         return whole;
     }
-    return (fmod(whole, 2.0) > 0.5) ? whole + 1.0 : whole;
+    return (fmod(whole, PARITY) > ROUND_HALF) ? whole + 1.0 : whole;
 }
 
 uint32_t sp_can_f32_bits(double v)
@@ -148,7 +158,7 @@ int32_t sp_can_quantize(double v, double factor, uint32_t *saturated)
         return (int32_t)SP_CAN_RAW_INVALID;
     }
     q = v / factor;
-    r = (q >= 0.0) ? floor(q + 0.5) : -floor(0.5 - q);
+    r = (q >= 0.0) ? floor(q + ROUND_HALF) : -floor(ROUND_HALF - q);
     if (r > (double)SP_CAN_RAW_MAX || r < -(double)SP_CAN_RAW_MAX) {
         if (*saturated < UINT32_MAX) {
             *saturated += 1u;
@@ -180,7 +190,6 @@ int32_t sp_can_quantize(double v, double factor, uint32_t *saturated)
  * products stay normal floats there). */
 #define FLOAT_PATH_RAW 2097152
 #define FLOAT_PATH_FACTOR_EXP 100
-#define FLOAT_PATH_BAND 2.384185791015625e-07f /* 2^-22 */
 
 /* The least binary32 magnitude pattern from which sp_can_quantize(value, factor) reaches
  * raw (or, with raw 0, saturates); F32_INF when no finite one does. The double result is
@@ -253,17 +262,6 @@ void sp_can_scale_init(sp_can_scale_t *scale, double factor)
 
 #if SP_REAL_IS_FLOAT
 
-typedef union {
-    float f;
-    uint32_t u;
-} f32_word_t;
-
-static uint32_t real_bits(sp_real_t v)
-{
-    f32_word_t w;
-    w.f = v;
-    return w.u;
-}
 
 sp_status_t sp_can_f32_real(uint32_t bits, sp_real_t *v)
 {
@@ -369,7 +367,7 @@ static int32_t saturate(uint32_t negative, uint32_t *saturated)
 }
 
 /* Equal to sp_can_quantize((double)v, scale->factor) for every float v with the pattern
- * bits (sp_can_quantize_real takes the values outside its float path here). Proof:
+ * bits (emu_quantize, in emu_frame.h, takes the values outside its float path here). Proof:
  *
  * Write |v| = m 2^(b - 150) with 2^23 <= m < 2^24 (subnormals normalised), the factor
  * F = s 2^E (s the 53-bit significand) and R = floor(2^K / s) in [2^63, 2^64). The
@@ -389,10 +387,7 @@ static int32_t saturate(uint32_t negative, uint32_t *saturated)
  *   narrower than 1) and reaches_next decides exactly whether q_d reached the threshold.
  * Signs are symmetric in both (division, round half away); NaN, infinities and zeros
  * are handled before. */
-#if defined(__GNUC__)
-__attribute__((noinline)) /* keeps the float path's registers few */
-#endif
-static int32_t quantize_exact(uint32_t bits, const sp_can_scale_t *scale, uint32_t *saturated)
+int32_t emu_quantize_exact(uint32_t bits, const sp_can_scale_t *scale, uint32_t *saturated)
 {
     uint32_t negative = bits & F32_SIGN;
     uint32_t m = bits & F32_FRACTION_MASK;
@@ -441,49 +436,9 @@ static int32_t quantize_exact(uint32_t bits, const sp_can_scale_t *scale, uint32
     return negative ? -(int32_t)lo : (int32_t)lo;
 }
 
-/* The float path, for |v| in [zero_below, float_below): below zero_below the double
- * result is 0 and from saturate_from on it saturates (both found at set-up with the
- * double code itself); the rest and the undecided cases go to quantize_exact. Proof of
- * the float path, with q = |v| / F exact and a = |v|:
- *
- * R1 = recip_hi and R2 = recip_lo satisfy R1 + R2 = (1/F)(1 + h), |h| < 1.04 2^-48 (1/F
- * in double, R1 its float, R2 the float of the exact difference). p = fl(a R1), and the
- * fused e = a R1 - p is exact (no underflow: q >= 1/4 and F within 2^+-100 keep every
- * product a normal float). c = fl(e + fl(a R2)) errs by at most 2.1 q 2^-48 + 1.01 q 2^-48,
- * so |p + c - q| < 4.2 q 2^-48 and |p + c - fl(q)| < 1.01 q 2^-45 < 1.02 2^-24 for
- * q < 2^21 (float_below keeps the double result below 2^21). i = floor(p) (truncation of
- * p >= 0) and p - i are exact; g = fl((p - i) + c) errs by at most 2^-24 as |g| < 1.3,
- * and t = fl(g - 1/2) by at most 2^-25 more, so |t - (fl(q) - i - 1/2)| < 0.67 2^-22.
- * Outside the band |t| <= 2^-22, fl(q) - i - 1/2 has the sign of t, and fl(q) - i lies
- * within (-0.26, 1.26); floor(fl(q) + 0.5) is then i + 1 when t > 0, else i. That is the
- * reference for fl(q) >= 1/2; below 1/2 the reference is 0 (a >= zero_below rules it out)
- * except at fl(q) = 0.5 - 2^-54, which is in the band. */
 int32_t sp_can_quantize_real(sp_real_t v, const sp_can_scale_t *scale, uint32_t *saturated)
 {
-    uint32_t bits = real_bits(v);
-    uint32_t magnitude = bits & (F32_SIGN - 1u);
-
-    if (magnitude < scale->zero_below) {
-        return 0;
-    }
-    if (magnitude < scale->float_below) {
-        float a = fabsf(v);
-        float p = a * scale->recip_hi;
-        float c = fmaf(a, scale->recip_hi, -p) + a * scale->recip_lo;
-        int32_t i = (int32_t)p;
-        float t = ((p - (float)i) + c) - 0.5f;
-        if (fabsf(t) > FLOAT_PATH_BAND) {
-            i += t > 0.0f ? 1 : 0;
-            return (bits & F32_SIGN) ? -i : i;
-        }
-    } else if (magnitude >= scale->saturate_from) {
-        if (magnitude > F32_INF) {
-            (void)saturate(0u, saturated);
-            return (int32_t)SP_CAN_RAW_INVALID;
-        }
-        return saturate(bits & F32_SIGN, saturated);
-    }
-    return quantize_exact(bits, scale, saturated);
+    return emu_quantize(v, scale, saturated);
 }
 
 #else
@@ -505,7 +460,7 @@ uint8_t sp_can_fd_length(size_t len)
     static const uint8_t lengths[] = {8, 12, 16, 20, 24, 32, 48, 64};
     size_t i;
 
-    if (len <= 8u) {
+    if (len <= (size_t)SP_CAN_CLASSIC_LEN) {
         return (uint8_t)len;
     }
     for (i = 0; i < sizeof lengths; ++i) {
@@ -513,7 +468,7 @@ uint8_t sp_can_fd_length(size_t len)
             return lengths[i];
         }
     }
-    return 64u;
+    return (uint8_t)SP_CAN_MAX_LEN;
 }
 
 sp_status_t sp_emu_encode_torque(const sp_emu_config_t *cfg, int mass, double torque_nm,
@@ -524,7 +479,7 @@ sp_status_t sp_emu_encode_torque(const sp_emu_config_t *cfg, int mass, double to
     }
     emu_frame_start(cfg, SP_EMU_OFS_TORQUE + (unsigned)(mass - 1), frame);
     sp_can_put_u32(frame->data, sp_can_f32_bits(torque_nm));
-    frame->data[4] = counter;
+    frame->data[CMD_COUNTER_BYTE] = counter;
     return SP_OK;
 }
 
@@ -533,7 +488,7 @@ void sp_emu_encode_w0(const sp_emu_config_t *cfg, double w0_rad_s, uint8_t count
 {
     emu_frame_start(cfg, SP_EMU_OFS_W0, frame);
     sp_can_put_u32(frame->data, sp_can_f32_bits(w0_rad_s));
-    frame->data[4] = counter;
+    frame->data[CMD_COUNTER_BYTE] = counter;
 }
 
 void sp_emu_encode_control(const sp_emu_config_t *cfg, int reset, int output,
@@ -554,7 +509,8 @@ sp_status_t sp_emu_decode_status(const sp_emu_config_t *cfg, const sp_can_frame_
         return SP_ERR_ARGUMENT;
     }
     status->step = sp_can_get_u32(frame->data);
-    status->flags = frame->data[4];
-    status->overruns = (unsigned)frame->data[5] | ((unsigned)frame->data[6] << 8);
+    status->flags = frame->data[STATUS_FLAGS_BYTE];
+    status->overruns = (unsigned)frame->data[STATUS_OVERRUNS_BYTE] |
+                       ((unsigned)frame->data[STATUS_OVERRUNS_BYTE + 1] << EMU_BYTE_BITS);
     return SP_OK;
 }

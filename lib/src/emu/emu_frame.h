@@ -2,6 +2,8 @@
 #ifndef SIXPOLE_EMU_FRAME_H
 #define SIXPOLE_EMU_FRAME_H
 
+#include <math.h>
+
 #include "sixpole/emu.h"
 
 /* Identifier, flags of the profile (29-bit, FD with bit rate switch), the standard 8-byte
@@ -52,6 +54,64 @@ static inline int emu_f32_exceeds(uint32_t bits, uint32_t limit_bits)
 {
     return (bits & EMU_F32_MAGNITUDE) > limit_bits;
 }
+
+#if SP_REAL_IS_FLOAT
+/* sp_can_quantize((double)v, scale->factor, saturated) for every float v, exactly; the
+ * values outside the float path below go to emu_quantize_exact (emu_codec.c, with its
+ * proof). */
+int32_t emu_quantize_exact(uint32_t bits, const sp_can_scale_t *scale, uint32_t *saturated);
+
+#define EMU_F32_SIGN 0x80000000u
+#define EMU_ROUND_HALF_F 0.5f
+#define EMU_FLOAT_PATH_BAND 2.384185791015625e-07f /* 2^-22 */
+
+/* The float path, for |v| in [zero_below, float_below): below zero_below the double
+ * result is 0 and from saturate_from on it saturates (both found at set-up with the
+ * double code itself); the rest and the undecided cases go to emu_quantize_exact. Proof of
+ * the float path, with q = |v| / F exact and a = |v|:
+ *
+ * R1 = recip_hi and R2 = recip_lo satisfy R1 + R2 = (1/F)(1 + h), |h| < 1.04 2^-48 (1/F
+ * in double, R1 its float, R2 the float of the exact difference). p = fl(a R1), and the
+ * fused e = a R1 - p is exact (no underflow: q >= 1/4 and F within 2^+-100 keep every
+ * product a normal float). c = fl(e + fl(a R2)) errs by at most 2.1 q 2^-48 + 1.01 q 2^-48,
+ * so |p + c - q| < 4.2 q 2^-48 and |p + c - fl(q)| < 1.01 q 2^-45 < 1.02 2^-24 for
+ * q < 2^21 (float_below keeps the double result below 2^21). i = floor(p) (truncation of
+ * p >= 0) and p - i are exact; g = fl((p - i) + c) errs by at most 2^-24 as |g| < 1.3,
+ * and t = fl(g - 1/2) by at most 2^-25 more, so |t - (fl(q) - i - 1/2)| < 0.67 2^-22.
+ * Outside the band |t| <= 2^-22, fl(q) - i - 1/2 has the sign of t, and fl(q) - i lies
+ * within (-0.26, 1.26); floor(fl(q) + 0.5) is then i + 1 when t > 0, else i. That is the
+ * reference for fl(q) >= 1/2; below 1/2 the reference is 0 (a >= zero_below rules it out)
+ * except at fl(q) = 0.5 - 2^-54, which is in the band. */
+static inline int32_t emu_quantize(sp_real_t v, const sp_can_scale_t *scale,
+                                   uint32_t *saturated)
+{
+    union {
+        float f;
+        uint32_t u;
+    } w;
+    uint32_t magnitude;
+
+    w.f = v;
+    magnitude = w.u & (EMU_F32_SIGN - 1u);
+    if (magnitude < scale->zero_below) {
+        return 0;
+    }
+    if (magnitude < scale->float_below) {
+        float a = fabsf(v);
+        float p = a * scale->recip_hi;
+        float c = fmaf(a, scale->recip_hi, -p) + a * scale->recip_lo;
+        int32_t i = (int32_t)p;
+        float t = ((p - (float)i) + c) - EMU_ROUND_HALF_F;
+        if (fabsf(t) > EMU_FLOAT_PATH_BAND) {
+            i += t > 0.0f ? 1 : 0;
+            return (w.u & EMU_F32_SIGN) ? -i : i;
+        }
+    }
+    return emu_quantize_exact(w.u, scale, saturated);
+}
+#else
+#define emu_quantize(v, scale, saturated) sp_can_quantize((v), (scale)->factor, (saturated))
+#endif
 
 #if SP_REAL_IS_FLOAT
 /* sp_can_f32_real of the float variant, inline for the per-frame path: the float with

@@ -46,3 +46,10 @@ else()
   add_test(NAME emu_quantize_sampled COMMAND test_quantize sampled)
   add_test(NAME emu_quantize_exhaustive COMMAND test_quantize exhaustive)
 endif()
+
+# A library built with the native profile only (SIXPOLE_PROFILES=native): the left-out
+# profiles are rejected at sp_emu_init with key profile.
+sixpole_library(sixpole_native_only 0 64 PROFILES native)
+add_executable(test_profiles test_profiles.c)
+target_link_libraries(test_profiles PRIVATE sixpole_native_only sixpole_warnings)
+add_test(NAME emu_profiles_native_only COMMAND test_profiles)
