@@ -9,7 +9,10 @@ torque CMD_TORQUE_2 and the motor torque CMD_TORQUE_1 with rolling counters, and
 frames the core must reject (unknown identifier, NaN torque, repeated counter) which must
 not move the plant. The firmware's recorded frames are decoded and compared step by step
 with `sixpole-sim run --real float` for the torques as float32 (what the commands carry):
-speeds and elastic moments must agree to the encoding's resolution (1e-4, one raw unit),
+the raw speeds and elastic moments must equal, bit for bit, the host's double
+quantisation (round half away from zero of value / 1e-4) of sixpole-sim's float outputs
+(its 9 digits give back the float exactly), so the firmware's single-precision encoder is
+checked against the double computation,
 every STATUS must report no watchdog trip and no missed deadline (QEMU runs with
 instruction-counted time), ST_REJECTED exactly at the steps with a bad frame.
 Exit status 0 when everything holds.
@@ -161,7 +164,7 @@ def main(argv: list[str]) -> int:
             continue
         for i in range(1, n + 1):
             for kind, column in (("speed", f"w_{i}"), ("elastic", f"Mc_{i}")):
-                want = raw(float(rows[k][column]))
+                want = raw(f32(float(rows[k][column])))
                 have = frames[kind].get(i)  # type: ignore[union-attr]
                 if have is None:
                     failures.append(f"step {k}: no {kind} of mass {i}")
@@ -174,7 +177,7 @@ def main(argv: list[str]) -> int:
             failures.append(f"step {k}: watchdog tripped")
         if frames["flags"] & 0x02:  # type: ignore[operator]
             failures.append(f"step {k}: ST_OVERRUN (a SysTick deadline was missed)")
-    if worst > 1:
+    if worst > 0:
         failures.append(f"outputs differ from sixpole-sim by up to {worst} raw units")
     counts = got.get(STEPS - 1, {}).get("counts", bytes(8))
     want_counts = bytes([1, 0, 1, 0, 1, 0, 0, 0])

@@ -1,7 +1,8 @@
 /* The functions of a profile left out of the library (SIXPOLE_PROFILES): lib/CMakeLists.txt
  * compiles this once for each left-out profile, with EMU_ABSENT set to the part of its
  * function names between emu_ and the function (odrive for emu_odrive_check), and
- * EMU_ABSENT_CONFIG 1 when the profile has a member sp_<p>_config_t in sp_emu_config_t.
+ * EMU_ABSENT_CONFIG 1 when the profile has a member sp_<p>_config_t in sp_emu_config_t,
+ * EMU_ABSENT_COUNTS 1 when the core calls its emu_<p>_clear_counts.
  * The check rejects every configuration with key profile, so sp_emu_init reports a
  * profile that is not built into the library and the other functions are never reached;
  * the dispatch in emu_core.c stays the same for every build. */
@@ -68,5 +69,12 @@ void EMU_ABSENT_NAME(EMU_ABSENT, config_default)(EMU_ABSENT_CONFIG_T(EMU_ABSENT)
 {
     static const EMU_ABSENT_CONFIG_T(EMU_ABSENT) zero;
     *cfg = zero;
+}
+#endif
+
+#if EMU_ABSENT_COUNTS
+void EMU_ABSENT_NAME(EMU_ABSENT, clear_counts)(sp_emu_t *emu)
+{
+    (void)emu;
 }
 #endif
