@@ -23,7 +23,7 @@ set(SIXPOLE_LIB_CORE_SOURCES ${SIXPOLE_LIB_CORE_SOURCES} CACHE INTERNAL "")
 # spells NAME, whose functions (emu_internal.h) are emu_FN_check, emu_FN_reset, ...;
 # CONFIG when it has a member sp_FN_config_t in sp_emu_config_t (emu_FN_config_default),
 # COUNTS when the core calls its emu_FN_clear_counts. A left-out profile gets the
-# functions of src/emu/profile_absent.c instead, whose check makes sp_emu_init reject it
+# functions of src/emu/profile_absent.h instead, whose check makes sp_emu_init reject it
 # with key profile. A new profile is one line here, e.g. the user-DBC profile:
 #   sixpole_profile(dbc udbc COUNTS src/emu/udbc_signal.c src/emu/profile_udbc.c)
 set(SIXPOLE_PROFILES_KNOWN "" CACHE INTERNAL "")
@@ -140,7 +140,7 @@ sixpole_config_header(${SIXPOLE_CONFIG_DIR} ${SIXPOLE_MAX_MASSES} PROFILES ${SIX
 
 # sixpole_library_sources(OUT DIR LIST): the sources of a library build with the
 # profiles of LIST: the core, the selected profiles', and for each left-out profile a
-# file in DIR that compiles src/emu/profile_absent.c for it.
+# file in DIR that compiles src/emu/profile_absent.h for it.
 function(sixpole_library_sources out dir list)
   sixpole_profiles_resolve(selected "${list}")
   set(sources ${SIXPOLE_LIB_CORE_SOURCES})
@@ -163,7 +163,7 @@ function(sixpole_library_sources out dir list)
 #define EMU_ABSENT ${fn}
 #define EMU_ABSENT_CONFIG ${config}
 #define EMU_ABSENT_COUNTS ${counts}
-#include \"${SIXPOLE_LIB_DIR}/src/emu/profile_absent.c\"
+#include \"${SIXPOLE_LIB_DIR}/src/emu/profile_absent.h\"
 ")
       list(APPEND sources ${stub})
     endif()

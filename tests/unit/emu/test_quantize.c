@@ -198,7 +198,7 @@ static void decoding(void)
         sp_real_t r = 0.0f;
         sp_status_t sd = sp_can_f32_value(bits, &d);
         sp_status_t sr = sp_can_f32_real(bits, &r);
-        if (sd != sr || (sd == SP_OK && memcmp(&r, &(float){(float)d}, sizeof r) != 0)) {
+        if (sd != sr || (sd == SP_OK && to_bits(r) != to_bits((float)d))) {
             ++bad;
         }
         if (sd == SP_OK) {

@@ -1,5 +1,5 @@
-/* The functions of a profile left out of the library (SIXPOLE_PROFILES): lib/CMakeLists.txt
- * compiles this once for each left-out profile, with EMU_ABSENT set to the part of its
+/* The functions of a profile left out of the library (SIXPOLE_PROFILES), as a template:
+ * lib/CMakeLists.txt writes one source for each left-out profile that includes it once, with EMU_ABSENT set to the part of its
  * function names between emu_ and the function (odrive for emu_odrive_check), and
  * EMU_ABSENT_CONFIG 1 when the profile has a member sp_<p>_config_t in sp_emu_config_t,
  * EMU_ABSENT_COUNTS 1 when the core calls its emu_<p>_clear_counts.
@@ -9,7 +9,7 @@
 #include "emu_internal.h"
 
 #ifndef EMU_ABSENT
-#error "profile_absent.c is compiled through lib/CMakeLists.txt, which sets EMU_ABSENT"
+#error "profile_absent.h is included by the sources lib/CMakeLists.txt writes, which set EMU_ABSENT"
 #endif
 
 #define EMU_ABSENT_NAME2(p, f) emu_##p##_##f
@@ -67,6 +67,8 @@ size_t EMU_ABSENT_NAME(EMU_ABSENT, ids)(const sp_emu_config_t *cfg, int n, emu_i
 /* sp_emu_config_default still fills the member: with zeros, which no check reads. */
 void EMU_ABSENT_NAME(EMU_ABSENT, config_default)(EMU_ABSENT_CONFIG_T(EMU_ABSENT) *cfg)
 {
+    /* Static storage is zero-initialised (C99 6.7.8p10). */
+    // cppcheck-suppress unassignedVariable
     static const EMU_ABSENT_CONFIG_T(EMU_ABSENT) zero;
     *cfg = zero;
 }
