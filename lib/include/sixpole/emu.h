@@ -351,9 +351,10 @@ void sp_can_scale_init(sp_can_scale_t *scale, double factor);
 /// the same result for every value: the double variant calls it; the float variant
 /// computes it from the bits of v with 32x32-bit multiplies and 64-bit integer shifts (no
 /// double arithmetic), exactly (lib/src/emu/emu_codec.c has the proof). Cannot fail. Cost
-/// O(1): in the float variant about 30 instructions on a Cortex-M4 for raw values below
-/// 2^21, about 90 above, a few hundred for the rare values within 2^-22 of a rounding
-/// threshold; stack under 100 bytes.
+/// O(1): in the float variant about 45 instructions on a Cortex-M4 for raw values below
+/// 2^21 (a float product with a fused correction), about 90 above (integer arithmetic),
+/// a few hundred for the rare values within 2^-22 of a rounding threshold; stack under
+/// 100 bytes.
 int32_t sp_can_quantize_real(sp_real_t v, const sp_can_scale_t *scale, uint32_t *saturated);
 
 /// The value of a binary32 pattern in the build's real type: sp_can_f32_value in the
