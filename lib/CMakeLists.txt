@@ -19,6 +19,8 @@ set(SIXPOLE_LIB_SOURCES
   src/emu/canopen_nmt.c
   src/emu/canopen_pdo.c
   src/emu/profile_cia402.c
+  src/emu/udbc_signal.c
+  src/emu/profile_udbc.c
 )
 
 # libm where the toolchain has one. A link test asks the compiler itself, so -m32 and other

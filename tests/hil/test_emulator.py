@@ -421,6 +421,7 @@ def test_bad_frames_rejected_and_counted_by_cause(emulator: Start, tmp_path: Pat
         "counter_stale": 1,
         "bad_state": 0,
         "bad_command": 0,
+        "bad_checksum": 0,
     }
     assert stats["steps"] == 2
     assert reply["ST_REJECTED"] == 1

@@ -123,13 +123,17 @@ typedef enum {
 
 /// Frames a drive profile (odrive, cia402) sends in one step at most.
 #define SP_EMU_PROFILE_MAX_FRAMES 8
+#if SP_EMU_PROFILE_MAX_FRAMES > SP_UDBC_MAX_FRAMES
+#error "SP_EMU_MAX_FRAMES takes SP_UDBC_MAX_FRAMES as the larger profile bound"
+#endif
 /// Largest number of frames one step produces for an n-mass plant in any profile (the
 /// native profile on classic CAN with every output selected, plus the two status frames;
-/// at least SP_EMU_PROFILE_MAX_FRAMES). Size sp_emu_step's buffer so.
+/// at least SP_EMU_PROFILE_MAX_FRAMES and SP_UDBC_MAX_FRAMES, the user-DBC profile's).
+/// Size sp_emu_step's buffer so.
 #define SP_EMU_MAX_FRAMES(n)                                                            \
-    ((sp_emu_out_count * (((n) + 1) / 2) + 2) > SP_EMU_PROFILE_MAX_FRAMES                \
+    ((sp_emu_out_count * (((n) + 1) / 2) + 2) > SP_UDBC_MAX_FRAMES                       \
          ? (sp_emu_out_count * (((n) + 1) / 2) + 2)                                      \
-         : SP_EMU_PROFILE_MAX_FRAMES)
+         : SP_UDBC_MAX_FRAMES)
 /// Depth of the reply queue: frames a profile answers at once to one received frame
 /// (a remote-frame poll, an SDO response, an NMT boot-up), taken with sp_emu_take_replies.
 #define SP_EMU_REPLY_MAX 8
@@ -227,6 +231,7 @@ typedef enum {
     sp_emu_key_rated_torque,
     sp_emu_key_increments_per_rev,
     sp_emu_key_plant,            ///< the plant (null, or more masses than fit the block)
+    sp_emu_key_dbc,              ///< udbc profile: the layout table (sp_udbc_check says why)
     sp_emu_key_count
 } sp_emu_key_t;
 
@@ -249,6 +254,7 @@ typedef enum {
     sp_rx_request,           ///< accepted frame answered by a reply (sp_emu_take_replies)
     sp_rx_bad_state,         ///< not allowed in the current state
     sp_rx_bad_command,       ///< unknown command or specifier
+    sp_rx_bad_checksum,      ///< checksum of the frame does not match its bytes (udbc)
     sp_rx_count
 } sp_rx_t;
 

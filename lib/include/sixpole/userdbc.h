@@ -32,12 +32,19 @@ extern "C" {
 #define sp_udbc_get_raw sp_udbc_get_raw_f
 #define sp_udbc_put_raw sp_udbc_put_raw_f
 #define sp_udbc_crc8_sae_j1850 sp_udbc_crc8_sae_j1850_f
+#define sp_udbc_decode sp_udbc_decode_f
+#define sp_udbc_encode sp_udbc_encode_f
+#define sp_udbc_range sp_udbc_range_f
 #endif
 
 /// Most messages and signals one table holds (the per-message state in sp_emu_t is sized
 /// by SP_UDBC_MAX_MESSAGES).
 #define SP_UDBC_MAX_MESSAGES 32
 #define SP_UDBC_MAX_SIGNALS 256
+/// Most frames the sent messages of one table make in one step, when all their periods
+/// meet (a multiplexed message makes one frame per multiplexer value); sp_udbc_check
+/// refuses a table with more. SP_EMU_MAX_FRAMES(n) is at least this.
+#define SP_UDBC_MAX_FRAMES 16
 
 /// Byte order of a signal, as the DBC's @0 / @1.
 typedef enum {
@@ -116,7 +123,8 @@ typedef enum {
     sp_udbc_fault_message,      ///< message: identifier, flags, length, period or signal slice
     sp_udbc_fault_bits,         ///< signal: bit field outside the message, or a bad length
     sp_udbc_fault_encoding,     ///< signal: encoding and length do not match
-    sp_udbc_fault_scale,        ///< signal: scale or to_plant zero or not finite
+    sp_udbc_fault_scale,        ///< signal: scale or to_plant zero or not finite, or offset,
+                                ///< min, max or initial not finite
     sp_udbc_fault_slot,         ///< signal: input or output slot outside the plant's u or y
     sp_udbc_fault_role,         ///< signal: role not allowed in this direction
     sp_udbc_fault_checksum,     ///< message: checksum kind without exactly one byte-aligned
@@ -124,6 +132,7 @@ typedef enum {
     sp_udbc_fault_mux,          ///< message: multiplexed signals without one switch
     sp_udbc_fault_overlap,      ///< two signals present together share a bit
     sp_udbc_fault_duplicate,    ///< two received messages with the same identifier
+    sp_udbc_fault_frames,       ///< the sent messages make more than SP_UDBC_MAX_FRAMES frames
     sp_udbc_fault_count
 } sp_udbc_fault_kind_t;
 
@@ -136,7 +145,8 @@ typedef struct {
 } sp_udbc_fault_t;
 
 /// The per-instance state of the profile (the member `udbc` of sp_emu_t's profile union).
-/// Read-only for the caller.
+/// Read-only for the caller. The watchdog uses sp_emu_t's own watchdog_limit,
+/// watchdog_age and tripped, as the native profile does.
 typedef struct {
     uint32_t period_steps[SP_UDBC_MAX_MESSAGES];  ///< sent messages: period in steps
     uint8_t last_counter[SP_UDBC_MAX_MESSAGES];   ///< received: counter last accepted
@@ -145,6 +155,9 @@ typedef struct {
     uint32_t bad_checksum;                        ///< received frames with a wrong checksum
     uint32_t rx_by_message[SP_UDBC_MAX_MESSAGES]; ///< accepted frames per message
     uint32_t rejected_by_message[SP_UDBC_MAX_MESSAGES]; ///< rejected frames per message
+    uint8_t tx_message[SP_UDBC_MAX_FRAMES];       ///< transmit schedule: message of each frame
+    int16_t tx_mux[SP_UDBC_MAX_FRAMES];           ///< its multiplexer value (-1: none)
+    uint32_t n_tx;                                ///< frames in the schedule
 } sp_udbc_t;
 
 /// Checks a table against a plant: every rule of PROTOCOL.md ("User DBC") on messages and
@@ -165,6 +178,29 @@ const char *sp_udbc_fault_name(sp_udbc_fault_kind_t kind);
 /// alone. O(bits); stack under 64 bytes.
 uint64_t sp_udbc_get_raw(const sp_udbc_signal_t *sig, const uint8_t *data, size_t len);
 void sp_udbc_put_raw(const sp_udbc_signal_t *sig, uint64_t raw, uint8_t *data, size_t len);
+
+/// The physical value (raw * scale + offset, in the DBC's unit) of a signal in data
+/// (len bytes; the field inside it): integers from their raw bits (signed: two's
+/// complement), float32/float64 from their IEEE 754 bits (decoded arithmetically).
+/// Returns SP_OK with *value set, or SP_ERR_NUMERIC with *value untouched when the value
+/// is not finite (a float signal holding NaN or an infinity, or overflow by the scale).
+/// O(bits); stack under 100 bytes.
+sp_status_t sp_udbc_decode(const sp_udbc_signal_t *sig, const uint8_t *data, size_t len,
+                           double *value);
+
+/// Writes physical value `value` into the signal's field of data (every other bit kept):
+/// clamped to [min, max] when the signal has a range, then raw = (value - offset) / scale
+/// rounded half away from zero (integers) or to nearest (floats), clamped to the raw
+/// range of the encoding (float32: +-FLT_MAX). A NaN is sent as the invalid raw value:
+/// all ones for unsigned, the most negative value for signed, the quiet NaN for floats
+/// (PROTOCOL.md, "User DBC"). Returns 1 when the value was clamped or NaN (a saturation),
+/// else 0. Cannot fail. O(bits); stack under 100 bytes.
+uint32_t sp_udbc_encode(const sp_udbc_signal_t *sig, double value, uint8_t *data, size_t len);
+
+/// The physical values the signal can carry: the raw range of its encoding mapped by
+/// scale and offset, intersected with [min, max] when it has one (a host checks an
+/// output's expected values against it). lo <= hi. O(1); stack under 64 bytes.
+void sp_udbc_range(const sp_udbc_signal_t *sig, double *lo, double *hi);
 
 /// CRC-8 SAE J1850 (poly 0x1D, init 0xFF, final xor 0xFF) of data[0..len-1] without the
 /// byte at index skip (pass len or more to skip none). O(len); stack under 32 bytes.

@@ -85,6 +85,7 @@ static const char *const key_names[sp_emu_key_count] = {
     [sp_emu_key_rated_torque] = "rated_torque",
     [sp_emu_key_increments_per_rev] = "increments_per_rev",
     [sp_emu_key_plant] = "masses",
+    [sp_emu_key_dbc] = "dbc",
 };
 
 const char *sp_emu_key_name(sp_emu_key_t key)
@@ -121,6 +122,7 @@ const char *sp_emu_rx_name(sp_rx_t r)
     case sp_rx_request: return "request";
     case sp_rx_bad_state: return "bad_state";
     case sp_rx_bad_command: return "bad_command";
+    case sp_rx_bad_checksum: return "bad_checksum";
     case sp_rx_count: break;
     }
     return "unknown outcome";
@@ -155,6 +157,7 @@ int sp_emu_rx_rejected(sp_rx_t r)
     case sp_rx_counter_stale:
     case sp_rx_bad_state:
     case sp_rx_bad_command:
+    case sp_rx_bad_checksum:
     case sp_rx_count:
         break;
     }
@@ -179,7 +182,7 @@ static int check_profile(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp
     case sp_profile_native: return emu_native_check(cfg, plant, key);
     case sp_profile_odrive: return emu_odrive_check(cfg, plant, key);
     case sp_profile_cia402: return emu_cia402_check(cfg, plant, key);
-    case sp_profile_udbc:
+    case sp_profile_udbc: return emu_udbc_check(cfg, plant, key);
     case sp_profile_count: break;
     }
     return fail(key, sp_emu_key_profile, SP_ERR_ARGUMENT);
@@ -200,7 +203,7 @@ sp_status_t sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant,
     case sp_profile_native: count = emu_native_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
     case sp_profile_odrive: count = emu_odrive_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
     case sp_profile_cia402: count = emu_cia402_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
-    case sp_profile_udbc:
+    case sp_profile_udbc: count = emu_udbc_ids(cfg, plant->n_masses, r, EMU_MAX_ID_RANGES); break;
     case sp_profile_count: break;
     }
     for (b = 1u; b < count; ++b) {
@@ -276,6 +279,9 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     for (i = 0; i < SP_NY(SP_MAX_MASSES); ++i) {
         emu->y[i] = (sp_real_t)0;
     }
+    if (cfg->profile == sp_profile_udbc) {
+        emu_udbc_clear_counts(emu);
+    }
     sp_emu_reset(emu);
     return SP_OK;
 }
@@ -294,7 +300,7 @@ void sp_emu_reset(sp_emu_t *emu)
     case sp_profile_native: emu_native_reset(emu); break;
     case sp_profile_odrive: emu_odrive_reset(emu); break;
     case sp_profile_cia402: emu_cia402_reset(emu); break;
-    case sp_profile_udbc:
+    case sp_profile_udbc: emu_udbc_reset(emu); break;
     case sp_profile_count: break;
     }
 }
@@ -307,7 +313,7 @@ sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
     case sp_profile_native: r = emu_native_receive(emu, frame); break;
     case sp_profile_odrive: r = emu_odrive_receive(emu, frame); break;
     case sp_profile_cia402: r = emu_cia402_receive(emu, frame); break;
-    case sp_profile_udbc:
+    case sp_profile_udbc: r = emu_udbc_receive(emu, frame); break;
     case sp_profile_count: break;
     }
     emu_add_saturating(&emu->counts.rx[r], 1u);
@@ -340,7 +346,7 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     case sp_profile_native: emu_native_before_step(emu); break;
     case sp_profile_odrive: emu_odrive_before_step(emu); break;
     case sp_profile_cia402: emu_cia402_before_step(emu); break;
-    case sp_profile_udbc:
+    case sp_profile_udbc: emu_udbc_before_step(emu); break;
     case sp_profile_count: break;
     }
     sp_step(emu->plant, emu->x, emu->u, emu->y);
@@ -350,7 +356,7 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     case sp_profile_native: return emu_native_after_step(emu, k, out, out_len);
     case sp_profile_odrive: return emu_odrive_after_step(emu, k, out, out_len);
     case sp_profile_cia402: return emu_cia402_after_step(emu, k, out, out_len);
-    case sp_profile_udbc:
+    case sp_profile_udbc: return emu_udbc_after_step(emu, k, out, out_len);
     case sp_profile_count: break;
     }
     return 0u;

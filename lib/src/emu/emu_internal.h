@@ -13,28 +13,33 @@
 int emu_native_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key);
 int emu_odrive_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key);
 int emu_cia402_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key);
+int emu_udbc_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key);
 
 /* The profile's start state (power-on), after the core has zeroed the plant state, the
  * held inputs, the step index and the reply queue. */
 void emu_native_reset(sp_emu_t *emu);
 void emu_odrive_reset(sp_emu_t *emu);
 void emu_cia402_reset(sp_emu_t *emu);
+void emu_udbc_reset(sp_emu_t *emu);
 
 /* Applies one received frame; may queue replies with emu_queue_reply. The core counts
  * the outcome. */
 sp_rx_t emu_native_receive(sp_emu_t *emu, const sp_can_frame_t *f);
 sp_rx_t emu_odrive_receive(sp_emu_t *emu, const sp_can_frame_t *f);
 sp_rx_t emu_cia402_receive(sp_emu_t *emu, const sp_can_frame_t *f);
+sp_rx_t emu_udbc_receive(sp_emu_t *emu, const sp_can_frame_t *f);
 
 /* Sets emu->u for the coming step (the drive's controller, state machine, watchdog). */
 void emu_native_before_step(sp_emu_t *emu);
 void emu_odrive_before_step(sp_emu_t *emu);
 void emu_cia402_before_step(sp_emu_t *emu);
+void emu_udbc_before_step(sp_emu_t *emu);
 
 /* The cyclic frames of step k (emu->y holds y[k]), at most n of them into out. */
 size_t emu_native_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n);
 size_t emu_odrive_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n);
 size_t emu_cia402_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n);
+size_t emu_udbc_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n);
 
 /* A block of identifiers a configuration puts on the bus, and the key behind it. */
 typedef struct {
@@ -53,6 +58,11 @@ typedef struct {
 size_t emu_native_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size_t max);
 size_t emu_odrive_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size_t max);
 size_t emu_cia402_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size_t max);
+size_t emu_udbc_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size_t max);
+
+/* Zeroes the udbc profile's own counts (sp_udbc_t); sp_emu_init calls it beside the
+ * generic counts, which sp_emu_reset keeps. */
+void emu_udbc_clear_counts(sp_emu_t *emu);
 
 /* Each profile's defaults for its member of sp_emu_config_t. */
 void emu_odrive_config_default(sp_odrive_config_t *cfg);
