@@ -311,13 +311,14 @@ uint32_t sp_udbc_encode(const sp_udbc_signal_t *sig, double value, uint8_t *data
         sp_udbc_put_raw(sig, raw, data, len);
         return 1u;
     }
+    if (has_range(sig) && (value < sig->min || value > sig->max)) {
+        /* integers clamp on the raw grid inside the range (raw_bounds), floats here */
+        value = value < sig->min ? sig->min : sig->max;
+        saturated = 1u;
+    }
     switch ((sp_udbc_encoding_t)sig->encoding) {
     case sp_udbc_float32:
     case sp_udbc_float64:
-        if (has_range(sig) && (value < sig->min || value > sig->max)) {
-            value = value < sig->min ? sig->min : sig->max;
-            saturated = 1u;
-        }
         r = (value - sig->offset) / sig->scale;
         if (sig->encoding == (uint8_t)sp_udbc_float32) {
             if (fabs(r) > (double)FLT_MAX) {

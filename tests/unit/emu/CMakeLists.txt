@@ -32,3 +32,11 @@ foreach(variant sixpole sixpole_float)
   target_link_libraries(test_pace_${variant} PRIVATE sixpole::${variant} sixpole_warnings)
   add_test(NAME pace_${variant} COMMAND test_pace_${variant})
 endforeach()
+
+# The user-DBC profile: codec against an explicit bit-position reference, the CRC's check
+# values, the table check and the profile through the emulator core.
+foreach(variant sixpole sixpole_float)
+  add_executable(test_udbc_${variant} test_udbc.c)
+  target_link_libraries(test_udbc_${variant} PRIVATE sixpole::${variant} sixpole_warnings)
+  add_test(NAME emu_udbc_${variant} COMMAND test_udbc_${variant})
+endforeach()

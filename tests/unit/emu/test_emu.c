@@ -1002,8 +1002,8 @@ static void test_fd_too_many(void)
 }
 
 /* The generic outcomes: every name distinct, the rejections exactly those that STATUS
- * counts plus bad_state and bad_command, and the native profile queues no replies (its
- * answers are the cyclic frames), whatever it receives. */
+ * counts plus bad_state, bad_command and bad_checksum, and the native profile queues no
+ * replies (its answers are the cyclic frames), whatever it receives. */
 static void test_outcomes_and_replies(void)
 {
     test_plant_t tp;
@@ -1025,8 +1025,9 @@ static void test_outcomes_and_replies(void)
                   (a == (int)sp_rx_motor || a == (int)sp_rx_trigger),
               "%s triggers", sp_emu_rx_name((sp_rx_t)a));
     }
-    CHECK(rejections == 8, "%d rejection outcomes", rejections);
+    CHECK(rejections == 9, "%d rejection outcomes", rejections);
     CHECK(!sp_emu_rx_rejected(sp_rx_request) && sp_emu_rx_rejected(sp_rx_bad_state) &&
+              sp_emu_rx_rejected(sp_rx_bad_checksum) &&
               sp_emu_rx_rejected(sp_rx_bad_command) && sp_emu_rx_rejected(sp_rx_counter_stale),
           "classification");
     CHECK(strcmp(sp_emu_profile_name(sp_profile_cia402), "cia402") == 0, "profile name");
