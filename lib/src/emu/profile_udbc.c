@@ -2,6 +2,7 @@
  * DBC and mapping, turned into a table by the host): the table's checks, receiving with
  * hold, checksum and counter checks and the watchdog, and the cyclic frames of the sent
  * messages (lib/src/emu/PROTOCOL.md, "User DBC"). */
+#include <float.h>
 #include <math.h>
 
 #include "emu_internal.h"
@@ -23,9 +24,11 @@ static const uint32_t id_max_standard = 0x7FFu;
 static const uint32_t id_max_extended = 0x1FFFFFFFu;
 static const uint8_t message_flags = SP_CAN_EXTENDED | SP_CAN_FD;
 
-/* An input's physical value beyond [min, max] by less than this share of one raw step
- * is taken as inside: a controller encoding exactly max may decode a hair above it. */
+/* An input's physical value beyond [min, max] by less than this share of one raw step,
+ * plus a few rounding errors of the limit, is taken as inside: a controller encoding
+ * exactly max may decode a hair above it. */
 static const double range_tolerance = 1e-6;
+static const double range_roundings = 8.0;
 
 /* ---- bit positions -------------------------------------------------------------- */
 
@@ -531,7 +534,9 @@ static int present(const sp_udbc_signal_t *s, int mux)
 static sp_rx_t check_input(const sp_udbc_signal_t *s, const sp_can_frame_t *f, double *u)
 {
     double v;
-    double tol = range_tolerance * fabs(s->scale);
+    double tol = range_tolerance * fabs(s->scale) +
+                 range_roundings * DBL_EPSILON * (fabs(s->min) > fabs(s->max) ? fabs(s->min)
+                                                                               : fabs(s->max));
 
     if (sp_udbc_decode(s, f->data, f->len, &v) != SP_OK) {
         return sp_rx_not_finite;

@@ -175,9 +175,16 @@ static int has_range(const sp_udbc_signal_t *sig)
     return sig->min <= sig->max;
 }
 
-/* A physical limit off the raw grid by less than this share of one raw step is taken as
- * on it: (max - offset) / scale of a DBC's max is rarely an exact integer in binary. */
+/* A physical limit off the raw grid by less than this share of one raw step, plus a few
+ * rounding errors of the division, is taken as on it: (max - offset) / scale of a DBC's
+ * max is rarely an exact integer in binary. */
 static const double grid_tolerance = 1e-6;
+static const double grid_roundings = 8.0;
+
+static double off_grid(double raw)
+{
+    return grid_tolerance + grid_roundings * DBL_EPSILON * fabs(raw);
+}
 
 /* The raw values an integer signal may send: bottom <= r < top, both whole numbers and
  * exact as doubles. The encoding gives [0, 2^bits) or [-2^(bits-1), 2^(bits-1)); a DBC
@@ -209,8 +216,8 @@ static void raw_bounds(const sp_udbc_signal_t *sig, double *bottom, double *top,
         a = b;
         b = t;
     }
-    a = ceil(a - grid_tolerance);
-    b = floor(b + grid_tolerance) + 1.0;
+    a = ceil(a - off_grid(a));
+    b = floor(b + off_grid(b)) + 1.0;
     if (a > *bottom) {
         *bottom = a;
     }

@@ -40,3 +40,7 @@ foreach(variant sixpole sixpole_float)
   target_link_libraries(test_udbc_${variant} PRIVATE sixpole::${variant} sixpole_warnings)
   add_test(NAME emu_udbc_${variant} COMMAND test_udbc_${variant})
 endforeach()
+
+# The codec driven from text: tests/system/test_udbc_cantools.py compares it with cantools.
+add_executable(udbc_codec udbc_codec.c)
+target_link_libraries(udbc_codec PRIVATE sixpole::sixpole sixpole_warnings)
