@@ -113,7 +113,7 @@ def random_message(
                 is_fd=fd,
                 strict=True,
             )
-        except Exception:  # noqa: BLE001 - cantools refuses overlapping or outside fields
+        except cantools.database.errors.Error:  # overlapping, or outside the message
             continue
         fields.append(candidate)
     message = cantools.database.can.Message(
