@@ -62,6 +62,10 @@ sixpole_fuzz_harness(canopen CORPUS canopen
 sixpole_fuzz_harness(canopen_float CORPUS canopen
                      SOURCES fuzz_canopen.c LIBS sixpole::sixpole_float)
 
+# The user-DBC profile: sp_udbc_check on arbitrary tables, the codec and the profile on
+# the tables it accepts (seeds written by make_udbc_seeds.py).
+sixpole_fuzz_harness(udbc CORPUS udbc SOURCES fuzz_udbc.c LIBS sixpole::sixpole)
+
 # The list scripts/fuzz reads: one "harness corpus" per line.
 set(_list "")
 foreach(entry ${SIXPOLE_FUZZ_NAMES})

@@ -125,7 +125,8 @@ typedef enum {
     sp_udbc_fault_encoding,     ///< signal: encoding and length do not match
     sp_udbc_fault_scale,        ///< signal: scale or to_plant zero or not finite, or offset,
                                 ///< min, max or initial not finite
-    sp_udbc_fault_slot,         ///< signal: input or output slot outside the plant's u or y
+    sp_udbc_fault_slot,         ///< signal: input or output slot outside the plant's u or y,
+                                ///< or an input slot another input of its frame sets
     sp_udbc_fault_role,         ///< signal: role not allowed in this direction
     sp_udbc_fault_checksum,     ///< message: checksum kind without exactly one byte-aligned
                                 ///< 8-bit checksum signal, or the converse

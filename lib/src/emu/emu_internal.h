@@ -64,6 +64,13 @@ size_t emu_udbc_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, size
  * generic counts, which sp_emu_reset keeps. */
 void emu_udbc_clear_counts(sp_emu_t *emu);
 
+/* The raw values an integer signal of the udbc profile may send: bottom <= r < top, whole
+ * numbers, the encoding's range narrowed by the DBC range (udbc_signal.c); *at_encoding
+ * is 1 when top is the encoding's own bound. Empty (bottom >= top) when the DBC range
+ * holds no raw value. */
+void emu_udbc_raw_bounds(const sp_udbc_signal_t *sig, double *bottom, double *top,
+                         int *at_encoding);
+
 /* Each profile's defaults for its member of sp_emu_config_t. */
 void emu_odrive_config_default(sp_odrive_config_t *cfg);
 void emu_cia402_config_default(sp_cia402_config_t *cfg);

@@ -29,6 +29,7 @@ static const uint8_t message_flags = SP_CAN_EXTENDED | SP_CAN_FD;
  * exactly max may decode a hair above it. */
 static const double range_tolerance = 1e-6;
 static const double range_roundings = 8.0;
+static const double real_max = SP_REAL_IS_FLOAT ? (double)FLT_MAX : DBL_MAX;
 
 /* ---- bit positions -------------------------------------------------------------- */
 
@@ -107,6 +108,18 @@ static sp_udbc_fault_kind_t check_numbers(const sp_udbc_signal_t *s)
     if ((s->role == (uint8_t)sp_udbc_input || s->role == (uint8_t)sp_udbc_output) &&
         !finite_nonzero(s->to_plant)) {
         return sp_udbc_fault_scale;
+    }
+    if (has_range(s) && s->encoding != (uint8_t)sp_udbc_float32 &&
+        s->encoding != (uint8_t)sp_udbc_float64) {
+        /* the range must hold a raw value, or every value would be refused or clamped
+         * outside it */
+        double bottom;
+        double top;
+        int at_encoding;
+        emu_udbc_raw_bounds(s, &bottom, &top, &at_encoding);
+        if (!(bottom < top)) {
+            return sp_udbc_fault_scale;
+        }
     }
     return sp_udbc_ok;
 }
@@ -267,6 +280,25 @@ static int check_overlap(const sp_udbc_message_t *m, const sp_udbc_signal_t *sig
     return -1;
 }
 
+/* No two inputs present in one frame set the same slot of u (which would win?). */
+static int check_slots(const sp_udbc_message_t *m, const sp_udbc_signal_t *sig)
+{
+    int i;
+    int j;
+
+    for (i = 0; i < (int)m->n_signals; ++i) {
+        for (j = 0; j < i; ++j) {
+            if (sig[i].role == (uint8_t)sp_udbc_input && sig[j].role == (uint8_t)sp_udbc_input &&
+                sig[i].slot == sig[j].slot &&
+                (sig[i].mux_value == NO_MUX || sig[j].mux_value == NO_MUX ||
+                 sig[i].mux_value == sig[j].mux_value)) {
+                return i;
+            }
+        }
+    }
+    return -1;
+}
+
 /* Frames one step sends of message m: one per multiplexer value in use, else one. */
 static int message_frames(const sp_udbc_message_t *m, const sp_udbc_signal_t *sig)
 {
@@ -331,6 +363,10 @@ sp_status_t sp_udbc_check(const sp_udbc_table_t *table, const sp_plant_t *plant,
         at = check_overlap(m, sig);
         if (at >= 0) {
             return found(fault, sp_udbc_fault_overlap, mi, m->first_signal + at);
+        }
+        at = check_slots(m, sig);
+        if (at >= 0) {
+            return found(fault, sp_udbc_fault_slot, mi, m->first_signal + at);
         }
         for (si = 0; si < mi; ++si) {
             const sp_udbc_message_t *o = &table->messages[si];
@@ -545,7 +581,8 @@ static sp_rx_t check_input(const sp_udbc_signal_t *s, const sp_can_frame_t *f, d
         return sp_rx_out_of_range;
     }
     *u = v * s->to_plant;
-    return isfinite(*u) ? sp_rx_command : sp_rx_not_finite;
+    /* finite, and finite as the plant's real type */
+    return fabs(*u) <= real_max ? sp_rx_command : sp_rx_not_finite;
 }
 
 static sp_rx_t receive(sp_emu_t *emu, int mi, const sp_can_frame_t *f)

@@ -3,7 +3,7 @@
 #include <float.h>
 #include <math.h>
 
-#include "sixpole/emu.h"
+#include "emu_internal.h"
 
 enum {
     BYTE_BITS = 8,
@@ -21,6 +21,7 @@ enum {
 static const uint32_t f32_quiet_nan = 0x7FC00000u;
 static const uint64_t f64_quiet_nan = 0x7FF8000000000000u;
 static const uint64_t f64_sign = 0x8000000000000000u;
+static const uint32_t f32_sign = 0x80000000u;
 static const uint8_t crc8_poly = 0x1Du;
 static const uint8_t crc8_init = 0xFFu;
 static const uint8_t crc8_xorout = 0xFFu;
@@ -175,6 +176,13 @@ static int has_range(const sp_udbc_signal_t *sig)
     return sig->min <= sig->max;
 }
 
+/* The value of a float32 (f32 = 1) or float64 bit pattern; SP_ERR_NUMERIC when it is
+ * not finite. */
+static sp_status_t float_value(int f32, uint64_t bits, double *v)
+{
+    return f32 ? sp_can_f32_value((uint32_t)bits, v) : f64_value(bits, v);
+}
+
 /* A physical limit off the raw grid by less than this share of one raw step, plus a few
  * rounding errors of the division, is taken as on it: (max - offset) / scale of a DBC's
  * max is rarely an exact integer in binary. */
@@ -191,8 +199,8 @@ static double off_grid(double raw)
  * range narrows it to the raw values whose physical value lies in [min, max].
  * *at_encoding is 1 when top is the encoding's own bound (2^bits or 2^(bits-1), which a
  * double holds exactly while 2^bits - 1 it may not). */
-static void raw_bounds(const sp_udbc_signal_t *sig, double *bottom, double *top,
-                       int *at_encoding)
+void emu_udbc_raw_bounds(const sp_udbc_signal_t *sig, double *bottom, double *top,
+                         int *at_encoding)
 {
     double a;
     double b;
@@ -266,7 +274,47 @@ sp_status_t sp_udbc_decode(const sp_udbc_signal_t *sig, const uint8_t *data, siz
     return SP_OK;
 }
 
-/* The field's bits of a whole raw value r, bottom <= r < top (raw_bounds). */
+/* The float bit pattern next to `bits` (a sign-magnitude pattern with sign bit `sign`)
+ * upward (up = 1) or downward in value. */
+static uint64_t float_next(uint64_t bits, uint64_t sign, int up)
+{
+    uint64_t magnitude = bits & ~sign;
+    int negative = (bits & sign) != 0u;
+
+    if (magnitude == 0u) {
+        return up ? 1u : (sign | 1u);
+    }
+    return (negative != up) ? bits + 1u : bits - 1u;
+}
+
+/* A float raw value whose physical value the rounding to the float's width carried just
+ * beyond the DBC range goes one float step back inside (when one step does it). */
+static uint64_t float_inside(const sp_udbc_signal_t *sig, uint64_t bits)
+{
+    int f32 = sig->encoding == (uint8_t)sp_udbc_float32;
+    uint64_t sign = f32 ? (uint64_t)f32_sign : f64_sign;
+    double phys;
+    double r;
+    uint64_t next;
+
+    if (!has_range(sig) || float_value(f32, bits, &r) != SP_OK) {
+        return bits;
+    }
+    phys = r * sig->scale + sig->offset;
+    if (phys >= sig->min && phys <= sig->max) {
+        return bits;
+    }
+    /* the raw value moves the physical one inward: down when above max with a positive
+     * scale, and so on */
+    next = float_next(bits, sign, (phys > sig->max) != (sig->scale > 0.0));
+    if (float_value(f32, next, &r) != SP_OK) {
+        return bits;
+    }
+    phys = r * sig->scale + sig->offset;
+    return phys >= sig->min && phys <= sig->max ? next : bits;
+}
+
+/* The field's bits of a whole raw value r, bottom <= r < top (emu_udbc_raw_bounds). */
 static uint64_t integer_bits(const sp_udbc_signal_t *sig, double r)
 {
     if (r < 0.0) {
@@ -283,7 +331,7 @@ static uint64_t integer_raw(const sp_udbc_signal_t *sig, double r, uint32_t *sat
     double top;
     int at_encoding;
 
-    raw_bounds(sig, &bottom, &top, &at_encoding);
+    emu_udbc_raw_bounds(sig, &bottom, &top, &at_encoding);
     r = round(r);
     if (r < bottom) {
         *saturated = 1u;
@@ -319,7 +367,7 @@ uint32_t sp_udbc_encode(const sp_udbc_signal_t *sig, double value, uint8_t *data
         return 1u;
     }
     if (has_range(sig) && (value < sig->min || value > sig->max)) {
-        /* integers clamp on the raw grid inside the range (raw_bounds), floats here */
+        /* integers clamp on the raw grid inside the range (emu_udbc_raw_bounds), floats here */
         value = value < sig->min ? sig->min : sig->max;
         saturated = 1u;
     }
@@ -332,13 +380,13 @@ uint32_t sp_udbc_encode(const sp_udbc_signal_t *sig, double value, uint8_t *data
                 r = r > 0.0 ? (double)FLT_MAX : -(double)FLT_MAX;
                 saturated = 1u;
             }
-            raw = sp_can_f32_bits(r);
+            raw = float_inside(sig, sp_can_f32_bits(r));
         } else {
             if (!isfinite(r)) {
                 r = r > 0.0 ? DBL_MAX : -DBL_MAX;
                 saturated = 1u;
             }
-            raw = f64_bits(r);
+            raw = float_inside(sig, f64_bits(r));
         }
         break;
     case sp_udbc_signed:
@@ -366,7 +414,7 @@ void sp_udbc_range(const sp_udbc_signal_t *sig, double *lo, double *hi)
             b = b < sig->max ? b : sig->max;
         }
     } else {
-        raw_bounds(sig, &a, &b, &at_encoding);
+        emu_udbc_raw_bounds(sig, &a, &b, &at_encoding);
         a = a * sig->scale + sig->offset;
         b = (b - 1.0) * sig->scale + sig->offset;
     }

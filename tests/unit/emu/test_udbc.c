@@ -270,6 +270,20 @@ static void test_values(void)
     CHECK(sp_udbc_encode(&f, 8.0, d, 8u) == 0u && sp_udbc_get_raw(&f, d, 8u) == 0x40600000u);
     CHECK(EQ(decoded(&f, d), 8.0));
     CHECK(sp_udbc_encode(&f, 1e300, d, 8u) == 1u && sp_udbc_get_raw(&f, d, 8u) == 0x7F7FFFFFu);
+    /* a float rounded beyond the range goes one float step back inside: 0.1 as float32
+     * is 0.100000001490116..., above a max of 0.1 */
+    f.scale = 1.0;
+    f.offset = 0.0;
+    f.min = 0.0;
+    f.max = 0.1;
+    CHECK(sp_udbc_encode(&f, 0.1, d, 8u) == 0u && sp_udbc_get_raw(&f, d, 8u) == 0x3DCCCCCCu);
+    CHECK(decoded(&f, d) <= 0.1);
+    f.min = -0.1;
+    f.max = 0.0;
+    CHECK(sp_udbc_encode(&f, -0.1, d, 8u) == 0u && sp_udbc_get_raw(&f, d, 8u) == 0xBDCCCCCCu);
+    f.scale = -1.0;
+    CHECK(sp_udbc_encode(&f, -0.1, d, 8u) == 0u && sp_udbc_get_raw(&f, d, 8u) == 0x3DCCCCCCu);
+    CHECK(decoded(&f, d) >= -0.1);
     /* float64: bit-exact round trips of random values, and known patterns */
     v.encoding = sp_udbc_float64;
     CHECK(sp_udbc_encode(&v, 1.0, d, 8u) == 0u &&
@@ -525,8 +539,17 @@ static void test_check(void)
     EXPECT_FAULT(sp_udbc_fault_scale, M_SPEED, speed0);
     sigs[speed0 + 1].initial = NAN;
     EXPECT_FAULT(sp_udbc_fault_scale, M_SPEED, speed0 + 1);
+    sigs[cmd0 + 2].min = 0.05; /* w_0 at 0.1 per bit, offset -200: no raw value gives it */
+    sigs[cmd0 + 2].max = 0.05;
+    EXPECT_FAULT(sp_udbc_fault_scale, M_CMD, cmd0 + 2);
+    sigs[cmd0 + 2].min = 0.1; /* one raw value does */
+    sigs[cmd0 + 2].max = 0.1;
+    CHECK(sp_udbc_check(&table, &rig.plant, NULL) == SP_OK);
+    make_table();
     sigs[cmd0 + 2].slot = SP_NU(N_MASSES);
     EXPECT_FAULT(sp_udbc_fault_slot, M_CMD, cmd0 + 2);
+    sigs[cmd0 + 1].slot = SP_U_TORQUE(1); /* two inputs of one frame on tau_1 */
+    EXPECT_FAULT(sp_udbc_fault_slot, M_CMD, cmd0 + 1);
     sigs[speed0].slot = SP_NY(N_MASSES);
     EXPECT_FAULT(sp_udbc_fault_slot, M_SPEED, speed0);
     sigs[cmd0].role = sp_udbc_output;
