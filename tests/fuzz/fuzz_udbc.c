@@ -165,6 +165,10 @@ static void check_codec(reader_t *r)
             m = &msgs[i];
         }
     }
+    FUZZ_REQUIRE(m != NULL, "every signal belongs to a message");
+    if (m == NULL) {
+        return;
+    }
     for (unsigned i = 0; i < 8u; ++i) {
         raw |= (uint64_t)next_u8(r) << (8u * i);
     }

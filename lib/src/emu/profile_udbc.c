@@ -12,6 +12,8 @@ enum {
     BYTE_TOP = BYTE_BITS - 1,
     BYTE_SHIFT = 3,
     MAX_FIELD_BITS = 64,
+    F32_BITS = 32,
+    F64_BITS = 64,
     MAX_FRAME_BITS = SP_CAN_MAX_LEN * BYTE_BITS,
     COUNTER_MIN_BITS = 2,
     COUNTER_MAX_BITS = 8,
@@ -92,8 +94,8 @@ static sp_udbc_fault_kind_t check_encoding(const sp_udbc_signal_t *s)
     switch ((sp_udbc_encoding_t)s->encoding) {
     case sp_udbc_unsigned: return sp_udbc_ok;
     case sp_udbc_signed: return s->bits >= 2u ? sp_udbc_ok : sp_udbc_fault_encoding;
-    case sp_udbc_float32: return s->bits == 32u ? sp_udbc_ok : sp_udbc_fault_encoding;
-    case sp_udbc_float64: return s->bits == 64u ? sp_udbc_ok : sp_udbc_fault_encoding;
+    case sp_udbc_float32: return s->bits == F32_BITS ? sp_udbc_ok : sp_udbc_fault_encoding;
+    case sp_udbc_float64: return s->bits == F64_BITS ? sp_udbc_ok : sp_udbc_fault_encoding;
     default: break;
     }
     return sp_udbc_fault_encoding;
@@ -335,7 +337,7 @@ sp_status_t sp_udbc_check(const sp_udbc_table_t *table, const sp_plant_t *plant,
         sp_udbc_fault_kind_t kind = check_message(m);
         int at;
 
-        if (kind != sp_udbc_ok ||
+        if (kind != sp_udbc_ok || (table->signals == NULL && m->n_signals > 0u) ||
             (int)m->first_signal + (int)m->n_signals > table->n_signals) {
             return found(fault, sp_udbc_fault_message, mi, -1);
         }

@@ -33,6 +33,13 @@ static uint64_t low_mask(unsigned bits)
     return bits >= (unsigned)WORD_BITS ? UINT64_MAX : (((uint64_t)1 << bits) - 1u);
 }
 
+/* Position of a signed field's sign bit (a field of 1..64 bits, as sp_udbc_check
+ * guarantees; the mask keeps the shift defined for any other). */
+static unsigned sign_bit(const sp_udbc_signal_t *sig)
+{
+    return (unsigned)(sig->bits - 1u) & (unsigned)(WORD_BITS - 1);
+}
+
 static unsigned min_u(unsigned a, unsigned b)
 {
     return a < b ? a : b;
@@ -244,7 +251,7 @@ sp_status_t sp_udbc_decode(const sp_udbc_signal_t *sig, const uint8_t *data, siz
 
     switch ((sp_udbc_encoding_t)sig->encoding) {
     case sp_udbc_signed:
-        if (((raw >> (sig->bits - 1u)) & 1u) != 0u) {
+        if (((raw >> sign_bit(sig)) & 1u) != 0u) {
             /* the magnitude of a negative value, (~raw + 1) within the field */
             r = -(double)(((~raw) & low_mask(sig->bits)) + 1u);
         } else {
@@ -357,7 +364,7 @@ uint32_t sp_udbc_encode(const sp_udbc_signal_t *sig, double value, uint8_t *data
 
     if (isnan(value)) {
         switch ((sp_udbc_encoding_t)sig->encoding) {
-        case sp_udbc_signed: raw = (uint64_t)1 << (sig->bits - 1u); break;
+        case sp_udbc_signed: raw = (uint64_t)1 << sign_bit(sig); break;
         case sp_udbc_float32: raw = f32_quiet_nan; break;
         case sp_udbc_float64: raw = f64_quiet_nan; break;
         case sp_udbc_unsigned:
