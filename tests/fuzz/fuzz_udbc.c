@@ -166,9 +166,6 @@ static void check_codec(reader_t *r)
         }
     }
     FUZZ_REQUIRE(m != NULL, "every signal belongs to a message");
-    if (m == NULL) {
-        return;
-    }
     for (unsigned i = 0; i < 8u; ++i) {
         raw |= (uint64_t)next_u8(r) << (8u * i);
     }
