@@ -1,7 +1,8 @@
 /// sixpole emulator core: the CAN side of a plant emulator, with no operating system.
 ///
 /// One emulator speaks one profile (sp_emu_config_t.profile): sixpole's native protocol,
-/// a virtual ODrive (odrive.h) or a CiA 402 servo drive over CANopen (cia402.h). The
+/// a virtual ODrive (odrive.h), a CiA 402 servo drive over CANopen (cia402.h) or the
+/// layout of a user's own DBC (userdbc.h). The
 /// protocols are specified in lib/src/emu/PROTOCOL.md. For the native profile this header
 /// implements
 /// a frame type that does not depend on any CAN driver, the codec (explicit little-endian
@@ -381,7 +382,8 @@ sp_status_t sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant,
 /// than the identifier block holds, *key = sp_emu_key_plant); an output kind selected
 /// that needs angles (sp_emu_out_kind_t.needs_angles) from a plant without them is
 /// SP_ERR_ARGUMENT with key outputs; a profile not built in and
-/// an identifier clash are SP_ERR_ARGUMENT with the key behind it. key may be NULL; emu,
+/// an identifier clash are SP_ERR_ARGUMENT with the key behind it; a udbc table that
+/// sp_udbc_check refuses (or a null cfg->udbc) is SP_ERR_ARGUMENT with key dbc. key may be NULL; emu,
 /// cfg or state NULL give SP_ERR_ARGUMENT (key none), plant NULL SP_ERR_ARGUMENT with key
 /// plant. Cost: O(n) plus the clash check; stack under 600 bytes.
 sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
@@ -411,7 +413,8 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 /// watchdog; a drive: its controller and state machine), the plant steps (outputs y[k] to
 /// emu->y), and the profile writes step k's cyclic frames into out (native: when k is a
 /// multiple of output_every, in the protocol's order, STATUS last; a drive: each cyclic
-/// message on the steps that are multiples of its period in steps, counted from step 0).
+/// message on the steps that are multiples of its period in steps, counted from step 0;
+/// udbc: each sent message so, frames beyond out_len dropped and counted in tx_dropped).
 /// Returns the number of frames written, never more than out_len (pass
 /// SP_EMU_MAX_FRAMES(n) to always get them all; native: 0 when k is not an output step,
 /// else sp_emu_frames_per_output, or 2 (STATUS_COUNTS and STATUS only) while CTRL_OUTPUT

@@ -240,7 +240,7 @@ static void test_values(void)
     CHECK(sp_udbc_encode(&s, 255.4, d, 8u) == 0u && d[0] == 255u);
     CHECK(sp_udbc_encode(&g, 1e9, d, 8u) == 1u && EQ(decoded(&g, d), 32767.0 * 0.5));
     CHECK(sp_udbc_encode(&g, -1e9, d, 8u) == 1u && EQ(decoded(&g, d), -32768.0 * 0.5));
-    CHECK(sp_udbc_encode(&g, INFINITY, d, 8u) == 1u && EQ(decoded(&g, d), 32767.0 * 0.5));
+    CHECK(sp_udbc_encode(&g, (double)INFINITY, d, 8u) == 1u && EQ(decoded(&g, d), 32767.0 * 0.5));
     CHECK(sp_udbc_encode(&w, 1e30, d, 8u) == 1u && sp_udbc_get_raw(&w, d, 8u) == UINT64_MAX);
     CHECK(sp_udbc_encode(&w, 18446744073709549568.0, d, 8u) == 0u &&
           sp_udbc_get_raw(&w, d, 8u) == 18446744073709549568u);
@@ -261,10 +261,10 @@ static void test_values(void)
     CHECK(sp_udbc_encode(&s, 20.04, d, 8u) == 1u && d[0] == 200u);
     /* NaN: the invalid raw value of each encoding */
     s = integer(0, 8, 0, 1.0, 0.0);
-    CHECK(sp_udbc_encode(&s, NAN, d, 8u) == 1u && d[0] == 0xFFu);
-    CHECK(sp_udbc_encode(&g, NAN, d, 8u) == 1u && sp_udbc_get_raw(&g, d, 8u) == 0x8000u);
+    CHECK(sp_udbc_encode(&s, (double)NAN, d, 8u) == 1u && d[0] == 0xFFu);
+    CHECK(sp_udbc_encode(&g, (double)NAN, d, 8u) == 1u && sp_udbc_get_raw(&g, d, 8u) == 0x8000u);
     f.encoding = sp_udbc_float32;
-    CHECK(sp_udbc_encode(&f, NAN, d, 8u) == 1u && sp_udbc_get_raw(&f, d, 8u) == 0x7FC00000u);
+    CHECK(sp_udbc_encode(&f, (double)NAN, d, 8u) == 1u && sp_udbc_get_raw(&f, d, 8u) == 0x7FC00000u);
     CHECK(sp_udbc_decode(&f, d, 8u, &f.initial) == SP_ERR_NUMERIC);
     /* float32: phys = raw * scale + offset, with the float's rounding */
     CHECK(sp_udbc_encode(&f, 8.0, d, 8u) == 0u && sp_udbc_get_raw(&f, d, 8u) == 0x40600000u);
@@ -292,7 +292,7 @@ static void test_values(void)
           sp_udbc_get_raw(&v, d, 8u) == 0xC004000000000000u);
     CHECK(sp_udbc_encode(&v, 4.9406564584124654e-324, d, 8u) == 0u &&
           sp_udbc_get_raw(&v, d, 8u) == 1u);
-    CHECK(sp_udbc_encode(&v, NAN, d, 8u) == 1u &&
+    CHECK(sp_udbc_encode(&v, (double)NAN, d, 8u) == 1u &&
           sp_udbc_get_raw(&v, d, 8u) == 0x7FF8000000000000u);
     for (t = 0; t < 5000; ++t) {
         uint64_t bits = rnd();
@@ -535,9 +535,9 @@ static void test_check(void)
     EXPECT_FAULT(sp_udbc_fault_encoding, M_CMD, cmd0);
     sigs[cmd0 + 1].scale = 0.0;
     EXPECT_FAULT(sp_udbc_fault_scale, M_CMD, cmd0 + 1);
-    sigs[speed0].to_plant = INFINITY;
+    sigs[speed0].to_plant = (double)INFINITY;
     EXPECT_FAULT(sp_udbc_fault_scale, M_SPEED, speed0);
-    sigs[speed0 + 1].initial = NAN;
+    sigs[speed0 + 1].initial = (double)NAN;
     EXPECT_FAULT(sp_udbc_fault_scale, M_SPEED, speed0 + 1);
     sigs[cmd0 + 2].min = 0.05; /* w_0 at 0.1 per bit, offset -200: no raw value gives it */
     sigs[cmd0 + 2].max = 0.05;
