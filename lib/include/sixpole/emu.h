@@ -400,7 +400,8 @@ void sp_emu_reset(sp_emu_t *emu);
 /// watchdog, CONTROL). Returns the outcome and counts it in counts.rx; a rejected frame
 /// changes nothing else. Frames the profile answers at once are queued: take them with
 /// sp_emu_take_replies after every call. Cannot fail by contract. Cost: O(1) (a CONTROL
-/// reset: O(n)); stack under 250 bytes.
+/// reset: O(n); udbc: O(messages + the message's signals x bits)); stack under 250 bytes
+/// (udbc: under 400).
 sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame);
 
 /// Moves the queued replies (oldest first, at most out_len) to out and returns their
@@ -419,8 +420,9 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 /// SP_EMU_MAX_FRAMES(n) to always get them all; native: 0 when k is not an output step,
 /// else sp_emu_frames_per_output, or 2 (STATUS_COUNTS and STATUS only) while CTRL_OUTPUT
 /// is off).
-/// Cost: one sp_step plus O(n); stack: sp_step's plus under 250 bytes (about 1.1 KB in
-/// all with SP_MAX_MASSES 64). Cannot fail by contract.
+/// Cost: one sp_step plus O(n) (udbc: plus O(bits) per sent signal); stack: sp_step's
+/// plus under 250 bytes (udbc: under 450; about 1.1 KB in all with SP_MAX_MASSES 64).
+/// Cannot fail by contract.
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 
 /// Encodes the frames of one output step from outputs y (SP_NY(n) values) and the

@@ -164,9 +164,10 @@ typedef struct {
 /// Checks a table against a plant: every rule of PROTOCOL.md ("User DBC") on messages and
 /// signals, slots within the plant's u and y (an output slot of an angle needs a plant
 /// with angles). Returns SP_OK, or SP_ERR_ARGUMENT with *fault saying what and where
-/// (fault may be NULL). sp_emu_init runs it for the udbc profile; a host calls it first to
-/// report the fault by name. Cost: O(m s^2) for m messages of s signals; stack under 256
-/// bytes.
+/// (fault may be NULL; a NULL table or plant is the fault `table`, message and signal
+/// -1). sp_emu_init runs it for the udbc profile; a host calls it first to
+/// report the fault by name. Cost: O(m s^2 bits) for m messages of s signals; stack
+/// under 400 bytes.
 sp_status_t sp_udbc_check(const sp_udbc_table_t *table, const sp_plant_t *plant,
                           sp_udbc_fault_t *fault);
 
@@ -185,7 +186,7 @@ void sp_udbc_put_raw(const sp_udbc_signal_t *sig, uint64_t raw, uint8_t *data, s
 /// complement), float32/float64 from their IEEE 754 bits (decoded arithmetically).
 /// Returns SP_OK with *value set, or SP_ERR_NUMERIC with *value untouched when the value
 /// is not finite (a float signal holding NaN or an infinity, or overflow by the scale).
-/// O(bits); stack under 100 bytes.
+/// O(bits); stack under 150 bytes.
 sp_status_t sp_udbc_decode(const sp_udbc_signal_t *sig, const uint8_t *data, size_t len,
                            double *value);
 
@@ -195,7 +196,7 @@ sp_status_t sp_udbc_decode(const sp_udbc_signal_t *sig, const uint8_t *data, siz
 /// range of the encoding (float32: +-FLT_MAX). A NaN is sent as the invalid raw value:
 /// all ones for unsigned, the most negative value for signed, the quiet NaN for floats
 /// (PROTOCOL.md, "User DBC"). Returns 1 when the value was clamped or NaN (a saturation),
-/// else 0. Cannot fail. O(bits); stack under 100 bytes.
+/// else 0. Cannot fail. O(bits); stack under 300 bytes.
 uint32_t sp_udbc_encode(const sp_udbc_signal_t *sig, double value, uint8_t *data, size_t len);
 
 /// The physical values the signal can carry: the raw range of its encoding mapped by
