@@ -23,25 +23,28 @@
  * significant. Intel: start, start + 1, ... Motorola: walk from the start bit (the most
  * significant) down the DBC's sawtooth: bit b of a byte is followed by b - 1, bit 0 by
  * bit 7 of the next byte; the list is then reversed. */
-static void positions(const sp_udbc_signal_t *s, unsigned *pos)
+/* Returns the number of positions written (the field's length, at most 64). */
+static unsigned positions(const sp_udbc_signal_t *s, unsigned *pos)
 {
     unsigned at = s->start_bit;
     unsigned walk[64];
+    unsigned n = s->bits <= 64u ? s->bits : 64u;
     unsigned j;
 
-    for (j = 0; j < s->bits; ++j) {
-        if (s->order == sp_udbc_little_endian) {
+    if (s->order == sp_udbc_little_endian) {
+        for (j = 0; j < n; ++j) {
             pos[j] = s->start_bit + j;
-        } else {
-            walk[j] = at;
-            at = (at % 8u == 0u) ? at + 15u : at - 1u;
         }
+        return n;
     }
-    if (s->order == sp_udbc_big_endian) {
-        for (j = 0; j < s->bits; ++j) {
-            pos[j] = walk[s->bits - 1u - j];
-        }
+    for (j = 0; j < n; ++j) {
+        walk[j] = at;
+        at = (at % 8u == 0u) ? at + 15u : at - 1u;
     }
+    for (j = 0; j < n; ++j) {
+        pos[j] = walk[n - 1u - j];
+    }
+    return n;
 }
 
 static uint64_t ref_get(const sp_udbc_signal_t *s, const uint8_t *data)
@@ -50,8 +53,8 @@ static uint64_t ref_get(const sp_udbc_signal_t *s, const uint8_t *data)
     uint64_t v = 0u;
     unsigned j;
 
-    positions(s, pos);
-    for (j = 0; j < s->bits; ++j) {
+    unsigned n = positions(s, pos);
+    for (j = 0; j < n; ++j) {
         v |= (uint64_t)((data[pos[j] / 8u] >> (pos[j] % 8u)) & 1u) << j;
     }
     return v;
@@ -64,8 +67,8 @@ static void ref_mask(const sp_udbc_signal_t *s, uint8_t *mask)
     unsigned j;
 
     memset(mask, 0, SP_CAN_MAX_LEN);
-    positions(s, pos);
-    for (j = 0; j < s->bits; ++j) {
+    unsigned n = positions(s, pos);
+    for (j = 0; j < n; ++j) {
         mask[pos[j] / 8u] = (uint8_t)(mask[pos[j] / 8u] | (1u << (pos[j] % 8u)));
     }
 }
@@ -188,7 +191,10 @@ static void test_crc(void)
     CHECK(sp_udbc_crc8_sae_j1850(v4, sizeof v4, 99u) == 0xCBu);
     CHECK(sp_udbc_crc8_sae_j1850(v5, sizeof v5, 99u) == 0x74u);
     /* the skipped byte does not count, wherever it is */
-    memcpy(with, "1234X56789", 10u);
+    {
+        static const uint8_t skipped[10] = {'1', '2', '3', '4', 'X', '5', '6', '7', '8', '9'};
+        memcpy(with, skipped, sizeof skipped);
+    }
     CHECK(sp_udbc_crc8_sae_j1850(with, 10u, 4u) == 0x4Bu);
 }
 
@@ -657,8 +663,8 @@ static void ref_put(const sp_udbc_signal_t *s, uint64_t raw, uint8_t *data)
     unsigned pos[64];
     unsigned j;
 
-    positions(s, pos);
-    for (j = 0; j < s->bits; ++j) {
+    unsigned n = positions(s, pos);
+    for (j = 0; j < n; ++j) {
         uint8_t bit = (uint8_t)(1u << (pos[j] % 8u));
         data[pos[j] / 8u] =
             (uint8_t)(((raw >> j) & 1u) ? (data[pos[j] / 8u] | bit) : (data[pos[j] / 8u] & ~bit));
@@ -883,7 +889,8 @@ static void test_watchdog(void)
 static int64_t ref_signed(const sp_udbc_signal_t *s, const uint8_t *data)
 {
     uint64_t raw = ref_get(s, data);
-    if ((raw >> (s->bits - 1u)) & 1u) {
+    unsigned top = s->bits > 0u ? s->bits - 1u : 0u;
+    if ((raw >> top) & 1u) {
         return -(int64_t)((~raw & mask_bits(s->bits)) + 1u);
     }
     return (int64_t)raw;
