@@ -102,7 +102,11 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
         for (int j = 1; j < count; ++j) {
             row[j] = (double)y[j - 1];
         }
-        sim_output_row(out, (sim_format_t)format, row, count, SIM_DIGITS);
+        if (sim_output_row(out, (sim_format_t)format, row, count, SIM_DIGITS) != 0) {
+            sim_fast_float_end(csr);
+            fprintf(stderr, "%s: error writing the output at step %ld\n", plant_path, k);
+            return 1;
+        }
     }
     sim_fast_float_end(csr);
     return 0;

@@ -49,8 +49,8 @@ int sim_output_begin(FILE *out, sim_format_t format, int n, int angles, long row
     return fputc('\n', out) == EOF ? -1 : 0;
 }
 
-void sim_output_row(FILE *out, sim_format_t format, const double *values, int count,
-                    int digits)
+int sim_output_row(FILE *out, sim_format_t format, const double *values, int count,
+                   int digits)
 {
     if (format == sim_npy) {
         /* Byte by byte, so the file is little-endian whatever the host's order. */
@@ -62,12 +62,11 @@ void sim_output_row(FILE *out, sim_format_t format, const double *values, int co
                 bytes[(size_t)j * sizeof bits + b] = (unsigned char)(bits >> (8u * b));
             }
         }
-        fwrite(bytes, sizeof(double), (size_t)count, out);
-        return;
+        return fwrite(bytes, sizeof(double), (size_t)count, out) == (size_t)count ? 0 : -1;
     }
     fprintf(out, "%.17g", values[0]);
     for (int j = 1; j < count; ++j) {
         fprintf(out, ",%.*g", digits, values[j]);
     }
-    fputc('\n', out);
+    return fputc('\n', out) == EOF ? -1 : 0;
 }

@@ -19,8 +19,9 @@ int sim_output_begin(FILE *out, sim_format_t format, int n, int angles, long row
 
 /* Writes one row of `count` values (count <= SIM_MAX_COLUMNS). CSV prints t with 17
  * significant digits and the others with `digits` (enough to round-trip the kernel's
- * number type); .npy stores every value exactly. */
-void sim_output_row(FILE *out, sim_format_t format, const double *values, int count,
-                    int digits);
+ * number type); .npy stores every value exactly. Returns 0, or -1 when a write failed
+ * (a full disk, a closed pipe). */
+int sim_output_row(FILE *out, sim_format_t format, const double *values, int count,
+                   int digits);
 
 #endif

@@ -162,9 +162,12 @@ int sim_run(int argc, char **argv)
             return 2;
         }
     }
-    /* A large buffer: the rows go out in few writes, whichever the format. */
+    /* A large buffer: the rows go out in few writes, whichever the format (without it,
+     * stdio's default buffering is only slower). */
     static char out_buffer[1 << 16];
-    setvbuf(stdout, out_buffer, _IOFBF, sizeof out_buffer);
+    if (setvbuf(stdout, out_buffer, _IOFBF, sizeof out_buffer) != 0) {
+        fprintf(stderr, "sixpole-sim run: note: stdout keeps its default buffering\n");
+    }
     const int status =
         use_float ? sim_loop_float(&plant, plant_path, method, angles, inputs, rows, steps,
                                    (int)format, stdout)
