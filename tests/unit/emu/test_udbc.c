@@ -23,7 +23,7 @@
  * significant. Intel: start, start + 1, ... Motorola: walk from the start bit (the most
  * significant) down the DBC's sawtooth: bit b of a byte is followed by b - 1, bit 0 by
  * bit 7 of the next byte; the list is then reversed. */
-/* Returns the number of positions written (the field's length, at most 64). */
+/* Returns the field's length (at most 64); pos[0..63] is filled whatever it is. */
 static unsigned positions(const sp_udbc_signal_t *s, unsigned *pos)
 {
     unsigned at = s->start_bit;
@@ -31,18 +31,17 @@ static unsigned positions(const sp_udbc_signal_t *s, unsigned *pos)
     unsigned n = s->bits <= 64u ? s->bits : 64u;
     unsigned j;
 
-    if (s->order == sp_udbc_little_endian) {
-        for (j = 0; j < n; ++j) {
-            pos[j] = s->start_bit + j;
-        }
-        return n;
-    }
-    for (j = 0; j < n; ++j) {
+    /* the sawtooth walk from the start bit, as far as any field could go */
+    for (j = 0; j < 64u; ++j) {
         walk[j] = at;
         at = (at % 8u == 0u) ? at + 15u : at - 1u;
     }
-    for (j = 0; j < n; ++j) {
-        pos[j] = walk[n - 1u - j];
+    for (j = 0; j < 64u; ++j) {
+        if (s->order == sp_udbc_little_endian) {
+            pos[j] = s->start_bit + j;
+        } else {
+            pos[j] = walk[(n + 63u - j) % 64u];
+        }
     }
     return n;
 }
