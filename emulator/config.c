@@ -20,7 +20,9 @@ typedef enum {
     to_interface,    /* the interface name */
     to_tx_full,      /* drop | retry */
     to_profile,      /* native | odrive | cia402 */
-    to_odrive_version /* "0.5" | "0.6" */
+    to_odrive_version, /* "0.5" | "0.6" */
+    to_udbc_text,    /* a dbc profile key with a text value, read by udbc.c */
+    to_udbc_node     /* a dbc profile key with a mapping, read by udbc.c */
 } target_t;
 
 /* Any profile may carry the key. */
@@ -110,6 +112,15 @@ static const key_row_t key_table[] = {
      sp_emu_key_increments_per_rev, sp_profile_cia402},
     {"heartbeat_ms", to_uint16, CAN(cia402.heartbeat_ms), 0, 65535L, sp_emu_key_none,
      sp_profile_cia402},
+    /* The user's DBC (udbc.h); the values are resolved against the DBC by udbc.c. */
+    {"dbc", to_udbc_text, 0, 0, 0, sp_emu_key_none, sp_profile_udbc},
+    {"trigger", to_udbc_text, 0, 0, 0, sp_emu_key_none, sp_profile_udbc},
+    {"inputs", to_udbc_node, 0, 0, 0, sp_emu_key_none, sp_profile_udbc},
+    {"outputs", to_udbc_node, 0, 0, 0, sp_emu_key_none, sp_profile_udbc},
+    {"counters", to_udbc_node, 0, 0, 0, sp_emu_key_none, sp_profile_udbc},
+    {"checksums", to_udbc_node, 0, 0, 0, sp_emu_key_none, sp_profile_udbc},
+    {"periods", to_udbc_node, 0, 0, 0, sp_emu_key_none, sp_profile_udbc},
+    {"expect", to_udbc_node, 0, 0, 0, sp_emu_key_none, sp_profile_udbc},
 };
 
 /* What an integer key's range means, where "min to max" alone would not say it. */
@@ -142,7 +153,8 @@ typedef struct {
     long i;
     int b;
     double d;
-    char text[64];
+    char text[256];
+    yaml_node_t *node;
 } raw_t;
 
 /* All the keys of the section, read in one pass of pf_map_read. */
@@ -165,10 +177,13 @@ static pf_type_t read_type(target_t t)
         return pf_double;
     case to_bool:
         return pf_bool;
+    case to_udbc_node:
+        return pf_node;
     case to_interface:
     case to_tx_full:
     case to_profile:
     case to_odrive_version:
+    case to_udbc_text:
         break;
     }
     return pf_string;
@@ -195,6 +210,7 @@ static void add_key(key_set_t *set, const key_row_t *row)
         f->dest = raw->text;
         f->dest_len = sizeof raw->text;
         break;
+    case pf_node: f->dest = &raw->node; break;
     }
     set->n++;
 }
@@ -298,7 +314,7 @@ static int store(emu_config_t *cfg, const key_row_t *row, const pf_field_t *f,
             }
         }
         snprintf(err->text, sizeof err->text,
-                 "%s:%d: can.profile: must be native, odrive or cia402 (got '%s')", path,
+                 "%s:%d: can.profile: must be native, odrive, cia402 or dbc (got '%s')", path,
                  f->line, raw->text);
         return -1;
     case to_odrive_version:
@@ -311,6 +327,9 @@ static int store(emu_config_t *cfg, const key_row_t *row, const pf_field_t *f,
         }
         *(sp_odrive_version_t *)(void *)dest = c == 0 ? sp_odrive_v06 : sp_odrive_v05;
         return 0;
+    case to_udbc_text:
+    case to_udbc_node:
+        return 0; /* udbc.c resolves them against the DBC */
     }
     return 0;
 }
@@ -369,6 +388,54 @@ static void note_lines(emu_config_t *cfg, const key_set_t *set)
     }
 }
 
+/* The dbc profile: the DBC and the mapping into the table cfg->udbc (kept, with every
+ * problem found, for `sixpole-emu check`). */
+static int read_udbc(emu_config_t *cfg, pf_doc_t *doc, const key_set_t *set, pf_error_t *err)
+{
+    cfg->udbc = malloc(sizeof *cfg->udbc);
+    if (cfg->udbc == NULL) {
+        snprintf(err->text, sizeof err->text, "%s: out of memory", cfg->path);
+        return -1;
+    }
+    emu_dbcmap_keys_t keys;
+    memset(&keys, 0, sizeof keys);
+    keys.section_line = cfg->lines.section;
+    for (size_t i = 0; i < set->n; ++i) {
+        const pf_field_t *f = &set->fields[i];
+        const char *name = set->rows[i].name;
+        if (!f->seen || set->rows[i].profile != (int)sp_profile_udbc) {
+            continue;
+        }
+        if (strcmp(name, "dbc") == 0) {
+            keys.dbc = set->raw[i].text;
+            keys.dbc_line = f->line;
+        } else if (strcmp(name, "trigger") == 0) {
+            keys.trigger = set->raw[i].text;
+            keys.trigger_line = f->line;
+        } else if (strcmp(name, "inputs") == 0) {
+            keys.inputs = set->raw[i].node;
+        } else if (strcmp(name, "outputs") == 0) {
+            keys.outputs = set->raw[i].node;
+        } else if (strcmp(name, "counters") == 0) {
+            keys.counters = set->raw[i].node;
+        } else if (strcmp(name, "checksums") == 0) {
+            keys.checksums = set->raw[i].node;
+        } else if (strcmp(name, "periods") == 0) {
+            keys.periods = set->raw[i].node;
+        } else if (strcmp(name, "expect") == 0) {
+            keys.expect = set->raw[i].node;
+        }
+    }
+    if (emu_dbcmap_read(cfg->udbc, doc, &keys, cfg->plant_file.n_masses) != 0) {
+        emu_dbcmap_problem_text(cfg->udbc, "\nsixpole-emu: ", err->text, sizeof err->text);
+        return -1;
+    }
+    cfg->can.udbc = &cfg->udbc->table;
+    /* The socket must take CAN FD frames when a message of the layout is one. */
+    cfg->can.fd = cfg->udbc->any_fd;
+    return 0;
+}
+
 int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
 {
     static const char *const sections[] = {"can", NULL};
@@ -419,6 +486,9 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
             wt != NULL && wt->seen ? cfg->can.watchdog_timeout_s : 0.0;
         cfg->lines.section = (int)can->start_mark.line + 1;
         note_lines(cfg, set);
+    }
+    if (rc == 0 && cfg->can.profile == sp_profile_udbc) {
+        rc = read_udbc(cfg, &doc, set, err);
     }
     free(set);
     pf_close(&doc);
@@ -543,6 +613,9 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
      * CiA 402 drive's position actual); the others stay bit for bit and at the speed they
      * have without. */
     int angles = cfg->can.profile == sp_profile_odrive || cfg->can.profile == sp_profile_cia402;
+    if (cfg->can.profile == sp_profile_udbc && cfg->udbc != NULL) {
+        angles = cfg->udbc->needs_angles;
+    }
     for (int k = 0; k < (int)sp_emu_out_count; ++k) {
         angles |= sp_emu_out_selected(&cfg->can, (sp_emu_out_t)k) &&
                   sp_emu_out_kind((sp_emu_out_t)k)->needs_angles;
@@ -568,6 +641,11 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
         return -1;
     }
 
+    if (cfg->can.profile == sp_profile_udbc && cfg->udbc != NULL &&
+        emu_dbcmap_check(cfg->udbc, &cfg->plant) != 0) {
+        emu_dbcmap_problem_text(cfg->udbc, "\nsixpole-emu: ", err->text, sizeof err->text);
+        return -1;
+    }
     sp_emu_key_t key = sp_emu_key_none;
     status = sp_emu_init(emu, &cfg->plant, &cfg->can, state, state_len, &key);
     if (status != SP_OK) {
@@ -605,4 +683,7 @@ void emu_config_free(emu_config_t *cfg)
 {
     free(cfg->coeff);
     cfg->coeff = NULL;
+    free(cfg->udbc);
+    cfg->udbc = NULL;
+    cfg->can.udbc = NULL;
 }

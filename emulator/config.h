@@ -7,6 +7,7 @@
 
 #include "plantfile.h"
 #include "sixpole/emu.h"
+#include "dbc_map.h"
 
 #define EMU_IFNAME_LEN 16
 
@@ -28,6 +29,9 @@ typedef struct {
     /* The discretised plant and its storage (malloc'd by emu_config_plant). */
     sp_plant_t plant;
     sp_real_t *coeff;
+    /* The dbc profile's table and what resolving it found (malloc'd; NULL for the other
+     * profiles). */
+    emu_dbcmap_t *udbc;
 } emu_config_t;
 
 /* Reads CONFIG (plant plus `can:`) with defaults for absent keys. Returns 0, or -1 with

@@ -22,6 +22,8 @@ static void print_usage(FILE *out)
             "  run   run the emulator on a SocketCAN interface (realtime or lockstep)\n"
             "  dbc   print the DBC file of CONFIG's profile on stdout\n"
             "  eds   print the EDS of CONFIG's CiA 402 drive on stdout\n"
+            "  check check CONFIG without running it; for profile dbc, list every problem\n"
+            "        of the mapping onto the user's DBC, or summarise the mapping\n"
             "\n"
             "'sixpole-emu COMMAND --help' describes each command.\n"
             "Exit status: 0 on success, 1 when CONFIG is invalid or CAN cannot be used,\n"
@@ -91,6 +93,16 @@ int emu_dbc(int argc, char **argv)
     if (parsed >= 0) {
         return parsed;
     }
+    if (cfg.can.profile == sp_profile_udbc) {
+        const int line = cfg.lines.of_key[sp_emu_key_profile];
+        fprintf(stderr,
+                "sixpole-emu: %s:%d: can.profile: profile dbc speaks the user's own DBC (%s); "
+                "`sixpole-emu check %s` shows how it is mapped\n",
+                argv[optind], line > 0 ? line : 1, cfg.udbc != NULL ? cfg.udbc->dbc_path : "",
+                argv[optind]);
+        emu_config_free(&cfg);
+        return 1;
+    }
     if (cfg.can.profile == sp_profile_cia402) {
         /* A CANopen drive's frames are described by its dictionary, not by the native
          * profile's messages. */
@@ -156,6 +168,88 @@ static int emu_eds(int argc, char **argv)
     return 0;
 }
 
+static void print_check_usage(FILE *out)
+{
+    fprintf(out,
+            "Usage: sixpole-emu check CONFIG\n"
+            "\n"
+            "Checks CONFIG as `sixpole-emu run CONFIG` would, without opening a socket. For\n"
+            "can.profile: dbc it reads the user's DBC (through sixpole-dbc-table: the\n"
+            "environment variable SIXPOLE_DBC_TOOL, else that name on PATH) and lists every\n"
+            "problem of the mapping, each as file:line: key: problem: a message or signal\n"
+            "that the DBC does not have (with close names), a unit that does not convert to\n"
+            "the plant quantity, an output whose signal cannot hold the range given in\n"
+            "can.expect (or the entry's expect:), a counter or checksum on a signal that\n"
+            "cannot be one, a mapped signal under several multiplexer values, a sent message\n"
+            "without a period, and what the layout check of the library refuses. A clean\n"
+            "CONFIG prints a summary of the mapping on stdout.\n"
+            "\n"
+            "Options:\n"
+            "  -h, --help   this text\n"
+            "\n"
+            "Exit status: 0 when CONFIG is valid, 1 when it has problems, 2 on bad arguments.\n");
+}
+
+/* Prints the problems of cfg: every one of the dbc mapping, else the one message. */
+static void print_problems(const emu_config_t *cfg, const pf_error_t *err)
+{
+    if (cfg->udbc == NULL || cfg->udbc->n_problems == 0) {
+        fprintf(stderr, "sixpole-emu check: %s\n", err->text);
+        return;
+    }
+    const int kept =
+        cfg->udbc->n_problems < EMU_DBCMAP_MAX_PROBLEMS ? cfg->udbc->n_problems : EMU_DBCMAP_MAX_PROBLEMS;
+    for (int i = 0; i < kept; ++i) {
+        fprintf(stderr, "%s\n", cfg->udbc->problems[i]);
+    }
+    fprintf(stderr, "sixpole-emu check: %s: %d problem%s\n", cfg->path, cfg->udbc->n_problems,
+            cfg->udbc->n_problems == 1 ? "" : "s");
+}
+
+static int emu_check(int argc, char **argv)
+{
+    static const struct option options[] = {
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0},
+    };
+    int opt;
+    optind = 1;
+    while ((opt = getopt_long(argc, argv, "h", options, NULL)) != -1) {
+        if (opt == 'h') {
+            print_check_usage(stdout);
+            return 0;
+        }
+        print_check_usage(stderr);
+        return 2;
+    }
+    if (optind != argc - 1) {
+        fprintf(stderr, "sixpole-emu check: expected one CONFIG file (see --help)\n");
+        return 2;
+    }
+    static emu_config_t cfg;
+    static sp_emu_t emu;
+    static sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
+    pf_error_t err;
+    int status = 0;
+    if (emu_config_load(argv[optind], &cfg, &err) != 0 ||
+        emu_config_setup(&cfg, &emu, x, sizeof x / sizeof x[0], NULL, &err) != 0) {
+        print_problems(&cfg, &err);
+        status = 1;
+    } else if (cfg.udbc != NULL) {
+        emu_dbcmap_summary(stdout, cfg.udbc);
+    } else {
+        printf("%s: valid, profile %s, %d masses, step %g s\n", argv[optind],
+               sp_emu_profile_name(cfg.can.profile), cfg.plant_file.n_masses,
+               cfg.plant_file.step_s);
+    }
+    emu_config_free(&cfg);
+    if (fflush(stdout) != 0) {
+        perror("sixpole-emu check: stdout");
+        return 1;
+    }
+    return status;
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 2) {
@@ -176,7 +270,10 @@ int main(int argc, char **argv)
     if (strcmp(cmd, "eds") == 0) {
         return emu_eds(argc - 1, argv + 1);
     }
-    fprintf(stderr, "sixpole-emu: unknown command '%s' (expected run, dbc or eds; see --help)\n",
+    if (strcmp(cmd, "check") == 0) {
+        return emu_check(argc - 1, argv + 1);
+    }
+    fprintf(stderr, "sixpole-emu: unknown command '%s' (expected run, dbc, eds or check; see --help)\n",
             cmd);
     return 2;
 }

@@ -185,6 +185,10 @@ static int parse_double(const char *s, double *out)
 static int read_field(pf_doc_t *doc, yaml_node_t *value, const char *name, pf_field_t *f,
                       pf_error_t *err)
 {
+    if (f->type == pf_node) {
+        *(yaml_node_t **)f->dest = value;
+        return 0;
+    }
     if (value->type != YAML_SCALAR_NODE) {
         pf_error_at(err, doc, value, name, "expected %s, got %s",
                     f->type == pf_string ? "text" : "a number", node_kind(value));
@@ -239,6 +243,7 @@ static int read_field(pf_doc_t *doc, yaml_node_t *value, const char *name, pf_fi
         }
         memcpy(f->dest, s, strlen(s) + 1);
         return 0;
+    case pf_node: /* handled above */
     default:
         pf_error_at(err, doc, value, name, "internal error: unknown field type");
         return -1;

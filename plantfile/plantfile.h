@@ -32,7 +32,9 @@ typedef enum {
     pf_double = 0,  ///< finite number; dest is double*
     pf_int,         ///< integer (decimal or 0x hex); dest is long*
     pf_bool,        ///< true/false; dest is int*
-    pf_string       ///< scalar text; dest is char[dest_len]
+    pf_string,      ///< scalar text; dest is char[dest_len]
+    pf_node         ///< any value, which the caller reads itself; dest is yaml_node_t **
+                    ///< (valid while the document is open)
 } pf_type_t;
 
 /// One key of a mapping. `seen` is set by pf_map_read when the key was present.
