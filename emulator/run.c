@@ -50,7 +50,8 @@ static void print_usage(FILE *out)
         "                           a step not ending before the next deadline is an overrun\n"
         "                           and the late steps run at once);\n"
         "                           lockstep: each step trigger of the profile (native: an\n"
-        "                           accepted CMD_TORQUE_1; cia402: a SYNC) runs output_every\n"
+        "                           accepted CMD_TORQUE_1; cia402: a SYNC; dbc: an accepted\n"
+        "                           frame of can.trigger) runs output_every\n"
         "                           steps and is answered at once; no clock involved\n"
         "  -i, --interface NAME     SocketCAN interface (overrides can.interface)\n"
         "  -k, --output-every K     frames every K-th step (overrides can.output_every)\n"
@@ -435,6 +436,22 @@ static int write_json(const run_t *r, const char *path)
     fprintf(out, "  \"tx_dropped\": %lu,\n  \"tx_retried\": %llu,\n  \"saturations\": %lu,\n",
             (unsigned long)c->tx_dropped, r->tx_retried, (unsigned long)c->saturations);
     fprintf(out, "  \"watchdog_trips\": %lu,\n", (unsigned long)c->watchdog_trips);
+    if (r->cfg.udbc != NULL) {
+        /* The dbc profile's frames by message of the user's DBC. */
+        const sp_udbc_t *d = &r->emu.drive.udbc;
+        const char *between = "";
+        fprintf(out, "  \"messages\": {");
+        for (int i = 0; i < r->cfg.udbc->table.n_messages; ++i) {
+            if (!r->cfg.udbc->messages[i].to_emulator) {
+                continue;
+            }
+            fprintf(out, "%s\"%s\": {\"accepted\": %lu, \"rejected\": %lu}", between,
+                    r->cfg.udbc->message_origin[i].name, (unsigned long)d->rx_by_message[i],
+                    (unsigned long)d->rejected_by_message[i]);
+            between = ", ";
+        }
+        fprintf(out, "},\n");
+    }
     json_percentiles(out, "wake_latency_us", &r->wake, !r->lockstep);
     fprintf(out, ",\n");
     json_percentiles(out, "step_time_us", &r->step, 1);
@@ -689,6 +706,15 @@ static int set_up(run_t *r, const options_t *o)
 
 static void print_ready(const run_t *r)
 {
+    if (r->cfg.udbc != NULL) {
+        fprintf(stderr,
+                "sixpole-emu: ready on %s: %s mode, dbc profile (%s, %d messages mapped), %d "
+                "masses, step %g s, %d steps per trigger\n",
+                r->cfg.interface, r->lockstep ? "lockstep" : "realtime", r->cfg.udbc->dbc_path,
+                r->cfg.udbc->table.n_messages, r->cfg.plant_file.n_masses,
+                r->cfg.plant_file.step_s, r->cfg.can.output_every);
+        return;
+    }
     fprintf(stderr,
             "sixpole-emu: ready on %s: %s mode, %s profile, %d masses, step %g s, base 0x%lX "
             "(%s%s), frames every %d steps\n",

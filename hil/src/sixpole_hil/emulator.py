@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -134,6 +136,34 @@ class RunningEmulator:
         return self.stats
 
 
+DBC_TOOL_ENV = "SIXPOLE_DBC_TOOL"
+DBC_TOOL = "sixpole-dbc-table"
+
+
+def dbc_tool() -> Path | None:
+    """The DBC reader sixpole-emu runs for profile dbc: $SIXPOLE_DBC_TOOL, else
+    sixpole-dbc-table on PATH, else the one installed beside this Python (a virtual
+    environment's bin/, which need not be on PATH); None when there is none."""
+    env = os.environ.get(DBC_TOOL_ENV)
+    if env:
+        return Path(env)
+    on_path = shutil.which(DBC_TOOL)
+    if on_path:
+        return Path(on_path)
+    beside = Path(sys.executable).parent / DBC_TOOL
+    return beside if beside.is_file() and os.access(beside, os.X_OK) else None
+
+
+def emulator_environment() -> dict[str, str]:
+    """The environment for a sixpole-emu child: this one, with SIXPOLE_DBC_TOOL pointing at
+    the DBC reader when it is found only beside this Python."""
+    env = dict(os.environ)
+    tool = dbc_tool()
+    if DBC_TOOL_ENV not in env and tool is not None and shutil.which(DBC_TOOL) is None:
+        env[DBC_TOOL_ENV] = str(tool)
+    return env
+
+
 def start_emulator(
     binary: str | os.PathLike[str],
     config: str | os.PathLike[str],
@@ -162,6 +192,7 @@ def start_emulator(
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        env=emulator_environment(),
     )
     emu = RunningEmulator(process, config, binary, channel, Path(stats_path), command)
     if on_start is not None:
