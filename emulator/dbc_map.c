@@ -1104,12 +1104,15 @@ static void map_input(resolve_t *r, const char *name, yaml_node_t *value, int li
             return;
         }
     }
-    if (claim(u, s, sp_udbc_input, line, key) != 0) {
+    dsig_t before = *s; /* a signal mapped already keeps its quantity and unit */
+    snprintf(s->quantity, sizeof s->quantity, "%s", to);
+    const double factor = conversion(u, s, cls, &fields[1], unit, line, key);
+    if (!(factor > 0.0) || claim(u, s, sp_udbc_input, line, key) != 0) {
+        *s = before;
         return;
     }
-    snprintf(s->quantity, sizeof s->quantity, "%s", to);
     s->slot = slot;
-    s->to_plant = conversion(u, s, cls, &fields[1], unit, line, key) * scale;
+    s->to_plant = factor * scale;
     set_direction(u, message_of(db, s), dir_rx, line, key);
 }
 
@@ -1182,34 +1185,22 @@ static void check_range(emu_dbcmap_t *u, dsig_t *s, double lo, double hi, int li
         a = b;
         b = t;
     }
-    double rlo;
-    double rhi;
-    if (s->is_float) {
-        rlo = s->length == 32 ? -3.4028234663852886e38 : -HUGE_VAL;
-        rhi = -rlo;
-    } else {
-        const double span = ldexp(1.0, s->length);
-        const double raw_lo = s->is_signed ? -span / 2.0 : 0.0;
-        const double raw_hi = s->is_signed ? span / 2.0 - 1.0 : span - 1.0;
-        rlo = raw_lo * s->scale + s->offset;
-        rhi = raw_hi * s->scale + s->offset;
-        if (rlo > rhi) {
-            const double t = rlo;
-            rlo = rhi;
-            rhi = t;
-        }
-    }
-    const char *what = "its encoding";
-    if (s->has_range && s->minimum <= s->maximum) {
-        if (s->minimum > rlo) {
-            rlo = s->minimum;
-            what = "its encoding and the DBC's [min|max]";
-        }
-        if (s->maximum < rhi) {
-            rhi = s->maximum;
-            what = "its encoding and the DBC's [min|max]";
-        }
-    }
+    /* The library's own reading of what the signal can carry. */
+    sp_udbc_signal_t g;
+    memset(&g, 0, sizeof g);
+    g.bits = (uint8_t)s->length;
+    g.encoding = (uint8_t)(s->is_float ? (s->length == 32 ? sp_udbc_float32 : sp_udbc_float64)
+                                       : (s->is_signed ? sp_udbc_signed : sp_udbc_unsigned));
+    g.scale = s->scale;
+    g.offset = s->offset;
+    g.min = s->has_range ? s->minimum : 1.0;
+    g.max = s->has_range ? s->maximum : 0.0;
+    double rlo = 0.0;
+    double rhi = 0.0;
+    sp_udbc_range(&g, &rlo, &rhi);
+    const char *what =
+        s->has_range && s->minimum <= s->maximum ? "its encoding and the DBC's [min|max]"
+                                                 : "its encoding";
     /* Half a unit of the last place is rounding, not overflow. */
     const double slack = s->is_float ? 0.0 : fabs(s->scale) / 2.0;
     if (a < rlo - slack || b > rhi + slack) {
@@ -1300,12 +1291,15 @@ static void map_output(resolve_t *r, const char *name, yaml_node_t *value, int l
         cfg_problem(u, fields[2].line, key, "scale must not be 0");
         return;
     }
-    if (claim(u, s, sp_udbc_output, line, key) != 0) {
+    dsig_t before = *s; /* a signal mapped already keeps its quantity and unit */
+    snprintf(s->quantity, sizeof s->quantity, "%s", from);
+    const double factor = conversion(u, s, cls, &fields[1], unit, line, key);
+    if (!(factor > 0.0) || claim(u, s, sp_udbc_output, line, key) != 0) {
+        *s = before;
         return;
     }
-    snprintf(s->quantity, sizeof s->quantity, "%s", from);
     s->slot = slot;
-    s->to_plant = conversion(u, s, cls, &fields[1], unit, line, key) * scale;
+    s->to_plant = factor * scale;
     if (cls == q_angle) {
         u->needs_angles = 1;
     }
