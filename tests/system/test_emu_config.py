@@ -34,7 +34,7 @@ def key_line(tmp_path: Path, key: str) -> int:
 @pytest.mark.parametrize(
     ("can_lines", "key", "says"),
     [
-        (["profile: servo"], "profile", "must be native, odrive or cia402 (got 'servo')"),
+        (["profile: servo"], "profile", "must be native, odrive, cia402 or dbc (got 'servo')"),
         (["node_id: 128"], "node_id", "must be 0 to 127 (got 128)"),
         (["node_id: -1"], "node_id", "must be 0 to 127 (got -1)"),
         (["output_every: 0"], "output_every", "must be 1 to 1000000 (got 0)"),

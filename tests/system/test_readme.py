@@ -110,3 +110,15 @@ def test_shell_commands_run_as_written(command: str, sixpole_build: Path) -> Non
     target = ROOT / command.split("> ")[1]
     header = target.read_text().splitlines()[0]
     assert header.startswith(("t,", "f,", "VERSION", "[FileInfo]")), header
+
+
+def test_user_dbc_section_shows_the_shipped_mapping() -> None:
+    """Each key of the README's mapping is in examples/inverter.yaml with the same value."""
+    (shown,) = blocks(section("Bring your own DBC"), "yaml")
+    shipped = yaml.safe_load((ROOT / "examples" / "inverter.yaml").read_text())["can"]
+    for key, value in yaml.safe_load(shown)["can"].items():
+        if isinstance(value, dict):
+            for name, entry in value.items():
+                assert shipped[key][name] == entry, (key, name)
+        else:
+            assert shipped[key] == value, key
