@@ -51,6 +51,12 @@ def open_bus(channel: str, fd: bool = False) -> Iterator[can.BusABC]:
         bus.shutdown()
 
 
+def read_dbc(path: Path) -> Database:
+    db = cantools.database.load_file(path)
+    assert isinstance(db, Database), f"{path} is not a CAN database"
+    return db
+
+
 def crc_byte(msg: Message, signal: str) -> int:
     """The byte a byte-aligned 8-bit signal fills (DBC start bit // 8, either order)."""
     return int(msg.get_signal_by_name(signal).start) // 8
@@ -187,7 +193,7 @@ def test_inverter_speed_loop_equals_replay(
     config = example(tmp_path)
     inputs = tmp_path / "inputs.csv"
     emu = emulator(config, "--input-log", str(inputs))
-    db = cantools.database.load_file(tmp_path / "inverter.dbc")
+    db = read_dbc(tmp_path / "inverter.dbc")
     steps = 600
     w_ref = 80.0  # rad/s
     kp, ki = 3.0, 40.0  # N m per rad/s, N m per rad
@@ -266,7 +272,7 @@ def test_bad_frames_refused_and_counted(emulator: Start, tmp_path: Path) -> None
     config = example(tmp_path)
     inputs = tmp_path / "inputs.csv"
     emu = emulator(config, "--input-log", str(inputs))
-    db = cantools.database.load_file(tmp_path / "inverter.dbc")
+    db = read_dbc(tmp_path / "inverter.dbc")
     cmd = "VCU_InvCmd"
     with open_bus(emu.channel) as bus:
         vcu = Controller(bus, db)
@@ -389,7 +395,7 @@ def test_own_layout_fd_extended_floats_mux_equals_replay(
     config.write_text(OWN_CONFIG)
     inputs = tmp_path / "inputs.csv"
     emu = emulator(config, "--input-log", str(inputs))
-    db = cantools.database.load_file(tmp_path / "drive.dbc")
+    db = read_dbc(tmp_path / "drive.dbc")
     assert db.get_message_by_name("Command").is_fd
     steps = 400
     motor = [0.0] * 4 + [12.5] * 150 + [-6.0] * 246
@@ -461,7 +467,7 @@ def test_watchdog_trips_on_schedule_in_lockstep(
     config.write_text(text + "  output_every: 200\n" + periods)
     inputs = tmp_path / "inputs.csv"
     emu = emulator(config, "--input-log", str(inputs))
-    db = cantools.database.load_file(tmp_path / "inverter.dbc")
+    db = read_dbc(tmp_path / "inverter.dbc")
     with open_bus(emu.channel) as bus:
         vcu = Controller(bus, db)
         for j in range(3):

@@ -164,7 +164,7 @@ def test_tool_describes_every_message_and_signal_as_written(tmp_path: Path) -> N
     }
     msg_of = {"SetTorque": "AxisCmd", "LoadSet": "AxisCmd"}
     keys = ("start_bit", "length", "byte_order", "signed", "float", "scale", "offset")
-    keys += ("minimum", "maximum", "unit")
+    keys = (*keys, "minimum", "maximum", "unit")
     for name, want in expect.items():
         s = sig[(msg_of.get(name, "AxisFb"), name)]
         assert tuple(s[k] for k in keys) == want, name
@@ -185,6 +185,7 @@ def test_tool_agrees_with_cantools_on_a_dbc_it_did_not_write(tmp_path: Path) -> 
     path = Path(__file__).resolve().parents[2] / "examples" / "inverter.dbc"
     table = describe(path)
     db = cantools.database.load_file(path, strict=False)
+    assert isinstance(db, cantools.database.can.Database)
     assert [m["name"] for m in table["messages"]] == [m.name for m in db.messages]
     for m in table["messages"]:
         msg = db.get_message_by_name(m["name"])
