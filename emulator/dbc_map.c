@@ -1025,22 +1025,24 @@ static void for_each_entry(resolve_t *r, yaml_node_t *map, const char *section, 
     }
 }
 
-/* Reads an entry's mapping with pf_map_read; a problem when it fails. */
+/* Reads an entry's mapping with pf_map_read; its message (which names the file, line
+ * and key already) becomes a problem when it fails. */
 static int read_entry(emu_dbcmap_t *u, pf_doc_t *doc, yaml_node_t *value, const char *key,
                       pf_field_t *fields, size_t n_fields)
 {
     pf_error_t err;
-    if (pf_map_read(doc, value, key, fields, n_fields, &err) != 0) {
-        emu_dbcmap_problem(u, "", 0, NULL, "%s", err.text);
-        /* pf_map_read's text carries the path already: drop the prefix just added. */
-        char *last = u->problems[u->n_problems <= EMU_DBCMAP_MAX_PROBLEMS ? u->n_problems - 1
-                                                                        : EMU_DBCMAP_MAX_PROBLEMS - 1];
-        if (u->n_problems <= EMU_DBCMAP_MAX_PROBLEMS && strncmp(last, ": ", 2) == 0) {
-            memmove(last, last + 2, strlen(last + 2) + 1);
-        }
-        return -1;
+    if (pf_map_read(doc, value, key, fields, n_fields, &err) == 0) {
+        return 0;
     }
-    return 0;
+    if (u->n_problems < EMU_DBCMAP_MAX_PROBLEMS) {
+        char *out = u->problems[u->n_problems];
+        size_t len = strlen(err.text);
+        len = len < EMU_DBCMAP_PROBLEM_LEN - 1 ? len : EMU_DBCMAP_PROBLEM_LEN - 1;
+        memcpy(out, err.text, len);
+        out[len] = '\0';
+    }
+    u->n_problems++;
+    return -1;
 }
 
 /* The conversion factor of a mapped quantity; 0 with a problem added when none. */
@@ -1670,10 +1672,11 @@ int emu_dbcmap_read(emu_dbcmap_t *u, pf_doc_t *doc, const emu_dbcmap_keys_t *key
         snprintf(u->dbc_path, sizeof u->dbc_path, "%.*s%s", dir_len, doc->path, keys->dbc);
     }
     struct stat st;
-    if (stat(u->dbc_path, &st) != 0 || !S_ISREG(st.st_mode)) {
-        cfg_problem(u, keys->dbc_line, "can.dbc", "%s: %s (a path relative to the "
-                    "configuration file)", u->dbc_path,
-                    errno != 0 && stat(u->dbc_path, &st) != 0 ? strerror(errno) : "not a file");
+    const int found = stat(u->dbc_path, &st);
+    if (found != 0 || !S_ISREG(st.st_mode)) {
+        cfg_problem(u, keys->dbc_line, "can.dbc",
+                    "%s: %s (a path relative to the configuration file)", u->dbc_path,
+                    found != 0 ? strerror(errno) : "not a file");
         return -1;
     }
     ddb_t db;

@@ -430,3 +430,19 @@ def test_tool_runs_as_module_of_this_python(tmp_path: Path) -> None:
     )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(out.read_text()) == describe(path)
+
+
+def test_dbc_command_points_at_the_users_dbc(emu: Path, tmp_path: Path) -> None:
+    """`sixpole-emu dbc` exports the native profile's DBC; for profile dbc the DBC is the
+    user's own, and it says so instead of printing another."""
+    config, _ = write(tmp_path, CLEAN)
+    proc = subprocess.run(
+        [str(emu), "dbc", str(config)],
+        capture_output=True,
+        text=True,
+        check=False,
+        env=emulator_environment(),
+    )
+    assert proc.returncode == 1 and proc.stdout == ""
+    assert f"profile dbc speaks the user's own DBC ({tmp_path / 'axis.dbc'})" in proc.stderr
+    assert f"sixpole-emu check {config}" in proc.stderr
