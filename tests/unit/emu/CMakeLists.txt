@@ -32,3 +32,15 @@ foreach(variant sixpole sixpole_float)
   target_link_libraries(test_pace_${variant} PRIVATE sixpole::${variant} sixpole_warnings)
   add_test(NAME pace_${variant} COMMAND test_pace_${variant})
 endforeach()
+
+# The user-DBC profile: codec against an explicit bit-position reference, the CRC's check
+# values, the table check and the profile through the emulator core.
+foreach(variant sixpole sixpole_float)
+  add_executable(test_udbc_${variant} test_udbc.c)
+  target_link_libraries(test_udbc_${variant} PRIVATE sixpole::${variant} sixpole_warnings)
+  add_test(NAME emu_udbc_${variant} COMMAND test_udbc_${variant})
+endforeach()
+
+# The codec driven from text: tests/system/test_udbc_cantools.py compares it with cantools.
+add_executable(udbc_codec udbc_codec.c)
+target_link_libraries(udbc_codec PRIVATE sixpole::sixpole sixpole_warnings)
