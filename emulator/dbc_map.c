@@ -33,6 +33,8 @@ extern char **environ;
 #define COUNTER_MAX_BITS 8
 #define CRC_BITS 8
 #define BITS_PER_BYTE 8
+/* Room kept at the end of a joined problem text for the pointer to `sixpole-emu check`. */
+#define CLOSING_LEN 120
 
 /* ---------------------------------------------------------------------------------------
  * The DBC as the tool describes it. */
@@ -154,7 +156,7 @@ void emu_dbcmap_problem_text(const emu_dbcmap_t *u, const char *prefix, char *te
     for (int i = 0; i < kept; ++i) {
         const size_t need = strlen(u->problems[i]) + strlen(prefix) + 1;
         /* Room for this one and the closing pointer. */
-        if (used + need + 120 >= len) {
+        if (used + need + CLOSING_LEN >= len) {
             snprintf(text + used, len - used,
                      "%s(%d problems in all: `sixpole-emu check CONFIG` lists every one)",
                      i > 0 ? prefix : "", u->n_problems);
@@ -163,9 +165,9 @@ void emu_dbcmap_problem_text(const emu_dbcmap_t *u, const char *prefix, char *te
         used += (size_t)snprintf(text + used, len - used, "%s%s", i > 0 ? prefix : "",
                                  u->problems[i]);
     }
-    if (u->n_problems > kept) {
+    if (u->n_problems > EMU_DBCMAP_MAX_PROBLEMS) {
         snprintf(text + used, len - used, "%s(and %d more problems)", prefix,
-                 u->n_problems - kept);
+                 u->n_problems - EMU_DBCMAP_MAX_PROBLEMS);
     }
 }
 
@@ -247,6 +249,17 @@ static double unit_factor(const char *unit, qclass_t cls)
     return 0.0;
 }
 
+/* The y slot of output kind k of parse_quantity's table (w, Mc, M, theta) for mass m. */
+static int output_slot(size_t k, int n, int m)
+{
+    switch (k) {
+    case 1: return SP_Y_SPEED(n, m);
+    case 2: return SP_Y_ELASTIC(n, m);
+    case 3: return SP_Y_SHAFT(n, m);
+    default: return SP_Y_ANGLE(n, m);
+    }
+}
+
 /* A plant quantity by name: inputs tau_<i>, w_0; outputs w_<i>, M_<i>, Mc_<i>, theta_<i>.
  * Sets slot and class; returns 0, or -1 with why. */
 static int parse_quantity(const char *name, int input, int n, int *slot, qclass_t *cls,
@@ -281,17 +294,7 @@ static int parse_quantity(const char *name, int input, int n, int *slot, qclass_
         }
         const int m = (int)i;
         *cls = kinds[k].cls;
-        if (input) {
-            *slot = SP_U_TORQUE(m);
-        } else if (k == 1) {
-            *slot = SP_Y_SPEED(n, m);
-        } else if (k == 2) {
-            *slot = SP_Y_ELASTIC(n, m);
-        } else if (k == 3) {
-            *slot = SP_Y_SHAFT(n, m);
-        } else {
-            *slot = SP_Y_ANGLE(n, m);
-        }
+        *slot = input ? SP_U_TORQUE(m) : output_slot(k, n, m);
         return 0;
     }
     snprintf(why, why_len,
@@ -1138,7 +1141,6 @@ static int expect_kind(const char *quantity)
 static int read_range(pf_doc_t *doc, yaml_node_t *v, double *lo, double *hi)
 {
     double a = 0.0;
-    double b = 0.0;
     if (v != NULL && v->type == YAML_SEQUENCE_NODE &&
         v->data.sequence.items.top - v->data.sequence.items.start == 2) {
         const char *ta = text_of(node_at(doc, v->data.sequence.items.start[0]));
@@ -1149,7 +1151,7 @@ static int read_range(pf_doc_t *doc, yaml_node_t *v, double *lo, double *hi)
             return -1;
         }
         a = strtod(ta, &ea);
-        b = strtod(tb, &eb);
+        const double b = strtod(tb, &eb);
         if (ea == ta || *ea != '\0' || eb == tb || *eb != '\0' || !isfinite(a) ||
             !isfinite(b) || a > b) {
             return -1;
