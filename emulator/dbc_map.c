@@ -730,23 +730,14 @@ static int grow(void **array, int *cap, int need, size_t size)
 }
 
 /* The description of the DBC at u->dbc_path into db. Returns 0 or -1 (problem added). */
-static int read_description(emu_dbcmap_t *u, ddb_t *db)
+static int read_description(emu_dbcmap_t *u, ddb_t *db, const char *json, size_t json_len)
 {
-    char why[600];
-    char *json = NULL;
-    size_t json_len = 0;
-    int not_found = 0;
     memset(db, 0, sizeof *db);
-    if (run_tool(u->dbc_path, &json, &json_len, why, sizeof why, &not_found) != 0) {
-        cfg_problem(u, u->dbc_line, "can.dbc", "%s", why);
-        return -1;
-    }
     pf_doc_t doc;
     pf_error_t err;
     char name[600];
     snprintf(name, sizeof name, "%s (as described by " TOOL_NAME ")", u->dbc_path);
     const int opened = pf_open_buffer(&doc, name, (const unsigned char *)json, json_len, &err);
-    free(json);
     if (opened != 0) {
         cfg_problem(u, u->dbc_line, "can.dbc", "unreadable output of the DBC reader: %s",
                     err.text);
@@ -1656,6 +1647,9 @@ static void check_directions(emu_dbcmap_t *u, ddb_t *db)
     }
 }
 
+static int resolve(emu_dbcmap_t *u, pf_doc_t *doc, const emu_dbcmap_keys_t *keys, int n_masses,
+                   const char *json, size_t json_len);
+
 int emu_dbcmap_read(emu_dbcmap_t *u, pf_doc_t *doc, const emu_dbcmap_keys_t *keys, int n_masses)
 {
     memset(u, 0, sizeof *u);
@@ -1681,8 +1675,35 @@ int emu_dbcmap_read(emu_dbcmap_t *u, pf_doc_t *doc, const emu_dbcmap_keys_t *key
                     found != 0 ? strerror(errno) : "not a file");
         return -1;
     }
+    char why[600];
+    char *json = NULL;
+    size_t json_len = 0;
+    int not_found = 0;
+    if (run_tool(u->dbc_path, &json, &json_len, why, sizeof why, &not_found) != 0) {
+        cfg_problem(u, keys->dbc_line, "can.dbc", "%s", why);
+        return -1;
+    }
+    const int rc = resolve(u, doc, keys, n_masses, json, json_len);
+    free(json);
+    return rc;
+}
+
+int emu_dbcmap_resolve(emu_dbcmap_t *u, pf_doc_t *doc, const emu_dbcmap_keys_t *keys,
+                       int n_masses, const char *dbc_path, const char *json, size_t json_len)
+{
+    memset(u, 0, sizeof *u);
+    snprintf(u->config_path, sizeof u->config_path, "%s", doc->path);
+    snprintf(u->dbc_path, sizeof u->dbc_path, "%s", dbc_path);
+    u->dbc_line = keys->dbc_line;
+    return resolve(u, doc, keys, n_masses, json, json_len);
+}
+
+/* The mapping against the description json of the DBC u->dbc_path. */
+static int resolve(emu_dbcmap_t *u, pf_doc_t *doc, const emu_dbcmap_keys_t *keys, int n_masses,
+                   const char *json, size_t json_len)
+{
     ddb_t db;
-    if (read_description(u, &db) != 0) {
+    if (read_description(u, &db, json, json_len) != 0) {
         free(db.msgs);
         free(db.sigs);
         return -1;

@@ -67,6 +67,12 @@ typedef struct {
  * u->n_problems > 0. */
 int emu_dbcmap_read(emu_dbcmap_t *u, pf_doc_t *doc, const emu_dbcmap_keys_t *keys, int n_masses);
 
+/* The same from a description already at hand: json (json_len bytes, the tool's output
+ * for the DBC named dbc_path in messages). emu_dbcmap_read runs the tool and calls it;
+ * the fuzz harness feeds it directly. Returns 0, or -1 with u->n_problems > 0. */
+int emu_dbcmap_resolve(emu_dbcmap_t *u, pf_doc_t *doc, const emu_dbcmap_keys_t *keys,
+                       int n_masses, const char *dbc_path, const char *json, size_t json_len);
+
 /* Runs sp_udbc_check on the resolved table for the discretised plant; a fault becomes a
  * problem naming the mapping entry (or the DBC line) behind it. Returns 0 or -1. */
 int emu_dbcmap_check(emu_dbcmap_t *u, const sp_plant_t *plant);

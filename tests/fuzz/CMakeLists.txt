@@ -62,6 +62,15 @@ sixpole_fuzz_harness(canopen CORPUS canopen
 sixpole_fuzz_harness(canopen_float CORPUS canopen
                      SOURCES fuzz_canopen.c LIBS sixpole::sixpole_float)
 
+# The dbc profile's mapping resolver (emulator/dbc_map.c): the can: keys and the DBC
+# description sixpole-dbc-table writes, into the layout table the library checks.
+sixpole_fuzz_harness(dbc_map CORPUS dbc_map
+                     SOURCES fuzz_dbc_map.c ${PROJECT_SOURCE_DIR}/emulator/dbc_map.c
+                     INCLUDES ${PROJECT_SOURCE_DIR}/emulator
+                     LIBS sixpole_plantfile sixpole::sixpole)
+# strcasestr and posix_spawn, as in the emulator's own build.
+target_compile_definitions(fuzz_dbc_map PRIVATE _GNU_SOURCE)
+
 # The list scripts/fuzz reads: one "harness corpus" per line.
 set(_list "")
 foreach(entry ${SIXPOLE_FUZZ_NAMES})
@@ -69,3 +78,4 @@ foreach(entry ${SIXPOLE_FUZZ_NAMES})
   string(APPEND _list "${entry}\n")
 endforeach()
 file(WRITE ${PROJECT_BINARY_DIR}/fuzz/harnesses.txt "${_list}")
+
