@@ -1735,13 +1735,42 @@ static int resolve(emu_dbcmap_t *u, pf_doc_t *doc, const emu_dbcmap_keys_t *keys
     return u->n_problems > 0 ? -1 : 0;
 }
 
+/* What a fault of the library's table check means for the DBC and the mapping
+ * (PROTOCOL.md, "User DBC", Table). */
+static const char *fault_words(sp_udbc_fault_kind_t kind)
+{
+    switch (kind) {
+    case sp_udbc_fault_message:
+        return "an identifier, length or period the profile cannot send or receive";
+    case sp_udbc_fault_bits: return "a bit field outside the message's length";
+    case sp_udbc_fault_encoding: return "a length its encoding does not allow";
+    case sp_udbc_fault_scale: return "a zero or non-finite scale, offset, range or start value";
+    case sp_udbc_fault_slot: return "a plant quantity this plant does not have";
+    case sp_udbc_fault_role: return "a role not allowed in its direction, or a second counter";
+    case sp_udbc_fault_checksum: return "a checksum that is not one unmultiplexed byte";
+    case sp_udbc_fault_mux: return "multiplexing the profile cannot follow";
+    case sp_udbc_fault_overlap: return "bits shared with another signal of the same frame";
+    case sp_udbc_fault_duplicate: return "an identifier another mapped message has too";
+    case sp_udbc_fault_frames:
+        return "more frames in one step than the profile sends (fewer multiplexer pages or "
+               "messages)";
+    case sp_udbc_ok:
+    case sp_udbc_fault_table:
+    case sp_udbc_fault_count:
+        break;
+    }
+    return "more messages or signals than a table holds";
+}
+
 int emu_dbcmap_check(emu_dbcmap_t *u, const sp_plant_t *plant)
 {
     sp_udbc_fault_t fault = {sp_udbc_ok, -1, -1};
     if (sp_udbc_check(&u->table, plant, &fault) == SP_OK) {
         return 0;
     }
-    const char *what = sp_udbc_fault_name(fault.kind);
+    char what[200];
+    snprintf(what, sizeof what, "%s: %s", sp_udbc_fault_name(fault.kind),
+             fault_words(fault.kind));
     if (fault.signal >= 0 && fault.signal < u->table.n_signals) {
         const emu_dbcmap_origin_t *o = &u->signal_origin[fault.signal];
         const emu_dbcmap_origin_t *mo =

@@ -368,12 +368,9 @@ def test_check_reports_what_the_layout_check_refuses(emu: Path, tmp_path: Path) 
     config, text = write(tmp_path, can)
     proc = check(emu, config)
     assert proc.returncode == 1
-    assert "overlap" in proc.stderr and "Unused" in proc.stderr, proc.stderr
-    dbc_line = line_of(DBC, "SG_ Flag ")
     at = line_of(text, "Overlap:")
-    assert f"{tmp_path / 'axis.dbc'}:{dbc_line}" in proc.stderr or f"{config}:{at}:" in (
-        proc.stderr
-    )
+    want = f"{config}:{at}: can.outputs.Overlap: signal Overlap of message Unused: the layout"
+    assert want + " check refuses it (overlap: bits shared with another signal" in proc.stderr
 
 
 def test_check_without_the_tool_says_how_to_install_it(emu: Path, tmp_path: Path) -> None:
