@@ -35,6 +35,8 @@ extern char **environ;
 #define BITS_PER_BYTE 8
 /* Room kept at the end of a joined problem text for the pointer to `sixpole-emu check`. */
 #define CLOSING_LEN 120
+/* The exit status of a shell or interpreter that could not run the program. */
+#define EXIT_NOT_RUN 127
 
 /* ---------------------------------------------------------------------------------------
  * The DBC as the tool describes it. */
@@ -125,8 +127,16 @@ static void vproblem(emu_dbcmap_t *u, const char *path, int line, const char *ke
     }
 }
 
-void emu_dbcmap_problem(emu_dbcmap_t *u, const char *path, int line, const char *key,
-                      const char *fmt, ...)
+/* Appends a problem, formatted and prefixed "path:line: key: " (key may be NULL or "";
+ * line 0 leaves the line out). */
+static void emu_dbcmap_problem(emu_dbcmap_t *u, const char *path, int line, const char *key,
+                               const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 5, 6)))
+#endif
+    ;
+static void emu_dbcmap_problem(emu_dbcmap_t *u, const char *path, int line, const char *key,
+                               const char *fmt, ...)
 {
     va_list ap;
     va_start(ap, fmt);
@@ -401,14 +411,13 @@ static void suggest_text(const suggest_t *s, char *out, size_t len)
 
 /* Runs the tool on dbc_path; its stdout into *out (malloc'd, *out_len bytes), the first
  * line of its stderr into why on failure. Returns 0, or -1 with why. */
-static int run_tool(const char *dbc_path, char **out, size_t *out_len, char *why, size_t why_len,
-                    int *not_found)
+static int run_tool(const char *dbc_path, char **out, size_t *out_len, char *why,
+                    size_t why_len)
 {
     const char *env = getenv(TOOL_ENV);
     const char *tool = env != NULL && env[0] != '\0' ? env : TOOL_NAME;
     int pipefd[2];
     FILE *err_file = tmpfile();
-    *not_found = 0;
     *out = NULL;
     *out_len = 0;
     if (err_file == NULL || pipe(pipefd) != 0) {
@@ -432,7 +441,6 @@ static int run_tool(const char *dbc_path, char **out, size_t *out_len, char *why
     if (rc != 0) {
         (void)close(pipefd[0]);
         (void)fclose(err_file);
-        *not_found = rc == ENOENT;
         if (env != NULL && env[0] != '\0') {
             snprintf(why, why_len, "the DBC reader %s (%s) cannot be run: %s", tool, TOOL_ENV,
                      strerror(rc));
@@ -483,13 +491,13 @@ static int run_tool(const char *dbc_path, char **out, size_t *out_len, char *why
         }
         (void)fclose(err_file);
         free(buf);
-        if (WIFEXITED(status) && WEXITSTATUS(status) == 127) {
-            *not_found = 1;
-        }
-        snprintf(why, why_len, "%s failed (%s %d)%s%s", tool,
+        /* 127: the program could not start (its interpreter is gone, say). */
+        const int missing = WIFEXITED(status) && WEXITSTATUS(status) == EXIT_NOT_RUN;
+        snprintf(why, why_len, "%s failed (%s %d)%s%s%s", tool,
                  WIFEXITED(status) ? "exit status" : "signal",
                  WIFEXITED(status) ? WEXITSTATUS(status) : WTERMSIG(status),
-                 line[0] != '\0' ? ": " : "", line);
+                 line[0] != '\0' ? ": " : "", line,
+                 missing ? "; reinstall it: " INSTALL_HINT : "");
         return -1;
     }
     (void)fclose(err_file);
@@ -1678,8 +1686,7 @@ int emu_dbcmap_read(emu_dbcmap_t *u, pf_doc_t *doc, const emu_dbcmap_keys_t *key
     char why[600];
     char *json = NULL;
     size_t json_len = 0;
-    int not_found = 0;
-    if (run_tool(u->dbc_path, &json, &json_len, why, sizeof why, &not_found) != 0) {
+    if (run_tool(u->dbc_path, &json, &json_len, why, sizeof why) != 0) {
         cfg_problem(u, keys->dbc_line, "can.dbc", "%s", why);
         return -1;
     }

@@ -77,15 +77,6 @@ int emu_dbcmap_resolve(emu_dbcmap_t *u, pf_doc_t *doc, const emu_dbcmap_keys_t *
  * problem naming the mapping entry (or the DBC line) behind it. Returns 0 or -1. */
 int emu_dbcmap_check(emu_dbcmap_t *u, const sp_plant_t *plant);
 
-/* Appends a problem, formatted (printf) and prefixed "path:line: key: " (key may be NULL
- * or ""; line 0 leaves the line out). */
-void emu_dbcmap_problem(emu_dbcmap_t *u, const char *path, int line, const char *key,
-                      const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 5, 6)))
-#endif
-    ;
-
 /* The problems as one text for a pf_error_t: joined by "\n" + prefix, cut to len with
  * a pointer to `sixpole-emu check` when they do not all fit. */
 void emu_dbcmap_problem_text(const emu_dbcmap_t *u, const char *prefix, char *text, size_t len);

@@ -443,3 +443,13 @@ def test_dbc_command_points_at_the_users_dbc(emu: Path, tmp_path: Path) -> None:
     assert proc.returncode == 1 and proc.stdout == ""
     assert f"profile dbc speaks the user's own DBC ({tmp_path / 'axis.dbc'})" in proc.stderr
     assert f"sixpole-emu check {config}" in proc.stderr
+
+
+def test_check_passes_on_what_the_tool_says_of_a_broken_dbc(emu: Path, tmp_path: Path) -> None:
+    config, text = write(tmp_path, CLEAN, dbc="BO_ this is : not a DBC\n")
+    proc = check(emu, config)
+    at = line_of(text, "dbc: axis.dbc")
+    assert proc.returncode == 1
+    assert f"{config}:{at}: can.dbc: " in proc.stderr
+    assert "failed (exit status 1): sixpole-dbc-table: " in proc.stderr
+    assert f"{tmp_path / 'axis.dbc'}: not a readable DBC" in proc.stderr
