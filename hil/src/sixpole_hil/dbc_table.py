@@ -32,15 +32,13 @@ from typing import Any
 import cantools
 from cantools.database.can import Database, Message, Signal
 
+from sixpole_hil.errors import DbcError
+
 FORMAT = "sixpole-dbc-table"
 VERSION = 1
 
 _BO = re.compile(r"^\s*BO_\s+(?P<id>\d+)\s+(?P<name>\w+)\s*:")
 _SG = re.compile(r"^\s*SG_\s+(?P<name>\w+)\b")
-
-
-class DbcTableError(Exception):
-    """The DBC cannot be read or described; the message names the file."""
 
 
 def _number(value: float | None) -> float | None:
@@ -115,26 +113,26 @@ def _message(msg: Message, lines: dict[tuple[str, str | None], int]) -> dict[str
 
 
 def describe(path: str | Path, strict: bool = False) -> dict[str, Any]:
-    """The description of the DBC at `path` (see the module text). Raises DbcTableError
-    naming the file when it cannot be read, is not a DBC, or holds a non-finite number.
-    `strict` makes cantools refuse overlapping signals and signals outside their message
+    """The description of the DBC at `path` (see the module text). Raises DbcError
+    (sixpole_hil.errors) naming the file when it cannot be read, is not a DBC, or holds a
+    non-finite number. `strict` makes cantools refuse overlapping signals and signals outside their message
     (sixpole-emu checks the messages it uses either way)."""
     p = Path(path)
     try:
         text = p.read_text(encoding="cp1252")
     except OSError as exc:
-        raise DbcTableError(f"{p}: {exc.strerror or exc}") from exc
+        raise DbcError(f"{p}: {exc.strerror or exc}") from exc
     try:
         db = cantools.database.load_string(text, database_format="dbc", strict=strict)
     except Exception as exc:  # cantools raises several kinds; each names the problem
-        raise DbcTableError(f"{p}: not a readable DBC: {exc}") from exc
+        raise DbcError(f"{p}: not a readable DBC: {exc}") from exc
     if not isinstance(db, Database):
-        raise DbcTableError(f"{p}: not a CAN database")
+        raise DbcError(f"{p}: not a CAN database")
     lines = _source_lines(text)
     try:
         messages = [_message(m, lines) for m in db.messages]
     except ValueError as exc:
-        raise DbcTableError(f"{p}: {exc}") from exc
+        raise DbcError(f"{p}: {exc}") from exc
     return {"format": FORMAT, "version": VERSION, "dbc": str(p), "messages": messages}
 
 
@@ -154,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         text = json.dumps(describe(args.dbc, strict=args.strict), indent=1, allow_nan=False)
-    except DbcTableError as exc:
+    except DbcError as exc:
         print(f"sixpole-dbc-table: {exc}", file=sys.stderr)
         return 1
     if args.output is None:
