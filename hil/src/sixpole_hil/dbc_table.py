@@ -115,8 +115,8 @@ def _message(msg: Message, lines: dict[tuple[str, str | None], int]) -> dict[str
 def describe(path: str | Path, strict: bool = False) -> dict[str, Any]:
     """The description of the DBC at `path` (see the module text). Raises DbcError
     (sixpole_hil.errors) naming the file when it cannot be read, is not a DBC, or holds a
-    non-finite number. `strict` makes cantools refuse overlapping signals and signals outside their message
-    (sixpole-emu checks the messages it uses either way)."""
+    non-finite number. `strict` makes cantools refuse overlapping signals and signals
+    outside their message (sixpole-emu checks the messages it uses either way)."""
     p = Path(path)
     try:
         text = p.read_text(encoding="cp1252")
