@@ -240,7 +240,7 @@ static void test_values(void)
     CHECK(sp_udbc_encode(&s, 255.4, d, 8u) == 0u && d[0] == 255u);
     CHECK(sp_udbc_encode(&g, 1e9, d, 8u) == 1u && EQ(decoded(&g, d), 32767.0 * 0.5));
     CHECK(sp_udbc_encode(&g, -1e9, d, 8u) == 1u && EQ(decoded(&g, d), -32768.0 * 0.5));
-    CHECK(sp_udbc_encode(&g, INFINITY, d, 8u) == 1u && EQ(decoded(&g, d), 32767.0 * 0.5));
+    CHECK(sp_udbc_encode(&g, (double)INFINITY, d, 8u) == 1u && EQ(decoded(&g, d), 32767.0 * 0.5));
     CHECK(sp_udbc_encode(&w, 1e30, d, 8u) == 1u && sp_udbc_get_raw(&w, d, 8u) == UINT64_MAX);
     CHECK(sp_udbc_encode(&w, 18446744073709549568.0, d, 8u) == 0u &&
           sp_udbc_get_raw(&w, d, 8u) == 18446744073709549568u);
@@ -261,15 +261,29 @@ static void test_values(void)
     CHECK(sp_udbc_encode(&s, 20.04, d, 8u) == 1u && d[0] == 200u);
     /* NaN: the invalid raw value of each encoding */
     s = integer(0, 8, 0, 1.0, 0.0);
-    CHECK(sp_udbc_encode(&s, NAN, d, 8u) == 1u && d[0] == 0xFFu);
-    CHECK(sp_udbc_encode(&g, NAN, d, 8u) == 1u && sp_udbc_get_raw(&g, d, 8u) == 0x8000u);
+    CHECK(sp_udbc_encode(&s, (double)NAN, d, 8u) == 1u && d[0] == 0xFFu);
+    CHECK(sp_udbc_encode(&g, (double)NAN, d, 8u) == 1u && sp_udbc_get_raw(&g, d, 8u) == 0x8000u);
     f.encoding = sp_udbc_float32;
-    CHECK(sp_udbc_encode(&f, NAN, d, 8u) == 1u && sp_udbc_get_raw(&f, d, 8u) == 0x7FC00000u);
+    CHECK(sp_udbc_encode(&f, (double)NAN, d, 8u) == 1u && sp_udbc_get_raw(&f, d, 8u) == 0x7FC00000u);
     CHECK(sp_udbc_decode(&f, d, 8u, &f.initial) == SP_ERR_NUMERIC);
     /* float32: phys = raw * scale + offset, with the float's rounding */
     CHECK(sp_udbc_encode(&f, 8.0, d, 8u) == 0u && sp_udbc_get_raw(&f, d, 8u) == 0x40600000u);
     CHECK(EQ(decoded(&f, d), 8.0));
     CHECK(sp_udbc_encode(&f, 1e300, d, 8u) == 1u && sp_udbc_get_raw(&f, d, 8u) == 0x7F7FFFFFu);
+    /* a float rounded beyond the range goes one float step back inside: 0.1 as float32
+     * is 0.100000001490116..., above a max of 0.1 */
+    f.scale = 1.0;
+    f.offset = 0.0;
+    f.min = 0.0;
+    f.max = 0.1;
+    CHECK(sp_udbc_encode(&f, 0.1, d, 8u) == 0u && sp_udbc_get_raw(&f, d, 8u) == 0x3DCCCCCCu);
+    CHECK(decoded(&f, d) <= 0.1);
+    f.min = -0.1;
+    f.max = 0.0;
+    CHECK(sp_udbc_encode(&f, -0.1, d, 8u) == 0u && sp_udbc_get_raw(&f, d, 8u) == 0xBDCCCCCCu);
+    f.scale = -1.0;
+    CHECK(sp_udbc_encode(&f, -0.1, d, 8u) == 0u && sp_udbc_get_raw(&f, d, 8u) == 0x3DCCCCCCu);
+    CHECK(decoded(&f, d) >= -0.1);
     /* float64: bit-exact round trips of random values, and known patterns */
     v.encoding = sp_udbc_float64;
     CHECK(sp_udbc_encode(&v, 1.0, d, 8u) == 0u &&
@@ -278,7 +292,7 @@ static void test_values(void)
           sp_udbc_get_raw(&v, d, 8u) == 0xC004000000000000u);
     CHECK(sp_udbc_encode(&v, 4.9406564584124654e-324, d, 8u) == 0u &&
           sp_udbc_get_raw(&v, d, 8u) == 1u);
-    CHECK(sp_udbc_encode(&v, NAN, d, 8u) == 1u &&
+    CHECK(sp_udbc_encode(&v, (double)NAN, d, 8u) == 1u &&
           sp_udbc_get_raw(&v, d, 8u) == 0x7FF8000000000000u);
     for (t = 0; t < 5000; ++t) {
         uint64_t bits = rnd();
@@ -521,12 +535,21 @@ static void test_check(void)
     EXPECT_FAULT(sp_udbc_fault_encoding, M_CMD, cmd0);
     sigs[cmd0 + 1].scale = 0.0;
     EXPECT_FAULT(sp_udbc_fault_scale, M_CMD, cmd0 + 1);
-    sigs[speed0].to_plant = INFINITY;
+    sigs[speed0].to_plant = (double)INFINITY;
     EXPECT_FAULT(sp_udbc_fault_scale, M_SPEED, speed0);
-    sigs[speed0 + 1].initial = NAN;
+    sigs[speed0 + 1].initial = (double)NAN;
     EXPECT_FAULT(sp_udbc_fault_scale, M_SPEED, speed0 + 1);
+    sigs[cmd0 + 2].min = 0.05; /* w_0 at 0.1 per bit, offset -200: no raw value gives it */
+    sigs[cmd0 + 2].max = 0.05;
+    EXPECT_FAULT(sp_udbc_fault_scale, M_CMD, cmd0 + 2);
+    sigs[cmd0 + 2].min = 0.1; /* one raw value does */
+    sigs[cmd0 + 2].max = 0.1;
+    CHECK(sp_udbc_check(&table, &rig.plant, NULL) == SP_OK);
+    make_table();
     sigs[cmd0 + 2].slot = SP_NU(N_MASSES);
     EXPECT_FAULT(sp_udbc_fault_slot, M_CMD, cmd0 + 2);
+    sigs[cmd0 + 1].slot = SP_U_TORQUE(1); /* two inputs of one frame on tau_1 */
+    EXPECT_FAULT(sp_udbc_fault_slot, M_CMD, cmd0 + 1);
     sigs[speed0].slot = SP_NY(N_MASSES);
     EXPECT_FAULT(sp_udbc_fault_slot, M_SPEED, speed0);
     sigs[cmd0].role = sp_udbc_output;
