@@ -1751,8 +1751,12 @@ static const char *fault_words(sp_udbc_fault_kind_t kind)
         return "an identifier, length or period the profile cannot send or receive";
     case sp_udbc_fault_bits: return "a bit field outside the message's length";
     case sp_udbc_fault_encoding: return "a length its encoding does not allow";
-    case sp_udbc_fault_scale: return "a zero or non-finite scale, offset, range or start value";
-    case sp_udbc_fault_slot: return "a plant quantity this plant does not have";
+    case sp_udbc_fault_scale:
+        return "a zero or non-finite scale, offset, range or start value, or a DBC range "
+               "that holds no raw value";
+    case sp_udbc_fault_slot:
+        return "a plant quantity this plant does not have, or one that two inputs of one "
+               "frame both set";
     case sp_udbc_fault_role: return "a role not allowed in its direction, or a second counter";
     case sp_udbc_fault_checksum: return "a checksum that is not one unmultiplexed byte";
     case sp_udbc_fault_mux: return "multiplexing the profile cannot follow";
