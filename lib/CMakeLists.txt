@@ -24,8 +24,7 @@ set(SIXPOLE_LIB_CORE_SOURCES ${SIXPOLE_LIB_CORE_SOURCES} CACHE INTERNAL "")
 # CONFIG when it has a member sp_FN_config_t in sp_emu_config_t (emu_FN_config_default),
 # COUNTS when the core calls its emu_FN_clear_counts. A left-out profile gets the
 # functions of src/emu/profile_absent.h instead, whose check makes sp_emu_init reject it
-# with key profile. A new profile is one line here, e.g. the user-DBC profile:
-#   sixpole_profile(dbc udbc COUNTS src/emu/udbc_signal.c src/emu/profile_udbc.c)
+# with key profile. A new profile is one line here (as the user-DBC profile's below).
 set(SIXPOLE_PROFILES_KNOWN "" CACHE INTERNAL "")
 function(sixpole_profile name fn)
   cmake_parse_arguments(PARSE_ARGV 2 arg "CONFIG;COUNTS" "" "")
@@ -43,6 +42,7 @@ endfunction()
 sixpole_profile(odrive odrive CONFIG src/emu/profile_odrive.c)
 sixpole_profile(cia402 cia402 CONFIG src/emu/canopen_od.c src/emu/canopen_sdo.c
                 src/emu/canopen_nmt.c src/emu/canopen_pdo.c src/emu/profile_cia402.c)
+sixpole_profile(dbc udbc COUNTS src/emu/udbc_signal.c src/emu/profile_udbc.c)
 
 set(SIXPOLE_PROFILES all CACHE STRING
     "Profiles of the library build: 'all', or a list of can.profile names (native is always built; a firmware that speaks native only gives 'native')")

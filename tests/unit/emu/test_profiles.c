@@ -5,7 +5,7 @@
 
 #include "sixpole/emu.h"
 
-#if SP_CONFIG_PROFILE_ODRIVE || SP_CONFIG_PROFILE_CIA402
+#if SP_CONFIG_PROFILE_ODRIVE || SP_CONFIG_PROFILE_CIA402 || SP_CONFIG_PROFILE_UDBC
 #error "test_profiles is built against a native-only library (SIXPOLE_PROFILES=native)"
 #endif
 
@@ -23,7 +23,8 @@ int main(void)
 {
     static const sp_component_t masses[] = {{0.012, 0.0, 0.0, 0.002},
                                             {0.030, 850.0, 0.35, 0.01}};
-    static const sp_emu_profile_t absent[] = {sp_profile_odrive, sp_profile_cia402};
+    static const sp_emu_profile_t absent[] = {sp_profile_odrive, sp_profile_cia402,
+                                              sp_profile_udbc};
     static sp_real_t coeff[SP_COEFF_LEN(2)];
     static double work[SP_WORK_LEN(2)];
     sp_chain_t chain;
