@@ -317,24 +317,67 @@ static const char *param_problem(sp_param_t param)
     return param == sp_param_inertia ? "must be positive" : "must not be negative";
 }
 
+/* Messages longer than the buffer are cut short, which is still a usable message. */
+static void set_error(pf_error_t *err, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+static void set_error(pf_error_t *err, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err->text, sizeof err->text, fmt, ap);
+    va_end(ap);
+}
+
+/* A mass's `parent:` as written, resolved once every mass (and name) is known. */
+typedef struct {
+    char name[PF_NAME_LEN];
+    int line;
+} pf_parent_ref_t;
+
 static int read_mass(pf_doc_t *doc, yaml_node_t *node, int index, pf_plant_t *plant,
-                     pf_error_t *err)
+                     pf_parent_ref_t *parent, pf_error_t *err)
 {
     char context[32];
     snprintf(context, sizeof context, "masses[%d]", index + 1);
     sp_component_t *c = &plant->components[index];
     memset(c, 0, sizeof *c);
     snprintf(plant->names[index], PF_NAME_LEN, "mass%d", index + 1);
+    double gear = 0.0;
     pf_field_t fields[] = {
         {"name", pf_string, plant->names[index], PF_NAME_LEN, 0, 0, 0},
         {"inertia", pf_double, &c->inertia_kg_m2, 0, 1, 0, 0},
         {"stiffness", pf_double, &c->stiffness_nm_rad, 0, 0, 0, 0},
         {"damping", pf_double, &c->damping_nms_rad, 0, 0, 0, 0},
         {"friction", pf_double, &c->friction_nms_rad, 0, 0, 0, 0},
+        {"gear", pf_double, &gear, 0, 0, 0, 0},
+        {"parent", pf_string, parent->name, PF_NAME_LEN, 0, 0, 0},
     };
+    enum { field_gear = 5, field_parent = 6 };
     const size_t nf = sizeof fields / sizeof fields[0];
+    parent->name[0] = '\0';
+    parent->line = 0;
     if (pf_map_read(doc, node, context, fields, nf, err) != 0) {
         return -1;
+    }
+    if (fields[field_gear].seen) {
+        /* The library reads 0 as "no gear"; in a file the key's absence says that. */
+        if (!(fabs(gear) > 0.0)) {
+            set_error(err,
+                     "%s:%d: %s.gear: mass %d ('%s'): gear must not be zero (got %.17g): it is "
+                     "the ratio r of the parent's speed to the speed of this mass's shaft at "
+                     "its driving end; leave the key out for no gear",
+                     doc->path, fields[field_gear].line, context, index + 1,
+                     plant->names[index], gear);
+            return -1;
+        }
+        c->gear_ratio = gear;
+    }
+    if (fields[field_parent].seen) {
+        parent->line = fields[field_parent].line;
     }
     sp_diag_t diag = {index + 1, sp_param_none};
     if (sp_component_validate(c, &diag) != SP_OK) {
@@ -353,6 +396,76 @@ static int read_mass(pf_doc_t *doc, yaml_node_t *node, int index, pf_plant_t *pl
                  doc->path, line, context, key, index + 1, plant->names[index], key,
                  param_problem(diag.param), v);
         return -1;
+    }
+    return 0;
+}
+
+/* Turns every `parent: NAME` into the parent's mass number: a tree rooted at mass 1 needs
+ * each parent to be a uniquely named mass listed before its child. */
+static int resolve_parents(const pf_doc_t *doc, pf_plant_t *plant, const pf_parent_ref_t *ref,
+                           pf_error_t *err)
+{
+    for (int i = 0; i < plant->n_masses; ++i) {
+        if (ref[i].line == 0) {
+            continue;
+        }
+        const char *want = ref[i].name;
+        const char *own = plant->names[i];
+        pf_error_t at;
+        set_error(&at, "%s:%d: masses[%d].parent: mass %d ('%s')", doc->path,
+                 ref[i].line, i + 1, i + 1, own);
+        if (i == 0) {
+            set_error(err,
+                     "%s: mass 1 is the root of the tree and has no parent (got '%s'); "
+                     "shaft 1 joins it to the speed source w_0",
+                     at.text, want);
+            return -1;
+        }
+        int found = -1;
+        int again = -1;
+        for (int j = 0; j < plant->n_masses; ++j) {
+            if (strcmp(plant->names[j], want) == 0) {
+                if (found < 0) {
+                    found = j;
+                } else if (again < 0) {
+                    again = j;
+                }
+            }
+        }
+        if (found < 0) {
+            char known[PF_ERROR_LEN / 2] = "";
+            for (int j = 0; j < plant->n_masses; ++j) {
+                const size_t end = strlen(known);
+                snprintf(known + end, sizeof known - end, "%s%s", j > 0 ? ", " : "",
+                         plant->names[j]);
+            }
+            set_error(err,
+                     "%s: no mass is named '%s' (the masses are: %s)", at.text, want, known);
+            return -1;
+        }
+        if (again >= 0) {
+            set_error(err,
+                     "%s: the name '%s' is given to masses %d and %d; a parent must name one "
+                     "mass (give them distinct names)",
+                     at.text, want, found + 1, again + 1);
+            return -1;
+        }
+        if (found == i) {
+            set_error(err,
+                     "%s: the parent is the mass itself, a cycle (the masses must form a tree "
+                     "rooted at mass 1)",
+                     at.text);
+            return -1;
+        }
+        if (found > i) {
+            set_error(err,
+                     "%s: the parent '%s' is mass %d, listed after this one (a cycle or a "
+                     "forward reference): list every parent before the masses it drives, so "
+                     "the masses form a tree rooted at mass 1",
+                     at.text, want, found + 1);
+            return -1;
+        }
+        plant->components[i].parent = found + 1;
     }
     return 0;
 }
@@ -439,11 +552,12 @@ int pf_read_plant(pf_doc_t *doc, const char *const *extra_sections, pf_plant_t *
         return -1;
     }
     plant->n_masses = (int)count;
+    pf_parent_ref_t parents[SP_MAX_MASSES];
     for (int i = 0; i < plant->n_masses; ++i) {
         yaml_node_t *m = yaml_document_get_node(&doc->doc, masses->data.sequence.items.start[i]);
-        if (read_mass(doc, m, i, plant, err) != 0) {
+        if (read_mass(doc, m, i, plant, &parents[i], err) != 0) {
             return -1;
         }
     }
-    return 0;
+    return resolve_parents(doc, plant, parents, err);
 }

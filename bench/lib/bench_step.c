@@ -42,6 +42,8 @@ static void make_chain(int n, sp_component_t *k)
         k[i].stiffness_nm_rad = i == 0 ? 0.0 : 850.0;
         k[i].damping_nms_rad = i == 0 ? 0.0 : 0.35;
         k[i].friction_nms_rad = i == 0 ? 0.002 : 0.01;
+        k[i].gear_ratio = 0.0;
+        k[i].parent = 0;
     }
 }
 

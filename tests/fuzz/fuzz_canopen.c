@@ -55,6 +55,8 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
             comp[i].stiffness_nm_rad = i == 0 ? 0.0 : 850.0;
             comp[i].damping_nms_rad = i == 0 ? 0.0 : 0.35;
             comp[i].friction_nms_rad = 0.01;
+            comp[i].gear_ratio = 0.0;
+            comp[i].parent = 0;
         }
         sp_chain_t chain = {comp, n, 1}; /* as sixpole-emu builds a cia402 plant */
         FUZZ_REQUIRE(sp_plant_init(&plants[n - 1], &chain, 1e-3, sp_method_zoh, coeff[n - 1],

@@ -28,8 +28,10 @@ int GEN_DISCRETISE(const sp_chain_t *chain, double step_s, sp_method_t method,
             out->method = plant.method;
             out->angles = plant.angles;
             out->step_s = plant.step_s;
+            out->geared = plant.geared;
             for (int i = 0; i < SP_MAX_MASSES; ++i) {
                 out->twist[i] = i < n ? plant.twist[i] : 0;
+                out->parent[i] = i < n ? plant.parent[i] : 0;
             }
             out->n_coeff = sp_plant_coeff_used(&plant);
             for (size_t i = 0; i < out->n_coeff; ++i) {

@@ -15,6 +15,8 @@ typedef struct {
     int angles;            ///< the plant integrates the angles (sp_chain_t.angles)
     double step_s;
     unsigned char twist[SP_MAX_MASSES];
+    int geared;            ///< sp_plant_t.geared: gears or parents (a tree)
+    unsigned char parent[SP_MAX_MASSES];   ///< sp_plant_t.parent
     size_t n_coeff;        ///< sp_plant_coeff_used of the plant
     double *coeff;         ///< n_coeff values, owned by the caller (SP_COEFF_LEN(n) slots)
     int init_status;       ///< what sp_plant_init returned (SP_OK or SP_WARN_POLES)

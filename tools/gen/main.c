@@ -98,8 +98,9 @@ static void describe_coeff(const gen_plant_t *p, size_t i, char *buf, size_t len
     const size_t nx = (size_t)p->n_states;
     const size_t nu = n + 1;
     const size_t local = p->method == sp_method_component ? 10 * n : nx * (nx + nu);
-    if (i >= local + 2 * n) {
-        const size_t k = i - local - 2 * n;
+    const size_t map = (p->geared ? 3 : 2) * n;
+    if (i >= local + map) {
+        const size_t k = i - local - map;
         if (p->method == sp_method_component) {
             snprintf(buf, len, "angle %zu [%zu], turns", k / 5 + 1, k % 5);
         } else if (k < n * nx) {
@@ -109,7 +110,7 @@ static void describe_coeff(const gen_plant_t *p, size_t i, char *buf, size_t len
         }
     } else if (i >= local) {
         const size_t k = i - local;
-        snprintf(buf, len, "%s_%zu", k < n ? "c" : "b", (k % n) + 1);
+        snprintf(buf, len, "%s_%zu", k < n ? "c" : (k < 2 * n ? "b" : "g"), (k % n) + 1);
     } else if (p->method == sp_method_component) {
         snprintf(buf, len, "component %zu [%zu]", i / 10 + 1, i % 10);
     } else if (i < nx * nx) {
@@ -215,8 +216,9 @@ static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
     fprintf(out, "/** The step in nanoseconds, rounded, for timer set-up. */\n");
     fprintf(out, "#define %s_STEP_NS %ldL\n", upper, step_ns);
     fprintf(out, "/** The step and the chain's parameters, {inertia, stiffness, damping,\n"
-                 " *  friction} per mass (SI), for a firmware that discretises at start-up\n"
-                 " *  (sp_plant_init) after changing some of them. */\n");
+                 " *  friction, gear ratio (0: none), parent (0: the previous mass)} per mass\n"
+                 " *  (SI), for a firmware that discretises at start-up (sp_plant_init) after\n"
+                 " *  changing some of them. */\n");
     fprintf(out, "#define %s_STEP_S ", upper);
     print_double(out, p->step_s);
     fputc('\n', out);
@@ -229,7 +231,9 @@ static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
             fputs(j == 0 ? "    {" : ", ", out);
             print_double(out, v[j]);
         }
-        fputs("}, /* ", out);
+        fputs(", ", out);
+        print_double(out, c->gear_ratio);
+        fprintf(out, ", %d}, /* ", c->parent);
         print_comment_text(out, pf->names[i][0] != '\0' ? pf->names[i] : "unnamed");
         fputs(" */ \\\n", out);
     }
@@ -255,7 +259,16 @@ static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
     for (int i = 0; i < n; ++i) {
         fprintf(out, "%s%u", i > 0 ? ", " : "", (unsigned)p->twist[i]);
     }
-    fputs("},\n};\n\n#endif\n", out);
+    fputs("},\n", out);
+    if (p->geared) {
+        /* Only a geared plant names them, so a chain's header reads as it always did. */
+        fprintf(out, "    .geared = 1,\n    .parent = {");
+        for (int i = 0; i < n; ++i) {
+            fprintf(out, "%s%u", i > 0 ? ", " : "", (unsigned)p->parent[i]);
+        }
+        fputs("},\n", out);
+    }
+    fputs("};\n\n#endif\n", out);
 }
 
 /* getopt_long's '?': the option as written when it is long, else its letter (the word

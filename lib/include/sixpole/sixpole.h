@@ -14,6 +14,16 @@
 /// w_0. The last end is free (M_{n+1} = 0). A drive torque tau_i accelerates mass i; the
 /// paper's load torque is M_i = -tau_i.
 ///
+/// Gears and trees (sp_component_t.gear_ratio and .parent) generalise this: shaft i joins
+/// mass i to its parent p(i) (mass i-1 unless parent says otherwise; p(1) is the speed
+/// source) through an ideal gear of ratio r_i (1 without one), so with g_i = 1 / r_i
+///   phi_i' = g_i w_p(i) - w_i,   M_i = c_i phi_i + b_i (g_i w_p(i) - w_i)
+///   I_i dw_i/dt = M_i - sum over the children j of i of g_j M_j + tau_i - d_i w_i
+/// (the shaft's driving end turns at w_p / r, the parent feels the moment divided by r;
+/// r < 0 reverses). Every output stays in its own mass's or shaft's coordinates: w_i is
+/// the speed of mass i, M_i and Mc_i are the moments in shaft i. Without gears and
+/// parents both forms are the same, bit for bit.
+///
 /// Inputs   u = [tau_1 .. tau_n, w_0]                          (SP_NU(n) values)
 /// Outputs  y = [w_1 .. w_n, M_1 .. M_n, Mc_1 .. Mc_n, theta_1 .. theta_n]
 ///                                                              (SP_NY(n) values)
@@ -102,8 +112,9 @@ typedef double sp_real_t;
 
 /// Coefficient storage of an n-mass plant, in sp_real_t elements (enough for any method;
 /// sp_plant_coeff_used tells how many a given plant uses).
-/// The angle rows add n (SP_NX_MAX(n) + SP_NU(n)) (5 n for the component-wise scheme).
-#define SP_COEFF_LEN(n) (((n) + SP_NX_MAX(n)) * (SP_NX_MAX(n) + SP_NU(n)) + 5 * (n))
+/// The angle rows add n (SP_NX_MAX(n) + SP_NU(n)) (5 n for the component-wise scheme),
+/// the gear factors of a geared plant n more.
+#define SP_COEFF_LEN(n) (((n) + SP_NX_MAX(n)) * (SP_NX_MAX(n) + SP_NU(n)) + 6 * (n))
 /// Workspace for sp_plant_init and sp_plant_check_poles, in doubles: the exponential of
 /// the chain augmented with its angles and inputs (one more row and column, so that a
 /// single component's augmented system, six by six, also fits).
@@ -135,7 +146,10 @@ typedef enum {
     sp_param_damping,
     sp_param_friction,
     sp_param_step,
-    sp_param_count
+    sp_param_count,
+    sp_param_gear,            ///< sp_component_t.gear_ratio
+    sp_param_parent           ///< sp_component_t.parent (or a tree given to a method
+                              ///< that needs a straight chain)
 } sp_param_t;
 
 /// Where a failing call found the problem: the mass (1-based, 0 when no mass is at
@@ -150,19 +164,29 @@ typedef struct {
 const char *sp_status_str(int status);
 const char *sp_param_name(sp_param_t param);
 
-/// One six-pole component: mass i and the shaft joining it to mass i-1.
+/// One six-pole component: mass i and the shaft joining it to mass i-1 (or to its
+/// parent). The last two members default to a straight, ungeared chain when left zero,
+/// so a {I, c, b, d} initialiser means what it always did.
 typedef struct {
     double inertia_kg_m2;      ///< I_i > 0
     double stiffness_nm_rad;   ///< c_i >= 0 of shaft i
     double damping_nms_rad;    ///< b_i >= 0 of shaft i (internal viscous damping)
     double friction_nms_rad;   ///< d_i >= 0 on mass i (external viscous friction)
+    double gear_ratio;         ///< r_i of the ideal gear between the parent and shaft i:
+                               ///< the shaft's driving end turns at w_p / r_i and the
+                               ///< parent feels M_i / r_i; r_i < 0 reverses. 0 means no
+                               ///< gear (r_i = 1); any other finite value is a ratio
+    int parent;                ///< mass number (1-based) whose speed drives shaft i, below
+                               ///< i; 0 means the previous mass (the speed source w_0 for
+                               ///< mass 1), so the masses form a tree rooted at mass 1
 } sp_component_t;
 
 /// Checks one component. Returns SP_OK or SP_ERR_PARAMETER with diag->param set
-/// (diag->mass is left as the caller set it). Zero, negative or non-finite inertia and
-/// negative or non-finite stiffness, damping or friction are invalid. A null c gives
-/// SP_ERR_ARGUMENT; diag may be NULL; on success diag->param is sp_param_none.
-/// Cost: O(1); stack: a few words.
+/// (diag->mass is left as the caller set it). Zero, negative or non-finite inertia,
+/// negative or non-finite stiffness, damping or friction, and a non-finite gear ratio are
+/// invalid (the parent needs the component's place in the chain: sp_chain_validate checks
+/// it). A null c gives SP_ERR_ARGUMENT; diag may be NULL; on success diag->param is
+/// sp_param_none. Cost: O(1); stack: a few words.
 sp_status_t sp_component_validate(const sp_component_t *c, sp_diag_t *diag);
 
 /// A complex number, so the library needs no <complex.h> (absent in freestanding C).
@@ -173,7 +197,10 @@ typedef struct {
 
 /// The component's transfer matrix W(s) of eq. (19), row-major in w[9]: rows are the
 /// outputs (w_i, M_{i-1,i}, M_ic), columns the inputs (w_{i-1}, M_{i,i+1}, M_i), the
-/// paper's sign convention (M_{i,i+1} and the load M_i resist the mass). With c = 0 the
+/// paper's sign convention (M_{i,i+1} and the load M_i resist the mass). With a gear the
+/// first input is the parent's own speed (the first column carries the factor 1 / r_i),
+/// and M_{i,i+1} is the moment every next shaft exerts on mass i, in mass i's
+/// coordinates (their moments divided by their ratios); the parent does not enter. With c = 0 the
 /// common factor s of B(s) and every numerator is cancelled, so W(0) is finite and the
 /// only pole is s = -(d+b)/I. An element whose numerator vanishes identically is exactly
 /// +0; at a pole an element is {HUGE_VAL, 0}. The component must be valid; with c or w
@@ -196,7 +223,7 @@ typedef enum {
 sp_status_t sp_component_transient(const sp_component_t *c, sp_transient_kind_t kind, double t,
                                    double f[9]);
 
-/// Direct (feedthrough) terms of W(s): d[9] row-major, all zero but d[3] = b_i (all zero
+/// Direct (feedthrough) terms of W(s): d[9] row-major, all zero but d[3] = b_i / r_i (all zero
 /// when c is NULL; nothing is written when d is NULL). Cost: O(1). Cannot fail.
 void sp_component_direct(const sp_component_t *c, double d[9]);
 
@@ -204,7 +231,8 @@ void sp_component_direct(const sp_component_t *c, double d[9]);
 typedef enum {
     sp_method_zoh = 0,       ///< exact under a zero-order hold on the inputs (default)
     sp_method_tustin = 1,    ///< trapezoidal rule, for comparison
-    sp_method_component = 2  ///< Lutskiv and Stasenko's component-wise scheme, O(n) per step
+    sp_method_component = 2  ///< Lutskiv and Stasenko's component-wise scheme, O(n) per step;
+                             ///< defined for a straight chain (gears allowed, no parents)
 } sp_method_t;
 
 /// A chain: n_masses components, component 0 being mass 1. angles = 1 makes the plant
@@ -219,7 +247,9 @@ typedef struct {
 
 /// Checks a chain. Returns SP_OK, SP_ERR_COUNT, SP_ERR_PARAMETER (diag naming the mass
 /// and parameter at fault; diag may be NULL) or SP_ERR_ARGUMENT (chain or its components
-/// NULL, or angles neither 0 nor 1). Cost: O(n); stack: under 100 bytes.
+/// NULL, or angles neither 0 nor 1). A parent outside 0..i-1 for mass i (1-based; 0 only
+/// for mass 1) is sp_param_parent: naming an earlier mass keeps the graph a tree rooted
+/// at mass 1. Cost: O(n); stack: under 100 bytes.
 sp_status_t sp_chain_validate(const sp_chain_t *chain, sp_diag_t *diag);
 
 /// Number of states of a valid chain: n plus one per shaft with c_i > 0 (a count, not a
@@ -241,7 +271,8 @@ int sp_chain_model(const sp_chain_t *chain, double *a, double *b, sp_diag_t *dia
 ///  - component: for each component i, ten values [E_ww E_wp F_w(w_{i-1}) F_w(M_{i+1})
 ///    F_w(tau_i) E_pw E_pp F_p(w_{i-1}) F_p(M_{i+1}) F_p(tau_i)] of its own increment form
 ///    (w = w_i, p = phi_i), then the output map;
-///  - output map: c_1..c_n, then b_1..b_n;
+///  - output map: c_1..c_n, then b_1..b_n, then for a geared plant g_1..g_n (g_i = 1/r_i;
+///    the component scheme's coefficients already carry them);
 ///  - with angles, the angle block: the increment of every angle over the step in turns,
 ///    a linear map of the state and the input at the start of the step. zoh and tustin:
 ///    [G H] column by column (n rows; G's nx columns, then H's nu), from the exact
@@ -258,6 +289,12 @@ typedef struct {
     double step_s;
     const sp_real_t *coeff;               ///< SP_COEFF_LEN(n_masses) elements
     unsigned char twist[SP_MAX_MASSES];   ///< state slot of phi_i, or n_states if c_i = 0
+    int geared;                           ///< 1: some shaft has a gear or a parent other
+                                          ///< than the previous mass (0 when left out of
+                                          ///< an initialiser: a straight ungeared chain)
+    unsigned char parent[SP_MAX_MASSES];  ///< geared plants: state slot of the speed that
+                                          ///< drives shaft i (0-based parent; unused for
+                                          ///< shaft 1, which w_0 drives)
 } sp_plant_t;
 
 /// Discretises a chain for step step_s with the given method into caller storage
@@ -326,7 +363,8 @@ sp_status_t sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass
 /// input u) to y[SP_NY(n)], then advances x by one step with u held over it.
 /// u has SP_NU(n) elements. No allocation, no branch on data; cannot fail by contract.
 /// Cost: (n_states) * (n_states + n + 1) multiply-adds for zoh and tustin, O(n) for
-/// component; with angles, n (n_states + n + 1) more for zoh and tustin (5 n for
+/// component, the same for a tree or a geared chain as for a straight chain of as many
+/// masses and states (their outputs cost one multiply and one indexed load per mass more); with angles, n (n_states + n + 1) more for zoh and tustin (5 n for
 /// component) and a truncating conversion per mass that moves whole turns from the
 /// fraction to the count. Reentrant for distinct states. No pointer may be NULL (the
 /// contract is checked once, at sp_plant_init). Stack: the increment of the state, about

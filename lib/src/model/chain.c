@@ -1,3 +1,4 @@
+#include <math.h>
 #include <stddef.h>
 
 #include "sixpole/sixpole.h"
@@ -30,6 +31,12 @@ sp_status_t sp_chain_validate(const sp_chain_t *chain, sp_diag_t *diag)
             set_diag(diag, i + 1, d.param);
             return status;
         }
+        /* A parent listed before its child is what makes the graph a tree. */
+        const int parent = chain->components[i].parent;
+        if (parent < 0 || parent > i) {
+            set_diag(diag, i + 1, sp_param_parent);
+            return SP_ERR_PARAMETER;
+        }
     }
     return SP_OK;
 }
@@ -43,6 +50,19 @@ int sp_chain_states(const sp_chain_t *chain)
         }
     }
     return nx;
+}
+
+/* Index of the mass driving shaft i (0-based; -1 for the speed source) and the factor
+ * 1 / r_i its speed has at the shaft's driving end. A chain without gears gets exactly
+ * 1.0, so every product below is the same bits as without the factor. */
+static int parent_of(const sp_component_t *k, int i)
+{
+    return k[i].parent > 0 ? k[i].parent - 1 : i - 1;
+}
+
+static double speed_factor(const sp_component_t *k)
+{
+    return fabs(k->gear_ratio) > 0.0 ? 1.0 / k->gear_ratio : 1.0;
 }
 
 int sp_chain_model(const sp_chain_t *chain, double *a, double *b, sp_diag_t *diag)
@@ -67,29 +87,35 @@ int sp_chain_model(const sp_chain_t *chain, double *a, double *b, sp_diag_t *dia
     const sp_component_t *k = chain->components;
     const size_t w0 = (size_t)SP_U_W0(n);
     size_t twist = (size_t)n;
+    /* Shaft by shaft: shaft i acts on mass i with +M_i and on its parent p with -g_i M_i,
+     * where M_i = c_i phi_i + b_i (g_i w_p - w_i). A parent is listed before its
+     * children, so its own terms are in place before theirs are added, in the order a
+     * straight chain has always used. */
     for (int i = 0; i < n; ++i) {
         const size_t wi = (size_t)i;
         const double inv = 1.0 / k[i].inertia_kg_m2;
-        /* Shaft i acts on mass i with +M_i; shaft i+1 with -M_{i+1}. */
+        const double g = speed_factor(&k[i]);
+        const int parent = parent_of(k, i);
         a[wi * ux + wi] -= (k[i].damping_nms_rad + k[i].friction_nms_rad) * inv;
-        if (i == 0) {
-            b[wi * uu + w0] += k[i].damping_nms_rad * inv;
+        if (parent < 0) {
+            b[wi * uu + w0] += k[i].damping_nms_rad * g * inv;
         } else {
-            a[wi * ux + wi - 1] += k[i].damping_nms_rad * inv;
-        }
-        if (i + 1 < n) {
-            a[wi * ux + wi] -= k[i + 1].damping_nms_rad * inv;
-            a[wi * ux + wi + 1] += k[i + 1].damping_nms_rad * inv;
+            const size_t wp = (size_t)parent;
+            const double inv_p = 1.0 / k[parent].inertia_kg_m2;
+            a[wi * ux + wp] += k[i].damping_nms_rad * g * inv;
+            a[wp * ux + wp] -= k[i].damping_nms_rad * g * g * inv_p;
+            a[wp * ux + wi] += k[i].damping_nms_rad * g * inv_p;
         }
         b[wi * uu + wi] = inv;
         if (k[i].stiffness_nm_rad > 0.0) {
             a[wi * ux + twist] += k[i].stiffness_nm_rad * inv;
-            if (i > 0) {
-                /* The same twist resists the previous mass. */
-                a[(wi - 1) * ux + twist] -= k[i].stiffness_nm_rad / k[i - 1].inertia_kg_m2;
-                a[twist * ux + wi - 1] = 1.0;
+            if (parent >= 0) {
+                const size_t wp = (size_t)parent;
+                /* The same twist resists the parent, through the gear. */
+                a[wp * ux + twist] -= k[i].stiffness_nm_rad * g / k[parent].inertia_kg_m2;
+                a[twist * ux + wp] = g;
             } else {
-                b[twist * uu + w0] = 1.0;
+                b[twist * uu + w0] = g;
             }
             a[twist * ux + wi] = -1.0;
             ++twist;

@@ -21,6 +21,10 @@
 #define SERIES_REACH 0.5
 #define SERIES_TERMS 20
 
+/* W(s) is three by three, row-major; the first column belongs to the input w_{i-1}. */
+#define TF_COLUMNS 3
+#define TF_ELEMENTS 9
+
 /* The damping regime of P(s), derived once per call. */
 typedef struct {
     double sigma;   /* half the damping rate, (d + b) / (2 I), 1/s */
@@ -54,6 +58,8 @@ sp_status_t sp_component_validate(const sp_component_t *c, sp_diag_t *diag)
         bad = sp_param_damping;
     } else if (!is_nonnegative_finite(c->friction_nms_rad)) {
         bad = sp_param_friction;
+    } else if (!isfinite(c->gear_ratio)) {
+        bad = sp_param_gear;
     }
     if (diag != NULL) {
         diag->param = bad;
@@ -162,6 +168,12 @@ static basis_t basis_of(const poly_t *p, double t)
     return out;
 }
 
+/* The first input is the parent's speed; the shaft's driving end turns at 1 / r of it. */
+static double speed_factor(const sp_component_t *c)
+{
+    return fabs(c->gear_ratio) > 0.0 ? 1.0 / c->gear_ratio : 1.0;
+}
+
 /* Numerator coefficients (p1, p0) of the strictly proper part of each element, row-major. */
 static void numerators(const sp_component_t *c, double p1[9], double p0[9])
 {
@@ -180,6 +192,11 @@ static void numerators(const sp_component_t *c, double p1[9], double p0[9])
     p1[6] = stiff * inertia;                   p0[6] = stiff * fric;
     p1[7] = 0.0;                               p0[7] = stiff;
     p1[8] = 0.0;                               p0[8] = stiff;
+    const double g = speed_factor(c);
+    for (int i = 0; i < TF_ELEMENTS; i += TF_COLUMNS) {
+        p1[i] *= g;
+        p0[i] *= g;
+    }
 }
 
 sp_status_t sp_component_transient(const sp_component_t *c, sp_transient_kind_t kind, double t,
@@ -232,7 +249,7 @@ void sp_component_direct(const sp_component_t *c, double d[9])
         d[i] = 0.0;
     }
     if (c != NULL) {
-        d[3] = c->damping_nms_rad;
+        d[3] = c->damping_nms_rad * speed_factor(c);
     }
 }
 
@@ -328,4 +345,11 @@ void sp_component_tf(const sp_component_t *c, sp_complex_t s, sp_complex_t w[9])
     w[2] = w[1];
     w[5] = w[4];
     w[8] = w[7];
+    /* A vanishing element stays +0 and a pole stays {HUGE_VAL, 0} under the gear. */
+    const double g = speed_factor(c);
+    for (int i = 0; i < TF_ELEMENTS; i += TF_COLUMNS) {
+        if (!cx_is_zero(w[i]) && isfinite(w[i].re)) {
+            w[i] = cx(g * w[i].re, g * w[i].im);
+        }
+    }
 }

@@ -4,6 +4,11 @@
 
 #include "sixpole/sixpole.h"
 
+/* Output-map values per mass after the step coefficients: c and b, and for a plant with
+ * gears or parents (sp_plant_t.geared) the speed factor g = 1 / r. */
+#define SP_OUT_CHAIN 2
+#define SP_OUT_GEARED 3
+
 #if SP_REAL_IS_FLOAT
 #define sp_mat_mul sp_mat_mul_f
 #define sp_mat_solve sp_mat_solve_f

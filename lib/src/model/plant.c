@@ -26,10 +26,16 @@ static size_t out_offset(const sp_plant_t *p)
     return nx * (nx + n + 1);
 }
 
+/* The output map holds c and b, and the gear factors of a geared plant. */
+static size_t out_coeffs(const sp_plant_t *p)
+{
+    return (p->geared ? SP_OUT_GEARED : SP_OUT_CHAIN) * (size_t)p->n_masses;
+}
+
 /* The angle block follows the output map. */
 static size_t angle_offset(const sp_plant_t *p)
 {
-    return out_offset(p) + 2 * (size_t)p->n_masses;
+    return out_offset(p) + out_coeffs(p);
 }
 
 static size_t angle_coeffs(const sp_plant_t *p)
@@ -49,8 +55,21 @@ size_t sp_plant_coeff_used(const sp_plant_t *plant)
     return angle_offset(plant) + angle_coeffs(plant);
 }
 
+/* 1 / r of component i, exactly 1.0 without a gear (and beyond the last mass, where
+ * M_{n+1} = 0), so an ungeared chain's products are the same bits as without it. */
+static double speed_factor(const sp_chain_t *chain, int i)
+{
+    if (i >= chain->n_masses) {
+        return 1.0;
+    }
+    const double r = chain->components[i].gear_ratio;
+    return fabs(r) > 0.0 ? 1.0 / r : 1.0;
+}
+
 /* The paper's component-wise scheme: each component sees its neighbours' w_{i-1} and
- * M_{i+1} as inputs held over the step, so only its own two states are discretised. */
+ * M_{i+1} as inputs held over the step, so only its own two states are discretised. With
+ * gears the inputs stay the neighbours' own signals (the kernel needs no change): the
+ * factors g_i on w_{i-1} and g_{i+1} on M_{i+1} are folded into the local input columns. */
 static int discretise_components(const sp_chain_t *chain, double step_s, double *coeff,
                                  double *work)
 {
@@ -66,6 +85,7 @@ static int discretise_components(const sp_chain_t *chain, double step_s, double 
                                  k->stiffness_nm_rad * inv},
                                 {-1.0, 0.0}};
         const double b[2][3] = {{k->damping_nms_rad * inv, -inv, inv}, {1.0, 0.0, 0.0}};
+        const double gear[3] = {speed_factor(chain, i), speed_factor(chain, i + 1), 1.0};
         for (int r = 0; r < nl * nl; ++r) {
             z[r] = 0.0;
         }
@@ -74,7 +94,7 @@ static int discretise_components(const sp_chain_t *chain, double step_s, double 
                 z[r * nl + c] = a[r][c] * step_s;
             }
             for (int c = 0; c < 3; ++c) {
-                z[r * nl + 2 + c] = b[r][c] * step_s;
+                z[r * nl + 2 + c] = b[r][c] * gear[c] * step_s;
             }
         }
         const int status = sp_expm_minus_identity(nl, z, f, w, (size_t)SP_EXPM_WORK_LEN(nl));
@@ -115,13 +135,15 @@ static int discretise_component_angles(const sp_chain_t *chain, double step_s, d
         for (int r = 0; r < nl * nl; ++r) {
             z[r] = 0.0;
         }
+        const double g = speed_factor(chain, i);
+        const double g_next = speed_factor(chain, i + 1);
         z[0] = -(k->damping_nms_rad + k->friction_nms_rad) * inv * step_s;
         z[1] = k->stiffness_nm_rad * inv * step_s;
-        z[3] = k->damping_nms_rad * inv * step_s;
-        z[4] = -inv * step_s;
+        z[3] = k->damping_nms_rad * inv * g * step_s;
+        z[4] = -inv * g_next * step_s;
         z[5] = inv * step_s;
         z[nl + 0] = -step_s;
-        z[nl + 3] = step_s;
+        z[nl + 3] = g * step_s;
         z[2 * nl + 0] = step_s;
         const int status = sp_expm_minus_identity(nl, z, f, w, (size_t)SP_EXPM_WORK_LEN(nl));
         if (status != SP_OK) {
@@ -303,6 +325,18 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
         set_diag(diag, 0, sp_param_count);
         return SP_ERR_STORAGE;
     }
+    /* A tree's masses have more than two neighbours, which the paper's scheme has no
+     * place for; gears it takes. */
+    int geared = 0;
+    for (int i = 0; i < n; ++i) {
+        const sp_component_t *k = &chain->components[i];
+        const int branched = k->parent > 0 && k->parent != i;
+        if (branched && method == sp_method_component) {
+            set_diag(diag, i + 1, sp_param_parent);
+            return SP_ERR_PARAMETER;
+        }
+        geared |= branched || fabs(k->gear_ratio) > 0.0;
+    }
     const int nx = sp_chain_states(chain);
     plant->n_masses = n;
     plant->n_states = nx;
@@ -310,6 +344,7 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
     plant->angles = chain->angles;
     plant->step_s = step_s;
     plant->coeff = storage;
+    plant->geared = geared;
 
     /* Coefficients are computed in double at the front of work, then rounded once. */
     const size_t used = sp_plant_coeff_used(plant);
@@ -333,7 +368,11 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
         const sp_component_t *k = &chain->components[i];
         coeff[off + (size_t)i] = k->stiffness_nm_rad;
         coeff[off + (size_t)n + (size_t)i] = k->damping_nms_rad;
+        if (geared) {
+            coeff[off + 2 * (size_t)n + (size_t)i] = speed_factor(chain, i);
+        }
         plant->twist[i] = (unsigned char)(k->stiffness_nm_rad > 0.0 ? twist++ : nx);
+        plant->parent[i] = (unsigned char)(k->parent > 0 ? k->parent - 1 : (i > 0 ? i - 1 : 0));
     }
     for (size_t i = 0; i < used; ++i) {
         if (!isfinite(coeff[i])) {
@@ -381,6 +420,7 @@ static void increment(const sp_plant_t *p, const double *x, const double *u, dou
     }
     const sp_real_t *kc = k + out_offset(p);
     const sp_real_t *kb = kc + n;
+    const sp_real_t *kg = kb + n;
     for (size_t r = 0; r < nx; ++r) {
         dx[r] = 0.0;
     }
@@ -390,10 +430,11 @@ static void increment(const sp_plant_t *p, const double *x, const double *u, dou
         double mn = 0.0;
         if (i + 1 < n) {
             const size_t tn = p->twist[i + 1];
+            const double g = p->geared ? (double)kg[i + 1] : 1.0;
             /* x starts with the n speeds: n_states >= n_masses (sp_plant_init). */
             mn = (double)kc[i + 1] * (tn < nx ? x[tn] : 0.0) +
                  /* NOLINTNEXTLINE(clang-analyzer-core.UndefinedBinaryOperatorResult) */
-                 (double)kb[i + 1] * (x[i] - x[i + 1]);
+                 (double)kb[i + 1] * (g * x[i] - x[i + 1]);
         }
         const double w = x[i];
         const double ph = ti < nx ? x[ti] : 0.0;

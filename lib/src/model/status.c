@@ -26,6 +26,8 @@ const char *sp_param_name(sp_param_t param)
     case sp_param_friction: return "friction";
     case sp_param_step: return "step";
     case sp_param_count: return "number of masses";
+    case sp_param_gear: return "gear";
+    case sp_param_parent: return "parent";
     default: return "unknown parameter";
     }
 }

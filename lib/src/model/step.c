@@ -30,6 +30,31 @@ static void outputs(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
     }
 }
 
+/* The same outputs for a geared chain or a tree: shaft i is driven at g_i times its
+ * parent's speed (the gear factors follow b in the output map). Its own function, so a
+ * straight chain steps through exactly the code it had before. */
+static void outputs_geared(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
+                           const sp_real_t *restrict x, const sp_real_t *restrict u,
+                           sp_real_t *restrict y)
+{
+    const int n = p->n_masses;
+    const sp_real_t *restrict kg = kc + SP_OUT_CHAIN * n;
+    const sp_real_t w1 = x[0];
+    const sp_real_t mc1 = kc[0] * x[p->twist[0]];
+    y[0] = w1;
+    y[2 * n] = mc1;
+    y[n] = mc1 + kc[n] * (kg[0] * u[n] - w1);
+    y[3 * n] = (sp_real_t)0;
+    for (int i = 1; i < n; ++i) {
+        const sp_real_t w = x[i];
+        const sp_real_t mc = kc[i] * x[p->twist[i]];
+        y[i] = w;
+        y[2 * n + i] = mc;
+        y[n + i] = mc + kc[n + i] * (kg[i] * x[p->parent[i]] - w);
+        y[3 * n + i] = (sp_real_t)0;
+    }
+}
+
 /* x += E x + F u with [E F] stored column by column: each column scales one state or
  * input into every row, independent multiply-adds that vectorise on long chains. */
 static inline void increment(const sp_real_t *restrict g, sp_real_t *restrict x,
@@ -68,9 +93,13 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
     const sp_real_t *restrict k = plant->coeff;
     if (plant->method == sp_method_component) {
         const sp_real_t *kc = k + 10 * n;
-        outputs(plant, kc, x, u, y);
+        if (plant->geared) {
+            outputs_geared(plant, kc, x, u, y);
+        } else {
+            outputs(plant, kc, x, u, y);
+        }
         if (plant->angles) {
-            sp_angle_component(plant, kc + 2 * n, x, u, y);
+            sp_angle_component(plant, kc + (plant->geared ? SP_OUT_GEARED : SP_OUT_CHAIN) * n, x, u, y);
         }
         /* Every component sees its neighbours' outputs at the start of the step. */
         sp_real_t wp = u[n];
@@ -87,9 +116,13 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
         return;
     }
     const sp_real_t *restrict g = k;
-    outputs(plant, g + nx * (nx + nu), x, u, y);
+    if (plant->geared) {
+        outputs_geared(plant, g + nx * (nx + nu), x, u, y);
+    } else {
+        outputs(plant, g + nx * (nx + nu), x, u, y);
+    }
     if (plant->angles) {
-        sp_angle_dense(plant, g + nx * (nx + nu) + 2 * n, x, u, y);
+        sp_angle_dense(plant, g + nx * (nx + nu) + (plant->geared ? SP_OUT_GEARED : SP_OUT_CHAIN) * n, x, u, y);
     }
     /* The common short chains get the same arithmetic with nx known at compile time, so
      * the increment stays in registers; the summation order is the same everywhere. */

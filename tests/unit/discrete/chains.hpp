@@ -124,7 +124,7 @@ inline Case random_case(std::mt19937_64 &rng, int n, int kind)
             zeta = log_uniform(rng, 1e-5, 1e-2);
         }
         const double omega = omega_t / cs.step;
-        sp_component_t c;
+        sp_component_t c = sp_component_t();
         c.inertia_kg_m2 = ii;
         c.stiffness_nm_rad = omega * omega * ired;
         c.damping_nms_rad = 2.0 * zeta * std::sqrt(c.stiffness_nm_rad * ired);

@@ -74,6 +74,8 @@ static void make_plant(void)
         comp[i].stiffness_nm_rad = (i == 0) ? 0.0 : 850.0;
         comp[i].damping_nms_rad = (i == 0) ? 0.0 : 0.35;
         comp[i].friction_nms_rad = (i == 0) ? 0.002 : 0.01;
+        comp[i].gear_ratio = 0.0;
+        comp[i].parent = 0;
     }
     chain.components = comp;
     chain.n_masses = 2;

@@ -58,6 +58,8 @@ static void make_plant(test_plant_t *tp, int n, double step_s)
         tp->comp[i].stiffness_nm_rad = (i == 0) ? 0.0 : 850.0;
         tp->comp[i].damping_nms_rad = (i == 0) ? 0.0 : 0.35;
         tp->comp[i].friction_nms_rad = (i == 0) ? 0.002 : 0.01;
+        tp->comp[i].gear_ratio = 0.0;
+        tp->comp[i].parent = 0;
     }
     chain.components = tp->comp;
     chain.n_masses = n;
@@ -983,6 +985,8 @@ static void test_fd_too_many(void)
         comp[i].stiffness_nm_rad = i == 0 ? 0.0 : 100.0;
         comp[i].damping_nms_rad = 0.0;
         comp[i].friction_nms_rad = 0.0;
+        comp[i].gear_ratio = 0.0;
+        comp[i].parent = 0;
     }
     sp_emu_config_default(&cfg);
     cfg.fd = 1;
@@ -1152,7 +1156,7 @@ static void test_period_steps(void)
  * plant without angles is refused, and the kind is off by default. */
 static void test_angle_kind(void)
 {
-    static sp_component_t comp[1] = {{0.01, 0.0, 0.0, 0.0}};
+    static sp_component_t comp[1] = {{0.01, 0.0, 0.0, 0.0, 0.0, 0}};
     static sp_real_t coeff[SP_COEFF_LEN(1)];
     static double work[SP_WORK_LEN(1)];
     sp_real_t x[SP_STATE_LEN(1)];
