@@ -414,6 +414,16 @@ int main(int argc, char **argv)
                    gen_discretise_double(&chain, pf.step_s, method, &exact, NULL) == SP_OK;
         free(exact.coeff);
     }
+    if (status == SP_ERR_PARAMETER && diag.param == sp_param_parent &&
+        method == sp_method_component) {
+        fprintf(stderr,
+                "sixpole-gen: %s: masses[%d].parent: mass %d (%s): the component-wise scheme "
+                "needs a straight chain (each mass driven by the one before it); this plant "
+                "is a tree: use --method zoh or tustin\n",
+                path, diag.mass, diag.mass, pf.names[diag.mass - 1]);
+        free(plant.coeff);
+        return 1;
+    }
     if (status < 0) {
         fprintf(stderr, "sixpole-gen: %s: ", path);
         if (diag.mass > 0) {

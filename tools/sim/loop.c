@@ -22,6 +22,15 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
     const int status = sp_plant_init(&p, &chain, plant->step_s, (sp_method_t)method, coeff,
                                      sizeof coeff / sizeof coeff[0], work,
                                      sizeof work / sizeof work[0], &diag);
+    if (status == SP_ERR_PARAMETER && diag.param == sp_param_parent &&
+        method == sp_method_component) {
+        fprintf(stderr,
+                "%s: masses[%d].parent: mass %d ('%s'): the component-wise scheme needs a "
+                "straight chain (each mass driven by the one before it); this plant is a "
+                "tree: use --method zoh or tustin\n",
+                plant_path, diag.mass, diag.mass, plant->names[diag.mass - 1]);
+        return 1;
+    }
     if (status < 0) {
         if (diag.mass > 0) {
             fprintf(stderr, "%s: mass %d ('%s'), %s: %s\n", plant_path, diag.mass,

@@ -5,6 +5,13 @@ The model follows the conventions of lib/include/sixpole/sixpole.h:
     I_i w_i' = M_i - M_{i+1} + tau_i - d_i w_i
     M_i  = c_i phi_i + b_i (w_{i-1} - w_i),   Mc_i = c_i phi_i,   phi_i' = w_{i-1} - w_i
 
+generalised to gears and trees (`gear: r`, `parent: NAME`): shaft i joins mass i to its
+parent p (mass i-1 unless `parent` names an earlier mass; the speed source w_0 for mass 1)
+through an ideal gear, so with g_i = 1 / r_i (1 without a gear)
+
+    phi_i' = g_i w_p - w_i,   M_i = c_i phi_i + b_i (g_i w_p - w_i),
+    I_i w_i' = M_i - sum over the children j of i of g_j M_j + tau_i - d_i w_i
+
 inputs u = [tau_1..tau_n, w_0], outputs y = [w_1..w_n, M_1..M_n, Mc_1..Mc_n], states the
 speeds and the twist of every shaft with c_i > 0; with `angles` also the angle theta_i of
 every mass (theta_i' = w_i, rad), as outputs after the others and states after the twists.
@@ -15,7 +22,7 @@ comparing it with the emulator or sixpole-sim checks them rather than repeats th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +47,11 @@ class Mass:
     stiffness: float = 0.0
     damping: float = 0.0
     friction: float = 0.0
+    gear: float = 1.0
+    """Ratio r of the parent's speed to the speed of the shaft's driving end (r < 0
+    reverses); 1 without a gear."""
+    parent: int | None = None
+    """0-based index of the mass that drives this mass's shaft; None: the previous one."""
 
 
 @dataclass(frozen=True)
@@ -70,6 +82,13 @@ class Plant:
     def n(self) -> int:
         return len(self.masses)
 
+    def parent_of(self, i: int) -> int | None:
+        """0-based index of the mass driving shaft i (0-based), None for the speed source."""
+        given = self.masses[i].parent
+        if given is not None:
+            return given
+        return i - 1 if i > 0 else None
+
     def twist_slots(self) -> list[int | None]:
         """State index of phi_i for each shaft (None where c_i = 0)."""
         slots: list[int | None] = []
@@ -92,34 +111,37 @@ class Plant:
         n_twist = n + sum(s is not None for s in slots)
         nx = n_twist + (n if angles else 0)
         nu, ny = n + 1, (4 if angles else 3) * n
-        # Shaft moments as rows over [x, u]: M_i = c_i phi_i + b_i (w_{i-1} - w_i).
+        # Rows over [x, u]: the speed at shaft i's driving end, g_i w_p (w_0 is the last
+        # input), and the shaft moments M_i = c_i phi_i + b_i (g_i w_p - w_i).
+        drive = np.zeros((n, nx + nu))
         shaft = np.zeros((n, nx + nu))
         elastic = np.zeros((n, nx + nu))
         for i, m in enumerate(self.masses):
+            parent = self.parent_of(i)
+            drive[i, nx + n if parent is None else parent] = 1.0 / m.gear
             slot = slots[i]
             if slot is not None:
                 shaft[i, slot] += m.stiffness
                 elastic[i, slot] += m.stiffness
-            prev = nx + n if i == 0 else i - 1  # w_0 is the last input
-            shaft[i, prev] += m.damping
+            shaft[i] += m.damping * drive[i]
             shaft[i, i] -= m.damping
         a = np.zeros((nx, nx))
         b = np.zeros((nx, nu))
         for i, m in enumerate(self.masses):
             row = shaft[i].copy()
-            if i + 1 < n:
-                row -= shaft[i + 1]
+            for j, child in enumerate(self.masses):
+                if j > i and self.parent_of(j) == i:
+                    row -= shaft[j] / child.gear
             row[i] -= m.friction
             row[nx + i] += 1.0  # tau_i
             a[i] = row[:nx] / m.inertia
             b[i] = row[nx:] / m.inertia
             slot = slots[i]
             if slot is not None:
-                if i == 0:
-                    b[slot, n] = 1.0
-                else:
-                    a[slot, i - 1] = 1.0
-                a[slot, i] = -1.0
+                twist = drive[i].copy()
+                twist[i] -= 1.0
+                a[slot] = twist[:nx]
+                b[slot] = twist[nx:]
         c = np.zeros((ny, nx))
         d = np.zeros((ny, nu))
         c[:n, :n] = np.eye(n)
@@ -167,7 +189,7 @@ class Plant:
         return math.sqrt(m2.stiffness * (1 / m1.inertia + 1 / m2.inertia))
 
 
-_MASS_KEYS = {"name", "inertia", "stiffness", "damping", "friction"}
+_MASS_KEYS = {"name", "inertia", "stiffness", "damping", "friction", "gear", "parent"}
 
 
 def _number(where: str, value: Any, *, positive: bool = False) -> float:
@@ -179,6 +201,53 @@ def _number(where: str, value: Any, *, positive: bool = False) -> float:
             f"{where}: must be {'positive' if positive else 'non-negative'} (got {value!r})"
         )
     return x
+
+
+def _gear(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise PlantFileError(f"{where}: gear must be a number (got {value!r})")
+    r = float(value)
+    if not math.isfinite(r) or r == 0.0:
+        raise PlantFileError(
+            f"{where}: gear must be a finite, non-zero ratio (got {value!r}): the parent's "
+            "speed over the speed of this mass's shaft at its driving end; leave the key out "
+            "for no gear"
+        )
+    return r
+
+
+def _resolve_parent(where: str, masses: list[Mass], i: int, wanted: Any) -> int:
+    """The 0-based index of the mass a `parent:` names, which must come before mass i."""
+    where = f"{where} ('{masses[i].name}')"
+    if i == 0:
+        raise PlantFileError(
+            f"{where}: mass 1 is the root of the tree and has no parent (got {wanted!r}); "
+            "shaft 1 joins it to the speed source w_0"
+        )
+    if not isinstance(wanted, str):
+        raise PlantFileError(f"{where}: expected the name of a mass, got {wanted!r}")
+    found = [j for j, m in enumerate(masses) if m.name == wanted]
+    if not found:
+        names = ", ".join(m.name for m in masses)
+        raise PlantFileError(f"{where}: no mass is named '{wanted}' (the masses are: {names})")
+    if len(found) > 1:
+        raise PlantFileError(
+            f"{where}: the name '{wanted}' is given to masses {found[0] + 1} and "
+            f"{found[1] + 1}; a parent must name one mass (give them distinct names)"
+        )
+    j = found[0]
+    if j == i:
+        raise PlantFileError(
+            f"{where}: the parent is the mass itself, a cycle (the masses must form a tree "
+            "rooted at mass 1)"
+        )
+    if j > i:
+        raise PlantFileError(
+            f"{where}: the parent '{wanted}' is mass {j + 1}, listed after this one (a cycle "
+            "or a forward reference): list every parent before the masses it drives, so the "
+            "masses form a tree rooted at mass 1"
+        )
+    return j
 
 
 def read_plant(path: str | Path) -> Plant:
@@ -199,7 +268,8 @@ def read_plant(path: str | Path) -> Plant:
     raw = doc.get("masses")
     if not isinstance(raw, list) or not raw:
         raise PlantFileError(f"{p}: masses: must be a non-empty list")
-    masses = []
+    masses: list[Mass] = []
+    parents: list[tuple[int, str]] = []
     for i, entry in enumerate(raw, start=1):
         where = f"{p}: masses[{i}]"
         if not isinstance(entry, dict):
@@ -209,15 +279,25 @@ def read_plant(path: str | Path) -> Plant:
             raise PlantFileError(f"{where}.{sorted(unknown)[0]}: unknown key")
         if "inertia" not in entry:
             raise PlantFileError(f"{where}.inertia: missing")
+        name = str(entry.get("name", f"mass{i}"))
+        gear = 1.0
+        if "gear" in entry:
+            gear = _gear(f"{where}.gear: mass {i} ('{name}')", entry["gear"])
+        if "parent" in entry:
+            parents.append((i - 1, entry["parent"]))
         masses.append(
             Mass(
-                name=str(entry.get("name", f"mass{i}")),
+                name=name,
                 inertia=_number(f"{where}.inertia", entry["inertia"], positive=True),
                 stiffness=_number(f"{where}.stiffness", entry.get("stiffness", 0.0)),
                 damping=_number(f"{where}.damping", entry.get("damping", 0.0)),
                 friction=_number(f"{where}.friction", entry.get("friction", 0.0)),
+                gear=gear,
             )
         )
+    for i, wanted in parents:
+        parent = _resolve_parent(f"{p}: masses[{i + 1}].parent: mass {i + 1}", masses, i, wanted)
+        masses[i] = replace(masses[i], parent=parent)
     can = doc.get("can") or {}
     if not isinstance(can, dict):
         raise PlantFileError(f"{p}: can: must be a mapping")

@@ -1,7 +1,11 @@
 // Random chains and the test's own reading of the chain model (shared/notes/model.md),
 // written from the component equations and not from the library's sp_chain_model:
 //   I_i w_i' = M_i - M_{i+1} + tau_i - d_i w_i,  M_i = c_i phi_i + b_i (w_{i-1} - w_i),
-//   phi_i' = w_{i-1} - w_i (a state only where c_i > 0), M_{n+1} = 0, w_0 an input.
+//   phi_i' = w_{i-1} - w_i (a state only where c_i > 0), M_{n+1} = 0, w_0 an input;
+// with gears and parents, shaft i is driven by its parent p(i) at g_i = 1 / r_i of its
+// speed and the parent feels g_i M_i:
+//   I_i w_i' = M_i - sum_{j: p(j) = i} g_j M_j + tau_i - d_i w_i,
+//   M_i = c_i phi_i + b_i (g_i w_p(i) - w_i),  phi_i' = g_i w_p(i) - w_i.
 #ifndef SIXPOLE_TESTS_EIGEN_CHAINS_HPP
 #define SIXPOLE_TESTS_EIGEN_CHAINS_HPP
 
@@ -38,6 +42,15 @@ inline Model own_model(const std::vector<sp_component_t> &k)
         r(i == 0 ? nx + n : i - 1) = 1;
         return r;
     };
+    auto parent = [&](int i) {  // 1-based; 0 is the source
+        const int given = k[static_cast<size_t>(i - 1)].parent;
+        return given > 0 ? given : i - 1;
+    };
+    auto ratio = [&](int i) {
+        const double r = k[static_cast<size_t>(i - 1)].gear_ratio;
+        return r > 0.0 || r < 0.0 ? static_cast<ld>(r) : static_cast<ld>(1);
+    };
+    auto drive = [&](int i) { return Row(speed(parent(i)) / ratio(i)); };
     auto elastic = [&](int i) {
         Row r = Row::Zero(cols);
         if (twist[static_cast<size_t>(i - 1)] >= 0) {
@@ -50,18 +63,24 @@ inline Model own_model(const std::vector<sp_component_t> &k)
             return Row(Row::Zero(cols));
         }
         return Row(elastic(i) + static_cast<ld>(k[static_cast<size_t>(i - 1)].damping_nms_rad) *
-                                    (speed(i - 1) - speed(i)));
+                                    (drive(i) - speed(i)));
     };
     MatL deriv = MatL::Zero(nx, cols);
     for (int i = 1; i <= n; ++i) {
         const sp_component_t &m = k[static_cast<size_t>(i - 1)];
         Row torque = Row::Zero(cols);
         torque(nx + i - 1) = 1;
-        deriv.row(i - 1) = (shaft(i) - shaft(i + 1) + torque -
+        Row children = Row::Zero(cols);
+        for (int j = i + 1; j <= n; ++j) {
+            if (parent(j) == i) {
+                children += shaft(j) / ratio(j);
+            }
+        }
+        deriv.row(i - 1) = (shaft(i) - children + torque -
                             static_cast<ld>(m.friction_nms_rad) * speed(i)) /
                            static_cast<ld>(m.inertia_kg_m2);
         if (twist[static_cast<size_t>(i - 1)] >= 0) {
-            deriv.row(twist[static_cast<size_t>(i - 1)]) = speed(i - 1) - speed(i);
+            deriv.row(twist[static_cast<size_t>(i - 1)]) = drive(i) - speed(i);
         }
     }
     MatL out(3 * n, cols);
@@ -158,6 +177,28 @@ inline Case random_case(std::mt19937_64 &rng, int n, int kind)
         cs.k.push_back(c);
     }
     cs.name = std::string(kind_name(kind)) + " n=" + std::to_string(n) + " T=" + sci(cs.step);
+    return cs;
+}
+
+// The same case with gears and, if `branch`, a random tree: every mass after the first
+// gets a ratio of either sign between 0.2 and 5 (or none), and a parent drawn among
+// the masses before it.
+inline Case geared_case(std::mt19937_64 &rng, const Case &base, bool branch)
+{
+    Case cs = base;
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    const int n = static_cast<int>(cs.k.size());
+    for (int i = 0; i < n; ++i) {
+        sp_component_t &c = cs.k[static_cast<size_t>(i)];
+        if (u01(rng) < 0.75) {
+            c.gear_ratio = log_uniform(rng, 0.2, 5.0) * (u01(rng) < 0.5 ? -1.0 : 1.0);
+        }
+        if (branch && i > 1) {
+            std::uniform_int_distribution<int> pick(1, i);
+            c.parent = pick(rng);
+        }
+    }
+    cs.name += branch ? " tree" : " geared";
     return cs;
 }
 

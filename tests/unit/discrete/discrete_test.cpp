@@ -462,14 +462,19 @@ void component_angle_case(const Case &cs)
     for (int i = 0; i < n; ++i) {
         const sp_component_t &m = cs.k[static_cast<size_t>(i)];
         const ld inv = 1 / static_cast<ld>(m.inertia_kg_m2);
+        // The shaft's driving end turns at g_i w_{i-1}; mass i feels g_{i+1} M_{i+1}.
+        auto factor = [&](int j) {
+            const double r = j < n ? cs.k[static_cast<size_t>(j)].gear_ratio : 0.0;
+            return r > 0.0 || r < 0.0 ? 1 / static_cast<ld>(r) : static_cast<ld>(1);
+        };
         MatL z = MatL::Zero(6, 6);  // states w, phi, theta; inputs w_{i-1}, M_{i+1}, tau_i
         z(0, 0) = -static_cast<ld>(m.damping_nms_rad + m.friction_nms_rad) * inv;
         z(0, 1) = static_cast<ld>(m.stiffness_nm_rad) * inv;
-        z(0, 3) = static_cast<ld>(m.damping_nms_rad) * inv;
-        z(0, 4) = -inv;
+        z(0, 3) = static_cast<ld>(m.damping_nms_rad) * inv * factor(i);
+        z(0, 4) = -inv * factor(i + 1);
         z(0, 5) = inv;
         z(1, 0) = -1;
-        z(1, 3) = 1;
+        z(1, 3) = factor(i);
         z(2, 0) = 1;
         local.push_back(MatL((z * t).exp()));
     }
@@ -505,6 +510,32 @@ void component_angle_case(const Case &cs)
         }
     }
     comp_angle_err.add(columnwise_error(got, want), name);
+}
+
+// A tree has no place in the component-wise scheme: refused, naming the first mass whose
+// parent is not the mass before it.
+void tree_refused_case(const Case &cs)
+{
+    int first = 0;
+    for (size_t i = 0; i < cs.k.size() && first == 0; ++i) {
+        const int parent = cs.k[i].parent;
+        first = parent > 0 && parent != static_cast<int>(i) ? static_cast<int>(i) + 1 : 0;
+    }
+    const int n = static_cast<int>(cs.k.size());
+    Fenced<sp_real_t> storage(static_cast<size_t>(SP_COEFF_LEN(n)));
+    Fenced<double> work(static_cast<size_t>(SP_WORK_LEN(n)));
+    const sp_chain_t ch = as_chain(cs);
+    sp_plant_t p;
+    sp_diag_t diag;
+    const int st = sp_plant_init(&p, &ch, cs.step, sp_method_component, storage.data(),
+                                 storage.len, work.data(), work.len, &diag);
+    if (first == 0) {
+        check(st >= 0, cs.name + ": a tree that is a chain refused by the component scheme");
+        return;
+    }
+    check(st == SP_ERR_PARAMETER && diag.mass == first && diag.param == sp_param_parent,
+          cs.name + ": component scheme on a tree: status " + std::to_string(st) + " mass " +
+              std::to_string(diag.mass) + " (first branch at " + std::to_string(first) + ")");
 }
 
 void halves_case(const Case &cs)
@@ -554,6 +585,11 @@ void errors()
         {{1.0, 1.0, NAN, 0.0, 0.0, 0}, sp_param_damping},
         {{1.0, 1.0, 0.0, -2.0, 0.0, 0}, sp_param_friction},
         {{1.0, 1.0, 0.0, INFINITY, 0.0, 0}, sp_param_friction},
+        {{1.0, 1.0, 0.0, 0.0, NAN, 0}, sp_param_gear},
+        {{1.0, 1.0, 0.0, 0.0, -INFINITY, 0}, sp_param_gear},
+        {{1.0, 1.0, 0.0, 0.0, 0.0, -1}, sp_param_parent},
+        {{1.0, 1.0, 0.0, 0.0, 0.0, 4}, sp_param_parent},
+        {{1.0, 1.0, 0.0, 0.0, 2.0, 5}, sp_param_parent},
     };
     for (const Bad &b : bad) {
         std::vector<sp_component_t> k(5, good);
@@ -669,6 +705,33 @@ int main()
                 angle_case(cs, sp_method_zoh);
                 angle_case(cs, sp_method_tustin);
                 component_angle_case(cs);
+            }
+        }
+    }
+    // Gears on a chain and on random trees: the same checks against the test's own model
+    // with the gear factors and parents; the component scheme takes the geared chains and
+    // refuses the trees.
+    const int tree_sizes[] = {2, 3, 5, 9, 17, 33};
+    for (int kind = 0; kind < kind_count; ++kind) {
+        for (int n : tree_sizes) {
+            const Case base = random_case(rng, n, kind);
+            for (int branch = 0; branch < 2; ++branch) {
+                const Case cs = geared_case(rng, base, branch != 0);
+                model_case(cs);
+                zoh_case(cs);
+                tustin_case(cs);
+                if (n <= 17) {
+                    poles_case(cs, sp_method_zoh);
+                    run_case(cs);
+                    halves_case(cs);
+                    angle_case(cs, sp_method_zoh);
+                    angle_case(cs, sp_method_tustin);
+                }
+                if (branch == 0 && n <= 17) {
+                    component_angle_case(cs);
+                } else if (branch != 0) {
+                    tree_refused_case(cs);
+                }
             }
         }
     }
