@@ -207,11 +207,13 @@ def _gear(where: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise PlantFileError(f"{where}: gear must be a number (got {value!r})")
     r = float(value)
-    if not math.isfinite(r) or r == 0.0:
+    if not math.isfinite(r):
+        raise PlantFileError(f"{where}: gear must be a finite number (got {value!r})")
+    if r == 0.0:
         raise PlantFileError(
-            f"{where}: gear must be a finite, non-zero ratio (got {value!r}): the parent's "
-            "speed over the speed of this mass's shaft at its driving end; leave the key out "
-            "for no gear"
+            f"{where}: gear must not be zero (got {value!r}): it is the ratio r of the "
+            "parent's speed to the speed of this mass's shaft at its driving end; leave the "
+            "key out for no gear"
         )
     return r
 
