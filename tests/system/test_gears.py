@@ -14,6 +14,8 @@ Bad values are refused with the file, line, key and mass.
 
 from __future__ import annotations
 
+import shutil
+import subprocess
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -23,8 +25,11 @@ import opentorsion as ot
 import pytest
 import scipy.linalg
 
+from conftest import build_c_flags, library_includes
 from sixpole_hil.errors import PlantFileError
 from sixpole_hil.plant import read_plant
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 PlantWriter = Callable[..., Path]
 InputWriter = Callable[..., Path]
@@ -401,3 +406,54 @@ def test_transient_with_gear(write_plant: PlantWriter, run_sim: SimRunner) -> No
         want = base[:, j] / 5.0 if name.endswith("1") else base[:, j]
         scale = float(np.max(np.abs(want)))
         assert np.max(np.abs(got[:, j] - want)) <= 1e-14 * scale, name
+
+
+@pytest.mark.parametrize("angles", [False, True])
+def test_generated_header_steps_like_the_sim(
+    sixpole_build: Path, run_sim: SimRunner, tmp_path: Path, angles: bool
+) -> None:
+    """sixpole-gen's header for the tree example (with its PLANT_COMPONENTS and the
+    plant's .geared and .parent), built with -Wextra -Werror and linked with the library,
+    steps exactly as sixpole-sim does: the same doubles, digit for digit."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    assert cc is not None, "no C compiler (cc) on PATH"
+    plant = EXAMPLES / "gearbox-tree.yaml"
+    flag = ["--angles"] if angles else []
+    gen = subprocess.run(
+        [str(sixpole_build / "bin" / "sixpole-gen"), str(plant), "--real", "double", *flag],
+        check=True, capture_output=True, text=True,
+    )  # fmt: skip
+    (tmp_path / "plant_gen.h").write_text(gen.stdout)
+    (tmp_path / "run.c").write_text(
+        '#include <stdio.h>\n#include "plant_gen.h"\n'
+        "int main(void)\n{\n"
+        "    static const sp_component_t parts[PLANT_N_MASSES] = PLANT_COMPONENTS;\n"
+        "    sp_real_t x[PLANT_STATE_LEN], u[PLANT_NU] = {0}, y[PLANT_NY];\n"
+        "    sp_state_zero(&plant, x);\n"
+        "    for (int k = 0; k <= 300; ++k) {\n"
+        "        u[0] = k < 150 ? 2.0 : -1.0;\n        u[2] = k < 80 ? 0.0 : -3.0;\n"
+        "        sp_step(&plant, x, u, y);\n"
+        "        for (int j = 0; j < (PLANT_ANGLES ? 4 : 3) * PLANT_N_MASSES; ++j) {\n"
+        '            printf(j ? ",%.17g" : "%.17g", y[j]);\n        }\n'
+        '        printf("\\n");\n    }\n'
+        "    return parts[3].parent == 2 ? 0 : 1;\n}\n"
+    )
+    exe = tmp_path / "run"
+    build = subprocess.run(
+        [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-DSP_REAL_FLOAT=0",
+         *build_c_flags(sixpole_build), *library_includes(sixpole_build), f"-I{tmp_path}",
+         str(tmp_path / "run.c"), str(sixpole_build / "lib" / "libsixpole.a"), "-lm",
+         "-o", str(exe)],
+        check=False, capture_output=True, text=True,
+    )  # fmt: skip
+    assert build.returncode == 0, build.stderr
+    got = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    k = np.arange(301)
+    inputs = tmp_path / "u.csv"
+    inputs.write_text(
+        "tau_1,tau_3\n"
+        + "".join(f"{2.0 if i < 150 else -1.0},{0.0 if i < 80 else -3.0}\n" for i in k)
+    )
+    sim = run_sim("run", plant, "--input", inputs, *flag).stdout.splitlines()[1:]
+    want = [line.split(",", 1)[1] for line in sim[: len(k)]]
+    assert got.splitlines() == want
