@@ -457,3 +457,14 @@ def test_generated_header_steps_like_the_sim(
     sim = run_sim("run", plant, "--input", inputs, *flag).stdout.splitlines()[1:]
     want = [line.split(",", 1)[1] for line in sim[: len(k)]]
     assert got.splitlines() == want
+
+
+def test_readme_shows_the_example() -> None:
+    """The README's gear and tree plant is examples/gearbox-tree.yaml."""
+    import yaml
+
+    readme = (EXAMPLES.parent / "README.md").read_text()
+    start = readme.index("## Gear stages and branched trees\n")
+    shown = readme[start:].split("```yaml\n", 1)[1].split("```", 1)[0]
+    shipped = yaml.safe_load((EXAMPLES / "gearbox-tree.yaml").read_text())
+    assert yaml.safe_load(shown) == shipped
