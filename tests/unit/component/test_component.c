@@ -481,6 +481,61 @@ static void check_no_overflow(void)
     }
 }
 
+/* A gear of ratio r: the first column of W(s), of the transient functions and of the
+ * direct terms is the ungeared one divided by r (the shaft's driving end turns at w_{i-1}
+ * / r), the other columns are unchanged; a non-finite ratio is refused. */
+static void check_gear(const case_t *tc)
+{
+    const double ratios[] = {4.0, -2.5, 0.3};
+    for (size_t r = 0; r < sizeof ratios / sizeof ratios[0]; ++r) {
+        sp_component_t g = tc->c;
+        g.gear_ratio = ratios[r];
+        const double f = 1.0 / ratios[r];
+        double d0[9];
+        double d1[9];
+        sp_component_direct(&tc->c, d0);
+        sp_component_direct(&g, d1);
+        for (int kind = 0; kind < 2; ++kind) {
+            const sp_transient_kind_t kk = kind == 0 ? sp_transient_step : sp_transient_impulse;
+            const double t = 0.37 * horizon(&tc->c, 0);
+            double h0[9];
+            double h1[9];
+            sp_component_transient(&tc->c, kk, t, h0);
+            sp_component_transient(&g, kk, t, h1);
+            /* An element is a sum of terms that may cancel: judged against the largest. */
+            double top = 1e-300;
+            for (int j = 0; j < 9; ++j) {
+                top = fmax(top, fabs(h0[j]) * fmax(1.0, fabs(f)));
+            }
+            for (int j = 0; j < 9; ++j) {
+                const double want = j % 3 == 0 ? h0[j] * f : h0[j];
+                const double scale = top;
+                check(fabs(h1[j] - want) <= 1e-14 * scale, "gear transient", tc->label, h1[j],
+                      want);
+            }
+        }
+        const sp_complex_t s = {0.3, 1.0 + fast_rate(&tc->c)};
+        sp_complex_t w0[9];
+        sp_complex_t w1[9];
+        sp_component_tf(&tc->c, s, w0);
+        sp_component_tf(&g, s, w1);
+        for (int j = 0; j < 9; ++j) {
+            const double want_re = j % 3 == 0 ? w0[j].re * f : w0[j].re;
+            const double want_im = j % 3 == 0 ? w0[j].im * f : w0[j].im;
+            const double scale = hypot(want_re, want_im) + 1e-300;
+            check(hypot(w1[j].re - want_re, w1[j].im - want_im) <= 1e-14 * scale, "gear tf",
+                  tc->label, w1[j].re, want_re);
+            check(fabs(d1[j] - (j == 3 ? d0[j] * f : d0[j])) <= 1e-15 * fabs(d0[j]),
+                  "gear direct term", tc->label, d1[j], d0[j]);
+        }
+    }
+    sp_component_t bad = tc->c;
+    sp_diag_t diag = {1, sp_param_none};
+    bad.gear_ratio = (double)NAN;
+    check(sp_component_validate(&bad, &diag) == SP_ERR_PARAMETER && diag.param == sp_param_gear,
+          "NaN gear refused", tc->label, 0.0, 0.0);
+}
+
 int main(int argc, char **argv)
 {
     /* (I, c, b, d): every regime, its boundaries, c = 0, and extreme scales. */
@@ -538,6 +593,7 @@ int main(int argc, char **argv)
         check_derivative(&cases[i]);
         check_tf(&cases[i]);
         check_small_t(&cases[i]);
+        check_gear(&cases[i]);
     }
     /* Critical points at different scales: sigma^2 = w0^2. */
     check_boundary(1.0, 1.0, 1.5, 0.5);

@@ -368,6 +368,88 @@ static void test_pole_check(void)
     CHECK(fabs(excess) < (SP_REAL_IS_FLOAT ? 1e-7 : 1e-12));
 }
 
+/* A gear of ratio exactly 1 and a parent naming the previous mass take the geared
+ * output path; they must give the straight chain's outputs and states bit for bit, for
+ * every method, with and without angles. */
+static void test_geared_path_is_the_chain(void)
+{
+    const sp_component_t plain[3] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0},
+                                     {0.030, 850.0, 0.35, 0.01, 0.0, 0},
+                                     {0.02, 400.0, 0.1, 0.0, 0.0, 0}};
+    const sp_component_t marked[3] = {{0.012, 0.0, 0.0, 0.002, 1.0, 0},
+                                      {0.030, 850.0, 0.35, 0.01, 0.0, 1},
+                                      {0.02, 400.0, 0.1, 0.0, 1.0, 2}};
+    static sp_real_t coeff_b[SP_COEFF_LEN(3)];
+    const sp_method_t methods[3] = {sp_method_zoh, sp_method_tustin, sp_method_component};
+    for (int m = 0; m < 3; ++m) {
+        for (int angles = 0; angles < 2; ++angles) {
+            const sp_chain_t ca = {plain, 3, angles};
+            const sp_chain_t cb = {marked, 3, angles};
+            sp_plant_t pa;
+            sp_plant_t pb;
+            const double step = 1e-4;
+            const int sa = sp_plant_init(&pa, &ca, step, methods[m], coeff, SP_COEFF_LEN(NMAX),
+                                         work, SP_WORK_LEN(NMAX), NULL);
+            const int sb = sp_plant_init(&pb, &cb, step, methods[m], coeff_b, SP_COEFF_LEN(3),
+                                         work, SP_WORK_LEN(NMAX), NULL);
+            CHECK(sa >= 0 && sb == sa);
+            CHECK(!pa.geared && pb.geared);
+            sp_real_t xa[SP_STATE_LEN(3)];
+            sp_real_t xb[SP_STATE_LEN(3)];
+            sp_real_t ya[SP_NY(3)];
+            sp_real_t yb[SP_NY(3)];
+            sp_state_zero(&pa, xa);
+            sp_state_zero(&pb, xb);
+            int same = 1;
+            for (int k = 0; k < 300; ++k) {
+                const sp_real_t u[SP_NU(3)] = {(sp_real_t)(k < 100 ? 1.0 : -0.5), 0,
+                                               (sp_real_t)(k < 200 ? 0.0 : 0.3), 0};
+                sp_step(&pa, xa, u, ya);
+                sp_step(&pb, xb, u, yb);
+                same &= memcmp(ya, yb, sizeof ya) == 0 && memcmp(xa, xb, sizeof xa) == 0;
+            }
+            CHECK(same);
+        }
+    }
+}
+
+/* An undamped, frictionless tree with gears of both signs and no input keeps its energy
+ * sum I w^2 / 2 + Mc^2 / (2 c), read from the outputs alone: the zero-order hold is exact
+ * at the samples, so only rounding may change it. */
+static void test_tree_energy(void)
+{
+    const sp_component_t k[5] = {{0.012, 0.0, 0.0, 0.0, 0.0, 0},
+                                 {0.05, 900.0, 0.0, 0.0, 4.0, 0},
+                                 {0.2, 3000.0, 0.0, 0.0, -2.0, 2},
+                                 {0.1, 1500.0, 0.0, 0.0, 0.0, 2},
+                                 {0.03, 700.0, 0.0, 0.0, -0.7, 1}};
+    const sp_chain_t chain = {k, 5, 0};
+    sp_plant_t p;
+    CHECK(sp_plant_init(&p, &chain, 5e-4, sp_method_zoh, coeff, SP_COEFF_LEN(NMAX), work,
+                        SP_WORK_LEN(NMAX), NULL) >= 0);
+    sp_real_t x[SP_STATE_LEN(5)];
+    sp_real_t y[SP_NY(5)];
+    const sp_real_t none[SP_NU(5)] = {0, 0, 0, 0, 0, 0};
+    sp_state_zero(&p, x);
+    x[0] = (sp_real_t)100.0;
+    x[2] = (sp_real_t)-20.0;
+    double first = 0.0;
+    double worst = 0.0;
+    for (int step = 0; step < 4000; ++step) {
+        sp_step(&p, x, none, y);
+        double e = 0.0;
+        for (int i = 0; i < 5; ++i) {
+            const double w = (double)y[i];
+            const double mc = (double)y[SP_Y_ELASTIC(5, i + 1)];
+            e += 0.5 * k[i].inertia_kg_m2 * w * w;
+            e += k[i].stiffness_nm_rad > 0.0 ? 0.5 * mc * mc / k[i].stiffness_nm_rad : 0.0;
+        }
+        first = step == 0 ? e : first;
+        worst = fmax(worst, fabs(e - first) / first);
+    }
+    CHECK(worst < (SP_REAL_IS_FLOAT ? 1e-4 : 1e-10));
+}
+
 int main(void)
 {
     test_validation();
@@ -380,5 +462,7 @@ int main(void)
     test_discrete_matches_expm();
     test_expm_closed_forms();
     test_pole_check();
+    test_geared_path_is_the_chain();
+    test_tree_energy();
     return check_report(SP_REAL_IS_FLOAT ? "test_plant (float)" : "test_plant (double)");
 }
