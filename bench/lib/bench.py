@@ -125,16 +125,18 @@ def main() -> int:
     print()
     header = (
         f"{'n':>3} {'zoh dbl ns':>11} {'zoh flt ns':>11} {'comp dbl ns':>12} "
-        f"{'comp flt ns':>12} {'init zoh us':>12} {'init comp us':>13}"
+        f"{'comp flt ns':>12} {'init zoh us':>12} {'init comp us':>13} {'tree dbl ns':>12}"
     )
     print(header)
     for n in SIZES:
         zd, zf = kernel[("double", "zoh", n)], kernel[("float", "zoh", n)]
         cd, cf = kernel[("double", "component", n)], kernel[("float", "component", n)]
+        td = kernel[("double", "tree", n)]
         print(
             f"{n:>3} {zd.step_ns:>11.1f} {zf.step_ns:>11.1f} {cd.step_ns:>12.1f} "
-            f"{cf.step_ns:>12.1f} {zd.init_us:>12.1f} {cd.init_us:>13.1f}"
+            f"{cf.step_ns:>12.1f} {zd.init_us:>12.1f} {cd.init_us:>13.1f} {td.step_ns:>12.1f}"
         )
+    print("(tree: zoh on the same masses as a binary tree with 3:1 gear stages)")
     print()
     print(f"openTorsion Assembly.dsim, {steps} steps, median of {reps} (baseline, same run)")
     print(

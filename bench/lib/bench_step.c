@@ -150,6 +150,23 @@ int main(int argc, char **argv)
                    step_s * 1e9, init_s * 1e6);
             (void)fflush(stdout);
         }
+        /* The same masses and shafts as a binary tree with gear stages (mass j driven by
+         * mass j / 2 through a 3:1 gear): the zoh kernel's cost should be the chain's. */
+        for (int i = 1; i < n; ++i) {
+            k[i].parent = (i + 1) / 2;
+            k[i].gear_ratio = 3.0;
+        }
+        sp_plant_t tree;
+        if (init(&tree, &chain, sp_method_zoh) < 0) {
+            return 1;
+        }
+        const long nx = tree.n_states;
+        long steps = (long)((double)(20000000L / (nx * (nx + n + 1) + 8)) * scale);
+        steps = steps < 1000 ? 1000 : steps;
+        const double init_s = time_init(&chain, sp_method_zoh);
+        printf("%s tree n=%d states=%ld step_ns=%.2f init_us=%.2f\n", variant, n, nx,
+               time_steps(&tree, steps) * 1e9, init_s * 1e6);
+        (void)fflush(stdout);
     }
     return 0;
 }
