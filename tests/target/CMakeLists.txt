@@ -91,9 +91,10 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(_m4data ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py)
 
 # A generated header and a start-up discretisation, each stepped on the target and
-# compared with sixpole-sim, for both plants and both real-number variants.
+# compared with sixpole-sim, for the three example plants (a chain, a bench chain, a
+# geared tree) and both real-number variants.
 set(_rows 400)
-foreach(_plant two_mass:2 eight_mass:8)
+foreach(_plant two_mass:2 eight_mass:8 gearbox_tree:4)
   string(REPLACE ":" ";" _plant ${_plant})
   list(GET _plant 0 _name)
   list(GET _plant 1 _n)
