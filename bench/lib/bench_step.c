@@ -161,7 +161,8 @@ int main(int argc, char **argv)
             return 1;
         }
         const long nx = tree.n_states;
-        long steps = (long)((double)(20000000L / (nx * (nx + n + 1) + 8)) * scale);
+        long steps = 20000000L / (nx * (nx + n + 1) + 8);
+        steps = (long)((double)steps * scale);
         steps = steps < 1000 ? 1000 : steps;
         const double init_s = time_init(&chain, sp_method_zoh);
         printf("%s tree n=%d states=%ld step_ns=%.2f init_us=%.2f\n", variant, n, nx,

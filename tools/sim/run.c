@@ -164,7 +164,8 @@ int sim_run(int argc, char **argv)
     }
     /* A large buffer: the rows go out in few writes, whichever the format. */
     static char out_buffer[1 << 16];
-    setvbuf(stdout, out_buffer, _IOFBF, sizeof out_buffer);
+    /* Without the buffer the output is only slower. */
+    (void)setvbuf(stdout, out_buffer, _IOFBF, sizeof out_buffer);
     const int status =
         use_float ? sim_loop_float(&plant, plant_path, method, angles, inputs, rows, steps,
                                    (int)format, stdout)

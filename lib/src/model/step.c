@@ -32,26 +32,26 @@ static void outputs(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
 
 /* The same outputs for a geared chain or a tree: shaft i is driven at g_i times its
  * parent's speed (the gear factors follow b in the output map). Its own function, so a
- * straight chain steps through exactly the code it had before. */
+ * straight chain steps through exactly the code it had before. The parent's speed is
+ * carried into the next iteration, as the chain's loop carries w_{i-1}: a loop of
+ * independent iterations gets vectorised with run-time overlap checks that cost a short
+ * chain twice its step. */
 static void outputs_geared(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
                            const sp_real_t *restrict x, const sp_real_t *restrict u,
                            sp_real_t *restrict y)
 {
     const int n = p->n_masses;
     const sp_real_t *restrict kg = kc + SP_OUT_CHAIN * n;
-    const sp_real_t w1 = x[0];
-    const sp_real_t mc1 = kc[0] * x[p->twist[0]];
-    y[0] = w1;
-    y[2 * n] = mc1;
-    y[n] = mc1 + kc[n] * (kg[0] * u[n] - w1);
-    y[3 * n] = (sp_real_t)0;
-    for (int i = 1; i < n; ++i) {
+    sp_real_t wp = u[n];
+    for (int i = 0; i < n; ++i) {
         const sp_real_t w = x[i];
         const sp_real_t mc = kc[i] * x[p->twist[i]];
         y[i] = w;
         y[2 * n + i] = mc;
-        y[n + i] = mc + kc[n + i] * (kg[i] * x[p->parent[i]] - w);
-        y[3 * n + i] = (sp_real_t)0;
+        y[n + i] = mc + kc[n + i] * (kg[i] * wp - w);
+        y[SP_Y_ANGLE(n, i + 1)] = (sp_real_t)0;
+        /* parent[0] is a valid slot, read after the last mass and never used. */
+        wp = x[p->parent[i + 1 < n ? i + 1 : 0]];
     }
 }
 

@@ -406,6 +406,8 @@ static void test_geared_path_is_the_chain(void)
                                                (sp_real_t)(k < 200 ? 0.0 : 0.3), 0};
                 sp_step(&pa, xa, u, ya);
                 sp_step(&pb, xb, u, yb);
+                /* The same bits is the test (-0.0 against 0.0 would be a difference). */
+                /* NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c) */
                 same &= memcmp(ya, yb, sizeof ya) == 0 && memcmp(xa, xb, sizeof xa) == 0;
             }
             CHECK(same);
