@@ -11,17 +11,21 @@
 #define sp_eig_hessenberg sp_eig_hessenberg_f
 #define sp_angle_dense sp_angle_dense_f
 #define sp_angle_component sp_angle_component_f
-
-/* Angle outputs y[3n..4n) at the start of the step and the angles' advance over it, for
- * a plant with angles; called by sp_step after the other outputs and before the state
- * moves. Dense: h is [G H] column by column (n rows). Component: ka holds five values per
- * component, applied to the signals its speed sees (y holds this step's moments). */
-void sp_angle_dense(const sp_plant_t *p, const sp_real_t *h, sp_real_t *x, const sp_real_t *u,
-                    sp_real_t *y);
-void sp_angle_component(const sp_plant_t *p, const sp_real_t *ka, sp_real_t *x,
-                        const sp_real_t *u, sp_real_t *y);
-
 #endif
+
+/* The component method's coefficients: per mass, SP_COMPONENT_COEFFS values, the speed
+ * row of the component's step and then its twist row (at SP_KC_ROW), each over the
+ * component's local states and inputs in the order (w_i, phi_i, w_{i-1}, M_{i+1}, tau_i)
+ * that the SP_KC_* indices name. The angle coefficients are one such row per mass. */
+#define SP_KC_W 0          /* the mass's own speed w_i */
+#define SP_KC_PHI 1        /* its shaft's twist phi_i */
+#define SP_KC_W_PREV 2     /* the speed before it, w_{i-1} (w_0 for the first mass) */
+#define SP_KC_M_NEXT 3     /* the next shaft's moment M_{i+1} */
+#define SP_KC_TAU 4        /* the torque on the mass, tau_i */
+#define SP_KC_ROW 5        /* values in a row; where the twist row starts */
+#define SP_KC_INPUTS 3     /* w_{i-1}, M_{i+1} and tau_i: the row's inputs */
+#define SP_COMPONENT_COEFFS (2 * SP_KC_ROW)
+#define SP_COMPONENT_ANGLE_COEFFS SP_KC_ROW
 
 /* c = a * b for n x n matrices; c must not alias a or b. */
 void sp_mat_mul(int n, const double *a, const double *b, double *c);
@@ -50,8 +54,8 @@ int sp_eig_hessenberg(int n, double *a, double *wr, double *wi);
 
 /* Angle outputs y[3n..4n) at the start of the step and the angles' advance over it, for
  * a plant with angles; called by sp_step after the other outputs and before the state
- * moves. Dense: h is [G H] column by column (n rows). Component: ka holds five values per
- * component, applied to the signals its speed sees (y holds this step's moments). */
+ * moves. Dense: h is [G H] column by column (n rows). Component: ka holds a row of
+ * SP_COMPONENT_ANGLE_COEFFS values per component, applied to the signals its speed sees (y holds this step's moments). */
 void sp_angle_dense(const sp_plant_t *p, const sp_real_t *h, sp_real_t *x, const sp_real_t *u,
                     sp_real_t *y);
 void sp_angle_component(const sp_plant_t *p, const sp_real_t *ka, sp_real_t *x,

@@ -4,8 +4,6 @@
 
 #include "internal.h"
 
-#define SP_COMPONENT_COEFFS 10
-#define SP_COMPONENT_ANGLE_COEFFS 5
 #define SP_TURNS_PER_RAD 0.15915494309189533577
 
 static void set_diag(sp_diag_t *diag, int mass, sp_param_t param)
@@ -73,8 +71,8 @@ static int discretise_components(const sp_chain_t *chain, double step_s, double 
             for (int c = 0; c < 2; ++c) {
                 z[r * nl + c] = a[r][c] * step_s;
             }
-            for (int c = 0; c < 3; ++c) {
-                z[r * nl + 2 + c] = b[r][c] * step_s;
+            for (int c = 0; c < SP_KC_INPUTS; ++c) {
+                z[r * nl + SP_KC_W_PREV + c] = b[r][c] * step_s;
             }
         }
         const int status = sp_expm_minus_identity(nl, z, f, w, (size_t)SP_EXPM_WORK_LEN(nl));
@@ -82,14 +80,14 @@ static int discretise_components(const sp_chain_t *chain, double step_s, double 
             return status;
         }
         double *dst = coeff + SP_COMPONENT_COEFFS * i;
-        for (int c = 0; c < 5; ++c) {
+        for (int c = 0; c < SP_KC_ROW; ++c) {
             dst[c] = f[c];
-            dst[5 + c] = f[nl + c];
+            dst[SP_KC_ROW + c] = f[nl + c];
         }
         if (!(k->stiffness_nm_rad > 0.0)) {
             /* No twist state: its row and its column stay out of the scheme. */
-            dst[1] = 0.0;
-            for (int c = 5; c < 10; ++c) {
+            dst[SP_KC_PHI] = 0.0;
+            for (int c = SP_KC_ROW; c < SP_COMPONENT_COEFFS; ++c) {
                 dst[c] = 0.0;
             }
         }
@@ -104,7 +102,8 @@ static int discretise_components(const sp_chain_t *chain, double step_s, double 
 static int discretise_component_angles(const sp_chain_t *chain, double step_s, double *angle,
                                        double *work)
 {
-    enum { nl = 6 };
+    /* theta_i is the third state, so the inputs start one column later. */
+    enum { nl = 6, in = 3 };
     double *z = work;
     double *f = work + nl * nl;
     double *w = work + 2 * nl * nl;
@@ -117,11 +116,11 @@ static int discretise_component_angles(const sp_chain_t *chain, double step_s, d
         }
         z[0] = -(k->damping_nms_rad + k->friction_nms_rad) * inv * step_s;
         z[1] = k->stiffness_nm_rad * inv * step_s;
-        z[3] = k->damping_nms_rad * inv * step_s;
-        z[4] = -inv * step_s;
-        z[5] = inv * step_s;
+        z[in + 0] = k->damping_nms_rad * inv * step_s;
+        z[in + 1] = -inv * step_s;
+        z[in + 2] = inv * step_s;
         z[nl + 0] = -step_s;
-        z[nl + 3] = step_s;
+        z[nl + in] = step_s;
         z[2 * nl + 0] = step_s;
         const int status = sp_expm_minus_identity(nl, z, f, w, (size_t)SP_EXPM_WORK_LEN(nl));
         if (status != SP_OK) {
@@ -129,11 +128,11 @@ static int discretise_component_angles(const sp_chain_t *chain, double step_s, d
         }
         const double *row = f + 2 * nl;
         double *dst = angle + SP_COMPONENT_ANGLE_COEFFS * i;
-        dst[0] = row[0] * SP_TURNS_PER_RAD;
-        dst[1] = k->stiffness_nm_rad > 0.0 ? row[1] * SP_TURNS_PER_RAD : 0.0;
-        dst[2] = row[3] * SP_TURNS_PER_RAD;
-        dst[3] = row[4] * SP_TURNS_PER_RAD;
-        dst[4] = row[5] * SP_TURNS_PER_RAD;
+        dst[SP_KC_W] = row[0] * SP_TURNS_PER_RAD;
+        dst[SP_KC_PHI] = k->stiffness_nm_rad > 0.0 ? row[1] * SP_TURNS_PER_RAD : 0.0;
+        dst[SP_KC_W_PREV] = row[in + 0] * SP_TURNS_PER_RAD;
+        dst[SP_KC_M_NEXT] = row[in + 1] * SP_TURNS_PER_RAD;
+        dst[SP_KC_TAU] = row[in + 2] * SP_TURNS_PER_RAD;
     }
     return SP_OK;
 }
@@ -398,16 +397,20 @@ static void increment(const sp_plant_t *p, const double *x, const double *u, dou
         const double w = x[i];
         const double ph = ti < nx ? x[ti] : 0.0;
         const sp_real_t *c = k + SP_COMPONENT_COEFFS * i;
-        dx[i] = (double)c[0] * w + (double)c[1] * ph + (double)c[2] * wp + (double)c[3] * mn +
-                (double)c[4] * u[i];
+        const sp_real_t *ct = c + SP_KC_ROW;
+        dx[i] = (double)c[SP_KC_W] * w + (double)c[SP_KC_PHI] * ph + (double)c[SP_KC_W_PREV] * wp +
+                (double)c[SP_KC_M_NEXT] * mn + (double)c[SP_KC_TAU] * u[i];
         if (ti < nx) {
-            dx[ti] = (double)c[5] * w + (double)c[6] * ph + (double)c[7] * wp +
-                     (double)c[8] * mn + (double)c[9] * u[i];
+            dx[ti] = (double)ct[SP_KC_W] * w + (double)ct[SP_KC_PHI] * ph +
+                     (double)ct[SP_KC_W_PREV] * wp + (double)ct[SP_KC_M_NEXT] * mn +
+                     (double)ct[SP_KC_TAU] * u[i];
         }
     }
 }
 
-/* Columns of the step matrix [E F] by applying the increment to unit vectors. */
+/* Columns of the step matrix [E F] by applying the increment to unit vectors. scratch
+ * holds x, u and dx: SP_STEP_VECTORS vectors of at most SP_NX_MAX(n) + 1 values. */
+#define SP_STEP_VECTORS 3
 static void step_matrix(const sp_plant_t *p, double *e, double *f, double *scratch)
 {
     const size_t nx = (size_t)p->n_states;
@@ -449,7 +452,7 @@ sp_status_t sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd)
         return SP_ERR_ARGUMENT;
     }
     const size_t nx = (size_t)plant->n_states;
-    double scratch[3 * (SP_NX_MAX(SP_MAX_MASSES) + 1)];
+    double scratch[SP_STEP_VECTORS * (SP_NX_MAX(SP_MAX_MASSES) + 1)];
     step_matrix(plant, ad, bd, scratch);
     for (size_t i = 0; i < nx; ++i) {
         ad[i * nx + i] += 1.0;
@@ -464,7 +467,8 @@ sp_status_t sp_plant_check_poles(const sp_plant_t *plant, double *excess, double
         return SP_ERR_ARGUMENT;
     }
     const size_t nx = (size_t)plant->n_states;
-    if (work_len < nx * nx + 4 * nx + (size_t)SP_NU(plant->n_masses)) {
+    /* e, wr and wi, then step_matrix's x, u and dx. */
+    if (work_len < nx * nx + 2 * nx + (2 * nx + (size_t)SP_NU(plant->n_masses))) {
         return SP_ERR_STORAGE;
     }
     double *e = work;
