@@ -25,7 +25,7 @@ static void outputs(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
         y[i] = w;
         y[2 * n + i] = mc;
         y[n + i] = mc + kc[n + i] * (wp - w);
-        y[3 * n + i] = (sp_real_t)0;
+        y[SP_Y_ANGLE(n, i + 1)] = (sp_real_t)0;
         wp = w;
     }
 }
@@ -67,7 +67,7 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
     const int nu = n + 1;
     const sp_real_t *restrict k = plant->coeff;
     if (plant->method == sp_method_component) {
-        const sp_real_t *kc = k + 10 * n;
+        const sp_real_t *kc = k + SP_COMPONENT_COEFFS * n;
         outputs(plant, kc, x, u, y);
         if (plant->angles) {
             sp_angle_component(plant, kc + 2 * n, x, u, y);
@@ -75,13 +75,16 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
         /* Every component sees its neighbours' outputs at the start of the step. */
         sp_real_t wp = u[n];
         for (int i = 0; i < n; ++i) {
-            const sp_real_t *c = k + 10 * i;
+            const sp_real_t *c = k + SP_COMPONENT_COEFFS * i;
+            const sp_real_t *ct = c + SP_KC_ROW;
             const sp_real_t mn = i + 1 < n ? y[n + i + 1] : (sp_real_t)0;
             const int t = plant->twist[i];
             const sp_real_t w = x[i];
             const sp_real_t ph = x[t];
-            x[i] = w + (c[0] * w + c[1] * ph + c[2] * wp + c[3] * mn + c[4] * u[i]);
-            x[t] = ph + (c[5] * w + c[6] * ph + c[7] * wp + c[8] * mn + c[9] * u[i]);
+            x[i] = w + (c[SP_KC_W] * w + c[SP_KC_PHI] * ph + c[SP_KC_W_PREV] * wp +
+                        c[SP_KC_M_NEXT] * mn + c[SP_KC_TAU] * u[i]);
+            x[t] = ph + (ct[SP_KC_W] * w + ct[SP_KC_PHI] * ph + ct[SP_KC_W_PREV] * wp +
+                         ct[SP_KC_M_NEXT] * mn + ct[SP_KC_TAU] * u[i]);
             wp = w;
         }
         return;
@@ -92,12 +95,13 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
         sp_angle_dense(plant, g + nx * (nx + nu) + 2 * n, x, u, y);
     }
     /* The common short chains get the same arithmetic with nx known at compile time, so
-     * the increment stays in registers; the summation order is the same everywhere. */
+     * the increment stays in registers; the summation order is the same everywhere.
+     * Each case's number is the state count its call is compiled for. */
     switch (nx) {
     case 1: increment(g, x, u, 1, nu); break;
     case 2: increment(g, x, u, 2, nu); break;
-    case 3: increment(g, x, u, 3, nu); break;
-    case 4: increment(g, x, u, 4, nu); break;
+    case 3: increment(g, x, u, 3, nu); break; // NOLINT(readability-magic-numbers)
+    case 4: increment(g, x, u, 4, nu); break; // NOLINT(readability-magic-numbers)
     default: increment(g, x, u, nx, nu); break;
     }
 }
