@@ -11,6 +11,8 @@
  * (and a NaN angle from a diverged run goes to it) without a branch. */
 #define SP_TURN_BOUND ((sp_real_t)1073741824.0)
 
+#define SP_TWO_PI 6.283185307179586477  /* radians in a turn */
+
 /* Writes theta_i = 2 pi (turns + fraction) at the start of the step to *theta, then adds
  * the increment d (turns) to the fraction and moves its whole turns to the count by a
  * truncating conversion: no branch on data, and the fraction stays below one turn, so its
@@ -19,7 +21,7 @@
 static inline void advance(sp_real_t *restrict frac, sp_real_t *restrict turns, sp_real_t d,
                            sp_real_t *restrict theta)
 {
-    *theta = (sp_real_t)6.283185307179586477 * (*turns + *frac);
+    *theta = (sp_real_t)SP_TWO_PI * (*turns + *frac);
     const sp_real_t f = *frac + d;
     const sp_real_t below = f < SP_TURN_BOUND ? f : SP_TURN_BOUND;
     const sp_real_t bounded = below > -SP_TURN_BOUND ? below : -SP_TURN_BOUND;
@@ -46,11 +48,11 @@ void sp_angle_dense(const sp_plant_t *restrict p, const sp_real_t *restrict h,
         for (int c = 0; c < nu; ++c) {
             d += g[c * n] * u[c];
         }
-        advance(x + SP_X_FRACTION(n, r + 1), x + SP_X_TURNS(n, r + 1), d, y + 3 * n + r);
+        advance(x + SP_X_FRACTION(n, r + 1), x + SP_X_TURNS(n, r + 1), d, y + SP_Y_ANGLE(n, r + 1));
     }
 }
 
-/* Mass i's five values applied to the signals its speed sees, all at the start of the
+/* Mass i's row of angle coefficients applied to the signals its speed sees, all at the start of the
  * step: y holds this step's moments, and the angles sit after every speed and twist. */
 void sp_angle_component(const sp_plant_t *restrict p, const sp_real_t *restrict ka,
                         sp_real_t *restrict x, const sp_real_t *restrict u,
@@ -58,12 +60,12 @@ void sp_angle_component(const sp_plant_t *restrict p, const sp_real_t *restrict 
 {
     const int n = p->n_masses;
     sp_real_t wp = u[n];
-    for (int i = 0; i < n; ++i, ka += 5) {
+    for (int i = 0; i < n; ++i, ka += SP_COMPONENT_ANGLE_COEFFS) {
         const sp_real_t mn = i + 1 < n ? y[n + i + 1] : (sp_real_t)0;
         const sp_real_t w = x[i];
-        const sp_real_t d =
-            ka[0] * w + ka[1] * x[p->twist[i]] + ka[2] * wp + ka[3] * mn + ka[4] * u[i];
-        advance(x + SP_X_FRACTION(n, i + 1), x + SP_X_TURNS(n, i + 1), d, y + 3 * n + i);
+        const sp_real_t d = ka[SP_KC_W] * w + ka[SP_KC_PHI] * x[p->twist[i]] +
+                            ka[SP_KC_W_PREV] * wp + ka[SP_KC_M_NEXT] * mn + ka[SP_KC_TAU] * u[i];
+        advance(x + SP_X_FRACTION(n, i + 1), x + SP_X_TURNS(n, i + 1), d, y + SP_Y_ANGLE(n, i + 1));
         wp = w;
     }
 }
