@@ -171,6 +171,10 @@ typedef struct {
     double im;
 } sp_complex_t;
 
+/// Elements of a component's 3-by-3 transfer matrix W(s) and of its transient and direct
+/// terms (sp_component_tf, sp_component_transient, sp_component_direct), row-major.
+#define SP_COMPONENT_TF_LEN 9
+
 /// The component's transfer matrix W(s) of eq. (19), row-major in w[9]: rows are the
 /// outputs (w_i, M_{i-1,i}, M_ic), columns the inputs (w_{i-1}, M_{i,i+1}, M_i), the
 /// paper's sign convention (M_{i,i+1} and the load M_i resist the mass). With c = 0 the
@@ -178,7 +182,8 @@ typedef struct {
 /// only pole is s = -(d+b)/I. An element whose numerator vanishes identically is exactly
 /// +0; at a pole an element is {HUGE_VAL, 0}. The component must be valid; with c or w
 /// NULL nothing is written. Cost: O(1); stack: under 100 bytes.
-void sp_component_tf(const sp_component_t *c, sp_complex_t s, sp_complex_t w[9]);
+void sp_component_tf(const sp_component_t *c, sp_complex_t s,
+                     sp_complex_t w[SP_COMPONENT_TF_LEN]);
 
 /// Kinds of transient function.
 typedef enum {
@@ -194,11 +199,11 @@ typedef enum {
 /// invalid component; f is written only on SP_OK. Cost: O(1), at most four libm calls
 /// and a 20-term series; stack: about 400 bytes.
 sp_status_t sp_component_transient(const sp_component_t *c, sp_transient_kind_t kind, double t,
-                                   double f[9]);
+                                   double f[SP_COMPONENT_TF_LEN]);
 
 /// Direct (feedthrough) terms of W(s): d[9] row-major, all zero but d[3] = b_i (all zero
 /// when c is NULL; nothing is written when d is NULL). Cost: O(1). Cannot fail.
-void sp_component_direct(const sp_component_t *c, double d[9]);
+void sp_component_direct(const sp_component_t *c, double d[SP_COMPONENT_TF_LEN]);
 
 /// How the chain is discretised.
 typedef enum {

@@ -20,6 +20,15 @@
  * subtract nearly equal numbers (1 - cos, for instance). */
 #define SERIES_REACH 0.5
 #define SERIES_TERMS 20
+/* psi's weight 1 / ((k + 1)(k + 2)) of the series' term p_1. */
+#define SERIES_PSI_WEIGHT_1 6.0
+
+/* W(s) row-major: rows the outputs (w_i, M_{i-1,i}, M_ic), columns the inputs
+ * (w_{i-1}, M_{i,i+1}, M_i). */
+#define W_SIDE 3
+#define W_AT(row, col) (W_SIDE * (row) + (col))
+enum { w_out = 0, m_out = 1, mc_out = 2 };
+enum { w_in = 0, m_in = 1, load_in = 2 };
 
 /* The damping regime of P(s), derived once per call. */
 typedef struct {
@@ -97,7 +106,7 @@ static basis_t basis_series(const poly_t *p, double t)
     double last = damp;
     double sum1 = 1.0 + last;
     double sum0 = 1.0 + last / 2.0;
-    double sumi = 0.5 + last / 6.0;
+    double sumi = 0.5 + last / SERIES_PSI_WEIGHT_1;
     int k;
     for (k = 2; k <= SERIES_TERMS; ++k) {
         double kd = (double)k;
@@ -163,31 +172,33 @@ static basis_t basis_of(const poly_t *p, double t)
 }
 
 /* Numerator coefficients (p1, p0) of the strictly proper part of each element, row-major. */
-static void numerators(const sp_component_t *c, double p1[9], double p0[9])
+static void numerators(const sp_component_t *c, double p1[SP_COMPONENT_TF_LEN],
+                       double p0[SP_COMPONENT_TF_LEN])
 {
     double inertia = c->inertia_kg_m2;
     double stiff = c->stiffness_nm_rad;
     double damp = c->damping_nms_rad;
     double fric = c->friction_nms_rad;
 
-    p1[0] = damp;                              p0[0] = stiff;
-    p1[1] = -1.0;                              p0[1] = 0.0;
-    p1[2] = -1.0;                              p0[2] = 0.0;
+    p1[W_AT(w_out, w_in)] = damp;                  p0[W_AT(w_out, w_in)] = stiff;
+    p1[W_AT(w_out, m_in)] = -1.0;                  p0[W_AT(w_out, m_in)] = 0.0;
+    p1[W_AT(w_out, load_in)] = -1.0;               p0[W_AT(w_out, load_in)] = 0.0;
     /* (b s + c)(I s + d) = b B(s) + (c I - b^2) s + c (d - b): direct term b. */
-    p1[3] = stiff * inertia - damp * damp;     p0[3] = stiff * (fric - damp);
-    p1[4] = damp;                              p0[4] = stiff;
-    p1[5] = damp;                              p0[5] = stiff;
-    p1[6] = stiff * inertia;                   p0[6] = stiff * fric;
-    p1[7] = 0.0;                               p0[7] = stiff;
-    p1[8] = 0.0;                               p0[8] = stiff;
+    p1[W_AT(m_out, w_in)] = stiff * inertia - damp * damp;
+    p0[W_AT(m_out, w_in)] = stiff * (fric - damp);
+    p1[W_AT(m_out, m_in)] = damp;                  p0[W_AT(m_out, m_in)] = stiff;
+    p1[W_AT(m_out, load_in)] = damp;               p0[W_AT(m_out, load_in)] = stiff;
+    p1[W_AT(mc_out, w_in)] = stiff * inertia;      p0[W_AT(mc_out, w_in)] = stiff * fric;
+    p1[W_AT(mc_out, m_in)] = 0.0;                  p0[W_AT(mc_out, m_in)] = stiff;
+    p1[W_AT(mc_out, load_in)] = 0.0;               p0[W_AT(mc_out, load_in)] = stiff;
 }
 
 sp_status_t sp_component_transient(const sp_component_t *c, sp_transient_kind_t kind, double t,
-                                   double f[9])
+                                   double f[SP_COMPONENT_TF_LEN])
 {
-    double p1[9];
-    double p0[9];
-    double direct[9];
+    double p1[SP_COMPONENT_TF_LEN];
+    double p0[SP_COMPONENT_TF_LEN];
+    double direct[SP_COMPONENT_TF_LEN];
     poly_t p;
     basis_t q;
     double inertia;
@@ -211,28 +222,28 @@ sp_status_t sp_component_transient(const sp_component_t *c, sp_transient_kind_t 
     if (kind == sp_transient_step) {
         /* A unit step through the direct term b of element (2,1) is b itself. */
         sp_component_direct(c, direct);
-        for (i = 0; i < 9; ++i) {
+        for (i = 0; i < SP_COMPONENT_TF_LEN; ++i) {
             f[i] = direct[i] + (p1[i] * q.phi0 + p0[i] * q.psi) / inertia;
         }
     } else {
-        for (i = 0; i < 9; ++i) {
+        for (i = 0; i < SP_COMPONENT_TF_LEN; ++i) {
             f[i] = (p1[i] * q.phi1 + p0[i] * q.phi0) / inertia;
         }
     }
     return SP_OK;
 }
 
-void sp_component_direct(const sp_component_t *c, double d[9])
+void sp_component_direct(const sp_component_t *c, double d[SP_COMPONENT_TF_LEN])
 {
     int i;
     if (d == NULL) {
         return;
     }
-    for (i = 0; i < 9; ++i) {
+    for (i = 0; i < SP_COMPONENT_TF_LEN; ++i) {
         d[i] = 0.0;
     }
     if (c != NULL) {
-        d[3] = c->damping_nms_rad;
+        d[W_AT(m_out, w_in)] = c->damping_nms_rad;
     }
 }
 
@@ -284,7 +295,7 @@ static sp_complex_t cx_affine(double a, sp_complex_t s, double b)
     return cx(a * s.re + b, a * s.im);
 }
 
-void sp_component_tf(const sp_component_t *c, sp_complex_t s, sp_complex_t w[9])
+void sp_component_tf(const sp_component_t *c, sp_complex_t s, sp_complex_t w[SP_COMPONENT_TF_LEN])
 {
     double inertia;
     double stiff;
@@ -308,24 +319,25 @@ void sp_component_tf(const sp_component_t *c, sp_complex_t s, sp_complex_t w[9])
         shaft = cx_affine(damp, s, stiff);
         /* B(s) = (I s + d + b) s + c, in Horner form. */
         den = cx_affine(1.0, cx_mul(cx_affine(inertia, s, fric + damp), s), stiff);
-        w[0] = cx_div(shaft, den);
-        w[1] = cx_div(cx(-s.re, -s.im), den);
-        w[3] = cx_div(cx_mul(shaft, mass), den);
-        w[4] = cx_div(shaft, den);
-        w[6] = cx_div(cx(stiff * mass.re, stiff * mass.im), den);
-        w[7] = cx_div(cx(stiff, 0.0), den);
+        w[W_AT(w_out, w_in)] = cx_div(shaft, den);
+        w[W_AT(w_out, m_in)] = cx_div(cx(-s.re, -s.im), den);
+        w[W_AT(m_out, w_in)] = cx_div(cx_mul(shaft, mass), den);
+        w[W_AT(m_out, m_in)] = cx_div(shaft, den);
+        w[W_AT(mc_out, w_in)] = cx_div(cx(stiff * mass.re, stiff * mass.im), den);
+        w[W_AT(mc_out, m_in)] = cx_div(cx(stiff, 0.0), den);
     } else {
         /* With c = 0, B(s) = s (I s + d + b) and every element shares the factor s with
          * its numerator: dividing it out leaves the true value at s = 0. */
         den = cx_affine(inertia, s, fric + damp);
-        w[0] = cx_div(cx(damp, 0.0), den);
-        w[1] = cx_div(cx(-1.0, 0.0), den);
-        w[3] = cx_div(cx(damp * mass.re, damp * mass.im), den);
-        w[4] = w[0];
-        w[6] = zero;
-        w[7] = zero;
+        w[W_AT(w_out, w_in)] = cx_div(cx(damp, 0.0), den);
+        w[W_AT(w_out, m_in)] = cx_div(cx(-1.0, 0.0), den);
+        w[W_AT(m_out, w_in)] = cx_div(cx(damp * mass.re, damp * mass.im), den);
+        w[W_AT(m_out, m_in)] = w[W_AT(w_out, w_in)];
+        w[W_AT(mc_out, w_in)] = zero;
+        w[W_AT(mc_out, m_in)] = zero;
     }
-    w[2] = w[1];
-    w[5] = w[4];
-    w[8] = w[7];
+    /* The load M_i enters each output as M_{i,i+1} does. */
+    w[W_AT(w_out, load_in)] = w[W_AT(w_out, m_in)];
+    w[W_AT(m_out, load_in)] = w[W_AT(m_out, m_in)];
+    w[W_AT(mc_out, load_in)] = w[W_AT(mc_out, m_in)];
 }
