@@ -110,6 +110,8 @@ static const double theta5 = 2.539398330063230e-1;
 static const double theta7 = 9.504178996162932e-1;
 static const double theta9 = 2.097847961257068e0;
 static const double theta13 = 5.371920351148152e0;
+/* An approximant's degree m, from its b_0..b_m. */
+#define PADE_DEGREE(b) ((int)(sizeof(b) / sizeof((b)[0])) - 1)
 
 static void add_identity(size_t n, double *dst, double alpha)
 {
@@ -138,29 +140,31 @@ static int expm_core(int n, const double *a, double *out, double *work, size_t w
     if (!isfinite(norm)) {
         return SP_ERR_NUMERIC;
     }
-    double *as = work;
-    double *a2 = work + nn;
-    double *a4 = work + 2 * nn;
-    double *a6 = work + 3 * nn;
-    double *u = work + 4 * nn;
-    double *v = work + 5 * nn;
-    double *t = work + 6 * nn;
+    /* The n x n matrices of the workspace (SP_EXPM_WORK_LEN), in this order. */
+    enum { w_as, w_a2, w_a4, w_a6, w_u, w_v, w_t };
+    double *as = work + w_as * nn;
+    double *a2 = work + w_a2 * nn;
+    double *a4 = work + w_a4 * nn;
+    double *a6 = work + w_a6 * nn;
+    double *u = work + w_u * nn;
+    double *v = work + w_v * nn;
+    double *t = work + w_t * nn;
 
     int squarings = 0;
     const double *b = pade13;
-    int degree = 13;
+    int degree = PADE_DEGREE(pade13);
     if (norm <= theta3) {
         b = pade3;
-        degree = 3;
+        degree = PADE_DEGREE(pade3);
     } else if (norm <= theta5) {
         b = pade5;
-        degree = 5;
+        degree = PADE_DEGREE(pade5);
     } else if (norm <= theta7) {
         b = pade7;
-        degree = 7;
+        degree = PADE_DEGREE(pade7);
     } else if (norm <= theta9) {
         b = pade9;
-        degree = 9;
+        degree = PADE_DEGREE(pade9);
     } else {
         squarings = (int)ceil(log2(norm / theta13));
         if (squarings < 0) {
@@ -178,7 +182,11 @@ static int expm_core(int n, const double *a, double *out, double *work, size_t w
         u[i] = 0.0;
         v[i] = 0.0;
     }
-    if (degree == 13) {
+    if (degree == PADE_DEGREE(pade13)) {
+        /* U = A [A6 (b13 A6 + b11 A4 + b9 A2) + b7 A6 + b5 A4 + b3 A2 + b1 I] and
+         * V = A6 (b12 A6 + b10 A4 + b8 A2) + b6 A6 + b4 A4 + b2 A2 + b0 I: each index of b
+         * is the power of A its coefficient multiplies, Higham's b_k. */
+        /* NOLINTBEGIN(readability-magic-numbers) */
         sp_mat_mul(n, a2, a2, a4);
         sp_mat_mul(n, a4, a2, a6);
         for (size_t i = 0; i < nn; ++i) {
@@ -195,18 +203,19 @@ static int expm_core(int n, const double *a, double *out, double *work, size_t w
         }
         add_identity(un, u, b[1]);
         add_identity(un, v, b[0]);
+        /* NOLINTEND(readability-magic-numbers) */
     } else {
         /* Powers A^2, A^4, A^6, A^8 as needed, into a2, a4, a6, t. */
-        if (degree >= 5) {
+        if (degree >= PADE_DEGREE(pade5)) {
             sp_mat_mul(n, a2, a2, a4);
         }
-        if (degree >= 7) {
+        if (degree >= PADE_DEGREE(pade7)) {
             sp_mat_mul(n, a4, a2, a6);
         }
-        if (degree >= 9) {
+        if (degree >= PADE_DEGREE(pade9)) {
             sp_mat_mul(n, a4, a4, t);
         }
-        const double *pw[5] = {NULL, a2, a4, a6, t};
+        const double *pw[] = {NULL, a2, a4, a6, t};
         for (int k = 0; 2 * k + 1 <= degree; ++k) {
             const double bu = b[2 * k + 1];
             const double bv = b[2 * k];
@@ -418,6 +427,10 @@ static eig_shifts_t eig_francis_shifts(size_t n, double *h, size_t hi)
     return sh;
 }
 
+/* The exceptional shifts' point 0.6 +- 0.8 i on the unit circle. */
+#define EIG_EXCEPTIONAL_RE 0.6
+#define EIG_EXCEPTIONAL_IM 0.8
+
 /* Francis shifts can stall: for a block whose trailing 2x2 has eigenvalues placed
  * symmetrically about the wanted ones (a cyclic permutation is the classic case) a sweep
  * returns the same matrix. The exceptional pair h[hi][hi] + w (0.6 +- 0.8 i), w the size of
@@ -426,17 +439,21 @@ static eig_shifts_t eig_francis_shifts(size_t n, double *h, size_t hi)
 static eig_shifts_t eig_exceptional_shifts(size_t n, double *h, size_t hi)
 {
     const double w = fabs(*at(h, n, hi, hi - 1)) + fabs(*at(h, n, hi - 1, hi - 2));
-    const double radius = 0.8 * w;
+    const double radius = EIG_EXCEPTIONAL_IM * w;
     eig_shifts_t sh;
-    sh.a = sh.d = *at(h, n, hi, hi) + 0.6 * w;
+    sh.a = sh.d = *at(h, n, hi, hi) + EIG_EXCEPTIONAL_RE * w;
     sh.bc = -radius * radius;
     return sh;
 }
 
-/* P = I - v v^T / beta with P x = (alpha, 0, ...) for x of length 2 or 3, computed on x
- * scaled by its 1-norm so that the squares neither overflow nor underflow. */
+/* A double-shift sweep's reflectors act on EIG_BULGE rows (the bulge it chases), the
+ * last one on two. */
+#define EIG_BULGE 3
+
+/* P = I - v v^T / beta with P x = (alpha, 0, ...) for x of length 2 or EIG_BULGE,
+ * computed on x scaled by its 1-norm so that the squares neither overflow nor underflow. */
 typedef struct {
-    double v[3];
+    double v[EIG_BULGE];
     double beta;
     double alpha;
 } eig_reflector_t;
@@ -451,7 +468,7 @@ static int eig_reflector(size_t len, const double *x, eig_reflector_t *p)
         return 0;
     }
     double norm2 = 0.0;
-    for (size_t i = 0; i < 3; ++i) {
+    for (size_t i = 0; i < EIG_BULGE; ++i) {
         p->v[i] = i < len ? x[i] / scale : 0.0;
         norm2 += p->v[i] * p->v[i];
     }
@@ -518,24 +535,24 @@ static void eig_double_shift_sweep(size_t n, double *h, size_t l, size_t hi,
     const double r = (h00 - sh->a) / g;
     const double q = (h00 - sh->d) / g;
     const double e = *at(h, n, l + 1, l) / g;
-    double x[3];
+    double x[EIG_BULGE];
     x[0] = r * q - (sh->bc / g) / g + *at(h, n, l, l + 1) * e / g;
     x[1] = e * (r + (h11 - sh->d) / g);
     x[2] = e * *at(h, n, l + 2, l + 1) / g;
     eig_reflector_t p;
     for (size_t k = l; k + 2 <= hi; ++k) {
-        if (eig_reflector(3, x, &p)) {
-            eig_reflect_rows(n, h, k, 3, &p, k, hi);
+        if (eig_reflector(EIG_BULGE, x, &p)) {
+            eig_reflect_rows(n, h, k, EIG_BULGE, &p, k, hi);
             if (k > l) {
                 *at(h, n, k, k - 1) = p.alpha;
                 *at(h, n, k + 1, k - 1) = 0.0;
                 *at(h, n, k + 2, k - 1) = 0.0;
             }
-            eig_reflect_cols(n, h, k, 3, &p, l, k + 3 < hi ? k + 3 : hi);
+            eig_reflect_cols(n, h, k, EIG_BULGE, &p, l, k + EIG_BULGE < hi ? k + EIG_BULGE : hi);
         }
         x[0] = *at(h, n, k + 1, k);
         x[1] = *at(h, n, k + 2, k);
-        x[2] = k + 3 <= hi ? *at(h, n, k + 3, k) : 0.0;
+        x[2] = k + EIG_BULGE <= hi ? *at(h, n, k + EIG_BULGE, k) : 0.0;
     }
     if (eig_reflector(2, x, &p)) {
         eig_reflect_rows(n, h, hi - 1, 2, &p, hi - 1, hi);
