@@ -28,7 +28,7 @@ set(SIXPOLE_FIRMWARE_DIR ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "")
 # for YAML, with further sixpole-gen options (--angles).
 function(sixpole_firmware_plant header yaml)
   add_custom_command(OUTPUT ${header}
-    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/target/m4data.py capture
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/cmake/m4data.py capture
             ${header} ${SIXPOLE_HOST_GEN} ${yaml} --real float ${ARGN}
     DEPENDS ${yaml} ${SIXPOLE_HOST_GEN} ${SIXPOLE_HOST_DEPENDS}
     COMMENT "sixpole-gen: ${yaml}")

@@ -62,7 +62,7 @@ if(DEFINED _gen)
     set(_dir ${CMAKE_CURRENT_BINARY_DIR}/soak/${_real})
     file(MAKE_DIRECTORY ${_dir})
     add_custom_command(OUTPUT ${_dir}/plant_gen.h
-      COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py capture
+      COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/cmake/m4data.py capture
               ${_dir}/plant_gen.h ${_gen} ${PROJECT_SOURCE_DIR}/examples/two-mass.yaml
               --real ${_real}
       DEPENDS ${PROJECT_SOURCE_DIR}/examples/two-mass.yaml ${_gen_depends}
@@ -88,7 +88,8 @@ endif()
 
 # The firmware example and the board support come from the root project (firmware/).
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
-set(_m4data ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py)
+set(_m4data_py ${PROJECT_SOURCE_DIR}/cmake/m4data.py)
+set(_m4data ${Python3_EXECUTABLE} ${_m4data_py})
 
 # A generated header and a start-up discretisation, each stepped on the target and
 # compared with sixpole-sim, for both plants and both real-number variants.
@@ -104,7 +105,7 @@ foreach(_plant two_mass:2 eight_mass:8)
   add_custom_command(OUTPUT ${_dir}/inputs.csv ${_dir}/inputs.h
     COMMAND ${_m4data} capture ${_dir}/inputs.csv inputs ${_n} ${_rows}
     COMMAND ${_m4data} capture ${_dir}/inputs.h c-array inputs ${_dir}/inputs.csv
-    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py
+    DEPENDS ${_m4data_py}
     COMMENT "M4 test inputs for ${_name}")
   # Each variant without and with angles (sixpole-gen and sixpole-sim --angles).
   foreach(_config double float double:angles float:angles)
@@ -131,7 +132,7 @@ foreach(_plant two_mass:2 eight_mass:8)
               ${SIXPOLE_HOST_SIM} run ${_yaml} --input ${_dir}/inputs.csv --real ${_real}
               ${_angles}
       COMMAND ${_m4data} capture ${_out}/expected.h c-array expected ${_out}/expected.csv
-      DEPENDS ${_yaml} ${_dir}/inputs.csv ${CMAKE_CURRENT_SOURCE_DIR}/m4data.py
+      DEPENDS ${_yaml} ${_dir}/inputs.csv ${_m4data_py}
               ${SIXPOLE_HOST_GEN} ${SIXPOLE_HOST_SIM} ${SIXPOLE_HOST_DEPENDS}
       COMMENT "Host reference for ${_name} in ${_suffix}: sixpole-gen and sixpole-sim")
     set(_target test_m4_plant_${_name}_${_suffix})

@@ -1,4 +1,5 @@
-"""Data for the emulated-M4 tests: input sequences and C arrays from CSV files.
+"""Build-time data of the Cortex-M4 builds (the firmware and tests/target): input sequences,
+C arrays from CSV files, and generated headers captured from a host tool.
 
     m4data.py inputs N_MASSES ROWS          > u.csv    deterministic torques and w0
     m4data.py c-array NAME FILE.csv         > FILE.h   rows of numbers as a C array
