@@ -9,10 +9,17 @@
 #define EMU_BLOCK_MASSES 64
 /* Counter slot of CMD_W0, after those of the torques. */
 #define W0_SLOT SP_MAX_MASSES
+/* Fields of the native frames (PROTOCOL.md, "Messages"): a command's COUNTER follows its
+ * float32 value; STATUS holds STEP, then the flags and the 16-bit OVERRUNS. */
+#define CMD_COUNTER_AT 4
+#define STATUS_FLAGS_AT 4
+#define STATUS_OVERRUNS_AT 5
+/* A counter difference of half the 8-bit counter's range or more is an older frame. */
+#define COUNTER_STALE 128u
 
 static uint8_t clamp_u8(uint32_t v)
 {
-    return (uint8_t)(v > 255u ? 255u : v);
+    return (uint8_t)(v > UINT8_MAX ? UINT8_MAX : v);
 }
 
 uint32_t sp_emu_id(const sp_emu_config_t *cfg, unsigned offset)
@@ -61,7 +68,7 @@ static int fail(sp_emu_key_t *key, sp_emu_key_t which, int status)
 int emu_native_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu_key_t *key)
 {
     int n = plant->n_masses;
-    uint32_t id_max = cfg->extended ? 0x1FFFFFFFu : 0x7FFu;
+    uint32_t id_max = cfg->extended ? EMU_ID_EXT_MAX : EMU_ID_STD_MAX;
     double limit_steps;
     int k;
 
@@ -207,13 +214,13 @@ sp_rx_t emu_native_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
     if (fabs(value) > limit) {
         return sp_rx_out_of_range;
     }
-    counter = frame->data[4];
+    counter = frame->data[CMD_COUNTER_AT];
     if (emu->synced[slot]) {
         uint8_t d = (uint8_t)(counter - emu->last_counter[slot]);
         if (d == 0u) {
             return sp_rx_counter_repeat;
         }
-        if (d >= 128u) {
+        if (d >= COUNTER_STALE) {
             return sp_rx_counter_stale;
         }
     }
@@ -279,7 +286,7 @@ static size_t put_pairs(sp_emu_t *emu, const sp_real_t *y, sp_emu_out_t kind,
         emu_frame_start(&emu->cfg, row->offset + (unsigned)(i / 2), f);
         sp_can_put_u32(f->data, (uint32_t)sp_can_quantize((double)v[i], factor, &saturated));
         if (i + 1 < n) {
-            sp_can_put_u32(f->data + 4,
+            sp_can_put_u32(f->data + EMU_U32_BYTES,
                            (uint32_t)sp_can_quantize((double)v[i + 1], factor, &saturated));
         }
     }
@@ -305,7 +312,7 @@ static size_t put_all(sp_emu_t *emu, const sp_real_t *y, sp_can_frame_t *out, si
     }
     f = &out[count++];
     emu_frame_start(cfg, SP_EMU_OFS_ALL, f);
-    f->len = sp_can_fd_length((size_t)values * 4u);
+    f->len = sp_can_fd_length((size_t)values * EMU_U32_BYTES);
     for (k = 0; k < (int)sp_emu_out_count; ++k) {
         const sp_real_t *v = y + sp_emu_out_kind((sp_emu_out_t)k)->y_block * n;
         double factor = sp_emu_out_factor(cfg, (sp_emu_out_t)k);
@@ -315,7 +322,7 @@ static size_t put_all(sp_emu_t *emu, const sp_real_t *y, sp_can_frame_t *out, si
         for (i = 0; i < n; ++i) {
             sp_can_put_u32(f->data + at,
                            (uint32_t)sp_can_quantize((double)v[i], factor, &saturated));
-            at += 4u;
+            at += EMU_U32_BYTES;
         }
     }
     note_saturated(emu, saturated);
@@ -348,14 +355,14 @@ size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_fr
     if (count < out_len) {
         f = &out[count++];
         emu_frame_start(cfg, SP_EMU_OFS_COUNTS, f);
-        f->data[0] = clamp_u8(c->rx[sp_rx_unknown_id]);
-        f->data[1] = clamp_u8(c->rx[sp_rx_wrong_length]);
-        f->data[2] = clamp_u8(c->rx[sp_rx_not_finite]);
-        f->data[3] = clamp_u8(c->rx[sp_rx_out_of_range]);
-        f->data[4] = clamp_u8(c->rx[sp_rx_counter_repeat]);
-        f->data[5] = clamp_u8(c->rx[sp_rx_counter_stale]);
-        f->data[6] = clamp_u8(c->tx_dropped);
-        f->data[7] = clamp_u8(c->saturations);
+        /* One saturating byte per count, in the order of PROTOCOL.md's table. */
+        const uint32_t counts[SP_EMU_FRAME_LEN] = {
+            c->rx[sp_rx_unknown_id],     c->rx[sp_rx_wrong_length],   c->rx[sp_rx_not_finite],
+            c->rx[sp_rx_out_of_range],   c->rx[sp_rx_counter_repeat], c->rx[sp_rx_counter_stale],
+            c->tx_dropped,               c->saturations};
+        for (k = 0; k < SP_EMU_FRAME_LEN; ++k) {
+            f->data[k] = clamp_u8(counts[k]);
+        }
     }
     if (count < out_len) {
         f = &out[count++];
@@ -363,11 +370,11 @@ size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_fr
         flags = emu->pending | (emu->tripped ? SP_EMU_ST_WATCHDOG : 0u) |
                 (emu->output_on ? SP_EMU_ST_OUTPUT : 0u) |
                 (cfg->lockstep ? SP_EMU_ST_LOCKSTEP : 0u);
-        overruns = c->overruns > 65535u ? 65535u : c->overruns;
+        overruns = c->overruns > UINT16_MAX ? UINT16_MAX : c->overruns;
         sp_can_put_u32(f->data, step);
-        f->data[4] = (uint8_t)flags;
-        f->data[5] = (uint8_t)(overruns & 0xFFu);
-        f->data[6] = (uint8_t)(overruns >> 8);
+        f->data[STATUS_FLAGS_AT] = (uint8_t)flags;
+        f->data[STATUS_OVERRUNS_AT] = (uint8_t)(overruns & EMU_BYTE_MASK);
+        f->data[STATUS_OVERRUNS_AT + 1] = (uint8_t)(overruns >> EMU_BYTE_BITS);
         emu->pending = 0u;
     }
     return count;
