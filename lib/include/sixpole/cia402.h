@@ -42,6 +42,8 @@ extern "C" {
 #define SP_CO_VALUE_MAX 32
 /// Frames the slave holds for the caller between calls (boot-up, EMCY).
 #define SP_CO_TX_QUEUE 3
+/// Data bytes of a CANopen frame (classic CAN): PDO, SDO, EMCY.
+#define SP_CO_FRAME_LEN 8
 /// Largest number of frames one step produces: the queue, a heartbeat, every TPDO.
 #define SP_CIA402_STEP_FRAMES (SP_CO_TX_QUEUE + 1 + SP_CO_PDO_COUNT)
 /// Largest number of frames one received frame produces (an SDO answer plus the queue).
@@ -125,7 +127,7 @@ typedef struct {
     uint32_t age;                    ///< steps since the last transmission / reception
     uint8_t seen;                    ///< RPDO: received since it became valid (deadline armed)
     uint8_t latched;                 ///< RPDO: synchronous data waits for the next SYNC
-    uint8_t data[8];                 ///< RPDO latched data, TPDO last transmitted data
+    uint8_t data[SP_CO_FRAME_LEN];   ///< RPDO latched data, TPDO last transmitted data
     uint8_t sent;                    ///< TPDO: data[] holds a transmitted frame
 } sp_co_pdo_t;
 
@@ -191,7 +193,7 @@ typedef struct {
     uint8_t tx_len;
     uint16_t tx_id[SP_CO_TX_QUEUE];  ///< queued frames (boot-up, EMCY): identifier,
     uint8_t tx_dlc[SP_CO_TX_QUEUE];  ///< length
-    uint8_t tx_data[SP_CO_TX_QUEUE][8];  ///< and data
+    uint8_t tx_data[SP_CO_TX_QUEUE][SP_CO_FRAME_LEN];  ///< and data
     sp_co_counts_t counts;
 } sp_cia402_t;
 
