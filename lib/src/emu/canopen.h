@@ -10,6 +10,8 @@
 #include "sixpole/cia402.h"
 #include "sixpole/emu.h"
 
+#include "emu_frame.h"
+
 #if SP_REAL_IS_FLOAT
 #define co_check co_check_f
 #define co_power_on co_power_on_f
