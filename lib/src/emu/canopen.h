@@ -79,12 +79,36 @@ typedef struct {
 #define CO_FC_SDO_TX 0x580u
 #define CO_FC_SDO_RX 0x600u
 #define CO_FC_HEARTBEAT 0x700u
+#define CO_FC_TPDO1 0x180u
+#define CO_FC_RPDO1 0x200u
+#define CO_FC_PDO_STEP 0x100u   /* from one PDO's function code to the next one's */
+#define CO_COB_SYNC 0x080u      /* the SYNC message's default COB-ID */
 #define CO_COB_INVALID 0x80000000u
 #define CO_COB_NO_RTR 0x40000000u
 
 /* A row of the dictionary; rows cover a range of indices (the PDO parameters) and of
  * sub-indices. CO_SUB_MASSES as the last sub-index means "one per mass". */
 #define CO_SUB_MASSES 0xFFu
+
+/* A PDO mapping entry (CiA 301, 7.5.2.36): index << 16 | sub << 8 | length in bits. */
+#define CO_MAP_INDEX_SHIFT 16
+#define CO_MAP_SUB_SHIFT 8
+#define CO_MAP_BITS_MASK 0xFFu
+#define CO_MAP_ENTRY(index, sub, bits) \
+    (((uint32_t)(index) << CO_MAP_INDEX_SHIFT) | ((uint32_t)(sub) << CO_MAP_SUB_SHIFT) | (bits))
+
+/* Error register bits (object 0x1001). */
+#define CO_ERR_GENERIC 0x01u
+#define CO_ERR_COMMUNICATION 0x10u
+
+/* PDO transmission types (CiA 301, 7.5.2.35): 0..240 synchronous (every type-th SYNC,
+ * 0 acyclic), 254 and 255 event-driven. */
+#define CO_TYPE_SYNC_MAX 240u
+#define CO_TYPE_EVENT 254u
+
+/* The dictionary's time units: ms (event timers, heartbeats) and 100 us (inhibit). */
+#define CO_S_PER_MS 1e-3
+#define CO_S_PER_100US 1e-4
 typedef struct {
     uint16_t index;
     uint8_t index_count;

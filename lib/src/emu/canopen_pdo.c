@@ -13,9 +13,9 @@ void co_pdo_recompute(sp_co_pdo_t *p)
     uint8_t i;
 
     for (i = 0; i < p->n_map; ++i) {
-        bits += (unsigned)(p->map[i] & 0xFFu);
+        bits += (unsigned)(p->map[i] & CO_MAP_BITS_MASK);
     }
-    p->len = (uint8_t)(bits / 8u);
+    p->len = (uint8_t)(bits / EMU_BYTE_BITS);
 }
 
 static int valid(const sp_co_pdo_t *p)
@@ -31,9 +31,9 @@ static void unpack(sp_cia402_t *d, sp_co_pdo_t *p, const uint8_t *data)
     uint8_t i;
 
     for (i = 0; i < p->n_map; ++i) {
-        size_t len = (size_t)((p->map[i] & 0xFFu) / 8u);
-        if (co_write(d, (uint16_t)(p->map[i] >> 16), (uint8_t)(p->map[i] >> 8), data + at, len,
-                     1) != 0u) {
+        size_t len = (size_t)((p->map[i] & CO_MAP_BITS_MASK) / EMU_BYTE_BITS);
+        if (co_write(d, (uint16_t)(p->map[i] >> CO_MAP_INDEX_SHIFT),
+                     (uint8_t)(p->map[i] >> CO_MAP_SUB_SHIFT), data + at, len, 1) != 0u) {
             co_add(&d->counts.rpdo_rejected, 1u);
         }
         at += len;
@@ -64,7 +64,7 @@ sp_co_rx_t co_pdo_receive(sp_cia402_t *d, int n, const sp_can_frame_t *f)
     }
     p->seen = 1u;
     p->age = 0u;
-    if (p->type <= 240u) {
+    if (p->type <= CO_TYPE_SYNC_MAX) {
         for (i = 0; i < p->len; ++i) {
             p->data[i] = f->data[i];
         }
@@ -100,14 +100,15 @@ static int pack(const sp_cia402_t *d, const co_io_t *io, const sp_co_pdo_t *p, u
     uint8_t i;
     uint8_t buf[SP_CO_VALUE_MAX];
 
-    for (i = 0; i < 8u; ++i) {
+    for (i = 0; i < SP_CO_FRAME_LEN; ++i) {
         data[i] = 0u;
     }
     for (i = 0; i < p->n_map; ++i) {
         size_t len = 0u;
         size_t j;
-        (void)co_read(d, io, (uint16_t)(p->map[i] >> 16), (uint8_t)(p->map[i] >> 8), buf, &len);
-        for (j = 0; j < len && at < 8u; ++j) {
+        (void)co_read(d, io, (uint16_t)(p->map[i] >> CO_MAP_INDEX_SHIFT),
+                      (uint8_t)(p->map[i] >> CO_MAP_SUB_SHIFT), buf, &len);
+        for (j = 0; j < len && at < SP_CO_FRAME_LEN; ++j) {
             data[at++] = buf[j];
         }
     }
@@ -121,18 +122,18 @@ static size_t emit(sp_cia402_t *d, sp_co_pdo_t *p, const uint8_t *data, sp_can_f
 
     p->age = 0u;
     p->sent = 1u;
-    for (i = 0; i < 8u; ++i) {
+    for (i = 0; i < SP_CO_FRAME_LEN; ++i) {
         p->data[i] = data[i];
     }
     if (at >= out_len) {
         co_add(&d->counts.tx_dropped, 1u);
         return at;
     }
-    out[at].id = p->cob_id & 0x7FFu;
+    out[at].id = p->cob_id & EMU_ID_STD_MAX;
     out[at].flags = 0u;
     out[at].len = p->len;
     for (i = 0; i < SP_CAN_MAX_LEN; ++i) {
-        out[at].data[i] = i < 8u ? data[i] : 0u;
+        out[at].data[i] = i < SP_CO_FRAME_LEN ? data[i] : 0u;
     }
     return at + 1u;
 }
@@ -164,14 +165,14 @@ size_t co_pdo_step(sp_cia402_t *d, const co_io_t *io, uint32_t k, sp_can_frame_t
     }
     for (n = 0; n < SP_CO_PDO_COUNT; ++n) {
         sp_co_pdo_t *p = &d->tpdo[n];
-        uint8_t data[8];
+        uint8_t data[SP_CO_FRAME_LEN];
         if (!valid(p)) {
             continue;
         }
         if (p->age < UINT32_MAX) {
             p->age += 1u;
         }
-        if (p->type <= 240u) {
+        if (p->type <= CO_TYPE_SYNC_MAX) {
             if (!sync) {
                 continue;
             }
@@ -185,17 +186,17 @@ size_t co_pdo_step(sp_cia402_t *d, const co_io_t *io, uint32_t k, sp_can_frame_t
             at = emit(d, p, data, out, at, out_len);
             continue;
         }
-        if (p->type < 254u) {
+        if (p->type < CO_TYPE_EVENT) {
             continue;
         }
         (void)pack(d, io, p, data);
         if (p->event_ms > 0u) {
-            uint32_t period = co_steps(d, 1e-3 * (double)p->event_ms);
+            uint32_t period = co_steps(d, CO_S_PER_MS * (double)p->event_ms);
             if (k % period == 0u) {
                 at = emit(d, p, data, out, at, out_len);
             }
         } else if (changed(p, data) &&
-                   p->age >= co_steps(d, 1e-4 * (double)p->inhibit_100us)) {
+                   p->age >= co_steps(d, CO_S_PER_100US * (double)p->inhibit_100us)) {
             at = emit(d, p, data, out, at, out_len);
         }
     }
