@@ -5,6 +5,10 @@
 
 #include "emu_internal.h"
 
+/* Defaults of the configuration (PROTOCOL.md, configuration keys). */
+#define DEFAULT_BASE_ID 0x100u
+#define DEFAULT_WATCHDOG_TIMEOUT_S 0.1
+
 void emu_add_saturating(uint32_t *count, uint32_t n)
 {
     *count = (UINT32_MAX - *count < n) ? UINT32_MAX : *count + n;
@@ -37,7 +41,7 @@ void sp_emu_config_default(sp_emu_config_t *cfg)
 {
     cfg->profile = sp_profile_native;
     cfg->node_id = 1u;
-    cfg->base_id = 0x100u;
+    cfg->base_id = DEFAULT_BASE_ID;
     cfg->extended = 0;
     cfg->fd = 0;
     cfg->output_every = 1;
@@ -45,7 +49,7 @@ void sp_emu_config_default(sp_emu_config_t *cfg)
     emu_layout_defaults(cfg);
     cfg->torque_limit_nm = (double)SP_CAN_RAW_MAX * cfg->moment_factor;
     cfg->w0_limit_rad_s = (double)SP_CAN_RAW_MAX * cfg->speed_factor;
-    cfg->watchdog_timeout_s = 0.1;
+    cfg->watchdog_timeout_s = DEFAULT_WATCHDOG_TIMEOUT_S;
     cfg->watchdog_torque_nm = 0.0;
     emu_odrive_config_default(&cfg->odrive);
     emu_cia402_config_default(&cfg->cia402);
