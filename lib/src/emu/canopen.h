@@ -97,6 +97,16 @@ typedef struct {
 #define CO_MAP_ENTRY(index, sub, bits) \
     (((uint32_t)(index) << CO_MAP_INDEX_SHIFT) | ((uint32_t)(sub) << CO_MAP_SUB_SHIFT) | (bits))
 
+/* Node-ID range (CiA 301, 7.3.1) and the largest sub-index of a per-mass array (255
+ * is reserved). */
+#define CO_NODE_ID_MAX 127u
+#define CO_SUB_MAX 254
+
+/* Modes of operation (0x6060) the drive offers: its torque modes (CiA 402, 6.2.12). */
+#define CO_MODE_NONE 0
+#define CO_MODE_PROFILE_TORQUE 4
+#define CO_MODE_CYCLIC_TORQUE 10
+
 /* Error register bits (object 0x1001). */
 #define CO_ERR_GENERIC 0x01u
 #define CO_ERR_COMMUNICATION 0x10u

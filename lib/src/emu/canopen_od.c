@@ -82,6 +82,48 @@ enum {
 
 static const char highest[] = "Highest sub-index supported";
 
+/* Identity and capabilities: a CiA 402 drive (0x1000: profile 402, servo drive type 2),
+ * its product code, and the modes of 0x6502 (profile torque, bit 3; cyclic synchronous
+ * torque, bit 9). */
+#define DEVICE_TYPE 0x00020192u
+#define PRODUCT_CODE 0x402u
+#define SUPPORTED_MODES 0x208u
+
+/* Indices of the PDO parameters: RPDO communication from 0x1400, TPDO communication
+ * from 0x1800, the mappings 0x200 above each, ending below 0x1C00; the low byte is the
+ * PDO's number. */
+#define IDX_RPDO_FIRST 0x1400u
+#define IDX_TPDO_FIRST 0x1800u
+#define IDX_PDO_END 0x1C00u
+#define IDX_PDO_NUMBER_MASK 0xFFu
+
+/* COB-ID bits 11..29 (less the no-RTR bit): a 29-bit identifier, which the slave does
+ * not take. */
+#define COB_ID_EXTENDED_BITS 0x3FFFF800u
+
+/* The heartbeat consumer entry (0x1016): node-ID in bits 16..23, time in ms below. */
+#define HB_NODE_SHIFT 16
+#define HB_NODE_MASK 0xFFu
+#define HB_TIME_MASK 0xFFFFu
+
+/* A SYNC is missing after one and a half communication cycles (0x1006 is in us). */
+#define SYNC_WINDOW_S_PER_US 1.5e-6
+
+/* Quick stop option codes that stop on a current or a voltage limit (0x605A). */
+#define QS_CURRENT_LIMIT 3
+#define QS_VOLTAGE_LIMIT 4
+
+/* The rated torque (0x6076) is in mN m; rounded to it, it must fit an UNSIGNED32. */
+#define MNM_PER_NM 1000.0
+#define U32_MAX_REAL 4294967295.0
+/* A time within this many steps below a whole number of steps is that number. */
+#define STEPS_ROUNDING 1e-9
+#define CO_PI 3.14159265358979323846
+
+/* Defaults of the configuration. */
+#define DEFAULT_INCREMENTS_PER_REV 65536u
+#define DEFAULT_HEARTBEAT_MS 100u
+
 /* Sorted by index, then sub-index. Rows with index_count > 1 repeat for consecutive
  * indices (the four PDOs). */
 static const co_row_t rows[] = {
@@ -206,7 +248,7 @@ static size_t type_size(uint8_t type)
     case SP_CO_UNSIGNED8: return 1u;
     case SP_CO_INTEGER16:
     case SP_CO_UNSIGNED16: return 2u;
-    default: return 4u;
+    default: return EMU_U32_BYTES;
     }
 }
 
@@ -243,15 +285,15 @@ int co_check(const sp_cia402_config_t *cfg, unsigned node_id, const sp_plant_t *
              sp_cia402_param_t *param)
 {
     *param = sp_cia402_param_none;
-    if (node_id < 1u || node_id > 127u) {
+    if (node_id < 1u || node_id > CO_NODE_ID_MAX) {
         *param = sp_cia402_param_node_id;
     } else if (!isfinite(cfg->rated_torque_nm) || !(cfg->rated_torque_nm > 0.0) ||
-               !(floor(cfg->rated_torque_nm * 1000.0 + 0.5) <= 4294967295.0) ||
-               !(floor(cfg->rated_torque_nm * 1000.0 + 0.5) >= 1.0)) {
+               !(floor(cfg->rated_torque_nm * MNM_PER_NM + 0.5) <= U32_MAX_REAL) ||
+               !(floor(cfg->rated_torque_nm * MNM_PER_NM + 0.5) >= 1.0)) {
         *param = sp_cia402_param_rated_torque;
-    } else if (cfg->increments_per_rev < 1u || cfg->increments_per_rev > 0x7FFFFFFFu) {
+    } else if (cfg->increments_per_rev < 1u || cfg->increments_per_rev > (uint32_t)INT32_MAX) {
         *param = sp_cia402_param_increments_per_rev;
-    } else if (plant == NULL || plant->n_masses < 1 || plant->n_masses > 254) {
+    } else if (plant == NULL || plant->n_masses < 1 || plant->n_masses > CO_SUB_MAX) {
         *param = sp_cia402_param_plant;
     }
     return *param == sp_cia402_param_none ? 0 : -1;
@@ -259,7 +301,7 @@ int co_check(const sp_cia402_config_t *cfg, unsigned node_id, const sp_plant_t *
 
 uint32_t co_steps(const sp_cia402_t *d, double seconds)
 {
-    double steps = ceil(seconds / d->step_s - 1e-9);
+    double steps = ceil(seconds / d->step_s - STEPS_ROUNDING);
 
     if (!(seconds > 0.0)) {
         return 0u;
@@ -267,7 +309,7 @@ uint32_t co_steps(const sp_cia402_t *d, double seconds)
     if (steps < 1.0) {
         return 1u;
     }
-    return steps >= 4294967295.0 ? UINT32_MAX : (uint32_t)steps;
+    return steps >= U32_MAX_REAL ? UINT32_MAX : (uint32_t)steps;
 }
 
 /* Increments of an angle given as turns plus a fraction, as a 32-bit counter: the
@@ -311,9 +353,10 @@ static uint32_t get_value(const sp_cia402_t *d, const co_io_t *io, const co_row_
     long turns;
     double fraction;
 
-    if (index >= 0x1400u && index < 0x1C00u && (index & 0xFFu) < (unsigned)SP_CO_PDO_COUNT) {
-        const unsigned k = (unsigned)(index & 0xFFu);
-        const sp_co_pdo_t *p = (index < 0x1800u) ? &d->rpdo[k] : &d->tpdo[k];
+    if (index >= IDX_RPDO_FIRST && index < IDX_PDO_END &&
+        (index & IDX_PDO_NUMBER_MASK) < (unsigned)SP_CO_PDO_COUNT) {
+        const unsigned k = (unsigned)(index & IDX_PDO_NUMBER_MASK);
+        const sp_co_pdo_t *p = (index < IDX_TPDO_FIRST) ? &d->rpdo[k] : &d->tpdo[k];
         switch (r->var) {
         case V_PDO_COB: return p->cob_id;
         case V_PDO_TYPE: return p->type;
@@ -327,14 +370,14 @@ static uint32_t get_value(const sp_cia402_t *d, const co_io_t *io, const co_row_
     switch (r->var) {
     case V_COUNT: return (uint32_t)r->low;
     case V_MASS_COUNT: return (uint32_t)n;
-    case V_DEVICE_TYPE: return 0x00020192u;
+    case V_DEVICE_TYPE: return DEVICE_TYPE;
     case V_ERROR_REGISTER: return d->error_register;
     case V_SYNC_COB: return d->sync_cob;
     case V_CYCLE: return d->cycle_us;
     case V_HB_CONSUMER: return d->hb_consumer;
     case V_HB_TIME: return d->heartbeat_ms;
     case V_VENDOR: return 0u;
-    case V_PRODUCT: return 0x402u;
+    case V_PRODUCT: return PRODUCT_CODE;
     case V_REVISION: return 1u;
     case V_SERIAL: return d->node_id;
     case V_SPEED: return sp_can_f32_bits(y_of(io, SP_Y_SPEED(n, sub)));
@@ -363,18 +406,18 @@ static uint32_t get_value(const sp_cia402_t *d, const co_io_t *io, const co_row_
     case V_VELOCITY:
         return (uint32_t)sp_can_quantize(y_of(io, SP_Y_SPEED(n, 1)) *
                                              (double)d->cfg.increments_per_rev /
-                                             (2.0 * 3.14159265358979323846),
+                                             (2.0 * CO_PI),
                                          1.0, &sat);
     case V_TARGET: return (uint32_t)(int32_t)d->target_permille;
     case V_MAX_TORQUE: return d->max_permille;
     case V_DEMAND:
     case V_ACTUAL: return (uint32_t)sp_can_quantize(d->demand_permille, 1.0, &sat);
-    case V_RATED: return (uint32_t)floor(d->cfg.rated_torque_nm * 1000.0 + 0.5);
+    case V_RATED: return (uint32_t)floor(d->cfg.rated_torque_nm * MNM_PER_NM + 0.5);
     case V_SLOPE: return d->slope_permille_s;
     case V_ENC_INC: return d->cfg.increments_per_rev;
     case V_ENC_REV: return 1u;
     case V_OFFSET: return (uint32_t)(int32_t)d->offset_permille;
-    case V_SUPPORTED: return 0x208u;
+    case V_SUPPORTED: return SUPPORTED_MODES;
     default: return 0u;
     }
 }
@@ -407,7 +450,7 @@ uint32_t co_read(const sp_cia402_t *d, const co_io_t *io, uint16_t index, uint8_
     size = type_size(r->type);
     v = get_value(d, io, r, index, sub);
     for (i = 0; i < size; ++i) {
-        buf[i] = (uint8_t)(v >> (8u * i));
+        buf[i] = (uint8_t)(v >> (EMU_BYTE_BITS * i));
     }
     *len = size;
     return 0u;
@@ -418,12 +461,13 @@ uint32_t co_read(const sp_cia402_t *d, const co_io_t *io, uint16_t index, uint8_
 static uint32_t check_entry(const sp_cia402_t *d, uint32_t entry, uint8_t dir)
 {
     uint32_t abort = 0u;
-    const co_row_t *r = co_find(d, (uint16_t)(entry >> 16), (uint8_t)(entry >> 8), &abort);
+    const co_row_t *r = co_find(d, (uint16_t)(entry >> CO_MAP_INDEX_SHIFT),
+                                (uint8_t)(entry >> CO_MAP_SUB_SHIFT), &abort);
 
     if (r == NULL) {
         return abort == CO_ABORT_NO_SUB ? CO_ABORT_NOT_MAPPABLE : abort;
     }
-    if ((r->pdo & dir) == 0u || (entry & 0xFFu) != 8u * type_size(r->type)) {
+    if ((r->pdo & dir) == 0u || (entry & CO_MAP_BITS_MASK) != EMU_BYTE_BITS * type_size(r->type)) {
         return CO_ABORT_NOT_MAPPABLE;
     }
     return 0u;
@@ -433,16 +477,26 @@ static uint32_t check_entry(const sp_cia402_t *d, uint32_t entry, uint8_t dir)
  * edges, SDO, heartbeat, LSS): a PDO may not use them. */
 static int restricted_id(uint32_t id)
 {
-    return id <= 0x7Fu || (id >= 0x101u && id <= 0x180u) || (id >= 0x581u && id <= 0x5FFu) ||
-           (id >= 0x601u && id <= 0x67Fu) || (id >= 0x6E0u && id <= 0x6FFu) ||
-           (id >= 0x701u && id <= 0x77Fu) || id >= 0x780u;
+    static const struct {
+        uint32_t low;
+        uint32_t high;
+    } reserved[] = {{0x000u, 0x07Fu}, {0x101u, 0x180u}, {0x581u, 0x5FFu}, {0x601u, 0x67Fu},
+                    {0x6E0u, 0x6FFu}, {0x701u, 0x77Fu}, {0x780u, UINT32_MAX}};
+    size_t i;
+
+    for (i = 0; i < sizeof reserved / sizeof reserved[0]; ++i) {
+        if (id >= reserved[i].low && id <= reserved[i].high) {
+            return 1;
+        }
+    }
+    return 0;
 }
 
 static uint32_t set_pdo(sp_cia402_t *d, const co_row_t *r, uint16_t index, uint8_t sub,
                         uint32_t v)
 {
-    unsigned k = (unsigned)(index & 0xFFu);
-    int tx = (index >= 0x1800u);
+    unsigned k = (unsigned)(index & IDX_PDO_NUMBER_MASK);
+    int tx = (index >= IDX_TPDO_FIRST);
     sp_co_pdo_t *p = tx ? &d->tpdo[k] : &d->rpdo[k];
     int valid = (p->cob_id & CO_COB_INVALID) == 0u;
     uint32_t abort;
@@ -451,14 +505,14 @@ static uint32_t set_pdo(sp_cia402_t *d, const co_row_t *r, uint16_t index, uint8
 
     switch (r->var) {
     case V_PDO_COB:
-        if ((v & 0x3FFFF800u & ~CO_COB_NO_RTR) != 0u) {
+        if ((v & COB_ID_EXTENDED_BITS & ~CO_COB_NO_RTR) != 0u) {
             return CO_ABORT_RANGE;
         }
         if ((v & CO_COB_INVALID) == 0u) {
-            if (restricted_id(v & 0x7FFu)) {
+            if (restricted_id(v & EMU_ID_STD_MAX)) {
                 return CO_ABORT_RANGE;
             }
-            if (valid && (v & 0x7FFu) != (p->cob_id & 0x7FFu)) {
+            if (valid && (v & EMU_ID_STD_MAX) != (p->cob_id & EMU_ID_STD_MAX)) {
                 return CO_ABORT_RANGE;
             }
         }
@@ -470,7 +524,7 @@ static uint32_t set_pdo(sp_cia402_t *d, const co_row_t *r, uint16_t index, uint8
         p->age = 0u;
         return 0u;
     case V_PDO_TYPE:
-        if (v > 240u && v < 254u) {
+        if (v > CO_TYPE_SYNC_MAX && v < CO_TYPE_EVENT) {
             return CO_ABORT_RANGE;
         }
         p->type = (uint8_t)v;
@@ -486,9 +540,9 @@ static uint32_t set_pdo(sp_cia402_t *d, const co_row_t *r, uint16_t index, uint8
             if (abort != 0u) {
                 return abort;
             }
-            bits += (unsigned)(p->map[i] & 0xFFu);
+            bits += (unsigned)(p->map[i] & CO_MAP_BITS_MASK);
         }
-        if (bits > 64u) {
+        if (bits > SP_CO_FRAME_LEN * EMU_BYTE_BITS) {
             return CO_ABORT_MAP_LENGTH;
         }
         p->n_map = (uint8_t)v;
@@ -517,20 +571,22 @@ static uint32_t set_value(sp_cia402_t *d, const co_row_t *r, uint16_t index, uin
     case V_SYNC_COB: d->sync_cob = v; return 0u;
     case V_CYCLE:
         d->cycle_us = v;
-        d->sync_limit = co_steps(d, 1.5e-6 * (double)v);
+        d->sync_limit = co_steps(d, SYNC_WINDOW_S_PER_US * (double)v);
         d->sync_seen = 0u;
         return 0u;
     case V_HB_CONSUMER:
-        if ((v >> 16) == d->node_id && (v & 0xFFFFu) != 0u) {
+        if ((v >> HB_NODE_SHIFT) == d->node_id && (v & HB_TIME_MASK) != 0u) {
             return CO_ABORT_RANGE;
         }
         d->hb_consumer = v;
-        d->hb_limit = ((v >> 16) & 0xFFu) == 0u ? 0u : co_steps(d, 1e-3 * (double)(v & 0xFFFFu));
+        d->hb_limit = ((v >> HB_NODE_SHIFT) & HB_NODE_MASK) == 0u
+                          ? 0u
+                          : co_steps(d, CO_S_PER_MS * (double)(v & HB_TIME_MASK));
         d->hb_seen = 0u;
         return 0u;
     case V_HB_TIME:
         d->heartbeat_ms = (uint16_t)v;
-        d->hb_period = co_steps(d, 1e-3 * (double)v);
+        d->hb_period = co_steps(d, CO_S_PER_MS * (double)v);
         return 0u;
     case V_PDO_COB:
     case V_PDO_TYPE:
@@ -542,7 +598,7 @@ static uint32_t set_value(sp_cia402_t *d, const co_row_t *r, uint16_t index, uin
     case V_QS_OPTION:
         /* In torque modes every stopping ramp is the same torque-off; the codes that stop
          * on a current or voltage limit have no meaning for a torque-fed plant. */
-        if (sv == 3 || sv == 4) {
+        if (sv == QS_CURRENT_LIMIT || sv == QS_VOLTAGE_LIMIT) {
             return CO_ABORT_RANGE;
         }
         d->quick_stop_option = (int16_t)sv;
@@ -552,7 +608,7 @@ static uint32_t set_value(sp_cia402_t *d, const co_row_t *r, uint16_t index, uin
         co_drive_control(d);
         return 0u;
     case V_MODE:
-        if (sv != 0 && sv != 4 && sv != 10) {
+        if (sv != CO_MODE_NONE && sv != CO_MODE_PROFILE_TORQUE && sv != CO_MODE_CYCLIC_TORQUE) {
             return CO_ABORT_RANGE;
         }
         d->mode = (int8_t)sv;
@@ -596,11 +652,11 @@ uint32_t co_write(sp_cia402_t *d, uint16_t index, uint8_t sub, const uint8_t *bu
         return CO_ABORT_LENGTH;
     }
     for (i = 0; i < size; ++i) {
-        v |= (uint32_t)buf[i] << (8u * i);
+        v |= (uint32_t)buf[i] << (EMU_BYTE_BITS * i);
     }
     sv = (int64_t)v;
     if (is_signed(r->type)) {
-        uint32_t sign = 1u << (8u * size - 1u);
+        uint32_t sign = 1u << (EMU_BYTE_BITS * size - 1u);
         sv = (v & sign) != 0u ? (int64_t)v - ((int64_t)sign << 1) : (int64_t)v;
     }
     if (r->type == SP_CO_REAL32) {
@@ -621,8 +677,8 @@ uint32_t co_write(sp_cia402_t *d, uint16_t index, uint8_t sub, const uint8_t *bu
 void sp_cia402_config_default(sp_cia402_config_t *cfg)
 {
     cfg->rated_torque_nm = 1.0;
-    cfg->increments_per_rev = 65536u;
-    cfg->heartbeat_ms = 100u;
+    cfg->increments_per_rev = DEFAULT_INCREMENTS_PER_REV;
+    cfg->heartbeat_ms = DEFAULT_HEARTBEAT_MS;
 }
 
 const char *sp_cia402_param_name(sp_cia402_param_t param)
