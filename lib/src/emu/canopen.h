@@ -101,6 +101,9 @@ typedef struct {
  * is reserved). */
 #define CO_NODE_ID_MAX 127u
 #define CO_SUB_MAX 254
+#define CO_NODE_ID_MASK 0x7Fu
+/* A heartbeat consumer entry (0x1016) holds the node-ID it watches from bit 16. */
+#define CO_HB_NODE_SHIFT 16
 
 /* Modes of operation (0x6060) the drive offers: its torque modes (CiA 402, 6.2.12). */
 #define CO_MODE_NONE 0

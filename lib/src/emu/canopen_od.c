@@ -102,7 +102,6 @@ static const char highest[] = "Highest sub-index supported";
 #define COB_ID_EXTENDED_BITS 0x3FFFF800u
 
 /* The heartbeat consumer entry (0x1016): node-ID in bits 16..23, time in ms below. */
-#define HB_NODE_SHIFT 16
 #define HB_NODE_MASK 0xFFu
 #define HB_TIME_MASK 0xFFFFu
 
@@ -575,11 +574,11 @@ static uint32_t set_value(sp_cia402_t *d, const co_row_t *r, uint16_t index, uin
         d->sync_seen = 0u;
         return 0u;
     case V_HB_CONSUMER:
-        if ((v >> HB_NODE_SHIFT) == d->node_id && (v & HB_TIME_MASK) != 0u) {
+        if ((v >> CO_HB_NODE_SHIFT) == d->node_id && (v & HB_TIME_MASK) != 0u) {
             return CO_ABORT_RANGE;
         }
         d->hb_consumer = v;
-        d->hb_limit = ((v >> HB_NODE_SHIFT) & HB_NODE_MASK) == 0u
+        d->hb_limit = ((v >> CO_HB_NODE_SHIFT) & HB_NODE_MASK) == 0u
                           ? 0u
                           : co_steps(d, CO_S_PER_MS * (double)(v & HB_TIME_MASK));
         d->hb_seen = 0u;

@@ -7,7 +7,36 @@
 #include "canopen.h"
 #include "emu_internal.h"
 
+/* Controlword bits (CiA 402, 6.2.1); quick stop is active low. */
+#define CW_SWITCH_ON 0x01u
+#define CW_ENABLE_VOLTAGE 0x02u
+#define CW_QUICK_STOP 0x04u
+#define CW_ENABLE_OPERATION 0x08u
 #define CW_FAULT_RESET 0x80u
+#define CW_COMMAND (CW_SWITCH_ON | CW_ENABLE_VOLTAGE | CW_QUICK_STOP | CW_ENABLE_OPERATION)
+
+/* Statusword bits (CiA 402, 6.2.2). FOLLOWING is bit 12 in cyclic synchronous torque:
+ * the drive follows the target. */
+#define SW_READY 0x0001u
+#define SW_SWITCHED_ON 0x0002u
+#define SW_OPERATION_ENABLED 0x0004u
+#define SW_FAULT 0x0008u
+#define SW_VOLTAGE_ENABLED 0x0010u
+#define SW_QUICK_STOP 0x0020u
+#define SW_SWITCH_ON_DISABLED 0x0040u
+#define SW_WARNING 0x0080u
+#define SW_REMOTE 0x0200u
+#define SW_TARGET_REACHED 0x0400u
+#define SW_INTERNAL_LIMIT 0x0800u
+#define SW_FOLLOWING 0x1000u
+
+/* Quick stop option codes (0x605A) from 5 on stay in QUICK STOP ACTIVE when done. */
+#define QS_OPTION_STAY 5
+/* Torques in permille of the rated torque: the default maximum (0x6072) is all of it. */
+#define PERMILLE_FULL 1000u
+#define RATED_PER_PERMILLE 1e-3
+/* The step of the plant that sp_cia402_default powers on with; it reads no time. */
+#define DEFAULT_READ_STEP_S 1e-3
 
 void co_drive_reset(sp_cia402_t *d)
 {
@@ -20,7 +49,7 @@ void co_drive_reset(sp_cia402_t *d)
     d->mode = 0;
     d->target_permille = 0;
     d->offset_permille = 0;
-    d->max_permille = 1000u;
+    d->max_permille = PERMILLE_FULL;
     d->slope_permille_s = 0u;
     d->abort_option = 1;
     d->quick_stop_option = 2;
@@ -37,11 +66,12 @@ void co_drive_control(sp_cia402_t *d)
     unsigned cw = d->controlword;
     uint8_t reset = (uint8_t)((cw & CW_FAULT_RESET) != 0u);
     int rising = reset && !d->reset_bit;
-    int disable_voltage = (cw & 0x02u) == 0u;
-    int quick_stop = (cw & 0x06u) == 0x02u;
-    int shutdown = (cw & 0x07u) == 0x06u;
-    int switch_on = (cw & 0x0Fu) == 0x07u;
-    int enable = (cw & 0x0Fu) == 0x0Fu;
+    int disable_voltage = (cw & CW_ENABLE_VOLTAGE) == 0u;
+    int quick_stop = (cw & (CW_ENABLE_VOLTAGE | CW_QUICK_STOP)) == CW_ENABLE_VOLTAGE;
+    int shutdown = (cw & (CW_SWITCH_ON | CW_ENABLE_VOLTAGE | CW_QUICK_STOP)) ==
+                   (CW_ENABLE_VOLTAGE | CW_QUICK_STOP);
+    int switch_on = (cw & CW_COMMAND) == (CW_SWITCH_ON | CW_ENABLE_VOLTAGE | CW_QUICK_STOP);
+    int enable = (cw & CW_COMMAND) == CW_COMMAND;
     sp_cia402_state_t s = (sp_cia402_state_t)d->state;
     sp_cia402_state_t next = s;
 
@@ -92,7 +122,7 @@ void co_drive_control(sp_cia402_t *d)
     case sp_cia402_quick_stop_active:
         if (disable_voltage) {
             next = sp_cia402_switch_on_disabled;
-        } else if (enable && d->quick_stop_option >= 5) {
+        } else if (enable && d->quick_stop_option >= QS_OPTION_STAY) {
             next = sp_cia402_operation_enabled;
         }
         break;
@@ -107,31 +137,32 @@ void co_drive_control(sp_cia402_t *d)
 
 uint16_t co_statusword(const sp_cia402_t *d)
 {
-    unsigned sw = 0x0200u;
+    const unsigned on = SW_READY | SW_SWITCHED_ON | SW_VOLTAGE_ENABLED;
+    unsigned sw = SW_REMOTE;
 
     switch ((sp_cia402_state_t)d->state) {
     case sp_cia402_not_ready: sw = 0x0000u; break;
-    case sp_cia402_switch_on_disabled: sw |= 0x0040u; break;
-    case sp_cia402_ready_to_switch_on: sw |= 0x0031u; break;
-    case sp_cia402_switched_on: sw |= 0x0033u; break;
-    case sp_cia402_operation_enabled: sw |= 0x0037u; break;
-    case sp_cia402_quick_stop_active: sw |= 0x0017u; break;
-    case sp_cia402_fault_reaction_active: sw |= 0x001Fu; break;
-    case sp_cia402_fault: sw |= 0x0008u; break;
+    case sp_cia402_switch_on_disabled: sw |= SW_SWITCH_ON_DISABLED; break;
+    case sp_cia402_ready_to_switch_on: sw |= SW_READY | SW_VOLTAGE_ENABLED | SW_QUICK_STOP; break;
+    case sp_cia402_switched_on: sw |= on | SW_QUICK_STOP; break;
+    case sp_cia402_operation_enabled: sw |= on | SW_OPERATION_ENABLED | SW_QUICK_STOP; break;
+    case sp_cia402_quick_stop_active: sw |= on | SW_OPERATION_ENABLED; break;
+    case sp_cia402_fault_reaction_active: sw |= on | SW_OPERATION_ENABLED | SW_FAULT; break;
+    case sp_cia402_fault: sw |= SW_FAULT; break;
     }
     if (d->error_register != 0u && d->state != (uint8_t)sp_cia402_fault) {
-        sw |= 0x0080u;
+        sw |= SW_WARNING;
     }
     if (d->state == (uint8_t)sp_cia402_operation_enabled) {
-        if (d->mode == 10) {
-            sw |= 0x1000u;
-        } else if (d->mode == 4 &&
+        if (d->mode == CO_MODE_CYCLIC_TORQUE) {
+            sw |= SW_FOLLOWING;
+        } else if (d->mode == CO_MODE_PROFILE_TORQUE &&
                    fabs(d->demand_permille - (double)d->target_permille) < 0.5) {
-            sw |= 0x0400u;
+            sw |= SW_TARGET_REACHED;
         }
     }
     if (d->limited) {
-        sw |= 0x0800u;
+        sw |= SW_INTERNAL_LIMIT;
     }
     return (uint16_t)sw;
 }
@@ -169,7 +200,7 @@ uint32_t sp_cia402_default(const sp_cia402_config_t *cfg, unsigned node_id, int 
     /* Only the mass count and a step are read at power-on; the step only turns times
      * into step counts, which no entry shows. */
     plant.n_masses = n_masses;
-    plant.step_s = 1e-3;
+    plant.step_s = DEFAULT_READ_STEP_S;
     co_power_on(&d, cfg, node_id, &plant);
     return co_read(&d, NULL, index, sub, buf, len);
 }
@@ -190,11 +221,11 @@ static sp_co_rx_t classify(sp_cia402_t *d, const co_io_t *io, const sp_can_frame
     if (d->nmt == (uint8_t)sp_co_nmt_initialising) {
         return sp_co_rx_bad_state;
     }
-    if (id == (d->sync_cob & 0x7FFu)) {
+    if (id == (d->sync_cob & EMU_ID_STD_MAX)) {
         return co_sync_receive(d, f);
     }
     if (id == CO_FC_SDO_RX + d->node_id) {
-        if (f->len != 8u) {
+        if (f->len != SP_CO_FRAME_LEN) {
             return sp_co_rx_wrong_length;
         }
         if (d->nmt == (uint8_t)sp_co_nmt_stopped) {
@@ -205,11 +236,12 @@ static sp_co_rx_t classify(sp_cia402_t *d, const co_io_t *io, const sp_can_frame
     }
     for (k = 0; k < SP_CO_PDO_COUNT; ++k) {
         const sp_co_pdo_t *p = &d->rpdo[k];
-        if ((p->cob_id & CO_COB_INVALID) == 0u && id == (p->cob_id & 0x7FFu)) {
+        if ((p->cob_id & CO_COB_INVALID) == 0u && id == (p->cob_id & EMU_ID_STD_MAX)) {
             return co_pdo_receive(d, k, f);
         }
     }
-    if (d->hb_limit > 0u && id == CO_FC_HEARTBEAT + ((d->hb_consumer >> 16) & 0x7Fu)) {
+    if (d->hb_limit > 0u &&
+        id == CO_FC_HEARTBEAT + ((d->hb_consumer >> CO_HB_NODE_SHIFT) & CO_NODE_ID_MASK)) {
         return co_heartbeat_receive(d, f);
     }
     return sp_co_rx_unknown_id;
@@ -218,7 +250,7 @@ static sp_co_rx_t classify(sp_cia402_t *d, const co_io_t *io, const sp_can_frame
 sp_co_rx_t co_receive(sp_cia402_t *d, const co_io_t *io, const sp_can_frame_t *f,
                       sp_can_frame_t *out, size_t out_len, size_t *n_out)
 {
-    uint8_t answer[8];
+    uint8_t answer[SP_CO_FRAME_LEN];
     int answered = 0;
     size_t at = 0u;
     sp_co_rx_t r = classify(d, io, f, answer, &answered);
@@ -229,9 +261,9 @@ sp_co_rx_t co_receive(sp_cia402_t *d, const co_io_t *io, const sp_can_frame_t *f
         if (at < out_len) {
             out[at].id = CO_FC_SDO_TX + d->node_id;
             out[at].flags = 0u;
-            out[at].len = 8u;
+            out[at].len = SP_CO_FRAME_LEN;
             for (i = 0; i < SP_CAN_MAX_LEN; ++i) {
-                out[at].data[i] = i < 8u ? answer[i] : 0u;
+                out[at].data[i] = i < SP_CO_FRAME_LEN ? answer[i] : 0u;
             }
             ++at;
         } else {
@@ -262,7 +294,7 @@ static void monitor(sp_cia402_t *d)
     for (k = 0; k < SP_CO_PDO_COUNT; ++k) {
         sp_co_pdo_t *p = &d->rpdo[k];
         if (operational && p->event_ms > 0u && p->seen &&
-            expired(&p->age, co_steps(d, 1e-3 * (double)p->event_ms))) {
+            expired(&p->age, co_steps(d, CO_S_PER_MS * (double)p->event_ms))) {
             p->seen = 0u;
             co_comm_loss(d, CO_EMCY_RPDO_TIMEOUT);
         }
@@ -293,15 +325,17 @@ double co_before_step(sp_cia402_t *d)
 
     monitor(d);
     d->limited = 0u;
-    if (d->state != (uint8_t)sp_cia402_operation_enabled || (d->mode != 4 && d->mode != 10)) {
+    if (d->state != (uint8_t)sp_cia402_operation_enabled ||
+        (d->mode != CO_MODE_PROFILE_TORQUE && d->mode != CO_MODE_CYCLIC_TORQUE)) {
         d->demand_permille = 0.0;
         /* Torque is already off, so the stop the quick stop option asks for is done. */
-        if (d->state == (uint8_t)sp_cia402_quick_stop_active && d->quick_stop_option < 5) {
+        if (d->state == (uint8_t)sp_cia402_quick_stop_active &&
+            d->quick_stop_option < QS_OPTION_STAY) {
             d->state = (uint8_t)sp_cia402_switch_on_disabled;
         }
         return 0.0;
     }
-    if (d->mode == 10) {
+    if (d->mode == CO_MODE_CYCLIC_TORQUE) {
         goal = (double)d->target_permille + (double)d->offset_permille;
         d->demand_permille = clamp(goal, limit, &d->limited);
     } else {
@@ -313,7 +347,7 @@ double co_before_step(sp_cia402_t *d)
             d->demand_permille += goal > d->demand_permille ? step : -step;
         }
     }
-    return d->demand_permille * 1e-3 * d->cfg.rated_torque_nm;
+    return d->demand_permille * RATED_PER_PERMILLE * d->cfg.rated_torque_nm;
 }
 
 size_t co_after_step(sp_cia402_t *d, const co_io_t *io, uint32_t k, sp_can_frame_t *out,
@@ -461,11 +495,13 @@ size_t emu_cia402_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, si
 
     (void)n;
     count = add_id(out, count, max, 0x000u, sp_emu_key_profile);
-    count = add_id(out, count, max, 0x080u, sp_emu_key_profile);
+    count = add_id(out, count, max, CO_COB_SYNC, sp_emu_key_profile);
     count = add_id(out, count, max, CO_FC_EMCY + node, sp_emu_key_node_id);
     for (k = 0u; k < (uint32_t)SP_CO_PDO_COUNT; ++k) {
-        count = add_id(out, count, max, 0x180u + 0x100u * k + node, sp_emu_key_node_id);
-        count = add_id(out, count, max, 0x200u + 0x100u * k + node, sp_emu_key_node_id);
+        count = add_id(out, count, max, CO_FC_TPDO1 + CO_FC_PDO_STEP * k + node,
+                       sp_emu_key_node_id);
+        count = add_id(out, count, max, CO_FC_RPDO1 + CO_FC_PDO_STEP * k + node,
+                       sp_emu_key_node_id);
     }
     count = add_id(out, count, max, CO_FC_SDO_TX + node, sp_emu_key_node_id);
     count = add_id(out, count, max, CO_FC_SDO_RX + node, sp_emu_key_node_id);
