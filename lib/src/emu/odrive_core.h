@@ -10,6 +10,8 @@
 #include "sixpole/emu.h"
 #include "sixpole/odrive.h"
 
+#include "emu_frame.h"
+
 /* Endpoints: 0 the motor (mass 1, node_id), 1 the load encoder (load_node_id). */
 #define ODRIVE_MOTOR 0
 #define ODRIVE_LOAD 1

@@ -16,6 +16,47 @@
 #define TWO_PI 6.283185307179586
 /* Positions a host may set: whole turns must fit a 32-bit long. */
 #define POSITION_MAX_TURNS 2147483647.0
+/* Step counts are longs, and a long has 32 bits on every target. */
+#define LONG_STEPS_MAX 2147483647.0
+
+/* ODrive's own defaults (firmware 0.6: axis, controller and motor config), so that a host
+ * written against a real axis finds the numbers it knows. */
+#define DEFAULT_HEARTBEAT_PERIOD_S 0.1
+#define DEFAULT_ENCODER_PERIOD_S 0.01
+#define DEFAULT_POS_GAIN 20.0
+#define DEFAULT_VEL_GAIN (1.0 / 6.0)
+#define DEFAULT_VEL_INTEGRATOR_GAIN (2.0 / 6.0)
+#define DEFAULT_VEL_LIMIT 2.0
+#define DEFAULT_VEL_LIMIT_TOLERANCE 1.2
+#define DEFAULT_CURRENT_LIM 10.0
+#define DEFAULT_TORQUE_CONSTANT 0.04
+#define DEFAULT_BUS_VOLTAGE 24.0
+#define DEFAULT_ENCODER_CPR 8192.0
+
+/* CANSimple identifiers: node_id << CMD_BITS | cmd. */
+#define CMD_BITS 5
+#define CMD_MASK (SP_ODRIVE_CMDS - 1u)
+/* Frames carry up to two 32-bit signals, at byte 0 and at SECOND_AT; Set_Input_Pos's
+ * feed-forward terms are int16 in thousandths at bytes 4 and 6. */
+#define SECOND_AT EMU_U32_BYTES
+#define VEL_FF_AT 4u
+#define TORQUE_FF_AT 6u
+#define FF_PER_BIT 0.001
+#define I16_SIGN 32768L
+#define U16_RANGE 65536L
+/* int32 signals saturate to the type's range; a raw value is negative from this bit. */
+#define I32_MAX_REAL 2147483647.0
+#define I32_MIN_REAL (-2147483648.0)
+#define I32_SIGN_BIT 0x80000000u
+/* Heartbeat: Axis_Error, then Axis_State at byte 4; 0.6 adds Procedure_Result and
+ * Trajectory_Done (bit 0 of byte 6); 0.5 has its flags in bytes 5..7, Trajectory_Done
+ * in bit 63. Get_Version: the protocol in byte 0, the firmware version from byte 4. */
+#define HB_STATE_AT 4
+#define HB_RESULT_AT 5
+#define HB_TRAJECTORY_AT 6
+#define HB05_CONTROLLER_AT 7
+#define HB05_TRAJECTORY_DONE 0x80u
+#define VERSION_FW_AT 4
 
 static void add_saturating(uint32_t *count)
 {
@@ -29,25 +70,25 @@ void sp_odrive_config_default(sp_odrive_config_t *cfg)
     cfg->version = sp_odrive_v06;
     cfg->load_node_id = -1;
     cfg->load_mass = 0;
-    cfg->heartbeat_period_s = 0.1;
-    cfg->encoder_period_s = 0.01;
+    cfg->heartbeat_period_s = DEFAULT_HEARTBEAT_PERIOD_S;
+    cfg->encoder_period_s = DEFAULT_ENCODER_PERIOD_S;
     cfg->watchdog_timeout_s = 0.0;
     cfg->control_mode = SP_ODRIVE_CONTROL_POSITION;
     cfg->input_mode = SP_ODRIVE_INPUT_PASSTHROUGH;
-    cfg->pos_gain = 20.0;
-    cfg->vel_gain = 1.0 / 6.0;
-    cfg->vel_integrator_gain = 2.0 / 6.0;
+    cfg->pos_gain = DEFAULT_POS_GAIN;
+    cfg->vel_gain = DEFAULT_VEL_GAIN;
+    cfg->vel_integrator_gain = DEFAULT_VEL_INTEGRATOR_GAIN;
     cfg->vel_integrator_limit = HUGE_VAL;
-    cfg->vel_limit = 2.0;
-    cfg->vel_limit_tolerance = 1.2;
+    cfg->vel_limit = DEFAULT_VEL_LIMIT;
+    cfg->vel_limit_tolerance = DEFAULT_VEL_LIMIT_TOLERANCE;
     cfg->enable_vel_limit = 1;
     cfg->enable_torque_mode_vel_limit = 1;
     cfg->enable_overspeed_error = 1;
-    cfg->current_lim = 10.0;
-    cfg->torque_constant = 0.04;
+    cfg->current_lim = DEFAULT_CURRENT_LIM;
+    cfg->torque_constant = DEFAULT_TORQUE_CONSTANT;
     cfg->torque_lim = HUGE_VAL;
-    cfg->bus_voltage = 24.0;
-    cfg->encoder_cpr = 8192.0;
+    cfg->bus_voltage = DEFAULT_BUS_VOLTAGE;
+    cfg->encoder_cpr = DEFAULT_ENCODER_CPR;
 }
 
 const char *odrive_key_name(odrive_key_t key)
@@ -102,7 +143,7 @@ static long period_steps(double period_s, double step_s)
     if (steps < 1.0) {
         steps = 1.0;
     }
-    return steps < 2147483647.0 ? (long)steps : -1L;
+    return steps < LONG_STEPS_MAX ? (long)steps : -1L;
 }
 
 static int fail(odrive_key_t *key, odrive_key_t which)
@@ -143,7 +184,7 @@ int odrive_check(const sp_odrive_config_t *c, unsigned node_id, int n_masses, do
         return fail(key, odrive_key_encoder_period);
     }
     if (!nonnegative_finite(c->watchdog_timeout_s) ||
-        !(ceil(c->watchdog_timeout_s / step_s) < 2147483647.0)) {
+        !(ceil(c->watchdog_timeout_s / step_s) < LONG_STEPS_MAX)) {
         return fail(key, odrive_key_watchdog_timeout);
     }
     if (c->control_mode < SP_ODRIVE_CONTROL_TORQUE ||
@@ -414,12 +455,12 @@ static void put_i32(uint8_t *p, double v)
 {
     double r = floor(v);
 
-    if (r > 2147483647.0) {
-        r = 2147483647.0;
-    } else if (r < -2147483648.0) {
-        r = -2147483648.0;
+    if (r > I32_MAX_REAL) {
+        r = I32_MAX_REAL;
+    } else if (r < I32_MIN_REAL) {
+        r = I32_MIN_REAL;
     }
-    sp_can_put_u32(p, r < 0.0 ? (uint32_t)(-(r + 1.0)) ^ 0xFFFFFFFFu : (uint32_t)r);
+    sp_can_put_u32(p, r < 0.0 ? (uint32_t)(-(r + 1.0)) ^ UINT32_MAX : (uint32_t)r);
 }
 
 static void heartbeat(const sp_odrive_t *s, const sp_odrive_config_t *c, unsigned node,
@@ -428,17 +469,19 @@ static void heartbeat(const sp_odrive_t *s, const sp_odrive_config_t *c, unsigne
     frame_start(node, SP_ODRIVE_HEARTBEAT, f);
     if (!motor) {
         /* The load encoder's node is an axis that is never armed. */
-        f->data[4] = (uint8_t)SP_ODRIVE_STATE_IDLE;
-        f->data[c->version == sp_odrive_v05 ? 7 : 6] = c->version == sp_odrive_v05 ? 0x80u : 1u;
+        f->data[HB_STATE_AT] = (uint8_t)SP_ODRIVE_STATE_IDLE;
+        f->data[c->version == sp_odrive_v05 ? HB05_CONTROLLER_AT : HB_TRAJECTORY_AT] =
+            c->version == sp_odrive_v05 ? HB05_TRAJECTORY_DONE : 1u;
         return;
     }
     sp_can_put_u32(f->data, s->axis_error);
-    f->data[4] = (uint8_t)s->axis_state;
+    f->data[HB_STATE_AT] = (uint8_t)s->axis_state;
     if (c->version == sp_odrive_v05) {
-        f->data[7] = (uint8_t)(0x80u | (s->controller_error != 0u ? 1u : 0u));
+        f->data[HB05_CONTROLLER_AT] =
+            (uint8_t)(HB05_TRAJECTORY_DONE | (s->controller_error != 0u ? 1u : 0u));
     } else {
-        f->data[5] = (uint8_t)s->procedure_result;
-        f->data[6] = 1u; /* trajectory done: no trajectory runs */
+        f->data[HB_RESULT_AT] = (uint8_t)s->procedure_result;
+        f->data[HB_TRAJECTORY_AT] = 1u; /* trajectory done: no trajectory runs */
     }
 }
 
@@ -447,7 +490,7 @@ static void encoder_estimates(const sp_odrive_t *s, unsigned node, int e,
 {
     frame_start(node, SP_ODRIVE_GET_ENCODER_ESTIMATES, f);
     put_f32(f->data, odrive_pos_turns(s, m, e));
-    put_f32(f->data + 4, m->vel_turns_s[e]);
+    put_f32(f->data + SECOND_AT, m->vel_turns_s[e]);
 }
 
 size_t odrive_cyclic(sp_odrive_t *s, const sp_odrive_config_t *c, unsigned node_id,
@@ -489,10 +532,10 @@ static odrive_rx_t reject(sp_odrive_t *s, sp_odrive_bad_t why, sp_odrive_bad_t *
  * the frame's length read as zero (short host frames). */
 static uint32_t get_u32(const sp_can_frame_t *f, unsigned at)
 {
-    uint8_t b[4];
+    uint8_t b[EMU_U32_BYTES];
     unsigned i;
 
-    for (i = 0u; i < 4u; ++i) {
+    for (i = 0u; i < EMU_U32_BYTES; ++i) {
         b[i] = (at + i < f->len) ? f->data[at + i] : 0u;
     }
     return sp_can_get_u32(b);
@@ -507,19 +550,19 @@ static double get_i16_milli(const sp_can_frame_t *f, unsigned at)
 {
     unsigned lo = at < f->len ? f->data[at] : 0u;
     unsigned hi = at + 1u < f->len ? f->data[at + 1u] : 0u;
-    long raw = (long)(lo | (hi << 8));
+    long raw = (long)(lo | (hi << EMU_BYTE_BITS));
 
-    if (raw >= 32768L) {
-        raw -= 65536L;
+    if (raw >= I16_SIGN) {
+        raw -= U16_RANGE;
     }
-    return (double)raw * 0.001;
+    return (double)raw * FF_PER_BIT;
 }
 
 static int32_t get_i32(const sp_can_frame_t *f, unsigned at)
 {
     uint32_t u = get_u32(f, at);
 
-    return u >= 0x80000000u ? -(int32_t)(~u) - 1 : (int32_t)u;
+    return u >= I32_SIGN_BIT ? -(int32_t)(~u) - 1 : (int32_t)u;
 }
 
 /* Is cmd a Get_* of this version that a remote frame (or an empty data frame) polls? */
@@ -577,15 +620,15 @@ static void answer(const sp_odrive_t *s, const sp_odrive_config_t *c, unsigned n
     frame_start(node, cmd, f);
     if (cmd == SP_ODRIVE_GET_IQ) {
         put_f32(f->data, iq);
-        put_f32(f->data + 4, iq);
+        put_f32(f->data + SECOND_AT, iq);
     } else if (cmd == SP_ODRIVE_GET_BUS_VOLTAGE_CURRENT) {
         put_f32(f->data, c->bus_voltage);
-        put_f32(f->data + 4, power_w / c->bus_voltage);
+        put_f32(f->data + SECOND_AT, power_w / c->bus_voltage);
     } else if (c->version == sp_odrive_v05) {
         if (cmd == SP_ODRIVE_GET_ENCODER_COUNT) {
             double counts = odrive_pos_turns(s, m, ODRIVE_MOTOR) * c->encoder_cpr;
             put_i32(f->data, counts);
-            put_i32(f->data + 4, counts - floor(counts / c->encoder_cpr) * c->encoder_cpr);
+            put_i32(f->data + SECOND_AT, counts - floor(counts / c->encoder_cpr) * c->encoder_cpr);
         } else if (cmd == SP_ODRIVE_GET_CONTROLLER_ERROR) {
             sp_can_put_u32(f->data, s->controller_error);
         } else if (cmd == SP_ODRIVE_GET_SENSORLESS_ESTIMATES ||
@@ -593,27 +636,27 @@ static void answer(const sp_odrive_t *s, const sp_odrive_config_t *c, unsigned n
             /* No sensorless estimator runs and no ADC input is wired: zeros. */
             put_f32(f->data, 0.0);
             if (cmd == SP_ODRIVE_GET_SENSORLESS_ESTIMATES) {
-                put_f32(f->data + 4, 0.0);
+                put_f32(f->data + SECOND_AT, 0.0);
             }
         }
         /* Motor, encoder and sensorless errors: the virtual parts never fail (zeros). */
     } else if (cmd == SP_ODRIVE_GET_VERSION) {
         f->data[0] = (uint8_t)VERSION_PROTOCOL;
-        f->data[4] = (uint8_t)VERSION_FW_MAJOR;
-        f->data[5] = (uint8_t)VERSION_FW_MINOR;
-        f->data[6] = (uint8_t)VERSION_FW_REVISION;
+        f->data[VERSION_FW_AT] = (uint8_t)VERSION_FW_MAJOR;
+        f->data[VERSION_FW_AT + 1] = (uint8_t)VERSION_FW_MINOR;
+        f->data[VERSION_FW_AT + 2] = (uint8_t)VERSION_FW_REVISION;
     } else if (cmd == SP_ODRIVE_GET_ERROR) {
         sp_can_put_u32(f->data, s->axis_error);
-        sp_can_put_u32(f->data + 4, s->disarm_reason);
+        sp_can_put_u32(f->data + SECOND_AT, s->disarm_reason);
     } else if (cmd == SP_ODRIVE_GET_TEMPERATURE) {
         put_f32(f->data, AMBIENT_C);
-        put_f32(f->data + 4, AMBIENT_C);
+        put_f32(f->data + SECOND_AT, AMBIENT_C);
     } else if (cmd == SP_ODRIVE_GET_TORQUES) {
         put_f32(f->data, s->torque_nm);
-        put_f32(f->data + 4, s->torque_nm);
+        put_f32(f->data + SECOND_AT, s->torque_nm);
     } else if (cmd == SP_ODRIVE_GET_POWERS) {
         put_f32(f->data, power_w);
-        put_f32(f->data + 4, power_w);
+        put_f32(f->data + SECOND_AT, power_w);
     }
 }
 
@@ -630,12 +673,12 @@ static unsigned min_length(const sp_odrive_config_t *c, unsigned cmd)
     case SP_ODRIVE_SET_TRAJ_INERTIA:
     case SP_ODRIVE_SET_ABSOLUTE_POSITION:
     case SP_ODRIVE_SET_POS_GAIN:
-        return 4u;
+        return EMU_U32_BYTES;
     case SP_ODRIVE_SET_CONTROLLER_MODE:
     case SP_ODRIVE_SET_LIMITS:
     case SP_ODRIVE_SET_TRAJ_ACCEL_LIMITS:
     case SP_ODRIVE_SET_VEL_GAINS:
-        return 8u;
+        return 2u * EMU_U32_BYTES;
     default:
         (void)c;
         return 0u;
@@ -671,8 +714,24 @@ static int is_command(const sp_odrive_config_t *c, unsigned cmd)
  * states, which a pre-calibrated virtual axis completes at once. */
 static int calibration_state(unsigned state)
 {
-    return state == 2u || state == 3u || state == 4u || state == 6u || state == 7u ||
-           state == 10u || state == 12u || state == 13u;
+    static const uint8_t calibrations[] = {
+        2u,  /* STARTUP_SEQUENCE */
+        3u,  /* FULL_CALIBRATION_SEQUENCE */
+        4u,  /* MOTOR_CALIBRATION */
+        6u,  /* ENCODER_INDEX_SEARCH */
+        7u,  /* ENCODER_OFFSET_CALIBRATION */
+        10u, /* ENCODER_DIR_FIND */
+        12u, /* ENCODER_HALL_POLARITY_CALIBRATION */
+        13u, /* ENCODER_HALL_PHASE_CALIBRATION */
+    };
+    size_t i;
+
+    for (i = 0; i < sizeof calibrations; ++i) {
+        if (state == calibrations[i]) {
+            return 1;
+        }
+    }
+    return 0;
 }
 
 static odrive_rx_t set_axis_state(sp_odrive_t *s, const sp_odrive_config_t *c,
@@ -714,13 +773,13 @@ odrive_rx_t odrive_receive(sp_odrive_t *s, const sp_odrive_config_t *c, unsigned
                            const sp_can_frame_t *f, const odrive_meas_t *m,
                            sp_can_frame_t *reply, sp_odrive_bad_t *cause)
 {
-    unsigned node = (unsigned)(f->id >> 5);
-    unsigned cmd = (unsigned)(f->id & 0x1Fu);
+    unsigned node = (unsigned)(f->id >> CMD_BITS);
+    unsigned cmd = (unsigned)(f->id & CMD_MASK);
     int remote = (f->flags & SP_CAN_REMOTE) != 0u;
     double a;
     double b;
 
-    if ((f->flags & SP_CAN_EXTENDED) != 0u || f->id > 0x7FFu) {
+    if ((f->flags & SP_CAN_EXTENDED) != 0u || f->id > EMU_ID_STD_MAX) {
         return odrive_rx_foreign;
     }
     if (c->load_node_id >= 0 && node == (unsigned)c->load_node_id) {
@@ -740,7 +799,7 @@ odrive_rx_t odrive_receive(sp_odrive_t *s, const sp_odrive_config_t *c, unsigned
             return odrive_rx_request;
         }
         if (cmd == SP_ODRIVE_SET_ABSOLUTE_POSITION && c->version == sp_odrive_v06) {
-            if (remote || f->len < 4u) {
+            if (remote || f->len < EMU_U32_BYTES) {
                 return reject(s, sp_odrive_bad_length, cause);
             }
             if (get_f32(f, 0u, &a) != 0) {
@@ -787,7 +846,7 @@ odrive_rx_t odrive_receive(sp_odrive_t *s, const sp_odrive_config_t *c, unsigned
         return set_axis_state(s, c, get_u32(f, 0u), m, cause);
     case SP_ODRIVE_SET_CONTROLLER_MODE: {
         uint32_t control = get_u32(f, 0u);
-        uint32_t input = get_u32(f, 4u);
+        uint32_t input = get_u32(f, SECOND_AT);
         if (control < SP_ODRIVE_CONTROL_TORQUE || control > SP_ODRIVE_CONTROL_POSITION ||
             input > SP_ODRIVE_INPUT_PASSTHROUGH) {
             return reject(s, sp_odrive_bad_value, cause);
@@ -805,12 +864,12 @@ odrive_rx_t odrive_receive(sp_odrive_t *s, const sp_odrive_config_t *c, unsigned
         }
         if (s->input_mode == SP_ODRIVE_INPUT_PASSTHROUGH) {
             s->input_pos = a;
-            s->input_vel = get_i16_milli(f, 4u);
-            s->input_torque = get_i16_milli(f, 6u);
+            s->input_vel = get_i16_milli(f, VEL_FF_AT);
+            s->input_torque = get_i16_milli(f, TORQUE_FF_AT);
         }
         return odrive_rx_trigger;
     case SP_ODRIVE_SET_INPUT_VEL:
-        if (get_f32(f, 0u, &a) != 0 || get_f32(f, 4u, &b) != 0) {
+        if (get_f32(f, 0u, &a) != 0 || get_f32(f, SECOND_AT, &b) != 0) {
             return reject(s, sp_odrive_bad_not_finite, cause);
         }
         if (s->input_mode == SP_ODRIVE_INPUT_PASSTHROUGH) {
@@ -827,7 +886,7 @@ odrive_rx_t odrive_receive(sp_odrive_t *s, const sp_odrive_config_t *c, unsigned
         }
         return odrive_rx_trigger;
     case SP_ODRIVE_SET_LIMITS:
-        if (get_f32(f, 0u, &a) != 0 || get_f32(f, 4u, &b) != 0) {
+        if (get_f32(f, 0u, &a) != 0 || get_f32(f, SECOND_AT, &b) != 0) {
             return reject(s, sp_odrive_bad_not_finite, cause);
         }
         if (!(a > 0.0) || !(b > 0.0)) {
@@ -855,7 +914,7 @@ odrive_rx_t odrive_receive(sp_odrive_t *s, const sp_odrive_config_t *c, unsigned
         return odrive_rx_accepted;
     case SP_ODRIVE_SET_TRAJ_ACCEL_LIMITS:
     case SP_ODRIVE_SET_VEL_GAINS:
-        if (get_f32(f, 0u, &a) != 0 || get_f32(f, 4u, &b) != 0) {
+        if (get_f32(f, 0u, &a) != 0 || get_f32(f, SECOND_AT, &b) != 0) {
             return reject(s, sp_odrive_bad_not_finite, cause);
         }
         if (a < 0.0 || b < 0.0) {
@@ -1100,8 +1159,8 @@ static size_t add_node(emu_id_range_t *out, size_t count, size_t max, unsigned n
                        sp_emu_key_t key)
 {
     if (count < max) {
-        out[count].first = (uint32_t)node << 5;
-        out[count].count = 32u;
+        out[count].first = SP_ODRIVE_ID(node, 0u);
+        out[count].count = SP_ODRIVE_CMDS;
         out[count].extended = 0;
         out[count].key = key;
         ++count;
