@@ -48,6 +48,39 @@ typedef struct {
 #define F(name, start, unit) {name, start, 32, sig_f, 1.0, unit, val_none}
 #define END {NULL, 0, 0, sig_u, 0.0, NULL, val_none}
 
+/* Messages that 0.5 and 0.6 lay out alike, in identifier order. */
+#define MSG_ESTOP {0x02, "Estop", 0, 1, 0, {END}}
+#define MSG_SET_AXIS_STATE \
+    {0x07, "Set_Axis_State", 8, 1, 0, {UV("Axis_Requested_State", 0, 32, val_axis_state), END}}
+#define MSG_ENCODER_ESTIMATES \
+    {0x09, "Get_Encoder_Estimates", 8, 0, 1, \
+     {F("Pos_Estimate", 0, "rev"), F("Vel_Estimate", 32, "rev/s"), END}}
+/* 0x0B..0x14: controller mode, inputs, limits, trajectory and Get_Iq. */
+#define MSGS_CONTROL \
+    {0x0B, "Set_Controller_Mode", 8, 1, 0, \
+     {UV("Control_Mode", 0, 32, val_control_mode), UV("Input_Mode", 32, 32, val_input_mode), \
+      END}}, \
+    {0x0C, "Set_Input_Pos", 8, 1, 0, \
+     {F("Input_Pos", 0, "rev"), {"Vel_FF", 32, 16, sig_s, 0.001, "rev/s", val_none}, \
+      {"Torque_FF", 48, 16, sig_s, 0.001, "Nm", val_none}, END}}, \
+    {0x0D, "Set_Input_Vel", 8, 1, 0, \
+     {F("Input_Vel", 0, "rev/s"), F("Input_Torque_FF", 32, "Nm"), END}}, \
+    {0x0E, "Set_Input_Torque", 8, 1, 0, {F("Input_Torque", 0, "Nm"), END}}, \
+    {0x0F, "Set_Limits", 8, 1, 0, \
+     {F("Velocity_Limit", 0, "rev/s"), F("Current_Limit", 32, "A"), END}}, \
+    {0x11, "Set_Traj_Vel_Limit", 8, 1, 0, {F("Traj_Vel_Limit", 0, "rev/s"), END}}, \
+    {0x12, "Set_Traj_Accel_Limits", 8, 1, 0, \
+     {F("Traj_Accel_Limit", 0, "rev/s^2"), F("Traj_Decel_Limit", 32, "rev/s^2"), END}}, \
+    {0x13, "Set_Traj_Inertia", 8, 1, 0, {F("Traj_Inertia", 0, "Nm/(rev/s^2)"), END}}, \
+    {0x14, "Get_Iq", 8, 0, 0, {F("Iq_Setpoint", 0, "A"), F("Iq_Measured", 32, "A"), END}}
+#define MSG_BUS_VOLTAGE_CURRENT \
+    {0x17, "Get_Bus_Voltage_Current", 8, 0, 0, \
+     {F("Bus_Voltage", 0, "V"), F("Bus_Current", 32, "A"), END}}
+#define MSGS_GAINS \
+    {0x1A, "Set_Pos_Gain", 8, 1, 0, {F("Pos_Gain", 0, "(rev/s)/rev"), END}}, \
+    {0x1B, "Set_Vel_Gains", 8, 1, 0, \
+     {F("Vel_Gain", 0, "Nm/(rev/s)"), F("Vel_Integrator_Gain", 32, "Nm/rev"), END}}
+
 static const msg_t msgs06[] = {
     {0x00, "Get_Version", 8, 0, 0,
      {U("Protocol_Version", 0, 8), U("Hw_Version_Major", 8, 8), U("Hw_Version_Minor", 16, 8),
@@ -58,39 +91,20 @@ static const msg_t msgs06[] = {
      {UV("Axis_Error", 0, 32, val_axis_error), UV("Axis_State", 32, 8, val_axis_state),
       UV("Procedure_Result", 40, 8, val_procedure_result), U("Trajectory_Done_Flag", 48, 1),
       END}},
-    {0x02, "Estop", 0, 1, 0, {END}},
+    MSG_ESTOP,
     {0x03, "Get_Error", 8, 0, 0,
      {UV("Active_Errors", 0, 32, val_axis_error), UV("Disarm_Reason", 32, 32, val_axis_error),
       END}},
-    {0x07, "Set_Axis_State", 8, 1, 0, {UV("Axis_Requested_State", 0, 32, val_axis_state), END}},
-    {0x09, "Get_Encoder_Estimates", 8, 0, 1,
-     {F("Pos_Estimate", 0, "rev"), F("Vel_Estimate", 32, "rev/s"), END}},
-    {0x0B, "Set_Controller_Mode", 8, 1, 0,
-     {UV("Control_Mode", 0, 32, val_control_mode), UV("Input_Mode", 32, 32, val_input_mode),
-      END}},
-    {0x0C, "Set_Input_Pos", 8, 1, 0,
-     {F("Input_Pos", 0, "rev"), {"Vel_FF", 32, 16, sig_s, 0.001, "rev/s", val_none},
-      {"Torque_FF", 48, 16, sig_s, 0.001, "Nm", val_none}, END}},
-    {0x0D, "Set_Input_Vel", 8, 1, 0,
-     {F("Input_Vel", 0, "rev/s"), F("Input_Torque_FF", 32, "Nm"), END}},
-    {0x0E, "Set_Input_Torque", 8, 1, 0, {F("Input_Torque", 0, "Nm"), END}},
-    {0x0F, "Set_Limits", 8, 1, 0,
-     {F("Velocity_Limit", 0, "rev/s"), F("Current_Limit", 32, "A"), END}},
-    {0x11, "Set_Traj_Vel_Limit", 8, 1, 0, {F("Traj_Vel_Limit", 0, "rev/s"), END}},
-    {0x12, "Set_Traj_Accel_Limits", 8, 1, 0,
-     {F("Traj_Accel_Limit", 0, "rev/s^2"), F("Traj_Decel_Limit", 32, "rev/s^2"), END}},
-    {0x13, "Set_Traj_Inertia", 8, 1, 0, {F("Traj_Inertia", 0, "Nm/(rev/s^2)"), END}},
-    {0x14, "Get_Iq", 8, 0, 0, {F("Iq_Setpoint", 0, "A"), F("Iq_Measured", 32, "A"), END}},
+    MSG_SET_AXIS_STATE,
+    MSG_ENCODER_ESTIMATES,
+    MSGS_CONTROL,
     {0x15, "Get_Temperature", 8, 0, 0,
      {F("FET_Temperature", 0, "deg C"), F("Motor_Temperature", 32, "deg C"), END}},
     {0x16, "Reboot", 1, 1, 0, {UV("Action", 0, 8, val_action), END}},
-    {0x17, "Get_Bus_Voltage_Current", 8, 0, 0,
-     {F("Bus_Voltage", 0, "V"), F("Bus_Current", 32, "A"), END}},
+    MSG_BUS_VOLTAGE_CURRENT,
     {0x18, "Clear_Errors", 1, 1, 0, {U("Identify", 0, 8), END}},
     {0x19, "Set_Absolute_Position", 8, 1, 1, {F("Position", 0, "rev"), END}},
-    {0x1A, "Set_Pos_Gain", 8, 1, 0, {F("Pos_Gain", 0, "(rev/s)/rev"), END}},
-    {0x1B, "Set_Vel_Gains", 8, 1, 0,
-     {F("Vel_Gain", 0, "Nm/(rev/s)"), F("Vel_Integrator_Gain", 32, "Nm/rev"), END}},
+    MSGS_GAINS,
     {0x1C, "Get_Torques", 8, 0, 0,
      {F("Torque_Target", 0, "Nm"), F("Torque_Estimate", 32, "Nm"), END}},
     {0x1D, "Get_Powers", 8, 0, 0,
@@ -102,45 +116,27 @@ static const msg_t msgs05[] = {
      {UV("Axis_Error", 0, 32, val_axis_error), UV("Axis_State", 32, 8, val_axis_state),
       U("Motor_Error_Flag", 40, 1), U("Encoder_Error_Flag", 48, 1),
       U("Controller_Error_Flag", 56, 1), U("Trajectory_Done_Flag", 63, 1), END}},
-    {0x02, "Estop", 0, 1, 0, {END}},
+    MSG_ESTOP,
     {0x03, "Get_Motor_Error", 8, 0, 0, {UV("Motor_Error", 0, 32, val_none_only), END}},
     {0x04, "Get_Encoder_Error", 8, 0, 0, {UV("Encoder_Error", 0, 32, val_none_only), END}},
     {0x05, "Get_Sensorless_Error", 8, 0, 0, {UV("Sensorless_Error", 0, 32, val_none_only), END}},
-    {0x07, "Set_Axis_State", 8, 1, 0, {UV("Axis_Requested_State", 0, 32, val_axis_state), END}},
-    {0x09, "Get_Encoder_Estimates", 8, 0, 1,
-     {F("Pos_Estimate", 0, "rev"), F("Vel_Estimate", 32, "rev/s"), END}},
+    MSG_SET_AXIS_STATE,
+    MSG_ENCODER_ESTIMATES,
     {0x0A, "Get_Encoder_Count", 8, 0, 0, {U("Shadow_Count", 0, 32), U("Count_in_CPR", 32, 32),
                                           END}},
-    {0x0B, "Set_Controller_Mode", 8, 1, 0,
-     {UV("Control_Mode", 0, 32, val_control_mode), UV("Input_Mode", 32, 32, val_input_mode),
-      END}},
-    {0x0C, "Set_Input_Pos", 8, 1, 0,
-     {F("Input_Pos", 0, "rev"), {"Vel_FF", 32, 16, sig_s, 0.001, "rev/s", val_none},
-      {"Torque_FF", 48, 16, sig_s, 0.001, "Nm", val_none}, END}},
-    {0x0D, "Set_Input_Vel", 8, 1, 0,
-     {F("Input_Vel", 0, "rev/s"), F("Input_Torque_FF", 32, "Nm"), END}},
-    {0x0E, "Set_Input_Torque", 8, 1, 0, {F("Input_Torque", 0, "Nm"), END}},
-    {0x0F, "Set_Limits", 8, 1, 0,
-     {F("Velocity_Limit", 0, "rev/s"), F("Current_Limit", 32, "A"), END}},
-    {0x11, "Set_Traj_Vel_Limit", 8, 1, 0, {F("Traj_Vel_Limit", 0, "rev/s"), END}},
-    {0x12, "Set_Traj_Accel_Limits", 8, 1, 0,
-     {F("Traj_Accel_Limit", 0, "rev/s^2"), F("Traj_Decel_Limit", 32, "rev/s^2"), END}},
-    {0x13, "Set_Traj_Inertia", 8, 1, 0, {F("Traj_Inertia", 0, "Nm/(rev/s^2)"), END}},
-    {0x14, "Get_Iq", 8, 0, 0, {F("Iq_Setpoint", 0, "A"), F("Iq_Measured", 32, "A"), END}},
+    MSGS_CONTROL,
     {0x15, "Get_Sensorless_Estimates", 8, 0, 0,
      {F("Sensorless_Pos_Estimate", 0, "rev"), F("Sensorless_Vel_Estimate", 32, "rev/s"),
       END}},
     {0x16, "Reboot", 0, 1, 0, {END}},
-    {0x17, "Get_Bus_Voltage_Current", 8, 0, 0,
-     {F("Bus_Voltage", 0, "V"), F("Bus_Current", 32, "A"), END}},
+    MSG_BUS_VOLTAGE_CURRENT,
     {0x18, "Clear_Errors", 0, 1, 0, {END}},
     {0x19, "Set_Linear_Count", 8, 1, 0,
      {{"Position", 0, 32, sig_s, 1.0, "counts", val_none}, END}},
-    {0x1A, "Set_Pos_Gain", 8, 1, 0, {F("Pos_Gain", 0, "(rev/s)/rev"), END}},
-    {0x1B, "Set_Vel_Gains", 8, 1, 0,
-     {F("Vel_Gain", 0, "Nm/(rev/s)"), F("Vel_Integrator_Gain", 32, "Nm/rev"), END}},
+    MSGS_GAINS,
     {0x1C, "Get_ADC_Voltage", 8, 0, 0, {F("ADC_Voltage", 0, "V"), END}},
-    {0x1D, "Get_Controller_Error", 8, 0, 0, {UV("Controller_Error", 0, 32, val_controller_error), END}},
+    {0x1D, "Get_Controller_Error", 8, 0, 0,
+     {UV("Controller_Error", 0, 32, val_controller_error), END}},
 };
 
 typedef struct {
@@ -226,11 +222,17 @@ static const choice_t *choices(val_table_t t, sp_odrive_version_t version)
     return NULL;
 }
 
+/* Does the node speak message m? The load encoder's node speaks only its own few. */
+static int spoken(const msg_t *m, int load)
+{
+    return !load || m->load_node;
+}
+
 static void write_node(FILE *out, const msg_t *table, size_t count, unsigned node, int load)
 {
     for (size_t i = 0; i < count; ++i) {
         const msg_t *m = &table[i];
-        if (load && !m->load_node) {
+        if (!spoken(m, load)) {
             continue;
         }
         fprintf(out, "\nBO_ %lu Axis%u_%s: %d %s\n",
@@ -256,7 +258,7 @@ static void write_attrs(FILE *out, const msg_t *table, size_t count, unsigned no
     for (size_t i = 0; i < count; ++i) {
         const msg_t *m = &table[i];
         const unsigned long id = (unsigned long)SP_ODRIVE_ID(node, m->cmd);
-        if (load && !m->load_node) {
+        if (!spoken(m, load)) {
             continue;
         }
         if (m->cmd == SP_ODRIVE_HEARTBEAT && od->heartbeat_period_s > 0.0) {
@@ -270,7 +272,7 @@ static void write_attrs(FILE *out, const msg_t *table, size_t count, unsigned no
     }
     for (size_t i = 0; i < count; ++i) {
         const msg_t *m = &table[i];
-        if (load && !m->load_node) {
+        if (!spoken(m, load)) {
             continue;
         }
         for (int j = 0; j < MAX_SIGNALS && m->sig[j].name != NULL; ++j) {
@@ -288,7 +290,7 @@ static void write_attrs(FILE *out, const msg_t *table, size_t count, unsigned no
     }
     for (size_t i = 0; i < count; ++i) {
         const msg_t *m = &table[i];
-        if (load && !m->load_node) {
+        if (!spoken(m, load)) {
             continue;
         }
         for (int j = 0; j < MAX_SIGNALS && m->sig[j].name != NULL; ++j) {
