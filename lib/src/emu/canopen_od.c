@@ -123,6 +123,33 @@ static const char highest[] = "Highest sub-index supported";
 #define DEFAULT_INCREMENTS_PER_REV 65536u
 #define DEFAULT_HEARTBEAT_MS 100u
 
+/* A REAL32 entry has no range of its own (any finite value). */
+#define R32R 0, 0
+
+/* A per-mass array: sub 0 holds the mass count, subs 1..n one value per mass. */
+#define MASS_ARRAY(index, type, access, pdo, var, range, name, sub_name) \
+    {index, 1, 0, 0, ARR, U8, RO, 0, V_MASS_COUNT, 0, U8MAX, name, highest}, \
+    {index, 1, 1, CO_SUB_MASSES, ARR, type, access, pdo, var, range, name, sub_name}
+
+/* The parameters of the four RPDOs or TPDOs (dir), CiA 301 7.5.2.35 and 36: the
+ * communication record's count, COB-ID and transmission type, and its event timer (a
+ * TPDO has its inhibit time between them); the mapping record's count and entries. */
+#define PDO_COMM(dir) dir " communication parameter"
+#define PDO_COMM_HEAD(index, dir) \
+    {index, SP_CO_PDO_COUNT, 0, 0, REC, U8, RO, 0, V_COUNT, 5, 5, PDO_COMM(dir), highest}, \
+    {index, SP_CO_PDO_COUNT, 1, 1, REC, U32, RW, 0, V_PDO_COB, 0, U32MAX, PDO_COMM(dir), \
+     "COB-ID used by " dir}, \
+    {index, SP_CO_PDO_COUNT, 2, 2, REC, U8, RW, 0, V_PDO_TYPE, 0, U8MAX, PDO_COMM(dir), \
+     "Transmission type"}
+#define PDO_EVENT_TIMER(index, dir) \
+    {index, SP_CO_PDO_COUNT, 5, 5, REC, U16, RW, 0, V_PDO_EVENT, 0, U16MAX, PDO_COMM(dir), \
+     "Event timer"}
+#define PDO_MAPPING(index, dir) \
+    {index, SP_CO_PDO_COUNT, 0, 0, REC, U8, RW, 0, V_MAP_COUNT, 0, SP_CO_MAP_MAX, \
+     dir " mapping parameter", "Number of mapped application objects in PDO"}, \
+    {index, SP_CO_PDO_COUNT, 1, SP_CO_MAP_MAX, REC, U32, RW, 0, V_MAP_ENTRY, 0, U32MAX, \
+     dir " mapping parameter", "Application object"}
+
 /* Sorted by index, then sub-index. Rows with index_count > 1 repeat for consecutive
  * indices (the four PDOs). */
 static const co_row_t rows[] = {
@@ -146,45 +173,20 @@ static const co_row_t rows[] = {
     {0x1018, 1, 3, 3, REC, U32, RO, 0, V_REVISION, 0, U32MAX, "Identity object",
      "Revision number"},
     {0x1018, 1, 4, 4, REC, U32, RO, 0, V_SERIAL, 0, U32MAX, "Identity object", "Serial number"},
-    {0x1400, SP_CO_PDO_COUNT, 0, 0, REC, U8, RO, 0, V_COUNT, 5, 5,
-     "RPDO communication parameter", highest},
-    {0x1400, SP_CO_PDO_COUNT, 1, 1, REC, U32, RW, 0, V_PDO_COB, 0, U32MAX,
-     "RPDO communication parameter", "COB-ID used by RPDO"},
-    {0x1400, SP_CO_PDO_COUNT, 2, 2, REC, U8, RW, 0, V_PDO_TYPE, 0, U8MAX,
-     "RPDO communication parameter", "Transmission type"},
-    {0x1400, SP_CO_PDO_COUNT, 5, 5, REC, U16, RW, 0, V_PDO_EVENT, 0, U16MAX,
-     "RPDO communication parameter", "Event timer"},
-    {0x1600, SP_CO_PDO_COUNT, 0, 0, REC, U8, RW, 0, V_MAP_COUNT, 0, SP_CO_MAP_MAX,
-     "RPDO mapping parameter", "Number of mapped application objects in PDO"},
-    {0x1600, SP_CO_PDO_COUNT, 1, SP_CO_MAP_MAX, REC, U32, RW, 0, V_MAP_ENTRY, 0, U32MAX,
-     "RPDO mapping parameter", "Application object"},
-    {0x1800, SP_CO_PDO_COUNT, 0, 0, REC, U8, RO, 0, V_COUNT, 5, 5,
-     "TPDO communication parameter", highest},
-    {0x1800, SP_CO_PDO_COUNT, 1, 1, REC, U32, RW, 0, V_PDO_COB, 0, U32MAX,
-     "TPDO communication parameter", "COB-ID used by TPDO"},
-    {0x1800, SP_CO_PDO_COUNT, 2, 2, REC, U8, RW, 0, V_PDO_TYPE, 0, U8MAX,
-     "TPDO communication parameter", "Transmission type"},
+    PDO_COMM_HEAD(0x1400, "RPDO"),
+    PDO_EVENT_TIMER(0x1400, "RPDO"),
+    PDO_MAPPING(0x1600, "RPDO"),
+    PDO_COMM_HEAD(0x1800, "TPDO"),
     {0x1800, SP_CO_PDO_COUNT, 3, 3, REC, U16, RW, 0, V_PDO_INHIBIT, 0, U16MAX,
      "TPDO communication parameter", "Inhibit time"},
-    {0x1800, SP_CO_PDO_COUNT, 5, 5, REC, U16, RW, 0, V_PDO_EVENT, 0, U16MAX,
-     "TPDO communication parameter", "Event timer"},
-    {0x1A00, SP_CO_PDO_COUNT, 0, 0, REC, U8, RW, 0, V_MAP_COUNT, 0, SP_CO_MAP_MAX,
-     "TPDO mapping parameter", "Number of mapped application objects in PDO"},
-    {0x1A00, SP_CO_PDO_COUNT, 1, SP_CO_MAP_MAX, REC, U32, RW, 0, V_MAP_ENTRY, 0, U32MAX,
-     "TPDO mapping parameter", "Application object"},
-    {0x2000, 1, 0, 0, ARR, U8, RO, 0, V_MASS_COUNT, 0, U8MAX, "Speed", highest},
-    {0x2000, 1, 1, CO_SUB_MASSES, ARR, R32, RO, TX, V_SPEED, 0, 0, "Speed", "Speed of mass"},
-    {0x2001, 1, 0, 0, ARR, U8, RO, 0, V_MASS_COUNT, 0, U8MAX, "Position", highest},
-    {0x2001, 1, 1, CO_SUB_MASSES, ARR, I32, RO, TX, V_POSITION_OF, I32R, "Position",
-     "Position of mass"},
-    {0x2002, 1, 0, 0, ARR, U8, RO, 0, V_MASS_COUNT, 0, U8MAX, "Turns", highest},
-    {0x2002, 1, 1, CO_SUB_MASSES, ARR, I32, RO, TX, V_TURNS, I32R, "Turns", "Turns of mass"},
-    {0x2003, 1, 0, 0, ARR, U8, RO, 0, V_MASS_COUNT, 0, U8MAX, "Shaft moment", highest},
-    {0x2003, 1, 1, CO_SUB_MASSES, ARR, R32, RO, TX, V_SHAFT, 0, 0, "Shaft moment",
-     "Shaft moment of mass"},
-    {0x2004, 1, 0, 0, ARR, U8, RO, 0, V_MASS_COUNT, 0, U8MAX, "Elastic moment", highest},
-    {0x2004, 1, 1, CO_SUB_MASSES, ARR, R32, RO, TX, V_ELASTIC, 0, 0, "Elastic moment",
-     "Elastic moment of shaft"},
+    PDO_EVENT_TIMER(0x1800, "TPDO"),
+    PDO_MAPPING(0x1A00, "TPDO"),
+    MASS_ARRAY(0x2000, R32, RO, TX, V_SPEED, R32R, "Speed", "Speed of mass"),
+    MASS_ARRAY(0x2001, I32, RO, TX, V_POSITION_OF, I32R, "Position", "Position of mass"),
+    MASS_ARRAY(0x2002, I32, RO, TX, V_TURNS, I32R, "Turns", "Turns of mass"),
+    MASS_ARRAY(0x2003, R32, RO, TX, V_SHAFT, R32R, "Shaft moment", "Shaft moment of mass"),
+    MASS_ARRAY(0x2004, R32, RO, TX, V_ELASTIC, R32R, "Elastic moment",
+               "Elastic moment of shaft"),
     {0x2005, 1, 0, 0, VAR, U32, RO, TX, V_STEP, 0, U32MAX, "Step index", "Step index"},
     {0x2006, 1, 0, 0, ARR, U8, RO, 0, V_COUNT, sp_co_rx_count, sp_co_rx_count,
      "Received frames by outcome", highest},
@@ -192,9 +194,7 @@ static const co_row_t rows[] = {
      "Received frames by outcome", "Frames of outcome"},
     {0x2007, 1, 0, 0, VAR, U32, RO, 0, V_LAST_ABORT, 0, U32MAX, "Last SDO abort code",
      "Last SDO abort code"},
-    {0x2010, 1, 0, 0, ARR, U8, RO, 0, V_MASS_COUNT, 0, U8MAX, "Load torque", highest},
-    {0x2010, 1, 1, CO_SUB_MASSES, ARR, R32, RW, RX, V_LOAD, 0, 0, "Load torque",
-     "Load torque on mass"},
+    MASS_ARRAY(0x2010, R32, RW, RX, V_LOAD, R32R, "Load torque", "Load torque on mass"),
     {0x2100, 1, 0, 0, VAR, STR, RW, 0, V_LABEL, 0, SP_CO_VALUE_MAX, "Drive label",
      "Drive label"},
     {0x6007, 1, 0, 0, VAR, I16, RW, 0, V_ABORT_OPTION, 0, 3, "Abort connection option code",
