@@ -137,6 +137,37 @@ static int discretise_component_angles(const sp_chain_t *chain, double step_s, d
     return SP_OK;
 }
 
+/* z = [A T, 0, B T] in the rows of the states, zero elsewhere: an ld x ld matrix whose
+ * B columns start at column b_col, for the exponential of an augmented system. */
+static void fill_augmented(double *z, size_t ld, const double *a, const double *b, size_t ux,
+                           size_t uu, size_t b_col, double step_s)
+{
+    for (size_t i = 0; i < ld * ld; ++i) {
+        z[i] = 0.0;
+    }
+    for (size_t r = 0; r < ux; ++r) {
+        for (size_t c = 0; c < ux; ++c) {
+            z[r * ld + c] = a[r * ux + c] * step_s;
+        }
+        for (size_t c = 0; c < uu; ++c) {
+            z[r * ld + b_col + c] = b[r * uu + c] * step_s;
+        }
+    }
+}
+
+/* coeff = [E F] column by column, from its ux rows stored ld values apart. */
+static void store_columns(double *coeff, const double *ef, size_t ld, size_t ux, size_t uu)
+{
+    for (size_t r = 0; r < ux; ++r) {
+        for (size_t c = 0; c < ux; ++c) {
+            coeff[c * ux + r] = ef[r * ld + c];
+        }
+        for (size_t c = 0; c < uu; ++c) {
+            coeff[(ux + c) * ux + r] = ef[r * ld + ux + c];
+        }
+    }
+}
+
 /* Angle rows of the dense methods, [G H] column by column in turns. zoh: the exact
  * integral of w over the step, from the exponential of [[A 0 B] [S 0 0] [0 0 0]] T (S
  * picks the speeds out of the state; no inverse of A, so the rigid-body mode is fine).
@@ -171,17 +202,7 @@ static int discretise_dense_angles(const sp_chain_t *chain, double step_s, sp_me
     double *z = b + ux * uu;
     double *f = z + ua * ua;
     double *w = f + ua * ua;
-    for (size_t i = 0; i < ua * ua; ++i) {
-        z[i] = 0.0;
-    }
-    for (size_t r = 0; r < ux; ++r) {
-        for (size_t c = 0; c < ux; ++c) {
-            z[r * ua + c] = a[r * ux + c] * step_s;
-        }
-        for (size_t c = 0; c < uu; ++c) {
-            z[r * ua + ux + un + c] = b[r * uu + c] * step_s;
-        }
-    }
+    fill_augmented(z, ua, a, b, ux, uu, ux + un, step_s);
     for (size_t r = 0; r < un; ++r) {
         z[(ux + r) * ua + r] = step_s;
     }
@@ -223,29 +244,12 @@ static int discretise_dense(const sp_chain_t *chain, double step_s, sp_method_t 
         double *z = rest;
         double *f = z + un * un;
         double *w = f + un * un;
-        for (size_t i = 0; i < un * un; ++i) {
-            z[i] = 0.0;
-        }
-        for (size_t r = 0; r < ux; ++r) {
-            for (size_t c = 0; c < ux; ++c) {
-                z[r * un + c] = a[r * ux + c] * step_s;
-            }
-            for (size_t c = 0; c < uu; ++c) {
-                z[r * un + ux + c] = b[r * uu + c] * step_s;
-            }
-        }
+        fill_augmented(z, un, a, b, ux, uu, ux, step_s);
         const int status = sp_expm_minus_identity(na, z, f, w, (size_t)SP_EXPM_WORK_LEN(un));
         if (status != SP_OK) {
             return status;
         }
-        for (size_t r = 0; r < ux; ++r) {
-            for (size_t c = 0; c < ux; ++c) {
-                coeff[c * ux + r] = f[r * un + c];
-            }
-            for (size_t c = 0; c < uu; ++c) {
-                coeff[(ux + c) * ux + r] = f[r * un + ux + c];
-            }
-        }
+        store_columns(coeff, f, un, ux, uu);
         return SP_OK;
     }
     /* Trapezoidal rule: (I - AT/2) x[k+1] = (I + AT/2) x[k] + T B u[k], so the increment
@@ -266,14 +270,7 @@ static int discretise_dense(const sp_chain_t *chain, double step_s, sp_method_t 
     if (status != SP_OK) {
         return status;
     }
-    for (size_t r = 0; r < ux; ++r) {
-        for (size_t c = 0; c < ux; ++c) {
-            coeff[c * ux + r] = rhs[r * ur + c];
-        }
-        for (size_t c = 0; c < uu; ++c) {
-            coeff[(ux + c) * ux + r] = rhs[r * ur + ux + c];
-        }
-    }
+    store_columns(coeff, rhs, ur, ux, uu);
     return SP_OK;
 }
 
