@@ -351,10 +351,9 @@ static uint32_t get_value(const sp_cia402_t *d, const co_io_t *io, const co_row_
     uint32_t sat = 0u;
     long turns;
     double fraction;
+    const unsigned k = (unsigned)(index & IDX_PDO_NUMBER_MASK);
 
-    if (index >= IDX_RPDO_FIRST && index < IDX_PDO_END &&
-        (index & IDX_PDO_NUMBER_MASK) < (unsigned)SP_CO_PDO_COUNT) {
-        const unsigned k = (unsigned)(index & IDX_PDO_NUMBER_MASK);
+    if (index >= IDX_RPDO_FIRST && index < IDX_PDO_END && k < (unsigned)SP_CO_PDO_COUNT) {
         const sp_co_pdo_t *p = (index < IDX_TPDO_FIRST) ? &d->rpdo[k] : &d->tpdo[k];
         switch (r->var) {
         case V_PDO_COB: return p->cob_id;
