@@ -62,7 +62,9 @@ void sim_output_row(FILE *out, sim_format_t format, const double *values, int co
                 bytes[(size_t)j * sizeof bits + b] = (unsigned char)(bits >> (8u * b));
             }
         }
-        fwrite(bytes, sizeof(double), (size_t)count, out);
+        /* A short write sets the stream's error indicator, which run.c checks once
+         * before it exits, as it does for the CSV rows. */
+        (void)fwrite(bytes, sizeof(double), (size_t)count, out);
         return;
     }
     fprintf(out, "%.17g", values[0]);

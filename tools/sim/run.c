@@ -162,9 +162,10 @@ int sim_run(int argc, char **argv)
             return 2;
         }
     }
-    /* A large buffer: the rows go out in few writes, whichever the format. */
+    /* A large buffer: the rows go out in few writes, whichever the format. Without it
+     * (setvbuf failing) the output is the same, only slower. */
     static char out_buffer[1 << 16];
-    setvbuf(stdout, out_buffer, _IOFBF, sizeof out_buffer);
+    (void)setvbuf(stdout, out_buffer, _IOFBF, sizeof out_buffer);
     const int status =
         use_float ? sim_loop_float(&plant, plant_path, method, angles, inputs, rows, steps,
                                    (int)format, stdout)
