@@ -45,7 +45,17 @@ def signal(
     to_plant: int = PLANT_1,
 ) -> bytes:
     return struct.pack(
-        "<HBBBBBbBBBB", start, bits, order, encoding, role, mux, slot, scale, offset, rng,
+        "<HBBBBBbBBBB",
+        start,
+        bits,
+        order,
+        encoding,
+        role,
+        mux,
+        slot,
+        scale,
+        offset,
+        rng,
         to_plant,
     )
 
@@ -61,7 +71,14 @@ def message(
     period: int = PERIOD_1MS,
 ) -> bytes:
     head = struct.pack(
-        "<IBBBBBBB", can_id, flags, length, to_emulator, checksum, trigger, period,
+        "<IBBBBBBB",
+        can_id,
+        flags,
+        length,
+        to_emulator,
+        checksum,
+        trigger,
+        period,
         len(signals),
     )
     return head + b"".join(signals)
@@ -89,29 +106,37 @@ def codec(selector: int, raw: int) -> bytes:
 
 INVERTER = [
     message(
-        0x10, 8, 1,
+        0x10,
+        8,
+        1,
         [
             signal(7, 16, MOTOROLA, SIGNED, INPUT, 0, scale=SCALE_0_01, rng=RANGE_100),
             signal(23, 16, MOTOROLA, SIGNED, INPUT, 1, scale=SCALE_0_01),
             signal(51, 4, MOTOROLA, UNSIGNED, COUNTER),
             signal(63, 8, MOTOROLA, UNSIGNED, CHECKSUM),
         ],
-        checksum=1, trigger=1,
+        checksum=1,
+        trigger=1,
     ),
     message(
-        0x20, 8, 0,
+        0x20,
+        8,
+        0,
         [
             signal(7, 16, MOTOROLA, SIGNED, OUTPUT, 0, scale=SCALE_0_5, to_plant=PLANT_1_RPM),
             signal(52, 4, INTEL, UNSIGNED, COUNTER),
             signal(56, 8, INTEL, UNSIGNED, CHECKSUM),
         ],
-        checksum=1, period=PERIOD_2MS,
+        checksum=1,
+        period=PERIOD_2MS,
     ),
 ]
 
 MUXED = [
     message(
-        0x1ABCDE0, 12, 1,
+        0x1ABCDE0,
+        12,
+        1,
         [
             signal(0, 8, INTEL, UNSIGNED, MUX),
             signal(8, 24, INTEL, SIGNED, INPUT, 2, mux=0, scale=SCALE_0_01),
@@ -120,12 +145,13 @@ MUXED = [
         flags=EXTENDED | FD,
     ),
     message(
-        0x1ABCDE1, 16, 0,
+        0x1ABCDE1,
+        16,
+        0,
         [
             signal(0, 64, INTEL, FLOAT64, OUTPUT, 4, mux=5),
             signal(32, 32, INTEL, FLOAT32, OUTPUT, 3, mux=3),
-            signal(0, 32, INTEL, SIGNED, OUTPUT, 9, mux=3, scale=SCALE_0_01,
-                   to_plant=PLANT_DEG),
+            signal(0, 32, INTEL, SIGNED, OUTPUT, 9, mux=3, scale=SCALE_0_01, to_plant=PLANT_DEG),
             signal(64, 8, INTEL, UNSIGNED, MUX),
             signal(72, 3, INTEL, UNSIGNED, COUNTER),
         ],
@@ -159,19 +185,23 @@ SEEDS: dict[str, bytes] = {
     + codec(3, 0x3FF0000000000000),
     "bad-overlap": table(
         THREE_MASS,
-        [message(0x10, 8, 1, [signal(0, 16, INTEL, UNSIGNED, INPUT),
-                              signal(8, 8, INTEL, UNSIGNED, INPUT, 1)])],
+        [
+            message(
+                0x10,
+                8,
+                1,
+                [signal(0, 16, INTEL, UNSIGNED, INPUT), signal(8, 8, INTEL, UNSIGNED, INPUT, 1)],
+            )
+        ],
     ),
     "bad-checksum-signal": table(
-        THREE_MASS, [message(0x10, 8, 1, [signal(3, 8, INTEL, UNSIGNED, CHECKSUM)],
-                             checksum=1)]
+        THREE_MASS, [message(0x10, 8, 1, [signal(3, 8, INTEL, UNSIGNED, CHECKSUM)], checksum=1)]
     ),
     "bad-angle-slot": table(
         THREE_MASS, [message(0x20, 8, 0, [signal(0, 32, INTEL, SIGNED, OUTPUT, 9)])]
     ),
     "bad-zero-scale": table(
-        THREE_MASS, [message(0x10, 8, 1, [signal(0, 8, INTEL, UNSIGNED, INPUT,
-                                                 scale=SCALE_ZERO)])]
+        THREE_MASS, [message(0x10, 8, 1, [signal(0, 8, INTEL, UNSIGNED, INPUT, scale=SCALE_ZERO)])]
     ),
 }
 
