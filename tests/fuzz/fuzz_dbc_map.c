@@ -39,6 +39,8 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
         k[i].stiffness_nm_rad = i == 0 ? 0.0 : 400.0;
         k[i].damping_nms_rad = i == 0 ? 0.0 : 0.1;
         k[i].friction_nms_rad = 0.01;
+        k[i].gear_ratio = 0.0;
+        k[i].parent = 0;
     }
     const sp_chain_t chain = {k, N_MASSES, 1};
     const int st = sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff,

@@ -6,6 +6,14 @@
 
 #include "sixpole/emu.h"
 
+/* The byte-level vocabulary of every profile's frames: fields are little-endian bytes,
+ * identifiers 11 or 29 bits. */
+#define EMU_BYTE_BITS 8           /* the shift from one byte of a field to the next */
+#define EMU_BYTE_MASK 0xFFu       /* one byte of a wider value */
+#define EMU_U32_BYTES 4u          /* a 32-bit field (float32, int32, uint32) */
+#define EMU_ID_STD_MAX 0x7FFu     /* largest 11-bit identifier */
+#define EMU_ID_EXT_MAX 0x1FFFFFFFu /* largest 29-bit identifier */
+
 /* Identifier, flags of the profile (29-bit, FD with bit rate switch), the standard 8-byte
  * length and those 8 data bytes zero, so reserved bytes go out as zero. Bytes past len
  * are not part of the frame (sp_can_frame_t) and are left alone: clearing all 64 would
@@ -27,9 +35,6 @@ static inline void emu_frame_start(const sp_emu_config_t *cfg, unsigned offset,
 
 /* sp_can_put_u32 and sp_can_get_u32 for the per-step path, where a call would cost more
  * than the four bytes. */
-#define EMU_BYTE_MASK 0xFFu
-#define EMU_BYTE_BITS 8
-
 static inline void emu_put_u32(uint8_t *p, uint32_t v)
 {
     p[0] = (uint8_t)(v & EMU_BYTE_MASK);

@@ -4,8 +4,6 @@
 
 #include "internal.h"
 
-#define SP_COMPONENT_COEFFS 10
-#define SP_COMPONENT_ANGLE_COEFFS 5
 #define SP_TURNS_PER_RAD 0.15915494309189533577
 
 static void set_diag(sp_diag_t *diag, int mass, sp_param_t param)
@@ -26,10 +24,16 @@ static size_t out_offset(const sp_plant_t *p)
     return nx * (nx + n + 1);
 }
 
+/* The output map holds c and b, and the gear factors of a geared plant. */
+static size_t out_coeffs(const sp_plant_t *p)
+{
+    return (p->geared ? SP_OUT_GEARED : SP_OUT_CHAIN) * (size_t)p->n_masses;
+}
+
 /* The angle block follows the output map. */
 static size_t angle_offset(const sp_plant_t *p)
 {
-    return out_offset(p) + 2 * (size_t)p->n_masses;
+    return out_offset(p) + out_coeffs(p);
 }
 
 static size_t angle_coeffs(const sp_plant_t *p)
@@ -49,8 +53,21 @@ size_t sp_plant_coeff_used(const sp_plant_t *plant)
     return angle_offset(plant) + angle_coeffs(plant);
 }
 
+/* 1 / r of component i, exactly 1.0 without a gear (and beyond the last mass, where
+ * M_{n+1} = 0), so an ungeared chain's products are the same bits as without it. */
+static double speed_factor(const sp_chain_t *chain, int i)
+{
+    if (i >= chain->n_masses) {
+        return 1.0;
+    }
+    const double r = chain->components[i].gear_ratio;
+    return fabs(r) > 0.0 ? 1.0 / r : 1.0;
+}
+
 /* The paper's component-wise scheme: each component sees its neighbours' w_{i-1} and
- * M_{i+1} as inputs held over the step, so only its own two states are discretised. */
+ * M_{i+1} as inputs held over the step, so only its own two states are discretised. With
+ * gears the inputs stay the neighbours' own signals (the kernel needs no change): the
+ * factors g_i on w_{i-1} and g_{i+1} on M_{i+1} are folded into the local input columns. */
 static int discretise_components(const sp_chain_t *chain, double step_s, double *coeff,
                                  double *work)
 {
@@ -66,6 +83,8 @@ static int discretise_components(const sp_chain_t *chain, double step_s, double 
                                  k->stiffness_nm_rad * inv},
                                 {-1.0, 0.0}};
         const double b[2][3] = {{k->damping_nms_rad * inv, -inv, inv}, {1.0, 0.0, 0.0}};
+        const double gear[SP_KC_INPUTS] = {speed_factor(chain, i), speed_factor(chain, i + 1),
+                                           1.0};
         for (int r = 0; r < nl * nl; ++r) {
             z[r] = 0.0;
         }
@@ -73,8 +92,8 @@ static int discretise_components(const sp_chain_t *chain, double step_s, double 
             for (int c = 0; c < 2; ++c) {
                 z[r * nl + c] = a[r][c] * step_s;
             }
-            for (int c = 0; c < 3; ++c) {
-                z[r * nl + 2 + c] = b[r][c] * step_s;
+            for (int c = 0; c < SP_KC_INPUTS; ++c) {
+                z[r * nl + SP_KC_W_PREV + c] = b[r][c] * gear[c] * step_s;
             }
         }
         const int status = sp_expm_minus_identity(nl, z, f, w, (size_t)SP_EXPM_WORK_LEN(nl));
@@ -82,14 +101,14 @@ static int discretise_components(const sp_chain_t *chain, double step_s, double 
             return status;
         }
         double *dst = coeff + SP_COMPONENT_COEFFS * i;
-        for (int c = 0; c < 5; ++c) {
+        for (int c = 0; c < SP_KC_ROW; ++c) {
             dst[c] = f[c];
-            dst[5 + c] = f[nl + c];
+            dst[SP_KC_ROW + c] = f[nl + c];
         }
         if (!(k->stiffness_nm_rad > 0.0)) {
             /* No twist state: its row and its column stay out of the scheme. */
-            dst[1] = 0.0;
-            for (int c = 5; c < 10; ++c) {
+            dst[SP_KC_PHI] = 0.0;
+            for (int c = SP_KC_ROW; c < SP_COMPONENT_COEFFS; ++c) {
                 dst[c] = 0.0;
             }
         }
@@ -104,7 +123,8 @@ static int discretise_components(const sp_chain_t *chain, double step_s, double 
 static int discretise_component_angles(const sp_chain_t *chain, double step_s, double *angle,
                                        double *work)
 {
-    enum { nl = 6 };
+    /* theta_i is the third state, so the inputs start one column later. */
+    enum { nl = 6, in = 3 };
     double *z = work;
     double *f = work + nl * nl;
     double *w = work + 2 * nl * nl;
@@ -115,13 +135,15 @@ static int discretise_component_angles(const sp_chain_t *chain, double step_s, d
         for (int r = 0; r < nl * nl; ++r) {
             z[r] = 0.0;
         }
+        const double g = speed_factor(chain, i);
+        const double g_next = speed_factor(chain, i + 1);
         z[0] = -(k->damping_nms_rad + k->friction_nms_rad) * inv * step_s;
         z[1] = k->stiffness_nm_rad * inv * step_s;
-        z[3] = k->damping_nms_rad * inv * step_s;
-        z[4] = -inv * step_s;
-        z[5] = inv * step_s;
+        z[in + 0] = k->damping_nms_rad * inv * g * step_s;
+        z[in + 1] = -inv * g_next * step_s;
+        z[in + 2] = inv * step_s;
         z[nl + 0] = -step_s;
-        z[nl + 3] = step_s;
+        z[nl + in] = g * step_s;
         z[2 * nl + 0] = step_s;
         const int status = sp_expm_minus_identity(nl, z, f, w, (size_t)SP_EXPM_WORK_LEN(nl));
         if (status != SP_OK) {
@@ -129,13 +151,44 @@ static int discretise_component_angles(const sp_chain_t *chain, double step_s, d
         }
         const double *row = f + 2 * nl;
         double *dst = angle + SP_COMPONENT_ANGLE_COEFFS * i;
-        dst[0] = row[0] * SP_TURNS_PER_RAD;
-        dst[1] = k->stiffness_nm_rad > 0.0 ? row[1] * SP_TURNS_PER_RAD : 0.0;
-        dst[2] = row[3] * SP_TURNS_PER_RAD;
-        dst[3] = row[4] * SP_TURNS_PER_RAD;
-        dst[4] = row[5] * SP_TURNS_PER_RAD;
+        dst[SP_KC_W] = row[0] * SP_TURNS_PER_RAD;
+        dst[SP_KC_PHI] = k->stiffness_nm_rad > 0.0 ? row[1] * SP_TURNS_PER_RAD : 0.0;
+        dst[SP_KC_W_PREV] = row[in + 0] * SP_TURNS_PER_RAD;
+        dst[SP_KC_M_NEXT] = row[in + 1] * SP_TURNS_PER_RAD;
+        dst[SP_KC_TAU] = row[in + 2] * SP_TURNS_PER_RAD;
     }
     return SP_OK;
+}
+
+/* z = [A T, 0, B T] in the rows of the states, zero elsewhere: an ld x ld matrix whose
+ * B columns start at column b_col, for the exponential of an augmented system. */
+static void fill_augmented(double *z, size_t ld, const double *a, const double *b, size_t ux,
+                           size_t uu, size_t b_col, double step_s)
+{
+    for (size_t i = 0; i < ld * ld; ++i) {
+        z[i] = 0.0;
+    }
+    for (size_t r = 0; r < ux; ++r) {
+        for (size_t c = 0; c < ux; ++c) {
+            z[r * ld + c] = a[r * ux + c] * step_s;
+        }
+        for (size_t c = 0; c < uu; ++c) {
+            z[r * ld + b_col + c] = b[r * uu + c] * step_s;
+        }
+    }
+}
+
+/* coeff = [E F] column by column, from its ux rows stored ld values apart. */
+static void store_columns(double *coeff, const double *ef, size_t ld, size_t ux, size_t uu)
+{
+    for (size_t r = 0; r < ux; ++r) {
+        for (size_t c = 0; c < ux; ++c) {
+            coeff[c * ux + r] = ef[r * ld + c];
+        }
+        for (size_t c = 0; c < uu; ++c) {
+            coeff[(ux + c) * ux + r] = ef[r * ld + ux + c];
+        }
+    }
 }
 
 /* Angle rows of the dense methods, [G H] column by column in turns. zoh: the exact
@@ -172,17 +225,7 @@ static int discretise_dense_angles(const sp_chain_t *chain, double step_s, sp_me
     double *z = b + ux * uu;
     double *f = z + ua * ua;
     double *w = f + ua * ua;
-    for (size_t i = 0; i < ua * ua; ++i) {
-        z[i] = 0.0;
-    }
-    for (size_t r = 0; r < ux; ++r) {
-        for (size_t c = 0; c < ux; ++c) {
-            z[r * ua + c] = a[r * ux + c] * step_s;
-        }
-        for (size_t c = 0; c < uu; ++c) {
-            z[r * ua + ux + un + c] = b[r * uu + c] * step_s;
-        }
-    }
+    fill_augmented(z, ua, a, b, ux, uu, ux + un, step_s);
     for (size_t r = 0; r < un; ++r) {
         z[(ux + r) * ua + r] = step_s;
     }
@@ -224,29 +267,12 @@ static int discretise_dense(const sp_chain_t *chain, double step_s, sp_method_t 
         double *z = rest;
         double *f = z + un * un;
         double *w = f + un * un;
-        for (size_t i = 0; i < un * un; ++i) {
-            z[i] = 0.0;
-        }
-        for (size_t r = 0; r < ux; ++r) {
-            for (size_t c = 0; c < ux; ++c) {
-                z[r * un + c] = a[r * ux + c] * step_s;
-            }
-            for (size_t c = 0; c < uu; ++c) {
-                z[r * un + ux + c] = b[r * uu + c] * step_s;
-            }
-        }
+        fill_augmented(z, un, a, b, ux, uu, ux, step_s);
         const int status = sp_expm_minus_identity(na, z, f, w, (size_t)SP_EXPM_WORK_LEN(un));
         if (status != SP_OK) {
             return status;
         }
-        for (size_t r = 0; r < ux; ++r) {
-            for (size_t c = 0; c < ux; ++c) {
-                coeff[c * ux + r] = f[r * un + c];
-            }
-            for (size_t c = 0; c < uu; ++c) {
-                coeff[(ux + c) * ux + r] = f[r * un + ux + c];
-            }
-        }
+        store_columns(coeff, f, un, ux, uu);
         return SP_OK;
     }
     /* Trapezoidal rule: (I - AT/2) x[k+1] = (I + AT/2) x[k] + T B u[k], so the increment
@@ -267,14 +293,7 @@ static int discretise_dense(const sp_chain_t *chain, double step_s, sp_method_t 
     if (status != SP_OK) {
         return status;
     }
-    for (size_t r = 0; r < ux; ++r) {
-        for (size_t c = 0; c < ux; ++c) {
-            coeff[c * ux + r] = rhs[r * ur + c];
-        }
-        for (size_t c = 0; c < uu; ++c) {
-            coeff[(ux + c) * ux + r] = rhs[r * ur + ux + c];
-        }
-    }
+    store_columns(coeff, rhs, ur, ux, uu);
     return SP_OK;
 }
 
@@ -303,6 +322,18 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
         set_diag(diag, 0, sp_param_count);
         return SP_ERR_STORAGE;
     }
+    /* A tree's masses have more than two neighbours, which the paper's scheme has no
+     * place for; gears it takes. */
+    int geared = 0;
+    for (int i = 0; i < n; ++i) {
+        const sp_component_t *k = &chain->components[i];
+        const int branched = k->parent > 0 && k->parent != i;
+        if (branched && method == sp_method_component) {
+            set_diag(diag, i + 1, sp_param_parent);
+            return SP_ERR_PARAMETER;
+        }
+        geared |= branched || fabs(k->gear_ratio) > 0.0;
+    }
     const int nx = sp_chain_states(chain);
     plant->n_masses = n;
     plant->n_states = nx;
@@ -310,6 +341,7 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
     plant->angles = chain->angles;
     plant->step_s = step_s;
     plant->coeff = storage;
+    plant->geared = geared;
 
     /* Coefficients are computed in double at the front of work, then rounded once. */
     const size_t used = sp_plant_coeff_used(plant);
@@ -333,7 +365,11 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
         const sp_component_t *k = &chain->components[i];
         coeff[off + (size_t)i] = k->stiffness_nm_rad;
         coeff[off + (size_t)n + (size_t)i] = k->damping_nms_rad;
+        if (geared) {
+            coeff[off + 2 * (size_t)n + (size_t)i] = speed_factor(chain, i);
+        }
         plant->twist[i] = (unsigned char)(k->stiffness_nm_rad > 0.0 ? twist++ : nx);
+        plant->parent[i] = (unsigned char)(k->parent > 0 ? k->parent - 1 : (i > 0 ? i - 1 : 0));
     }
     for (size_t i = 0; i < used; ++i) {
         if (!isfinite(coeff[i])) {
@@ -381,6 +417,7 @@ static void increment(const sp_plant_t *p, const double *x, const double *u, dou
     }
     const sp_real_t *kc = k + out_offset(p);
     const sp_real_t *kb = kc + n;
+    const sp_real_t *kg = kb + n;
     for (size_t r = 0; r < nx; ++r) {
         dx[r] = 0.0;
     }
@@ -390,24 +427,29 @@ static void increment(const sp_plant_t *p, const double *x, const double *u, dou
         double mn = 0.0;
         if (i + 1 < n) {
             const size_t tn = p->twist[i + 1];
+            const double g = p->geared ? (double)kg[i + 1] : 1.0;
             /* x starts with the n speeds: n_states >= n_masses (sp_plant_init). */
             mn = (double)kc[i + 1] * (tn < nx ? x[tn] : 0.0) +
                  /* NOLINTNEXTLINE(clang-analyzer-core.UndefinedBinaryOperatorResult) */
-                 (double)kb[i + 1] * (x[i] - x[i + 1]);
+                 (double)kb[i + 1] * (g * x[i] - x[i + 1]);
         }
         const double w = x[i];
         const double ph = ti < nx ? x[ti] : 0.0;
         const sp_real_t *c = k + SP_COMPONENT_COEFFS * i;
-        dx[i] = (double)c[0] * w + (double)c[1] * ph + (double)c[2] * wp + (double)c[3] * mn +
-                (double)c[4] * u[i];
+        const sp_real_t *ct = c + SP_KC_ROW;
+        dx[i] = (double)c[SP_KC_W] * w + (double)c[SP_KC_PHI] * ph + (double)c[SP_KC_W_PREV] * wp +
+                (double)c[SP_KC_M_NEXT] * mn + (double)c[SP_KC_TAU] * u[i];
         if (ti < nx) {
-            dx[ti] = (double)c[5] * w + (double)c[6] * ph + (double)c[7] * wp +
-                     (double)c[8] * mn + (double)c[9] * u[i];
+            dx[ti] = (double)ct[SP_KC_W] * w + (double)ct[SP_KC_PHI] * ph +
+                     (double)ct[SP_KC_W_PREV] * wp + (double)ct[SP_KC_M_NEXT] * mn +
+                     (double)ct[SP_KC_TAU] * u[i];
         }
     }
 }
 
-/* Columns of the step matrix [E F] by applying the increment to unit vectors. */
+/* Columns of the step matrix [E F] by applying the increment to unit vectors. scratch
+ * holds x, u and dx: SP_STEP_VECTORS vectors of at most SP_NX_MAX(n) + 1 values. */
+#define SP_STEP_VECTORS 3
 static void step_matrix(const sp_plant_t *p, double *e, double *f, double *scratch)
 {
     const size_t nx = (size_t)p->n_states;
@@ -449,7 +491,7 @@ sp_status_t sp_plant_discrete(const sp_plant_t *plant, double *ad, double *bd)
         return SP_ERR_ARGUMENT;
     }
     const size_t nx = (size_t)plant->n_states;
-    double scratch[3 * (SP_NX_MAX(SP_MAX_MASSES) + 1)];
+    double scratch[SP_STEP_VECTORS * (SP_NX_MAX(SP_MAX_MASSES) + 1)];
     step_matrix(plant, ad, bd, scratch);
     for (size_t i = 0; i < nx; ++i) {
         ad[i * nx + i] += 1.0;
@@ -464,7 +506,8 @@ sp_status_t sp_plant_check_poles(const sp_plant_t *plant, double *excess, double
         return SP_ERR_ARGUMENT;
     }
     const size_t nx = (size_t)plant->n_states;
-    if (work_len < nx * nx + 4 * nx + (size_t)SP_NU(plant->n_masses)) {
+    /* e, wr and wi, then step_matrix's x, u and dx. */
+    if (work_len < nx * nx + 2 * nx + (2 * nx + (size_t)SP_NU(plant->n_masses))) {
         return SP_ERR_STORAGE;
     }
     double *e = work;

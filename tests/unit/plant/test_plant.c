@@ -25,7 +25,7 @@ static int init(sp_plant_t *p, const sp_component_t *k, int n, double step, sp_m
 
 static void test_validation(void)
 {
-    sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002}, {0.030, 850.0, 0.35, 0.01}};
+    sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}};
     sp_plant_t p;
     sp_diag_t d;
     const double bad[] = {0.0, -1.0, (double)NAN, (double)INFINITY};
@@ -76,7 +76,7 @@ static void test_validation(void)
 /* One mass with friction under a held torque: w[k] = tau/d (1 - exp(-k d T / I)). */
 static void test_single_mass_closed_form(void)
 {
-    const sp_component_t k[1] = {{0.05, 0.0, 0.0, 0.2}};
+    const sp_component_t k[1] = {{0.05, 0.0, 0.0, 0.2, 0.0, 0}};
     const double step = 2e-3;
     const sp_method_t methods[2] = {sp_method_zoh, sp_method_component};
     for (int m = 0; m < 2; ++m) {
@@ -102,7 +102,7 @@ static void test_single_mass_closed_form(void)
 static void test_grounded_oscillator(void)
 {
     const double inertia = 0.02, c = 500.0, tau = 2.0, step = 1e-3;
-    const sp_component_t k[1] = {{inertia, c, 0.0, 0.0}};
+    const sp_component_t k[1] = {{inertia, c, 0.0, 0.0, 0.0, 0}};
     sp_plant_t p;
     /* On the unit circle, rounding to float may push the pole out: a warning, not a failure. */
     CHECK(init(&p, k, 1, step, sp_method_zoh, NULL) >= SP_OK);
@@ -128,7 +128,7 @@ static void test_grounded_oscillator(void)
  * checked to be of order T instead (test_component_order). */
 static void test_momentum(void)
 {
-    sp_component_t k[8];
+    sp_component_t k[8] = {{0.0, 0.0, 0.0, 0.0, 0.0, 0}};
     for (int i = 0; i < 8; ++i) {
         k[i].inertia_kg_m2 = 0.01 + 0.003 * i;
         k[i].stiffness_nm_rad = i == 0 ? 0.0 : 200.0 * (i + 1);
@@ -162,7 +162,7 @@ static void test_momentum(void)
 static void test_state_carried(void)
 {
     const sp_component_t k[3] = {
-        {0.012, 0.0, 0.0, 0.002}, {0.030, 850.0, 0.35, 0.01}, {0.02, 400.0, 0.1, 0.0}};
+        {0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}, {0.02, 400.0, 0.1, 0.0, 0.0, 0}};
     sp_plant_t p;
     CHECK(init(&p, k, 3, 1e-3, sp_method_zoh, NULL) == SP_OK);
     sp_real_t a[SP_STATE_LEN(3)], b[SP_STATE_LEN(3)];
@@ -190,7 +190,7 @@ static void test_state_carried(void)
  * halves its distance from the exact chain. */
 static void test_component_order(void)
 {
-    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002}, {0.030, 850.0, 0.35, 0.01}};
+    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}};
     double err[3];
     for (int r = 0; r < 3; ++r) {
         const double step = 1e-4 / (double)(1 << r);
@@ -224,7 +224,7 @@ static void test_component_order(void)
  * reports, and the growth is real; at 0.1 ms it is stable like the exact chain. */
 static void test_component_stability(void)
 {
-    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002}, {0.030, 850.0, 0.35, 0.01}};
+    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}};
     sp_plant_t p;
     CHECK(init(&p, k, 2, 1e-3, sp_method_component, NULL) == SP_WARN_UNSTABLE);
     double excess = 0.0;
@@ -255,7 +255,7 @@ static void test_component_stability(void)
 static void test_discrete_matches_expm(void)
 {
     const sp_component_t k[3] = {
-        {0.012, 100.0, 0.01, 0.002}, {0.030, 850.0, 0.35, 0.01}, {0.02, 0.0, 0.1, 0.0}};
+        {0.012, 100.0, 0.01, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}, {0.02, 0.0, 0.1, 0.0, 0.0, 0}};
     const sp_chain_t chain = {k, 3, 0};
     sp_plant_t p;
     CHECK(init(&p, k, 3, 1e-3, sp_method_zoh, NULL) == SP_OK);
@@ -314,7 +314,7 @@ static void test_pole_check(void)
 {
     sp_plant_t p;
     double excess = 0.0;
-    const sp_component_t damped[1] = {{0.05, 0.0, 0.0, 0.2}};
+    const sp_component_t damped[1] = {{0.05, 0.0, 0.0, 0.2, 0.0, 0}};
     CHECK(init(&p, damped, 1, 1e-3, sp_method_zoh, NULL) == SP_OK);
     CHECK(sp_plant_check_poles(&p, &excess, work, SP_WORK_LEN(NMAX)) == SP_OK);
     CHECK_CLOSE(excess, expm1(-1e-3 * 0.2 / 0.05), SP_REAL_IS_FLOAT ? 1e-9 : 1e-16);
@@ -325,7 +325,7 @@ static void test_pole_check(void)
         /* w T from 0.3 to about 1.0. */
         const double wt = 0.3 + 0.03 * (double)k;
         const double c = inertia * (wt / step) * (wt / step);
-        const sp_component_t ring[1] = {{inertia, c, 0.0, 0.0}};
+        const sp_component_t ring[1] = {{inertia, c, 0.0, 0.0, 0.0, 0}};
         const int status = init(&p, ring, 1, step, sp_method_zoh, NULL);
         CHECK(status == SP_OK || (SP_REAL_IS_FLOAT && status == SP_WARN_POLES));
         double ad[4], bd[2 * SP_NU(1)];
@@ -356,7 +356,7 @@ static void test_pole_check(void)
         CHECK(outward > 0 && inward > 0);
     }
 
-    const sp_component_t free_ring[2] = {{0.012, 0.0, 0.0, 0.0}, {0.03, 850.0, 0.0, 0.0}};
+    const sp_component_t free_ring[2] = {{0.012, 0.0, 0.0, 0.0, 0.0, 0}, {0.03, 850.0, 0.0, 0.0, 0.0, 0}};
     CHECK(init(&p, free_ring, 2, 1e-3, sp_method_zoh, NULL) >= SP_OK);
     const int status = sp_plant_check_poles(&p, &excess, work, SP_WORK_LEN(NMAX));
     CHECK(status == SP_OK || (SP_REAL_IS_FLOAT && status == SP_WARN_POLES));
@@ -366,6 +366,90 @@ static void test_pole_check(void)
     /* The rigid-body pole of a free chain is 1 exactly (E maps the common speed to 0);
      * the shaft pair is on the unit circle up to rounding to sp_real_t. */
     CHECK(fabs(excess) < (SP_REAL_IS_FLOAT ? 1e-7 : 1e-12));
+}
+
+/* A gear of ratio exactly 1 and a parent naming the previous mass take the geared
+ * output path; they must give the straight chain's outputs and states bit for bit, for
+ * every method, with and without angles. */
+static void test_geared_path_is_the_chain(void)
+{
+    const sp_component_t plain[3] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0},
+                                     {0.030, 850.0, 0.35, 0.01, 0.0, 0},
+                                     {0.02, 400.0, 0.1, 0.0, 0.0, 0}};
+    const sp_component_t marked[3] = {{0.012, 0.0, 0.0, 0.002, 1.0, 0},
+                                      {0.030, 850.0, 0.35, 0.01, 0.0, 1},
+                                      {0.02, 400.0, 0.1, 0.0, 1.0, 2}};
+    static sp_real_t coeff_b[SP_COEFF_LEN(3)];
+    const sp_method_t methods[3] = {sp_method_zoh, sp_method_tustin, sp_method_component};
+    for (int m = 0; m < 3; ++m) {
+        for (int angles = 0; angles < 2; ++angles) {
+            const sp_chain_t ca = {plain, 3, angles};
+            const sp_chain_t cb = {marked, 3, angles};
+            sp_plant_t pa;
+            sp_plant_t pb;
+            const double step = 1e-4;
+            const int sa = sp_plant_init(&pa, &ca, step, methods[m], coeff, SP_COEFF_LEN(NMAX),
+                                         work, SP_WORK_LEN(NMAX), NULL);
+            const int sb = sp_plant_init(&pb, &cb, step, methods[m], coeff_b, SP_COEFF_LEN(3),
+                                         work, SP_WORK_LEN(NMAX), NULL);
+            CHECK(sa >= 0 && sb == sa);
+            CHECK(!pa.geared && pb.geared);
+            sp_real_t xa[SP_STATE_LEN(3)];
+            sp_real_t xb[SP_STATE_LEN(3)];
+            sp_real_t ya[SP_NY(3)];
+            sp_real_t yb[SP_NY(3)];
+            sp_state_zero(&pa, xa);
+            sp_state_zero(&pb, xb);
+            int same = 1;
+            for (int k = 0; k < 300; ++k) {
+                const sp_real_t u[SP_NU(3)] = {(sp_real_t)(k < 100 ? 1.0 : -0.5), 0,
+                                               (sp_real_t)(k < 200 ? 0.0 : 0.3), 0};
+                sp_step(&pa, xa, u, ya);
+                sp_step(&pb, xb, u, yb);
+                /* The same bits is the test (-0.0 against 0.0 would be a difference). */
+                /* NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c) */
+                same &= memcmp(ya, yb, sizeof ya) == 0 && memcmp(xa, xb, sizeof xa) == 0;
+            }
+            CHECK(same);
+        }
+    }
+}
+
+/* An undamped, frictionless tree with gears of both signs and no input keeps its energy
+ * sum I w^2 / 2 + Mc^2 / (2 c), read from the outputs alone: the zero-order hold is exact
+ * at the samples, so only rounding may change it. */
+static void test_tree_energy(void)
+{
+    const sp_component_t k[5] = {{0.012, 0.0, 0.0, 0.0, 0.0, 0},
+                                 {0.05, 900.0, 0.0, 0.0, 4.0, 0},
+                                 {0.2, 3000.0, 0.0, 0.0, -2.0, 2},
+                                 {0.1, 1500.0, 0.0, 0.0, 0.0, 2},
+                                 {0.03, 700.0, 0.0, 0.0, -0.7, 1}};
+    const sp_chain_t chain = {k, 5, 0};
+    sp_plant_t p;
+    CHECK(sp_plant_init(&p, &chain, 5e-4, sp_method_zoh, coeff, SP_COEFF_LEN(NMAX), work,
+                        SP_WORK_LEN(NMAX), NULL) >= 0);
+    sp_real_t x[SP_STATE_LEN(5)];
+    sp_real_t y[SP_NY(5)];
+    const sp_real_t none[SP_NU(5)] = {0, 0, 0, 0, 0, 0};
+    sp_state_zero(&p, x);
+    x[0] = (sp_real_t)100.0;
+    x[2] = (sp_real_t)-20.0;
+    double first = 0.0;
+    double worst = 0.0;
+    for (int step = 0; step < 4000; ++step) {
+        sp_step(&p, x, none, y);
+        double e = 0.0;
+        for (int i = 0; i < 5; ++i) {
+            const double w = (double)y[i];
+            const double mc = (double)y[SP_Y_ELASTIC(5, i + 1)];
+            e += 0.5 * k[i].inertia_kg_m2 * w * w;
+            e += k[i].stiffness_nm_rad > 0.0 ? 0.5 * mc * mc / k[i].stiffness_nm_rad : 0.0;
+        }
+        first = step == 0 ? e : first;
+        worst = fmax(worst, fabs(e - first) / first);
+    }
+    CHECK(worst < (SP_REAL_IS_FLOAT ? 1e-4 : 1e-10));
 }
 
 int main(void)
@@ -380,5 +464,7 @@ int main(void)
     test_discrete_matches_expm();
     test_expm_closed_forms();
     test_pole_check();
+    test_geared_path_is_the_chain();
+    test_tree_energy();
     return check_report(SP_REAL_IS_FLOAT ? "test_plant (float)" : "test_plant (double)");
 }
