@@ -41,7 +41,7 @@ foreach(_plant two_mass eight_mass)
   target_link_libraries(bench_m4_step_${_plant} PRIVATE sixpole_firmware_lib
                         sixpole_bsp_newlib sixpole_warnings)
   add_custom_command(OUTPUT ${_dir}/double/plant_gen.h
-    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/target/m4data.py capture
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/cmake/m4data.py capture
             ${_dir}/double/plant_gen.h ${SIXPOLE_HOST_GEN} ${_yaml} --real double
     DEPENDS ${_yaml} ${SIXPOLE_HOST_GEN} ${SIXPOLE_HOST_DEPENDS}
     COMMENT "sixpole-gen: ${_yaml} in double")
