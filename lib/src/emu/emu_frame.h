@@ -34,19 +34,21 @@ static inline void emu_frame_start(const sp_emu_config_t *cfg, unsigned offset,
 }
 
 /* sp_can_put_u32 and sp_can_get_u32 for the per-step path, where a call would cost more
- * than the four bytes. */
+ * than the four bytes. Byte i of the little-endian field holds bits 8i .. 8i+7. */
+#define EMU_U32_TOP_BYTE 3
 static inline void emu_put_u32(uint8_t *p, uint32_t v)
 {
     p[0] = (uint8_t)(v & EMU_BYTE_MASK);
     p[1] = (uint8_t)((v >> EMU_BYTE_BITS) & EMU_BYTE_MASK);
     p[2] = (uint8_t)((v >> (2 * EMU_BYTE_BITS)) & EMU_BYTE_MASK);
-    p[3] = (uint8_t)((v >> (3 * EMU_BYTE_BITS)) & EMU_BYTE_MASK);
+    p[EMU_U32_TOP_BYTE] = (uint8_t)((v >> (EMU_U32_TOP_BYTE * EMU_BYTE_BITS)) & EMU_BYTE_MASK);
 }
 
 static inline uint32_t emu_get_u32(const uint8_t *p)
 {
     return (uint32_t)p[0] | ((uint32_t)p[1] << EMU_BYTE_BITS) |
-           ((uint32_t)p[2] << (2 * EMU_BYTE_BITS)) | ((uint32_t)p[3] << (3 * EMU_BYTE_BITS));
+           ((uint32_t)p[2] << (2 * EMU_BYTE_BITS)) |
+           ((uint32_t)p[EMU_U32_TOP_BYTE] << (EMU_U32_TOP_BYTE * EMU_BYTE_BITS));
 }
 
 /* The magnitude bits of a binary32 pattern. */
