@@ -56,7 +56,13 @@ static void outputs_geared(const sp_plant_t *restrict p, const sp_real_t *restri
 }
 
 /* x += E x + F u with [E F] stored column by column: each column scales one state or
- * input into every row, independent multiply-adds that vectorise on long chains. */
+ * input into every row, independent multiply-adds that vectorise on long chains. Forced
+ * inline: at -Os gcc would call it, and the known nx of the short chains below (their
+ * registers, their unrolled loops) would be lost: 457 instead of 328 instructions for the
+ * two-mass float step on the M4. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
 static inline void increment(const sp_real_t *restrict g, sp_real_t *restrict x,
                              const sp_real_t *restrict u, const int nx, const int nu)
 {
