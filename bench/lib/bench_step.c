@@ -11,6 +11,14 @@
 
 #include "sixpole/sixpole.h"
 
+#if SP_REAL_IS_FLOAT && defined(__SSE__)
+#include <pmmintrin.h>
+#include <xmmintrin.h>
+#define BENCH_FTZ 1
+#else
+#define BENCH_FTZ 0
+#endif
+
 #define REPS 9
 
 static double now_s(void)
@@ -149,6 +157,17 @@ int main(int argc, char **argv)
             printf("%s %s n=%d states=%ld step_ns=%.2f init_us=%.2f\n", variant, names[m], n, nx,
                    step_s * 1e9, init_s * 1e6);
             (void)fflush(stdout);
+#if BENCH_FTZ
+            /* The same steps with flush-to-zero and denormals-are-zero, as sixpole-sim
+             * runs the float kernel (sixpole.h, "Subnormal numbers"). */
+            const unsigned csr = _mm_getcsr();
+            _mm_setcsr(csr | (unsigned)_MM_FLUSH_ZERO_ON | (unsigned)_MM_DENORMALS_ZERO_ON);
+            const double ftz_s = time_steps(&p, steps);
+            _mm_setcsr(csr);
+            printf("float_ftz %s n=%d states=%ld step_ns=%.2f init_us=%.2f\n", names[m], n, nx,
+                   ftz_s * 1e9, init_s * 1e6);
+            (void)fflush(stdout);
+#endif
         }
         /* The same masses and shafts as a binary tree with gear stages (mass j driven by
          * mass j / 2 through a 3:1 gear): the zoh kernel's cost should be the chain's. */

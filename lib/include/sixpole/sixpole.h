@@ -43,6 +43,15 @@ extern "C" {
 /// The real number type of the fixed-step kernel, chosen at build time: double unless
 /// SP_REAL_FLOAT is defined to 1 (the float variant, for microcontrollers with a
 /// single-precision FPU). Discretisation and analysis always compute in double.
+///
+/// Subnormal numbers: in a long chain the response of a mass far from every input decays
+/// through float's subnormal range (below 1.2e-38), where x86 arithmetic is many times
+/// slower. The library does not touch the FPU's control word (it is the program's);
+/// a program that steps the float kernel on x86 should set flush-to-zero and
+/// denormals-are-zero around its stepping loop, after sp_plant_init, as sixpole-sim does:
+///     _mm_setcsr(_mm_getcsr() | _MM_FLUSH_ZERO_ON | _MM_DENORMALS_ZERO_ON);
+/// (xmmintrin.h, pmmintrin.h). It changes only values below 1.2e-38; scripts/bench times
+/// the float kernel with and without it.
 #if defined(SP_REAL_FLOAT) && SP_REAL_FLOAT
 typedef float sp_real_t;
 #define SP_REAL_IS_FLOAT 1
