@@ -17,6 +17,8 @@ option(SIXPOLE_WERROR "Treat warnings as errors" ON)
 option(SIXPOLE_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang; instruments the \
 whole build with ASan and UBSan)" OFF)
 option(SIXPOLE_EIGEN_TESTS "Build the tests against Eigen (host only; the slowest to compile)" ON)
+option(SIXPOLE_EXHAUSTIVE_TESTS "Run the float codec against the double code on every float32 \
+pattern (30 s on a 64-bit host, minutes in a 32-bit or instrumented build)" ON)
 # The library is C99; scripts/matrix builds everything as C11 as well.
 set(SIXPOLE_C_STANDARD 99 CACHE STRING "C standard of the project's C code (99 or 11)")
 set_property(CACHE SIXPOLE_C_STANDARD PROPERTY STRINGS 99 11)

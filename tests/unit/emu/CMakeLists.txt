@@ -44,7 +44,9 @@ if(CMAKE_CROSSCOMPILING)
   add_test(NAME emu_quantize_sampled COMMAND test_quantize sampled 64)
 else()
   add_test(NAME emu_quantize_sampled COMMAND test_quantize sampled)
-  add_test(NAME emu_quantize_exhaustive COMMAND test_quantize exhaustive)
+  if(SIXPOLE_EXHAUSTIVE_TESTS)
+    add_test(NAME emu_quantize_exhaustive COMMAND test_quantize exhaustive)
+  endif()
 endif()
 
 # A library built with the native profile only (SIXPOLE_PROFILES=native): the left-out
