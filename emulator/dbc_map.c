@@ -1011,6 +1011,7 @@ static void for_each_entry(resolve_t *r, yaml_node_t *map, const char *section, 
             cfg_problem(u, line, section, "keys must be names of the DBC");
             continue;
         }
+        snprintf(key, sizeof key, "%s.%s", section, name);
         for (yaml_node_pair_t *q = map->data.mapping.pairs.start; q < p; ++q) {
             const char *other = text_of(node_at(doc, q->key));
             if (other != NULL && strcmp(other, name) == 0) {
@@ -1018,7 +1019,6 @@ static void for_each_entry(resolve_t *r, yaml_node_t *map, const char *section, 
                 break;
             }
         }
-        snprintf(key, sizeof key, "%s.%s", section, text_of(k));
         if (name == NULL) {
             cfg_problem(u, line, key, "given twice");
             continue;
