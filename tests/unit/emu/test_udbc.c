@@ -54,7 +54,7 @@ static uint64_t ref_get(const sp_udbc_signal_t *s, const uint8_t *data)
 
     unsigned n = positions(s, pos);
     for (j = 0; j < n; ++j) {
-        v |= (uint64_t)((data[pos[j] / 8u] >> (pos[j] % 8u)) & 1u) << j;
+        v |= (uint64_t)(((unsigned)data[pos[j] / 8u] >> (pos[j] % 8u)) & 1u) << j;
     }
     return v;
 }
@@ -684,7 +684,7 @@ static void crc_byte(sp_can_frame_t *f, unsigned at)
             continue;
         }
         for (b = 0; b < 8u; ++b) {
-            unsigned in = (f->data[i] >> (7u - b)) & 1u;
+            unsigned in = ((unsigned)f->data[i] >> (7u - b)) & 1u;
             unsigned top = (crc >> 7) & 1u;
             crc = (crc << 1) & 0xFFu;
             if (top ^ in) {
