@@ -1070,6 +1070,24 @@ static double conversion(emu_dbcmap_t *u, dsig_t *s, qclass_t cls, const pf_fiel
     return f;
 }
 
+/* The plant quantity of an entry (fields[0], `to` or `from`) and its scale (fields[2]):
+ * 0, or -1 after reporting the problem at the field's line. */
+static int entry_quantity(emu_dbcmap_t *u, const pf_field_t *fields, const char *key,
+                          const char *quantity, int input, int n, double scale, int *slot,
+                          qclass_t *cls)
+{
+    char why[200];
+    if (parse_quantity(quantity, input, n, slot, cls, why, sizeof why) != 0) {
+        cfg_problem(u, fields[0].line, key, "%s", why);
+        return -1;
+    }
+    if (fields[2].seen && !(fabs(scale) > 0.0)) {
+        cfg_problem(u, fields[2].line, key, "scale must not be 0");
+        return -1;
+    }
+    return 0;
+}
+
 static void map_input(resolve_t *r, const char *name, yaml_node_t *value, int line,
                       const char *key)
 {
@@ -1092,13 +1110,7 @@ static void map_input(resolve_t *r, const char *name, yaml_node_t *value, int li
     }
     int slot = 0;
     qclass_t cls = q_torque;
-    char why[200];
-    if (parse_quantity(to, 1, n, &slot, &cls, why, sizeof why) != 0) {
-        cfg_problem(u, fields[0].line, key, "%s", why);
-        return;
-    }
-    if (fields[2].seen && !(fabs(scale) > 0.0)) {
-        cfg_problem(u, fields[2].line, key, "scale must not be 0");
+    if (entry_quantity(u, fields, key, to, 1, n, scale, &slot, &cls) != 0) {
         return;
     }
     for (int i = 0; i < db->n_sigs; ++i) {
@@ -1285,13 +1297,7 @@ static void map_output(resolve_t *r, const char *name, yaml_node_t *value, int l
     }
     int slot = 0;
     qclass_t cls = q_torque;
-    char why[200];
-    if (parse_quantity(from, 0, n, &slot, &cls, why, sizeof why) != 0) {
-        cfg_problem(u, fields[0].line, key, "%s", why);
-        return;
-    }
-    if (fields[2].seen && !(fabs(scale) > 0.0)) {
-        cfg_problem(u, fields[2].line, key, "scale must not be 0");
+    if (entry_quantity(u, fields, key, from, 0, n, scale, &slot, &cls) != 0) {
         return;
     }
     dsig_t before = *s; /* a signal mapped already keeps its quantity and unit */
