@@ -172,11 +172,23 @@ typedef struct {
     int point;              ///< K + exponent + 124: fraction bits of the scaled product less
                             ///< the value's biased exponent
     uint32_t zero_below;    ///< binary32 magnitudes below this pattern quantise to 0
-    uint32_t float_below;   ///< below this (and from zero_below) the float path applies
+    uint32_t float_below;   ///< magnitudes below this pattern take the float path
     uint32_t saturate_from; ///< magnitudes from this pattern on saturate (inf included)
     float recip_hi;         ///< 1 / factor as float, and the float nearest the rest
     float recip_lo;
 } sp_can_scale_t;
+
+/// One output frame of the native profile on classic CAN, prepared at sp_emu_init so that
+/// the per-step encoder reads it instead of the protocol table and the configuration.
+typedef struct {
+    uint16_t y_at;   ///< index in y of the frame's first value
+    uint8_t kind;    ///< its sp_emu_out_t, which out_scale applies
+    uint8_t offset;  ///< identifier offset from base_id
+    uint8_t values;  ///< 2, or 1 for the last frame of a kind when n is odd (then 0 follows)
+} sp_emu_out_frame_t;
+
+/// Most output frames of one native step on classic CAN (every kind selected).
+#define SP_EMU_OUT_FRAMES_MAX (sp_emu_out_count * ((SP_MAX_MASSES + 1) / 2))
 
 /// The protocol an emulator speaks (`can.profile`).
 typedef enum {
@@ -304,21 +316,26 @@ typedef struct {
     uint32_t step;                              ///< step index k of the next step (wraps)
     uint32_t watchdog_limit;                    ///< steps a command is valid; 0 = off
     uint32_t watchdog_age;                      ///< steps since the last valid CMD_TORQUE_1
-    int tripped;                                ///< watchdog tripped
-    int output_on;                              ///< CTRL_OUTPUT
+    int tripped;                                ///< 1: watchdog tripped (0 or 1)
+    int output_on;                              ///< 1: CTRL_OUTPUT set (0 or 1)
     unsigned pending;                           ///< SP_EMU_ST_* events since the last STATUS
     sp_emu_counts_t counts;
-    sp_can_frame_t replies[SP_EMU_REPLY_MAX];   ///< queued answers, oldest first
-    size_t n_replies;                           ///< frames in replies
     /* Derived from cfg at sp_emu_init, so that the per-frame and per-step path needs no
      * double arithmetic (software on a single-precision FPU). */
     sp_can_scale_t out_scale[sp_emu_out_count]; ///< each output kind's factor, prepared
     uint8_t out_order[sp_emu_out_count];        ///< the selected kinds, in table order
     uint8_t n_out;                              ///< number of selected kinds
     uint8_t frame_flags;                        ///< SP_CAN_* flags of the profile's frames
+    uint8_t status_fixed;                       ///< STATUS flags cfg fixes (ST_LOCKSTEP)
+    uint8_t counts_data[SP_EMU_FRAME_LEN];      ///< STATUS_COUNTS bytes as of the last event
+    uint16_t n_out_frames;                      ///< output frames of a classic CAN step
+    sp_emu_out_frame_t out_frames[SP_EMU_OUT_FRAMES_MAX]; ///< those frames, in sending order
     uint32_t torque_limit_bits;                 ///< torque_limit_nm as sp_can_f32_limit
     uint32_t w0_limit_bits;                     ///< w0_limit_rad_s as sp_can_f32_limit
     sp_real_t watchdog_torque;                  ///< watchdog_torque_nm in the real type
+    /* After the per-step members, so that those stay within a short load offset. */
+    sp_can_frame_t replies[SP_EMU_REPLY_MAX];   ///< queued answers, oldest first
+    size_t n_replies;                           ///< frames in replies
     union {
         sp_odrive_t odrive;                     ///< profile odrive
         sp_cia402_t cia402;                     ///< profile cia402

@@ -343,10 +343,14 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     return taken;
 }
 
-size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
+/* The profile's hooks around the plant step. The native profile is tested first: its
+ * per-step path then pays a compare and a call for each, not a jump table's dispatch. */
+static void before_step(sp_emu_t *emu)
 {
-    uint32_t k = emu->step;
-
+    if (emu->cfg.profile == sp_profile_native) {
+        emu_native_before_step(emu);
+        return;
+    }
     switch (emu->cfg.profile) {
     case sp_profile_native: emu_native_before_step(emu); break;
     case sp_profile_odrive: emu_odrive_before_step(emu); break;
@@ -354,9 +358,13 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     case sp_profile_udbc: emu_udbc_before_step(emu); break;
     case sp_profile_count: break;
     }
-    sp_step(emu->plant, emu->x, emu->u, emu->y);
-    emu->step = k + 1u;
-    emu_add_saturating(&emu->counts.steps, 1u);
+}
+
+static size_t after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t out_len)
+{
+    if (emu->cfg.profile == sp_profile_native) {
+        return emu_native_after_step(emu, k, out, out_len);
+    }
     switch (emu->cfg.profile) {
     case sp_profile_native: return emu_native_after_step(emu, k, out, out_len);
     case sp_profile_odrive: return emu_odrive_after_step(emu, k, out, out_len);
@@ -365,6 +373,17 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     case sp_profile_count: break;
     }
     return 0u;
+}
+
+size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
+{
+    uint32_t k = emu->step;
+
+    before_step(emu);
+    sp_step(emu->plant, emu->x, emu->u, emu->y);
+    emu->step = k + 1u;
+    emu_add_saturating(&emu->counts.steps, 1u);
+    return after_step(emu, k, out, out_len);
 }
 
 void sp_emu_overrun(sp_emu_t *emu, uint32_t missed)

@@ -34,7 +34,7 @@ static const sp_emu_signal_t control_signals[] = {
     {"CTRL_RESET", "", 0, 1, sp_emu_sig_unsigned, 0.0, 1.0, sp_emu_key_none, ""},
     {"CTRL_OUTPUT", "", 1, 1, sp_emu_sig_unsigned, 0.0, 1.0, sp_emu_key_none, ""},
 };
-/* Byte b of STATUS_COUNTS; emu_native_counts fills it in the same order. */
+/* Byte b of STATUS_COUNTS; counts_refresh (profile_native.c) fills it in the same order. */
 static const sp_emu_signal_t counts_signals[] = {
     {"REJ_UNKNOWN_ID", "", 0, 8, sp_emu_sig_unsigned, 0.0, 255.0, sp_emu_key_none, ""},
     {"REJ_WRONG_LENGTH", "", 8, 8, sp_emu_sig_unsigned, 0.0, 255.0, sp_emu_key_none, ""},

@@ -10,10 +10,8 @@
 /* Counter slot of CMD_W0, after those of the torques. */
 #define W0_SLOT SP_MAX_MASSES
 /* Fields of the native frames (PROTOCOL.md, "Messages"): a command's COUNTER follows its
- * float32 value; STATUS holds STEP, then the flags and the 16-bit OVERRUNS. */
+ * float32 value. */
 #define CMD_COUNTER_AT 4
-#define STATUS_FLAGS_AT 4
-#define STATUS_OVERRUNS_AT 5
 /* A counter difference of half the 8-bit counter's range or more is an older frame. */
 #define COUNTER_STALE 128u
 
@@ -149,26 +147,56 @@ size_t emu_native_ids(const sp_emu_config_t *cfg, int n, emu_id_range_t *out, si
     return count;
 }
 
+/* STATUS_COUNTS's bytes: one saturating byte per count, in the order of PROTOCOL.md's
+ * table. They change only with an event that also sets a bit of pending (a rejection, a
+ * dropped frame, a saturation), so the encoder refreshes them then, not every step. */
+static void counts_refresh(sp_emu_t *emu)
+{
+    const sp_emu_counts_t *c = &emu->counts;
+    const uint32_t counts[SP_EMU_FRAME_LEN] = {
+        c->rx[sp_rx_unknown_id],     c->rx[sp_rx_wrong_length],   c->rx[sp_rx_not_finite],
+        c->rx[sp_rx_out_of_range],   c->rx[sp_rx_counter_repeat], c->rx[sp_rx_counter_stale],
+        c->tx_dropped,               c->saturations};
+    int k;
+
+    for (k = 0; k < SP_EMU_FRAME_LEN; ++k) {
+        emu->counts_data[k] = clamp_u8(counts[k]);
+    }
+}
+
 void emu_native_prepare(sp_emu_t *emu)
 {
     const sp_emu_config_t *cfg = &emu->cfg;
+    int n = emu->plant->n_masses;
     int k;
+    int i;
 
     emu->n_out = 0u;
+    emu->n_out_frames = 0u;
     for (k = 0; k < (int)sp_emu_out_count; ++k) {
         sp_can_scale_init(&emu->out_scale[k], sp_emu_out_factor(cfg, (sp_emu_out_t)k));
         if (sp_emu_out_selected(cfg, (sp_emu_out_t)k)) {
+            const sp_emu_out_kind_t *row = sp_emu_out_kind((sp_emu_out_t)k);
             emu->out_order[emu->n_out++] = (uint8_t)k;
+            for (i = 0; i < n; i += 2) {
+                sp_emu_out_frame_t *fr = &emu->out_frames[emu->n_out_frames++];
+                fr->y_at = (uint16_t)(row->y_block * n + i);
+                fr->kind = (uint8_t)k;
+                fr->offset = (uint8_t)(row->offset + (unsigned)i / 2u);
+                fr->values = (uint8_t)(i + 1 < n ? 2 : 1);
+            }
         }
     }
     emu->frame_flags = (uint8_t)((cfg->extended ? SP_CAN_EXTENDED : 0u) |
                                  (cfg->fd ? (SP_CAN_FD | SP_CAN_BRS) : 0u));
+    emu->status_fixed = (uint8_t)(cfg->lockstep ? SP_EMU_ST_LOCKSTEP : 0u);
     emu->torque_limit_bits = sp_can_f32_limit(cfg->torque_limit_nm);
     emu->w0_limit_bits = sp_can_f32_limit(cfg->w0_limit_rad_s);
     emu->watchdog_torque = (sp_real_t)cfg->watchdog_torque_nm;
     /* A timeout is valid for whole steps: a command is honoured for at least the
      * configured time, never less (the check keeps this below 2^32). */
     emu->watchdog_limit = (uint32_t)ceil(cfg->watchdog_timeout_s / emu->plant->step_s);
+    counts_refresh(emu);
 }
 
 void emu_native_reset(sp_emu_t *emu)
@@ -277,13 +305,23 @@ void emu_native_before_step(sp_emu_t *emu)
     }
 }
 
-size_t emu_native_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n)
+
+/* A classic frame of the profile with its two 32-bit fields; written whole, as
+ * emu_frame_start would, since this is the per-step path. */
+static void put_frame(sp_can_frame_t *f, uint32_t id, uint8_t flags, uint32_t lo, uint32_t hi)
 {
-    if (k % (uint32_t)emu->cfg.output_every != 0u) {
-        return 0u;
-    }
-    return sp_emu_encode(emu, emu->y, k, out, n);
+    f->id = id;
+    f->flags = flags;
+    f->len = SP_EMU_FRAME_LEN;
+    emu_put_u32(f->data, lo);
+    emu_put_u32(f->data + EMU_U32_BYTES, hi);
 }
+
+#if defined(__GNUC__)
+#define EMU_NOINLINE __attribute__((noinline))
+#else
+#define EMU_NOINLINE
+#endif
 
 static void note_saturated(sp_emu_t *emu, uint32_t saturated)
 {
@@ -293,120 +331,169 @@ static void note_saturated(sp_emu_t *emu, uint32_t saturated)
     }
 }
 
-/* Writes the raw values of one output kind as two-mass frames. */
-static size_t put_pairs(sp_emu_t *emu, const sp_real_t *y, sp_emu_out_t kind,
-                        sp_can_frame_t *out, size_t count, size_t out_len)
-{
-    const sp_emu_out_kind_t *row = sp_emu_out_kind(kind);
-    int n = emu->plant->n_masses;
-    const sp_real_t *v = y + row->y_block * n;
-    const sp_can_scale_t *scale = &emu->out_scale[kind];
-    uint32_t id = emu->cfg.base_id + (uint32_t)row->offset;
-    uint32_t saturated = 0u;
-    int i;
+/* The output frames of classic CAN are written from the prepared list (out_frames) by
+ * two passes: the float pass, and when it leaves a value undecided the exact pass over
+ * all. Both compute a frame's two values before storing its bytes: a byte store may
+ * alias anything, and the scale's members would be read again after each. */
 
-    /* The frame is written whole here (as emu_frame_start would): this is the loop of the
-     * per-step path. */
-    for (i = 0; i < n && count < out_len; i += 2) {
-        sp_can_frame_t *f = &out[count++];
-        f->id = id++;
-        f->flags = emu->frame_flags;
-        f->len = SP_EMU_FRAME_LEN;
-        emu_put_u32(f->data, (uint32_t)sp_can_quantize_real(v[i], scale, &saturated));
-        emu_put_u32(f->data + EMU_U32_BYTES,
-                    i + 1 < n ? (uint32_t)sp_can_quantize_real(v[i + 1], scale, &saturated)
-                              : 0u);
+#if SP_REAL_IS_FLOAT
+/* The float pass over the first count frames; 1 when it decided every value. Kept out of
+ * the encoder so that it is a leaf: with no call in its loop, its pointers and the
+ * scale's members (read once for both values) stay in registers. */
+EMU_NOINLINE static int put_frames_float(const sp_emu_t *emu, const sp_real_t *y,
+                                         sp_can_frame_t *out, size_t count)
+{
+    const uint32_t base = emu->cfg.base_id;
+    const uint8_t flags = emu->frame_flags;
+    unsigned undecided = 0u;
+    size_t i;
+
+    for (i = 0; i < count; ++i) {
+        const sp_emu_out_frame_t *fr = &emu->out_frames[i];
+        const sp_real_t *v = y + fr->y_at;
+        const sp_can_scale_t *scale = &emu->out_scale[fr->kind];
+        const uint32_t below = scale->float_below;
+        const float r_hi = scale->recip_hi;
+        const float r_lo = scale->recip_lo;
+        int32_t a;
+        int32_t b = 0;
+        if (!emu_quantize_float(v[0], below, r_hi, r_lo, &a)) {
+            undecided = 1u;
+        }
+        if (fr->values > 1u && !emu_quantize_float(v[1], below, r_hi, r_lo, &b)) {
+            undecided = 1u;
+        }
+        put_frame(&out[i], base + fr->offset, flags, (uint32_t)a, (uint32_t)b);
+    }
+    return undecided == 0u;
+}
+#endif
+
+/* The exact pass (the float variant's rare one, the double variant's only one). Out of
+ * line, so that the encoder's common path saves no registers for it. */
+EMU_NOINLINE static void put_frames_exact(sp_emu_t *emu, const sp_real_t *y,
+                                          sp_can_frame_t *out, size_t count)
+{
+    const uint32_t base = emu->cfg.base_id;
+    const uint8_t flags = emu->frame_flags;
+    uint32_t saturated = 0u;
+    size_t i;
+
+    for (i = 0; i < count; ++i) {
+        const sp_emu_out_frame_t *fr = &emu->out_frames[i];
+        const sp_real_t *v = y + fr->y_at;
+        const sp_can_scale_t *scale = &emu->out_scale[fr->kind];
+        int32_t a = emu_quantize(v[0], scale, &saturated);
+        int32_t b = fr->values > 1u ? emu_quantize(v[1], scale, &saturated) : 0;
+        put_frame(&out[i], base + fr->offset, flags, (uint32_t)a, (uint32_t)b);
     }
     note_saturated(emu, saturated);
+}
+
+/* The output frames of classic CAN: the float pass, and when it left a value undecided
+ * (saturation, NaN, a value too close to a rounding threshold) the exact pass over all. */
+static size_t put_outputs(sp_emu_t *emu, const sp_real_t *y, sp_can_frame_t *out,
+                          size_t out_len)
+{
+    size_t count = emu->n_out_frames < out_len ? emu->n_out_frames : out_len;
+
+#if SP_REAL_IS_FLOAT
+    if (put_frames_float(emu, y, out, count)) {
+        return count;
+    }
+#endif
+    put_frames_exact(emu, y, out, count);
     return count;
 }
 
 /* OUT_ALL: the selected kinds' values in table order, mass 1 first within each. */
-static size_t put_all(sp_emu_t *emu, const sp_real_t *y, sp_can_frame_t *out, size_t count,
-                      size_t out_len)
+EMU_NOINLINE static size_t put_all(sp_emu_t *emu, const sp_real_t *y, sp_can_frame_t *out,
+                                   size_t out_len)
 {
-    const sp_emu_config_t *cfg = &emu->cfg;
     int n = emu->plant->n_masses;
-    int values = sp_emu_all_values(cfg, n);
+    size_t values = (size_t)emu->n_out * (size_t)n;
     uint32_t saturated = 0u;
     sp_can_frame_t *f;
-    int k;
+    unsigned k;
     int i;
-    size_t at = 0u;
+    size_t at;
 
-    if (values == 0 || count >= out_len) {
-        return count;
+    if (values == 0u || out_len == 0u) {
+        return 0u;
     }
-    f = &out[count++];
-    emu_frame_start(cfg, SP_EMU_OFS_ALL, f);
-    f->len = sp_can_fd_length((size_t)values * EMU_U32_BYTES);
+    f = &out[0];
+    emu_frame_start(&emu->cfg, SP_EMU_OFS_ALL, f);
+    f->len = sp_can_fd_length(values * EMU_U32_BYTES);
     /* The padding up to the FD length goes out as zeros too. */
     for (at = SP_EMU_FRAME_LEN; at < f->len; ++at) {
         f->data[at] = 0u;
     }
     at = 0u;
-    for (k = 0; k < (int)sp_emu_out_count; ++k) {
-        const sp_real_t *v = y + sp_emu_out_kind((sp_emu_out_t)k)->y_block * n;
-        const sp_can_scale_t *scale = &emu->out_scale[k];
-        if (!sp_emu_out_selected(cfg, (sp_emu_out_t)k)) {
-            continue;
-        }
+    for (k = 0; k < emu->n_out; ++k) {
+        const sp_emu_out_t kind = (sp_emu_out_t)emu->out_order[k];
+        const sp_real_t *v = y + sp_emu_out_kind(kind)->y_block * n;
+        const sp_can_scale_t *scale = &emu->out_scale[kind];
         for (i = 0; i < n; ++i) {
-            sp_can_put_u32(f->data + at,
-                           (uint32_t)sp_can_quantize_real(v[i], scale, &saturated));
+            emu_put_u32(f->data + at, (uint32_t)emu_quantize(v[i], scale, &saturated));
             at += EMU_U32_BYTES;
         }
     }
     note_saturated(emu, saturated);
+    return 1u;
+}
+
+/* The pending events that change a count of STATUS_COUNTS. */
+#define COUNT_EVENTS (SP_EMU_ST_REJECTED | SP_EMU_ST_TX_DROPPED | SP_EMU_ST_SATURATED)
+
+/* sp_emu_encode; forced inline into emu_native_after_step as well, which saves the
+ * per-step path a call with its arguments. The step refreshes STATUS_COUNTS's bytes on
+ * the events that change them (every_time 0); sp_emu_encode, which tests and other
+ * schedulers call with counts of their own making, every time. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+static inline size_t encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step,
+                            sp_can_frame_t *out, size_t out_len, int every_time)
+{
+    size_t count = 0u;
+    uint32_t overruns;
+    unsigned flags;
+
+    if (emu->output_on) {
+        count = emu->cfg.fd ? put_all(emu, y, out, out_len) : put_outputs(emu, y, out, out_len);
+    }
+    if (every_time || (emu->pending & COUNT_EVENTS) != 0u) {
+        counts_refresh(emu);
+    }
+    if (count < out_len) {
+        put_frame(&out[count++], emu->cfg.base_id + SP_EMU_OFS_COUNTS, emu->frame_flags,
+                  emu_get_u32(emu->counts_data), emu_get_u32(emu->counts_data + EMU_U32_BYTES));
+    }
+    if (count < out_len) {
+        /* tripped and output_on are 0 or 1, pending holds SP_EMU_ST_* bits only: the
+         * flags fit their byte. */
+        flags = emu->pending | (unsigned)emu->tripped * SP_EMU_ST_WATCHDOG |
+                (unsigned)emu->output_on * SP_EMU_ST_OUTPUT | emu->status_fixed;
+        overruns = emu->counts.overruns < UINT16_MAX ? emu->counts.overruns : UINT16_MAX;
+        /* Bytes 4 to 7: the flags, OVERRUNS (16 bits) and a reserved zero. */
+        put_frame(&out[count++], emu->cfg.base_id + SP_EMU_OFS_STATUS, emu->frame_flags, step,
+                  flags | (overruns << EMU_BYTE_BITS));
+        emu->pending = 0u;
+    }
     return count;
 }
 
 size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_frame_t *out,
                      size_t out_len)
 {
-    const sp_emu_config_t *cfg = &emu->cfg;
-    const sp_emu_counts_t *c = &emu->counts;
-    size_t count = 0u;
-    unsigned flags;
-    uint32_t overruns;
-    sp_can_frame_t *f;
-    unsigned k;
-
-    if (emu->output_on) {
-        if (cfg->fd) {
-            count = put_all(emu, y, out, count, out_len);
-        } else {
-            for (k = 0; k < emu->n_out; ++k) {
-                count = put_pairs(emu, y, (sp_emu_out_t)emu->out_order[k], out, count, out_len);
-            }
-        }
-    }
-
-    if (count < out_len) {
-        f = &out[count++];
-        emu_frame_start(cfg, SP_EMU_OFS_COUNTS, f);
-        /* One saturating byte per count, in the order of PROTOCOL.md's table. */
-        const uint32_t counts[SP_EMU_FRAME_LEN] = {
-            c->rx[sp_rx_unknown_id],     c->rx[sp_rx_wrong_length],   c->rx[sp_rx_not_finite],
-            c->rx[sp_rx_out_of_range],   c->rx[sp_rx_counter_repeat], c->rx[sp_rx_counter_stale],
-            c->tx_dropped,               c->saturations};
-        for (k = 0; k < SP_EMU_FRAME_LEN; ++k) {
-            f->data[k] = clamp_u8(counts[k]);
-        }
-    }
-    if (count < out_len) {
-        f = &out[count++];
-        emu_frame_start(cfg, SP_EMU_OFS_STATUS, f);
-        flags = emu->pending | (emu->tripped ? SP_EMU_ST_WATCHDOG : 0u) |
-                (emu->output_on ? SP_EMU_ST_OUTPUT : 0u) |
-                (cfg->lockstep ? SP_EMU_ST_LOCKSTEP : 0u);
-        overruns = c->overruns > UINT16_MAX ? UINT16_MAX : c->overruns;
-        emu_put_u32(f->data, step);
-        f->data[STATUS_FLAGS_AT] = (uint8_t)flags;
-        f->data[STATUS_OVERRUNS_AT] = (uint8_t)(overruns & EMU_BYTE_MASK);
-        f->data[STATUS_OVERRUNS_AT + 1] = (uint8_t)(overruns >> EMU_BYTE_BITS);
-        emu->pending = 0u;
-    }
-    return count;
+    return encode(emu, y, step, out, out_len, 1);
 }
 
+size_t emu_native_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t n)
+{
+    /* Every step outputs in the common configuration: no division then. */
+    if (emu->cfg.output_every > 1 && k % (uint32_t)emu->cfg.output_every != 0u) {
+        return 0u;
+    }
+    return encode(emu, emu->y, k, out, n, 0);
+}

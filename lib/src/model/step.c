@@ -12,12 +12,15 @@ void sp_state_zero(const sp_plant_t *plant, sp_real_t *x)
 
 /* y = [w, M, Mc] from the state at the start of the step and the input's w_0; the
  * angles 0 (a plant with angles overwrites them). Zeroed here rather than in a loop of
- * their own, which compilers turn into a call to memset on every step. */
-static void outputs(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
-                    const sp_real_t *restrict x, const sp_real_t *restrict u,
-                    sp_real_t *restrict y)
+ * their own, which compilers turn into a call to memset on every step. n is the plant's
+ * n_masses; forced inline, so that a caller that knows it gets the loop unrolled. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+static inline void outputs(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
+                           const sp_real_t *restrict x, const sp_real_t *restrict u,
+                           sp_real_t *restrict y, const int n)
 {
-    const int n = p->n_masses;
     sp_real_t wp = u[n];
     for (int i = 0; i < n; ++i) {
         const sp_real_t w = x[i];
@@ -28,6 +31,15 @@ static void outputs(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
         y[SP_Y_ANGLE(n, i + 1)] = (sp_real_t)0;
         wp = w;
     }
+}
+
+/* outputs for any n, as a call: inlined into the step, the longer chains' loop costs
+ * the increment registers (the eight-mass float step takes 4 % more). */
+static void outputs_n(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
+                      const sp_real_t *restrict x, const sp_real_t *restrict u,
+                      sp_real_t *restrict y)
+{
+    outputs(p, kc, x, u, y, p->n_masses);
 }
 
 /* The same outputs for a geared chain or a tree: shaft i is driven at g_i times its
@@ -59,30 +71,49 @@ static void outputs_geared(const sp_plant_t *restrict p, const sp_real_t *restri
  * input into every row, independent multiply-adds that vectorise on long chains. Forced
  * inline: at -Os gcc would call it, and the known nx of the short chains below (their
  * registers, their unrolled loops) would be lost: 457 instead of 328 instructions for the
- * two-mass float step on the M4. */
+ * two-mass float step on the M4. The loops over rows and states unroll when nx is known
+ * (gcc's -O2 would not); the inputs' columns only when unroll_inputs says nu is known
+ * too, since for a run-time count the unrolled copy only costs flash. */
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
 static inline void increment(const sp_real_t *restrict g, sp_real_t *restrict x,
-                             const sp_real_t *restrict u, const int nx, const int nu)
+                             const sp_real_t *restrict u, const int nx, const int nu,
+                             const int unroll_inputs)
 {
     sp_real_t dx[SP_NX_MAX(SP_MAX_MASSES)];
+#pragma GCC unroll 4
     for (int r = 0; r < nx; ++r) {
         dx[r] = g[r] * x[0];
     }
     g += nx;
+#pragma GCC unroll 4
     for (int c = 1; c < nx; ++c, g += nx) {
         const sp_real_t xc = x[c];
+#pragma GCC unroll 4
         for (int r = 0; r < nx; ++r) {
             dx[r] += g[r] * xc;
         }
     }
-    for (int c = 0; c < nu; ++c, g += nx) {
-        const sp_real_t uc = u[c];
-        for (int r = 0; r < nx; ++r) {
-            dx[r] += g[r] * uc;
+    if (unroll_inputs) {
+#pragma GCC unroll 4
+        for (int c = 0; c < nu; ++c, g += nx) {
+            const sp_real_t uc = u[c];
+#pragma GCC unroll 4
+            for (int r = 0; r < nx; ++r) {
+                dx[r] += g[r] * uc;
+            }
+        }
+    } else {
+        for (int c = 0; c < nu; ++c, g += nx) {
+            const sp_real_t uc = u[c];
+#pragma GCC unroll 4
+            for (int r = 0; r < nx; ++r) {
+                dx[r] += g[r] * uc;
+            }
         }
     }
+#pragma GCC unroll 4
     for (int r = 0; r < nx; ++r) {
         x[r] += dx[r];
     }
@@ -102,7 +133,7 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
         if (plant->geared) {
             outputs_geared(plant, kc, x, u, y);
         } else {
-            outputs(plant, kc, x, u, y);
+            outputs_n(plant, kc, x, u, y);
         }
         const int map = plant->geared ? SP_OUT_GEARED : SP_OUT_CHAIN;
         if (plant->angles) {
@@ -126,10 +157,15 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
         return;
     }
     const sp_real_t *restrict g = k;
+    /* Two masses (the default plant, and the firmware's) get n, and below nu, known at
+     * compile time. */
+    const int two = n == 2;
     if (plant->geared) {
         outputs_geared(plant, g + nx * (nx + nu), x, u, y);
+    } else if (two) {
+        outputs(plant, g + nx * (nx + nu), x, u, y, 2);
     } else {
-        outputs(plant, g + nx * (nx + nu), x, u, y);
+        outputs_n(plant, g + nx * (nx + nu), x, u, y);
     }
     const int map = plant->geared ? SP_OUT_GEARED : SP_OUT_CHAIN;
     if (plant->angles) {
@@ -139,11 +175,23 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
      * the increment stays in registers; the summation order is the same everywhere.
      * Each case's number is the state count its call is compiled for. */
     switch (nx) {
-    case 1: increment(g, x, u, 1, nu); break;
-    case 2: increment(g, x, u, 2, nu); break;
-    case 3: increment(g, x, u, 3, nu); break; // NOLINT(readability-magic-numbers)
-    case 4: increment(g, x, u, 4, nu); break; // NOLINT(readability-magic-numbers)
-    default: increment(g, x, u, nx, nu); break;
+    case 1: increment(g, x, u, 1, nu, 0); break;
+    case 2: increment(g, x, u, 2, nu, 0); break;
+    case 3: // NOLINT(readability-magic-numbers)
+        if (two) {
+            increment(g, x, u, 3, 3, 1); // NOLINT(readability-magic-numbers)
+        } else {
+            increment(g, x, u, 3, nu, 0); // NOLINT(readability-magic-numbers)
+        }
+        break;
+    case 4: // NOLINT(readability-magic-numbers)
+        if (two) {
+            increment(g, x, u, 4, 3, 1); // NOLINT(readability-magic-numbers)
+        } else {
+            increment(g, x, u, 4, nu, 0); // NOLINT(readability-magic-numbers)
+        }
+        break;
+    default: increment(g, x, u, nx, nu, 0); break;
     }
 }
 

@@ -883,6 +883,68 @@ static void test_saturation_and_control(void)
     CHECK(n_out == 1u, "encode respects out_len");
 }
 
+/* The step sends STATUS_COUNTS from bytes it refreshes only on the events that change a
+ * count: every kind of event must reach the frame, and steps without one keep it. */
+static void test_counts_frame(void)
+{
+    test_plant_t tp;
+    sp_emu_t emu;
+    sp_emu_config_t cfg;
+    sp_can_frame_t out[SP_EMU_MAX_FRAMES(2)];
+    sp_can_frame_t f;
+    const sp_can_frame_t *counts;
+    size_t n_out;
+    int k;
+
+    sp_emu_config_default(&cfg);
+    cfg.watchdog_timeout_s = 0.0;
+    cfg.speed_factor = 1e-9;
+    make_plant(&tp, 2, 1e-3);
+    init_emu(&emu, &tp, &cfg);
+    n_out = sp_emu_step(&emu, out, sizeof out / sizeof out[0]);
+    counts = find_frame(out, n_out, sp_emu_id(&cfg, SP_EMU_OFS_COUNTS));
+    CHECK(counts != NULL && sp_can_get_u32(counts->data) == 0u &&
+              sp_can_get_u32(counts->data + 4) == 0u,
+          "STATUS_COUNTS zero after init");
+
+    /* Two unknown identifiers, a wrong length, a not-finite and an out-of-range torque. */
+    f = out[0];
+    f.id = sp_emu_id(&cfg, 0x50u);
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_unknown_id, "unknown id");
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_unknown_id, "unknown id again");
+    (void)sp_emu_encode_torque(&cfg, 1, 1.0, 1u, &f);
+    f.len = 5u;
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_wrong_length, "wrong length");
+    (void)sp_emu_encode_torque(&cfg, 1, (double)NAN, 2u, &f);
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_not_finite, "not finite");
+    (void)sp_emu_encode_torque(&cfg, 1, 2.0 * cfg.torque_limit_nm, 3u, &f);
+    CHECK(sp_emu_receive(&emu, &f) == sp_rx_out_of_range, "out of range");
+    for (k = 0; k < 3; ++k) {
+        n_out = sp_emu_step(&emu, out, sizeof out / sizeof out[0]);
+        counts = find_frame(out, n_out, sp_emu_id(&cfg, SP_EMU_OFS_COUNTS));
+        CHECK(counts != NULL && counts->data[0] == 2u && counts->data[1] == 1u &&
+                  counts->data[2] == 1u && counts->data[3] == 1u && counts->data[6] == 0u &&
+                  counts->data[7] == 0u,
+              "rejections in STATUS_COUNTS, step %d after them", k);
+    }
+
+    /* Dropped frames reported by the shell, then saturations of a fast plant. */
+    sp_emu_tx_dropped(&emu, 7u);
+    n_out = sp_emu_step(&emu, out, sizeof out / sizeof out[0]);
+    counts = find_frame(out, n_out, sp_emu_id(&cfg, SP_EMU_OFS_COUNTS));
+    CHECK(counts != NULL && counts->data[6] == 7u && counts->data[0] == 2u,
+          "dropped frames in STATUS_COUNTS");
+    CHECK(send_torque(&emu, 1, 10.0, 9) == sp_rx_motor, "torque");
+    for (k = 0; k < 20; ++k) {
+        n_out = sp_emu_step(&emu, out, sizeof out / sizeof out[0]);
+    }
+    counts = find_frame(out, n_out, sp_emu_id(&cfg, SP_EMU_OFS_COUNTS));
+    CHECK(emu.counts.saturations > 0u && counts != NULL &&
+              counts->data[7] == (emu.counts.saturations > 255u ? 255u : emu.counts.saturations),
+          "saturations in STATUS_COUNTS (%lu counted, %u sent)",
+          (unsigned long)emu.counts.saturations, counts != NULL ? counts->data[7] : 0u);
+}
+
 static void test_output_every(void)
 {
     test_plant_t tp;
@@ -1221,6 +1283,7 @@ int main(int argc, char **argv)
     test_watchdog();
     test_counters();
     test_saturation_and_control();
+    test_counts_frame();
     test_output_every();
     test_init_errors();
     test_fd_too_many();
