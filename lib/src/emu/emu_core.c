@@ -314,12 +314,17 @@ sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
 {
     sp_rx_t r = sp_rx_unknown_id;
 
-    switch (emu->cfg.profile) {
-    case sp_profile_native: r = emu_native_receive(emu, frame); break;
-    case sp_profile_odrive: r = emu_odrive_receive(emu, frame); break;
-    case sp_profile_cia402: r = emu_cia402_receive(emu, frame); break;
-    case sp_profile_udbc: r = emu_udbc_receive(emu, frame); break;
-    case sp_profile_count: break;
+    /* The native profile first, as in sp_emu_step. */
+    if (emu->cfg.profile == sp_profile_native) {
+        r = emu_native_receive(emu, frame);
+    } else {
+        switch (emu->cfg.profile) {
+        case sp_profile_native: r = emu_native_receive(emu, frame); break;
+        case sp_profile_odrive: r = emu_odrive_receive(emu, frame); break;
+        case sp_profile_cia402: r = emu_cia402_receive(emu, frame); break;
+        case sp_profile_udbc: r = emu_udbc_receive(emu, frame); break;
+        case sp_profile_count: break;
+        }
     }
     emu_add_saturating(&emu->counts.rx[r], 1u);
     if (sp_emu_rx_rejected(r)) {

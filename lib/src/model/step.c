@@ -33,8 +33,7 @@ static inline void outputs(const sp_plant_t *restrict p, const sp_real_t *restri
     }
 }
 
-/* outputs for any n, as a call: inlined into the step, the longer chains' loop costs
- * the increment registers (the eight-mass float step takes 4 % more). */
+/* outputs for any n, as a call (the general path's outputs were always one). */
 static void outputs_n(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
                       const sp_real_t *restrict x, const sp_real_t *restrict u,
                       sp_real_t *restrict y)
@@ -71,15 +70,45 @@ static void outputs_geared(const sp_plant_t *restrict p, const sp_real_t *restri
  * input into every row, independent multiply-adds that vectorise on long chains. Forced
  * inline: at -Os gcc would call it, and the known nx of the short chains below (their
  * registers, their unrolled loops) would be lost: 457 instead of 328 instructions for the
- * two-mass float step on the M4. The loops over rows and states unroll when nx is known
- * (gcc's -O2 would not); the inputs' columns only when unroll_inputs says nu is known
- * too, since for a run-time count the unrolled copy only costs flash. */
+ * two-mass float step on the M4. */
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
 static inline void increment(const sp_real_t *restrict g, sp_real_t *restrict x,
-                             const sp_real_t *restrict u, const int nx, const int nu,
-                             const int unroll_inputs)
+                             const sp_real_t *restrict u, const int nx, const int nu)
+{
+    sp_real_t dx[SP_NX_MAX(SP_MAX_MASSES)];
+    for (int r = 0; r < nx; ++r) {
+        dx[r] = g[r] * x[0];
+    }
+    g += nx;
+    for (int c = 1; c < nx; ++c, g += nx) {
+        const sp_real_t xc = x[c];
+        for (int r = 0; r < nx; ++r) {
+            dx[r] += g[r] * xc;
+        }
+    }
+    for (int c = 0; c < nu; ++c, g += nx) {
+        const sp_real_t uc = u[c];
+        for (int r = 0; r < nx; ++r) {
+            dx[r] += g[r] * uc;
+        }
+    }
+    for (int r = 0; r < nx; ++r) {
+        x[r] += dx[r];
+    }
+}
+
+/* increment for n, nx and nu known at compile time, every loop unrolled: gcc's -O2 and -Os
+ * would keep the loops of the short chain (its -O3 unrolls them itself), while for a
+ * run-time count the pragma would unroll into a slower loop. Same arithmetic, same
+ * order. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+static inline void increment_unrolled(const sp_real_t *restrict g, sp_real_t *restrict x,
+                                      const sp_real_t *restrict u, const int nx,
+                                      const int nu)
 {
     sp_real_t dx[SP_NX_MAX(SP_MAX_MASSES)];
 #pragma GCC unroll 4
@@ -95,27 +124,44 @@ static inline void increment(const sp_real_t *restrict g, sp_real_t *restrict x,
             dx[r] += g[r] * xc;
         }
     }
-    if (unroll_inputs) {
 #pragma GCC unroll 4
-        for (int c = 0; c < nu; ++c, g += nx) {
-            const sp_real_t uc = u[c];
+    for (int c = 0; c < nu; ++c, g += nx) {
+        const sp_real_t uc = u[c];
 #pragma GCC unroll 4
-            for (int r = 0; r < nx; ++r) {
-                dx[r] += g[r] * uc;
-            }
-        }
-    } else {
-        for (int c = 0; c < nu; ++c, g += nx) {
-            const sp_real_t uc = u[c];
-#pragma GCC unroll 4
-            for (int r = 0; r < nx; ++r) {
-                dx[r] += g[r] * uc;
-            }
+        for (int r = 0; r < nx; ++r) {
+            dx[r] += g[r] * uc;
         }
     }
 #pragma GCC unroll 4
     for (int r = 0; r < nx; ++r) {
         x[r] += dx[r];
+    }
+}
+
+/* The dense step of two masses without gears, with one or both shafts stiff (3 or 4
+ * states; the default plant and the firmware's): n, nx and nu known at compile time, so
+ * the outputs and every column of the increment unroll. The same arithmetic in the same
+ * order as the general path. A function of its own: inlined, its registers would cost
+ * the longer chains' path (4 % more instructions for the eight-mass float step). */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static void step_two_masses(const sp_plant_t *restrict plant, sp_real_t *restrict x,
+                            const sp_real_t *restrict u, sp_real_t *restrict y)
+{
+    const int nx = plant->n_states;
+    const sp_real_t *restrict g = plant->coeff;
+    const sp_real_t *restrict kc = g + nx * (nx + SP_NU(2));
+
+    outputs(plant, kc, x, u, y, 2);
+    if (plant->angles) {
+        sp_angle_dense(plant, kc + SP_OUT_CHAIN * 2, x, u, y);
+    }
+    /* The numbers are the state counts the calls are compiled for. */
+    if (nx == 3) { // NOLINT(readability-magic-numbers)
+        increment_unrolled(g, x, u, 3, SP_NU(2)); // NOLINT(readability-magic-numbers)
+    } else {
+        increment_unrolled(g, x, u, 4, SP_NU(2)); // NOLINT(readability-magic-numbers)
     }
 }
 
@@ -157,13 +203,12 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
         return;
     }
     const sp_real_t *restrict g = k;
-    /* Two masses (the default plant, and the firmware's) get n, and below nu, known at
-     * compile time. */
-    const int two = n == 2;
+    if (n == 2 && !plant->geared && (nx == 3 || nx == 4)) { // NOLINT(readability-magic-numbers)
+        step_two_masses(plant, x, u, y);
+        return;
+    }
     if (plant->geared) {
         outputs_geared(plant, g + nx * (nx + nu), x, u, y);
-    } else if (two) {
-        outputs(plant, g + nx * (nx + nu), x, u, y, 2);
     } else {
         outputs_n(plant, g + nx * (nx + nu), x, u, y);
     }
@@ -175,23 +220,10 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
      * the increment stays in registers; the summation order is the same everywhere.
      * Each case's number is the state count its call is compiled for. */
     switch (nx) {
-    case 1: increment(g, x, u, 1, nu, 0); break;
-    case 2: increment(g, x, u, 2, nu, 0); break;
-    case 3: // NOLINT(readability-magic-numbers)
-        if (two) {
-            increment(g, x, u, 3, 3, 1); // NOLINT(readability-magic-numbers)
-        } else {
-            increment(g, x, u, 3, nu, 0); // NOLINT(readability-magic-numbers)
-        }
-        break;
-    case 4: // NOLINT(readability-magic-numbers)
-        if (two) {
-            increment(g, x, u, 4, 3, 1); // NOLINT(readability-magic-numbers)
-        } else {
-            increment(g, x, u, 4, nu, 0); // NOLINT(readability-magic-numbers)
-        }
-        break;
-    default: increment(g, x, u, nx, nu, 0); break;
+    case 1: increment(g, x, u, 1, nu); break;
+    case 2: increment(g, x, u, 2, nu); break;
+    case 3: increment(g, x, u, 3, nu); break; // NOLINT(readability-magic-numbers)
+    case 4: increment(g, x, u, 4, nu); break; // NOLINT(readability-magic-numbers)
+    default: increment(g, x, u, nx, nu); break;
     }
 }
-
