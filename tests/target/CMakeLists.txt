@@ -185,7 +185,7 @@ add_test(NAME m4_no_double_counter_test
 
 # Every test executable of the suite, here and in the unit tests' folders, runs on the M4
 # with the board support's newlib runtime (firmware/bsp/mps2-an386).
-foreach(_dir unit/plant unit/component unit/emu target)
+foreach(_dir unit/plant unit/component unit/emu unit/drive target)
   get_property(_targets DIRECTORY ${PROJECT_SOURCE_DIR}/tests/${_dir}
                PROPERTY BUILDSYSTEM_TARGETS)
   foreach(_target IN LISTS _targets)
