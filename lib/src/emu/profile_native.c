@@ -370,7 +370,8 @@ EMU_NOINLINE static int put_frames_float(const sp_emu_t *emu, const sp_real_t *y
 #endif
 
 /* The exact pass (the float variant's rare one, the double variant's only one). Out of
- * line, so that the encoder's common path saves no registers for it. */
+ * line, so that the encoder's common path saves no registers for it, and calling the
+ * codec's quantiser rather than an inline copy (flash). */
 EMU_NOINLINE static void put_frames_exact(sp_emu_t *emu, const sp_real_t *y,
                                           sp_can_frame_t *out, size_t count)
 {
@@ -383,8 +384,8 @@ EMU_NOINLINE static void put_frames_exact(sp_emu_t *emu, const sp_real_t *y,
         const sp_emu_out_frame_t *fr = &emu->out_frames[i];
         const sp_real_t *v = y + fr->y_at;
         const sp_can_scale_t *scale = &emu->out_scale[fr->kind];
-        int32_t a = emu_quantize(v[0], scale, &saturated);
-        int32_t b = fr->values > 1u ? emu_quantize(v[1], scale, &saturated) : 0;
+        int32_t a = sp_can_quantize_real(v[0], scale, &saturated);
+        int32_t b = fr->values > 1u ? sp_can_quantize_real(v[1], scale, &saturated) : 0;
         put_frame(&out[i], base + fr->offset, flags, (uint32_t)a, (uint32_t)b);
     }
     note_saturated(emu, saturated);
@@ -434,7 +435,7 @@ EMU_NOINLINE static size_t put_all(sp_emu_t *emu, const sp_real_t *y, sp_can_fra
         const sp_real_t *v = y + sp_emu_out_kind(kind)->y_block * n;
         const sp_can_scale_t *scale = &emu->out_scale[kind];
         for (i = 0; i < n; ++i) {
-            emu_put_u32(f->data + at, (uint32_t)emu_quantize(v[i], scale, &saturated));
+            emu_put_u32(f->data + at, (uint32_t)sp_can_quantize_real(v[i], scale, &saturated));
             at += EMU_U32_BYTES;
         }
     }

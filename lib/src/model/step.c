@@ -69,8 +69,8 @@ static void outputs_geared(const sp_plant_t *restrict p, const sp_real_t *restri
 /* x += E x + F u with [E F] stored column by column: each column scales one state or
  * input into every row, independent multiply-adds that vectorise on long chains. Forced
  * inline: at -Os gcc would call it, and the known nx of the short chains below (their
- * registers, their unrolled loops) would be lost: 457 instead of 328 instructions for the
- * two-mass float step on the M4. */
+ * registers, their unrolled loops) would be lost (1.4 times the instructions of the
+ * two-mass float step on the M4). */
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
@@ -142,7 +142,7 @@ static inline void increment_unrolled(const sp_real_t *restrict g, sp_real_t *re
  * states; the default plant and the firmware's): n, nx and nu known at compile time, so
  * the outputs and every column of the increment unroll. The same arithmetic in the same
  * order as the general path. A function of its own: inlined, its registers would cost
- * the longer chains' path (4 % more instructions for the eight-mass float step). */
+ * the longer chains' path (about 2 % more instructions for the eight-mass float step). */
 #if defined(__GNUC__)
 __attribute__((noinline))
 #endif
@@ -227,3 +227,4 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
     default: increment(g, x, u, nx, nu); break;
     }
 }
+
