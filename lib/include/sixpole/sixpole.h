@@ -73,6 +73,7 @@ typedef double sp_real_t;
 #define sp_chain_states sp_chain_states_f
 #define sp_chain_model sp_chain_model_f
 #define sp_plant_init sp_plant_init_f
+#define sp_plant_init_lags sp_plant_init_lags_f
 #define sp_plant_discrete sp_plant_discrete_f
 #define sp_plant_coeff_used sp_plant_coeff_used_f
 #define sp_plant_check_poles sp_plant_check_poles_f
@@ -124,11 +125,17 @@ typedef double sp_real_t;
 /// The angle rows add n (SP_NX_MAX(n) + SP_NU(n)) (5 n for the component-wise scheme),
 /// the gear factors of a geared plant n more.
 #define SP_COEFF_LEN(n) (((n) + SP_NX_MAX(n)) * (SP_NX_MAX(n) + SP_NU(n)) + 6 * (n))
+/// Coefficient storage of a plant with lags (sp_plant_init_lags): two input
+/// columns more per lagged mass, in the step and the angle rows.
+#define SP_COEFF_LEN_LAGS(n) (SP_COEFF_LEN(n) + 2 * ((n) + SP_NX_MAX(n)) * (n))
 /// Workspace for sp_plant_init and sp_plant_check_poles, in doubles: the exponential of
 /// the chain augmented with its angles and inputs (one more row and column, so that a
 /// single component's augmented system, six by six, also fits).
 #define SP_WORK_LEN(n) \
     (11 * (SP_NX_MAX(n) + SP_NU(n) + (n) + 1) * (SP_NX_MAX(n) + SP_NU(n) + (n) + 1))
+/// Workspace for sp_plant_init of a plant with lags: one exponential of the chain
+/// augmented with its angles, lag states, inputs and lag commands.
+#define SP_WORK_LEN_LAGS(n) (11 * (6 * (n) + 2) * (6 * (n) + 2))
 /// Workspace for sp_expm on an n-by-n matrix, in doubles.
 #define SP_EXPM_WORK_LEN(n) (7 * (n) * (n))
 
@@ -157,8 +164,10 @@ typedef enum {
     sp_param_step,
     sp_param_count,
     sp_param_gear,            ///< sp_component_t.gear_ratio
-    sp_param_parent           ///< sp_component_t.parent (or a tree given to a method
+    sp_param_parent,          ///< sp_component_t.parent (or a tree given to a method
                               ///< that needs a straight chain)
+    sp_param_lag              ///< a lag time constant of sp_plant_init_lags: negative,
+                              ///< not finite, or given to a method other than zoh
 } sp_param_t;
 
 /// Where a failing call found the problem: the mass (1-based, 0 when no mass is at
@@ -309,6 +318,9 @@ typedef struct {
     unsigned char parent[SP_MAX_MASSES];  ///< geared plants: state slot of the speed that
                                           ///< drives shaft i (0-based parent; unused for
                                           ///< shaft 1, which w_0 drives)
+    int n_lags;                           ///< L, the masses with a lag (sp_plant_init_lags);
+                                          ///< the plant takes SP_NU(n) + 2 L inputs. 0
+                                          ///< (sp_plant_init): none
 } sp_plant_t;
 
 /// Discretises a chain for step step_s with the given method into caller storage
@@ -329,6 +341,24 @@ typedef struct {
 sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
                           sp_method_t method, sp_real_t *storage, size_t storage_len,
                           double *work, size_t work_len, sp_diag_t *diag);
+
+/// sp_plant_init for a chain whose masses have a first-order lag between their torque
+/// command and the torque on the mass (a drive's current loop, sixpole/drive.h):
+/// lag_time_constant_s holds n values in s, 0 for a mass without one (NULL: none, which is
+/// sp_plant_init). The plant is discretised with the lag states appended, so command ->
+/// lag -> chain is exact under the zero-order hold. It then takes SP_NU(n) + 2 L inputs for
+/// the L = n_lags lagged masses: the n torques acting on the masses directly, w_0, the
+/// command into each lag, then each lag's state at the start of the step (lags in
+/// ascending mass order); the lag states' own update is the caller's (sp_drive_t keeps
+/// them). Storage: SP_COEFF_LEN_LAGS(n) and work SP_WORK_LEN_LAGS(n) when L > 0. Only
+/// sp_method_zoh takes lags: another method, or a time constant negative or not finite,
+/// is SP_ERR_PARAMETER with sp_param_lag and the mass. Otherwise as sp_plant_init; with no
+/// lag the plant is the same, bit for bit. Cost: one exponential of size nx + n + 3 L +
+/// n + 1 (O((n + L)^3)).
+sp_status_t sp_plant_init_lags(sp_plant_t *plant, const sp_chain_t *chain,
+                               const double *lag_time_constant_s, double step_s,
+                               sp_method_t method, sp_real_t *storage, size_t storage_len,
+                               double *work, size_t work_len, sp_diag_t *diag);
 
 /// Number of coefficients the plant uses (at most SP_COEFF_LEN(n_masses)); the plant must
 /// be initialised. Cost: O(1).
@@ -375,7 +405,7 @@ sp_status_t sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass
 
 /// One fixed step: writes the outputs at the current instant (with the direct terms of
 /// input u) to y[SP_NY(n)], then advances x by one step with u held over it.
-/// u has SP_NU(n) elements. No allocation, no branch on data; cannot fail by contract.
+/// u has SP_NU(n) elements (SP_NU(n) + 2 n_lags for a plant with lags: sp_plant_init_lags). No allocation, no branch on data; cannot fail by contract.
 /// Cost: (n_states) * (n_states + n + 1) multiply-adds for zoh and tustin, O(n) for
 /// component, the same for a tree or a geared chain as for a straight chain of as many
 /// masses and states (their outputs cost one multiply and one indexed load per mass more); with angles, n (n_states + n + 1) more for zoh and tustin (5 n for

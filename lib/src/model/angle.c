@@ -37,7 +37,7 @@ void sp_angle_dense(const sp_plant_t *restrict p, const sp_real_t *restrict h,
 {
     const int n = p->n_masses;
     const int nx = p->n_states;
-    const int nu = n + 1;
+    const int nu = n + 1 + 2 * p->n_lags;
     for (int r = 0; r < n; ++r) {
         const sp_real_t *restrict g = h + r;
         sp_real_t d = g[0] * x[0];

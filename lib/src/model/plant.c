@@ -21,7 +21,7 @@ static size_t out_offset(const sp_plant_t *p)
     if (p->method == sp_method_component) {
         return SP_COMPONENT_COEFFS * n;
     }
-    return nx * (nx + n + 1);
+    return nx * (nx + n + 1 + 2 * (size_t)p->n_lags);
 }
 
 /* The output map holds c and b, and the gear factors of a geared plant. */
@@ -45,7 +45,7 @@ static size_t angle_coeffs(const sp_plant_t *p)
     if (p->method == sp_method_component) {
         return SP_COMPONENT_ANGLE_COEFFS * n;
     }
-    return n * ((size_t)p->n_states + n + 1);
+    return n * ((size_t)p->n_states + n + 1 + 2 * (size_t)p->n_lags);
 }
 
 size_t sp_plant_coeff_used(const sp_plant_t *plant)
@@ -245,6 +245,89 @@ static int discretise_dense_angles(const sp_chain_t *chain, double step_s, sp_me
     return SP_OK;
 }
 
+/* A plant with lags, zoh only: one exponential of the chain with its angles and lag
+ * states appended, s = [x, theta, z], driven by [u, v] held over the step (z_j' = (v_j -
+ * z_j) / tau_j, and z_j acts on its mass as tau does). The rows of x and theta give the
+ * step and angle coefficients over the kernel's inputs [u, v, z]; the lag states' own row
+ * is the caller's exact scalar update. */
+static int discretise_lagged(const sp_chain_t *chain, const double *lag_s, double step_s,
+                             int n_lags, int angles, double *coeff, double *angle, double *work)
+{
+    const int n = chain->n_masses;
+    const size_t un = (size_t)n;
+    const size_t ux = (size_t)sp_chain_states(chain);
+    const size_t uu = (size_t)SP_NU(n);
+    const size_t ul = (size_t)n_lags;
+    const size_t ut = angles ? un : 0u;
+    const size_t z0 = ux + ut;          /* first lag-state column */
+    const size_t u0 = z0 + ul;          /* first input column */
+    const size_t v0 = u0 + uu;          /* first lag-command column */
+    const size_t na = v0 + ul;
+    double *a = work;
+    double *b = a + ux * ux;
+    const int got = sp_chain_model(chain, a, b, NULL);
+    if (got < 0) {
+        return got;
+    }
+    double *z = b + ux * uu;
+    double *f = z + na * na;
+    double *w = f + na * na;
+    fill_augmented(z, na, a, b, ux, uu, u0, step_s);
+    size_t j = 0;
+    for (size_t m = 0; m < un; ++m) {
+        const double tau = lag_s[m];
+        if (!(tau > 0.0)) {
+            continue;
+        }
+        for (size_t r = 0; r < ux; ++r) {
+            z[r * na + z0 + j] = b[r * uu + m] * step_s;
+        }
+        z[(z0 + j) * na + z0 + j] = -step_s / tau;
+        z[(z0 + j) * na + v0 + j] = step_s / tau;
+        ++j;
+    }
+    for (size_t r = 0; r < ut; ++r) {
+        z[(ux + r) * na + r] = step_s;
+    }
+    const int status = sp_expm_minus_identity((int)na, z, f, w, (size_t)SP_EXPM_WORK_LEN(na));
+    if (status != SP_OK) {
+        return status;
+    }
+    /* Kernel column c of the inputs [u, v, z] is augmented column col(c). */
+    const size_t nin = uu + 2 * ul;
+    for (size_t c = 0; c < ux + nin; ++c) {
+        const size_t k = c - ux;
+        const size_t col = c < ux ? c : (k < uu ? u0 + k : (k < uu + ul ? v0 + k - uu : z0 + k - uu - ul));
+        for (size_t r = 0; r < ux; ++r) {
+            coeff[c * ux + r] = f[r * na + col];
+        }
+        for (size_t r = 0; r < ut; ++r) {
+            angle[c * un + r] = f[(ux + r) * na + col] * SP_TURNS_PER_RAD;
+        }
+    }
+    return SP_OK;
+}
+
+/* Number of lagged masses of a chain, or a negative status (diag set) for a bad time
+ * constant or a method that does not take lags. */
+static int count_lags(const sp_chain_t *chain, const double *lag_s, sp_method_t method,
+                      sp_diag_t *diag)
+{
+    int lags = 0;
+    if (lag_s == NULL) {
+        return 0;
+    }
+    for (int i = 0; i < chain->n_masses; ++i) {
+        const double tau = lag_s[i];
+        if (!(tau >= 0.0) || !isfinite(tau) || (tau > 0.0 && method != sp_method_zoh)) {
+            set_diag(diag, i + 1, sp_param_lag);
+            return SP_ERR_PARAMETER;
+        }
+        lags += tau > 0.0;
+    }
+    return lags;
+}
+
 /* Dense methods: E and F into coeff (nx*nx then nx*nu), in double. */
 static int discretise_dense(const sp_chain_t *chain, double step_s, sp_method_t method,
                             double *coeff, double *work)
@@ -301,6 +384,15 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
                           sp_method_t method, sp_real_t *storage, size_t storage_len,
                           double *work, size_t work_len, sp_diag_t *diag)
 {
+    return sp_plant_init_lags(plant, chain, NULL, step_s, method, storage, storage_len, work,
+                              work_len, diag);
+}
+
+sp_status_t sp_plant_init_lags(sp_plant_t *plant, const sp_chain_t *chain,
+                               const double *lag_time_constant_s, double step_s,
+                               sp_method_t method, sp_real_t *storage, size_t storage_len,
+                               double *work, size_t work_len, sp_diag_t *diag)
+{
     set_diag(diag, 0, sp_param_none);
     if (plant == NULL || storage == NULL || work == NULL) {
         return SP_ERR_ARGUMENT;
@@ -318,7 +410,12 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
         return SP_ERR_ARGUMENT;
     }
     const int n = chain->n_masses;
-    if (storage_len < (size_t)SP_COEFF_LEN(n) || work_len < (size_t)SP_WORK_LEN(n)) {
+    const int lags = count_lags(chain, lag_time_constant_s, method, diag);
+    if (lags < 0) {
+        return (sp_status_t)lags;
+    }
+    if (storage_len < (size_t)(lags > 0 ? SP_COEFF_LEN_LAGS(n) : SP_COEFF_LEN(n)) ||
+        work_len < (size_t)(lags > 0 ? SP_WORK_LEN_LAGS(n) : SP_WORK_LEN(n))) {
         set_diag(diag, 0, sp_param_count);
         return SP_ERR_STORAGE;
     }
@@ -342,15 +439,21 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
     plant->step_s = step_s;
     plant->coeff = storage;
     plant->geared = geared;
+    plant->n_lags = lags;
 
     /* Coefficients are computed in double at the front of work, then rounded once. */
     const size_t used = sp_plant_coeff_used(plant);
     double *coeff = work;
     double *scratch = work + used;
-    status = method == sp_method_component
-                 ? discretise_components(chain, step_s, coeff, scratch)
-                 : discretise_dense(chain, step_s, method, coeff, scratch);
-    if (status == SP_OK && plant->angles) {
+    if (lags > 0) {
+        status = discretise_lagged(chain, lag_time_constant_s, step_s, lags, plant->angles, coeff,
+                                   coeff + angle_offset(plant), scratch);
+    } else {
+        status = method == sp_method_component
+                     ? discretise_components(chain, step_s, coeff, scratch)
+                     : discretise_dense(chain, step_s, method, coeff, scratch);
+    }
+    if (status == SP_OK && plant->angles && lags == 0) {
         double *angle = coeff + angle_offset(plant);
         status = method == sp_method_component
                      ? discretise_component_angles(chain, step_s, angle, scratch)

@@ -28,6 +28,7 @@ const char *sp_param_name(sp_param_t param)
     case sp_param_count: return "number of masses";
     case sp_param_gear: return "gear";
     case sp_param_parent: return "parent";
+    case sp_param_lag: return "lag time constant";
     default: return "unknown parameter";
     }
 }

@@ -95,7 +95,7 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
 {
     const int n = plant->n_masses;
     const int nx = plant->n_states;
-    const int nu = n + 1;
+    const int nu = n + 1 + 2 * plant->n_lags;
     const sp_real_t *restrict k = plant->coeff;
     if (plant->method == sp_method_component) {
         const sp_real_t *kc = k + SP_COMPONENT_COEFFS * n;
