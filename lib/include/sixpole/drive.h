@@ -9,11 +9,11 @@
 ///
 /// One step of a plant with a drive (what sp_emu_step and sixpole-sim both do):
 ///     const sp_real_t *u_plant = sp_drive_before_step(&drive, x, u_cmd);
-///     sp_step(&plant, x, u_plant, drive.y_true);
-///     sp_drive_after_step(&drive, y_meas);
+///     sp_step(&plant, x, u_plant, y_true);
+///     sp_drive_after_step(&drive, y_true, y_meas);
 /// u_cmd is the command vector of the chain (SP_NU(n) values: the commanded torques and
-/// w_0); y_meas gets the outputs as the sensors report them, drive.y_true keeps the true
-/// ones, drive.tau_act the torque each actuator applied over the step.
+/// w_0); y_meas gets the outputs as the sensors report them, y_true keeps the true ones,
+/// drive.tau_act the torque each actuator applied over the step.
 ///
 /// The lag is exact under the zero-order hold because it is part of the discretised
 /// plant: the chain is discretised with the lag states appended (sp_plant_init_lags with
@@ -183,8 +183,9 @@ typedef struct {
 /// Static English text for a parameter ("time_constant", the plant-file key); never NULL.
 const char *sp_drive_param_name(sp_drive_param_t param);
 
-/// The all-off configuration (no actuator, no sensor, seed 0, sample_steps 1, no load).
-/// cfg must be valid. Cost: O(1).
+/// The all-off configuration (no actuator, no sensor, seed 0, sample_steps 1, no load),
+/// every entry of both tables zero (so a caller fills in only what it sets). cfg must be
+/// valid. Cost: O(SP_MAX_MASSES).
 void sp_drive_config_default(sp_drive_config_t *cfg);
 
 /// Checks a configuration for an n_masses plant (angles: whether the plant integrates
@@ -257,7 +258,6 @@ typedef struct {
     sp_real_t load_eps_s;                            ///< a millionth of a step
     /* The plant's input and outputs. */
     sp_real_t u[SP_NU(SP_MAX_MASSES) + 2 * SP_MAX_MASSES];
-    sp_real_t y_true[SP_NY(SP_MAX_MASSES)];          ///< true outputs of the last step
     sp_real_t tau_act[SP_MAX_MASSES];                ///< applied torque per actuator slot
 } sp_drive_t;
 
@@ -296,11 +296,11 @@ sp_status_t sp_drive_cut(sp_drive_t *drive, int mass, int cut);
 const sp_real_t *sp_drive_before_step(sp_drive_t *drive, const sp_real_t *x,
                                       const sp_real_t *u_cmd);
 
-/// The sensor stage, after sp_step wrote drive->y_true: writes the measured outputs to
-/// y_meas (SP_NY(n) values; true ones for what no sensor measures) and advances the
-/// drive's step. Cannot fail by contract. Cost: O(n) with, per sensor, one floor, a few
+/// The sensor stage, after sp_step wrote the true outputs y_true (SP_NY(n) values): writes
+/// the measured outputs to y_meas (SP_NY(n) values, not aliasing y_true; the true ones for
+/// what no sensor measures) and advances the drive's step. Cannot fail by contract. Cost: O(n) with, per sensor, one floor, a few
 /// multiply-adds and, with noise, one sp_rng_normal.
-void sp_drive_after_step(sp_drive_t *drive, sp_real_t *y_meas);
+void sp_drive_after_step(sp_drive_t *drive, const sp_real_t *y_true, sp_real_t *y_meas);
 
 #ifdef __cplusplus
 }

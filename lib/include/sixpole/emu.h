@@ -29,6 +29,7 @@
 #include <stdint.h>
 
 #include "sixpole/cia402.h"
+#include "sixpole/drive.h"
 #include "sixpole/odrive.h"
 #include "sixpole/sixpole.h"
 #include "sixpole/userdbc.h"
@@ -66,6 +67,7 @@ extern "C" {
 #define sp_emu_all_values sp_emu_all_values_f
 #define sp_emu_init sp_emu_init_f
 #define sp_emu_reset sp_emu_reset_f
+#define sp_emu_attach_drive sp_emu_attach_drive_f
 #define sp_emu_receive sp_emu_receive_f
 #define sp_emu_step sp_emu_step_f
 #define sp_emu_encode sp_emu_encode_f
@@ -324,6 +326,11 @@ typedef struct {
         sp_cia402_t cia402;                     ///< profile cia402
         sp_udbc_t udbc;                         ///< profile udbc
     } drive;
+    sp_drive_t *drive_stage;                    ///< actuators and sensors (sp_emu_attach_
+                                                ///< drive), NULL (the default) for none
+    sp_real_t y_true[SP_NY(SP_MAX_MASSES)];     ///< with a drive_stage: the true outputs of
+                                                ///< the last step (y holds the measured
+                                                ///< ones); without one not written
 } sp_emu_t;
 
 /// Writes v to p[0..3], least significant byte first. O(1); stack under 32 bytes.
@@ -447,6 +454,15 @@ sp_status_t sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant,
 sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
                         sp_real_t *state, size_t state_len, sp_emu_key_t *key);
 
+/// Attaches the actuators and sensors of drive (initialised with sp_drive_init for the
+/// emulator's plant) to the emulator, or detaches them (drive NULL): each step then runs
+/// the drive's actuator stage between the profile's held inputs and the plant, and its
+/// sensor stage between the plant and the frames, which carry the measured values
+/// (emu->y); the true ones are in emu->y_true. Resets the drive; sp_emu_reset resets it
+/// too. The drive must outlive the attachment. Returns SP_OK, or SP_ERR_ARGUMENT for emu
+/// NULL or a drive made for another plant. Cost: as sp_drive_reset.
+sp_status_t sp_emu_attach_drive(sp_emu_t *emu, sp_drive_t *drive);
+
 /// Back to the start state: zero plant state, zero held load torques and w_0, motor
 /// torque at the watchdog value, counters unsynchronised, watchdog tripped (if on), step
 /// index 0, reply queue empty; a drive profile back to its power-on state. Counts and
@@ -478,7 +494,9 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 /// SP_EMU_MAX_FRAMES(n) to always get them all; native: 0 when k is not an output step,
 /// else sp_emu_frames_per_output, or 2 (STATUS_COUNTS and STATUS only) while CTRL_OUTPUT
 /// is off).
-/// Cost: one sp_step plus O(n) (udbc: plus O(bits) per sent signal); stack: sp_step's
+/// With a drive attached (sp_emu_attach_drive) its actuator stage runs before the plant
+/// step and its sensor stage after it, so the frames carry the measured values.
+/// Cost: one sp_step plus O(n) (udbc: plus O(bits) per sent signal; a drive: its stages); stack: sp_step's
 /// plus under 250 bytes (udbc: under 450; about 1.1 KB in all with SP_MAX_MASSES 64).
 /// Cannot fail by contract.
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);

@@ -45,6 +45,12 @@ const char *sp_drive_param_name(sp_drive_param_t param)
 
 void sp_drive_config_default(sp_drive_config_t *cfg)
 {
+    static const sp_actuator_config_t no_actuator = {0, 0.0, 0, 0.0, 0.0, 0, {{0, 0.0, 0.0}}};
+    static const sp_sensor_config_t no_sensor = {0, 0, sp_speed_true, 0.0, 0.0, 0.0, 0.0, 0};
+    for (int i = 0; i < SP_MAX_MASSES; ++i) {
+        cfg->actuators[i] = no_actuator;
+        cfg->sensors[i] = no_sensor;
+    }
     cfg->n_actuators = 0;
     cfg->n_sensors = 0;
     cfg->seed = 0u;
@@ -329,9 +335,6 @@ void sp_drive_reset(sp_drive_t *drive)
     for (int i = 0; i < SP_NU(SP_MAX_MASSES) + 2 * SP_MAX_MASSES; ++i) {
         drive->u[i] = (sp_real_t)0;
     }
-    for (int i = 0; i < SP_NY(SP_MAX_MASSES); ++i) {
-        drive->y_true[i] = (sp_real_t)0;
-    }
     for (int a = 0; a < drive->n_act; ++a) {
         drive->act_head[a] = 0u;
         drive->act_last[a] = (sp_real_t)0;
@@ -467,10 +470,10 @@ const sp_real_t *sp_drive_before_step(sp_drive_t *drive, const sp_real_t *x,
     return u;
 }
 
-void sp_drive_after_step(sp_drive_t *drive, sp_real_t *y_meas)
+void sp_drive_after_step(sp_drive_t *drive, const sp_real_t *y_true, sp_real_t *y_meas)
 {
     const int n = drive->n_masses;
-    const sp_real_t *yt = drive->y_true;
+    const sp_real_t *yt = y_true;
     const int sample = drive->sample_age == 0u;
     for (int i = 0; i < SP_NY(n); ++i) {
         y_meas[i] = yt[i];

@@ -269,6 +269,7 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
 
     emu->plant = plant;
     emu->x = state;
+    emu->drive_stage = NULL;
     emu->cfg = *cfg;
     emu->output_on = 1;
     emu->pending = 0u;
@@ -282,6 +283,7 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     }
     for (i = 0; i < SP_NY(SP_MAX_MASSES); ++i) {
         emu->y[i] = (sp_real_t)0;
+        emu->y_true[i] = (sp_real_t)0;
     }
     emu_native_prepare(emu);
     if (cfg->profile == sp_profile_udbc) {
@@ -301,6 +303,9 @@ void sp_emu_reset(sp_emu_t *emu)
     }
     emu->step = 0u;
     emu->n_replies = 0u;
+    if (emu->drive_stage != NULL) {
+        sp_drive_reset(emu->drive_stage);
+    }
     switch (emu->cfg.profile) {
     case sp_profile_native: emu_native_reset(emu); break;
     case sp_profile_odrive: emu_odrive_reset(emu); break;
@@ -343,9 +348,23 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     return taken;
 }
 
+sp_status_t sp_emu_attach_drive(sp_emu_t *emu, sp_drive_t *drive)
+{
+    if (emu == NULL || (drive != NULL && drive->plant != emu->plant)) {
+        return SP_ERR_ARGUMENT;
+    }
+    emu->drive_stage = drive;
+    if (drive != NULL) {
+        sp_drive_reset(drive);
+    }
+    return SP_OK;
+}
+
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
 {
     uint32_t k = emu->step;
+    const sp_real_t *u = emu->u;
+    sp_real_t *y = emu->y;
 
     switch (emu->cfg.profile) {
     case sp_profile_native: emu_native_before_step(emu); break;
@@ -354,7 +373,14 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     case sp_profile_udbc: emu_udbc_before_step(emu); break;
     case sp_profile_count: break;
     }
-    sp_step(emu->plant, emu->x, emu->u, emu->y);
+    if (emu->drive_stage != NULL) {
+        u = sp_drive_before_step(emu->drive_stage, emu->x, emu->u);
+        y = emu->y_true;
+    }
+    sp_step(emu->plant, emu->x, u, y);
+    if (emu->drive_stage != NULL) {
+        sp_drive_after_step(emu->drive_stage, emu->y_true, emu->y);
+    }
     emu->step = k + 1u;
     emu_add_saturating(&emu->counts.steps, 1u);
     switch (emu->cfg.profile) {
