@@ -31,6 +31,12 @@ int cli_parse_positive(const char *s, double *out)
 
 int cli_read_plant(const char *cmd, const char *path, pf_plant_t *plant)
 {
+    return cli_read_plant_drive(cmd, path, plant, NULL);
+}
+
+int cli_read_plant_drive(const char *cmd, const char *path, pf_plant_t *plant,
+                         pf_drive_t *drive)
+{
     pf_doc_t doc;
     pf_error_t err;
     if (pf_open(&doc, path, &err) != 0) {
@@ -38,9 +44,13 @@ int cli_read_plant(const char *cmd, const char *path, pf_plant_t *plant)
         return 1;
     }
     /* An emulator configuration is a plant file too: its can: section is the emulator's
-     * to check, so the same file reproduces an emulator run offline. */
-    static const char *const others[] = {"can", NULL};
-    const int status = pf_read_plant(&doc, others, plant, &err);
+     * to check, so the same file reproduces an emulator run offline. The drive's sections
+     * are read for `run` only (the frequency and transient analyses are of the chain). */
+    static const char *const others[] = {"can", PF_DRIVE_SECTIONS, NULL};
+    int status = pf_read_plant(&doc, others, plant, &err);
+    if (status == 0 && drive != NULL) {
+        status = pf_read_drive(&doc, plant, drive, &err);
+    }
     pf_close(&doc);
     if (status != 0) {
         fprintf(stderr, "sixpole-sim %s: %s\n", cmd, err.text);

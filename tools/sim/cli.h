@@ -2,6 +2,7 @@
 #ifndef SIXPOLE_SIM_CLI_H
 #define SIXPOLE_SIM_CLI_H
 
+#include "pf_drive.h"
 #include "plantfile.h"
 
 /* A whole decimal number; 0 or -1. */
@@ -14,6 +15,11 @@ int cli_parse_positive(const char *s, double *out);
  * Returns 0, or 1 after printing
  * "sixpole-sim CMD: file:line: key: problem" on stderr. */
 int cli_read_plant(const char *cmd, const char *path, pf_plant_t *plant);
+
+/* cli_read_plant and the drive's sections (actuator, sensors, seed, load_profile) into
+ * drive (free it with pf_drive_free, also after a failure). */
+int cli_read_plant_drive(const char *cmd, const char *path, pf_plant_t *plant,
+                         pf_drive_t *drive);
 
 /* The component that --mass `mass_arg` (parsed as `mass`, >= 1) names. Returns 0, or 2
  * after printing which masses the plant has. */

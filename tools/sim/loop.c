@@ -1,6 +1,9 @@
 #include "loop.h"
 
+#include <stdlib.h>
+
 #include "output.h"
+#include "sixpole/drive.h"
 #include "sixpole/sixpole.h"
 
 #if SP_REAL_IS_FLOAT && defined(__SSE__)
@@ -16,7 +19,7 @@
 #define SIM_DIGITS 17
 #endif
 
-static sp_real_t coeff[SP_COEFF_LEN(SP_MAX_MASSES)];
+static sp_real_t coeff[SP_COEFF_LEN_LAGS(SP_MAX_MASSES)];
 
 /* In float, the responses of masses far from an input decay through the subnormal range,
  * where x86 arithmetic is many times slower; flushing them to zero changes values below
@@ -41,17 +44,58 @@ static void sim_fast_float_end(unsigned saved)
     (void)saved;
 #endif
 }
-static double work[SP_WORK_LEN(SP_MAX_MASSES)];
+static double work[SP_WORK_LEN_LAGS(SP_MAX_MASSES)];
+static sp_drive_t drive_state;
 
-int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int angles,
-             const double *inputs, long rows, long steps, int format, FILE *out)
+/* What the drive's check found, as a line of the file's keys. */
+static void drive_problem(const char *plant_path, const pf_plant_t *plant,
+                          const sp_drive_diag_t *diag, int status)
 {
-    const sp_chain_t chain = {plant->components, plant->n_masses, angles};
+    const char *section = diag->section == sp_drive_section_sensor     ? "sensors"
+                          : diag->section == sp_drive_section_load     ? "load_profile"
+                                                                        : "actuator";
+    if (diag->mass > 0 && diag->mass <= plant->n_masses) {
+        fprintf(stderr, "%s: %s[%d].%s: mass %d ('%s'): %s\n", plant_path, section,
+                diag->index + 1, sp_drive_param_name(diag->param), diag->mass,
+                plant->names[diag->mass - 1], sp_status_str(status));
+    } else {
+        fprintf(stderr, "%s: %s: %s: %s\n", plant_path, section,
+                sp_drive_param_name(diag->param), sp_status_str(status));
+    }
+}
+
+int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plant_path,
+             int method, int angles, const double *inputs, long rows, long steps, int format,
+             FILE *out)
+{
+    const int with_drive = pdrive != NULL && pdrive->present;
+    /* The drive's encoders, estimates and ripple read the angles; they are printed only
+     * with --angles. */
+    const int integrate = angles || (with_drive && pdrive->needs_angles);
+    const sp_chain_t chain = {plant->components, plant->n_masses, integrate};
+    double lags[SP_MAX_MASSES];
+    sp_drive_diag_t ddiag;
+    if (with_drive && method != sp_method_zoh) {
+        for (int a = 0; a < pdrive->cfg.n_actuators; ++a) {
+            if (pdrive->cfg.actuators[a].time_constant_s > 0.0) {
+                fprintf(stderr,
+                        "%s: actuator: mass %d: a time_constant (current-loop lag) is exact "
+                        "under the zero-order hold only: use --method zoh\n",
+                        plant_path, pdrive->cfg.actuators[a].mass);
+                return 1;
+            }
+        }
+    }
+    if (with_drive && sp_drive_lags(&pdrive->cfg, plant->n_masses, lags, &ddiag) < 0) {
+        drive_problem(plant_path, plant, &ddiag, SP_ERR_PARAMETER);
+        return 1;
+    }
     sp_plant_t p;
     sp_diag_t diag;
-    const int status = sp_plant_init(&p, &chain, plant->step_s, (sp_method_t)method, coeff,
-                                     sizeof coeff / sizeof coeff[0], work,
-                                     sizeof work / sizeof work[0], &diag);
+    const int status = sp_plant_init_lags(&p, &chain, with_drive ? lags : NULL, plant->step_s,
+                                          (sp_method_t)method, coeff,
+                                          sizeof coeff / sizeof coeff[0], work,
+                                          sizeof work / sizeof work[0], &diag);
     if (status == SP_ERR_PARAMETER && diag.param == sp_param_parent &&
         method == sp_method_component) {
         fprintf(stderr,
@@ -88,15 +132,66 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
     sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
     sp_real_t u[SP_NU(SP_MAX_MASSES)];
     sp_real_t y[SP_NY(SP_MAX_MASSES)];
+    sp_real_t ym[SP_NY(SP_MAX_MASSES)];
     sp_state_zero(&p, x);
     for (int j = 0; j < nu; ++j) {
         u[j] = (sp_real_t)0;
     }
-    if (sim_output_begin(out, (sim_format_t)format, n, angles, steps + 1) != 0) {
+    /* The drive's columns in mass order, and the slot of each. */
+    sim_extra_t extra = {0, {0}, 0, {0}};
+    int act_slot[SP_MAX_MASSES];
+    int sens_mass[SP_MAX_MASSES];
+    sp_load_profile_t load;
+    sp_real_t *table = NULL;
+    if (with_drive) {
+        sp_drive_config_t cfg = pdrive->cfg;
+        if (pdrive->has_load) {
+            const size_t len = (size_t)pdrive->load_rows * (size_t)(pdrive->load_columns + 1);
+            table = malloc(len * sizeof *table);
+            if (table == NULL) {
+                fprintf(stderr, "%s: out of memory for the load profile\n", plant_path);
+                return 1;
+            }
+            for (size_t i = 0; i < len; ++i) {
+                table[i] = (sp_real_t)pdrive->load_table[i];
+            }
+            load.table = table;
+            load.n_rows = pdrive->load_rows;
+            load.n_columns = pdrive->load_columns;
+            for (int c = 0; c < pdrive->load_columns; ++c) {
+                load.mass[c] = pdrive->load_mass[c];
+            }
+            load.interpolation = pdrive->load_interpolation;
+            cfg.load = &load;
+        }
+        const sp_status_t ds = sp_drive_init(&drive_state, &cfg, &p, &ddiag);
+        if (ds != SP_OK) {
+            free(table);
+            drive_problem(plant_path, plant, &ddiag, ds);
+            return 1;
+        }
+        for (int m = 1; m <= n; ++m) {
+            for (int a = 0; a < cfg.n_actuators; ++a) {
+                if (cfg.actuators[a].mass == m) {
+                    act_slot[extra.n_act] = a;
+                    extra.act[extra.n_act++] = m;
+                }
+            }
+            for (int s = 0; s < cfg.n_sensors; ++s) {
+                if (cfg.sensors[s].mass == m) {
+                    sens_mass[extra.n_sens] = m;
+                    extra.sens[extra.n_sens++] = m;
+                }
+            }
+        }
+    }
+    if (sim_output_begin(out, (sim_format_t)format, n, angles, &extra, steps + 1) != 0) {
+        free(table);
         fprintf(stderr, "%s: error writing the output\n", plant_path);
         return 1;
     }
-    const int count = 1 + SP_Y_ANGLE(n, 1) + (angles ? n : 0);
+    const int plain = 1 + SP_Y_ANGLE(n, 1) + (angles ? n : 0);
+    const int count = plain + extra.n_act + 2 * extra.n_sens;
     double row[SIM_MAX_COLUMNS];
     const unsigned csr = sim_fast_float_begin();
     for (long k = 0; k <= steps; ++k) {
@@ -106,17 +201,32 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
                 u[j] = (sp_real_t)in[j];
             }
         }
-        sp_step(&p, x, u, y);
+        if (with_drive) {
+            const sp_real_t *up = sp_drive_before_step(&drive_state, x, u);
+            sp_step(&p, x, up, y);
+            sp_drive_after_step(&drive_state, y, ym);
+        } else {
+            sp_step(&p, x, u, y);
+        }
         row[0] = (double)k * plant->step_s;
-        for (int j = 1; j < count; ++j) {
+        for (int j = 1; j < plain; ++j) {
             row[j] = (double)y[j - 1];
         }
+        for (int a = 0; a < extra.n_act; ++a) {
+            row[plain + a] = (double)drive_state.tau_act[act_slot[a]];
+        }
+        for (int s = 0; s < extra.n_sens; ++s) {
+            row[plain + extra.n_act + 2 * s] = (double)ym[SP_Y_SPEED(n, sens_mass[s])];
+            row[plain + extra.n_act + 2 * s + 1] = (double)ym[SP_Y_ANGLE(n, sens_mass[s])];
+        }
         if (sim_output_row(out, (sim_format_t)format, row, count, SIM_DIGITS) != 0) {
+            free(table);
             sim_fast_float_end(csr);
             fprintf(stderr, "%s: error writing the output at step %ld\n", plant_path, k);
             return 1;
         }
     }
     sim_fast_float_end(csr);
+    free(table);
     return 0;
 }

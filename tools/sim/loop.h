@@ -4,18 +4,20 @@
 
 #include <stdio.h>
 
+#include "pf_drive.h"
 #include "plantfile.h"
 
-/* Inputs are `rows` rows of SP_NU(n) doubles; row k is held over step k, the last row
+/* With drive->present, the commands go through the drive's actuators and the rows get
+ * tau_act_<i>, w_meas_<i> and theta_meas_<i> appended (output.h). Inputs are `rows` rows of SP_NU(n) doubles; row k is held over step k, the last row
  * over any later step. Prints steps + 1 output rows; angles (0 or 1) adds theta_1..theta_n
  * (rad) after the other columns; format is a sim_format_t (output.h). Returns 0, or 1
  * with a message on stderr when the plant cannot be discretised or the output not
  * written. */
-int sim_loop_double(const pf_plant_t *plant, const char *plant_path, int method,
-                    int angles, const double *inputs, long rows, long steps, int format,
-                    FILE *out);
-int sim_loop_float(const pf_plant_t *plant, const char *plant_path, int method,
-                   int angles, const double *inputs, long rows, long steps, int format,
-                   FILE *out);
+int sim_loop_double(const pf_plant_t *plant, const pf_drive_t *drive, const char *plant_path,
+                    int method, int angles, const double *inputs, long rows, long steps,
+                    int format, FILE *out);
+int sim_loop_float(const pf_plant_t *plant, const pf_drive_t *drive, const char *plant_path,
+                   int method, int angles, const double *inputs, long rows, long steps,
+                   int format, FILE *out);
 
 #endif

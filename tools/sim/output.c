@@ -33,9 +33,10 @@ static int npy_begin(FILE *out, long rows, int columns)
     return 0;
 }
 
-int sim_output_begin(FILE *out, sim_format_t format, int n, int angles, long rows)
+int sim_output_begin(FILE *out, sim_format_t format, int n, int angles, const sim_extra_t *extra,
+                     long rows)
 {
-    const int columns = 1 + (angles ? 4 : 3) * n;
+    const int columns = 1 + (angles ? 4 : 3) * n + extra->n_act + 2 * extra->n_sens;
     if (format == sim_npy) {
         return npy_begin(out, rows, columns);
     }
@@ -45,6 +46,12 @@ int sim_output_begin(FILE *out, sim_format_t format, int n, int angles, long row
         for (int j = 1; j <= n; ++j) {
             fprintf(out, ",%s_%d", blocks[b], j);
         }
+    }
+    for (int a = 0; a < extra->n_act; ++a) {
+        fprintf(out, ",tau_act_%d", extra->act[a]);
+    }
+    for (int s = 0; s < extra->n_sens; ++s) {
+        fprintf(out, ",w_meas_%d,theta_meas_%d", extra->sens[s], extra->sens[s]);
     }
     return fputc('\n', out) == EOF ? -1 : 0;
 }

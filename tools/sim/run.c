@@ -48,6 +48,14 @@ static void print_usage(FILE *out)
         "                      > out.npy\n"
         "  -h, --help          this text\n"
         "\n"
+        "A plant file with the drive's sections (actuator:, sensors:, seed:,\n"
+        "load_profile:, see README) runs the commands through the actuators and the\n"
+        "load profile, and appends tau_act_<i> (the torque the actuator of mass i\n"
+        "applies, N m) for each actuated mass and w_meas_<i>, theta_meas_<i> (what the\n"
+        "sensors of mass i report) for each sensed one, in mass order; the columns\n"
+        "above stay the true plant. An emulator's --input-log with the same file\n"
+        "reproduces the values it sent (the measured ones) bit for bit.\n"
+        "\n"
         "CSV numbers are printed with full precision (%%.17g in double, %%.9g in float);\n"
         ".npy stores them exactly. In float the kernel runs with flush-to-zero and\n"
         "denormals-are-zero (x86 SSE): subnormal numbers in the far masses' responses\n"
@@ -139,7 +147,9 @@ int sim_run(int argc, char **argv)
         return 2;
     }
     pf_plant_t plant;
-    if (cli_read_plant("run", plant_path, &plant) != 0) {
+    static pf_drive_t drive;
+    if (cli_read_plant_drive("run", plant_path, &plant, &drive) != 0) {
+        pf_drive_free(&drive);
         return 1;
     }
     sim_inputs_t table = {NULL, 0};
@@ -147,6 +157,7 @@ int sim_run(int argc, char **argv)
         char err[512];
         if (sim_inputs_read(input, plant.n_masses, &table, err, sizeof err) != 0) {
             fprintf(stderr, "sixpole-sim run: %s\n", err);
+            pf_drive_free(&drive);
             return 1;
         }
     }
@@ -159,6 +170,7 @@ int sim_run(int argc, char **argv)
             fprintf(stderr, "sixpole-sim run: --steps %ld: %s has only %ld input rows\n", steps,
                     input, rows);
             sim_inputs_free(&table);
+            pf_drive_free(&drive);
             return 2;
         }
     }
@@ -169,11 +181,12 @@ int sim_run(int argc, char **argv)
         fprintf(stderr, "sixpole-sim run: note: stdout keeps its default buffering\n");
     }
     const int status =
-        use_float ? sim_loop_float(&plant, plant_path, method, angles, inputs, rows, steps,
-                                   (int)format, stdout)
-                  : sim_loop_double(&plant, plant_path, method, angles, inputs, rows, steps,
-                                    (int)format, stdout);
+        use_float ? sim_loop_float(&plant, &drive, plant_path, method, angles, inputs, rows,
+                                   steps, (int)format, stdout)
+                  : sim_loop_double(&plant, &drive, plant_path, method, angles, inputs, rows,
+                                    steps, (int)format, stdout);
     sim_inputs_free(&table);
+    pf_drive_free(&drive);
     if (fflush(stdout) != 0 || ferror(stdout)) {
         fprintf(stderr, "sixpole-sim run: error writing the output\n");
         return 1;

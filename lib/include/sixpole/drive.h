@@ -34,8 +34,8 @@
 ///   theta_meas = 2 pi (turns + floor(fraction counts_per_rev) / counts_per_rev)
 ///                (the encoder's quantised angle; unquantised with counts_per_rev 0)
 ///   w_est      = the true speed (speed none), the difference of the quantised angle over
-///                sample_steps steps, updated on the steps that are multiples of
-///                sample_steps and held between (difference), or the one-step difference
+///                sample_steps steps (the output period), updated on the steps that
+///                are multiples of sample_steps and held between (difference), or the one-step difference
 ///                through a first-order filter (filter)
 ///   w_meas     = (1 + gain_error) w_est + offset + noise_std N(0, 1)
 /// and both are delayed by delay_steps steps. The shaft moments stay true.
@@ -110,6 +110,8 @@ typedef struct {
     double offset_rad_s;            ///< finite: added to the speed
     double gain_error;              ///< finite, > -1: the speed is scaled by 1 + gain_error
     int delay_steps;                ///< 0..SP_DRIVE_MAX_DELAY, of both speed and angle
+    int sample_steps;               ///< span of the difference estimate in steps (set it
+                                    ///< to the output period); 0 means 1
 } sp_sensor_config_t;
 
 /// Interpolation of a load profile between its rows.
@@ -138,8 +140,6 @@ typedef struct {
     int n_sensors;                                   ///< 0..SP_MAX_MASSES
     sp_sensor_config_t sensors[SP_MAX_MASSES];
     uint64_t seed;                                   ///< of the sensors' noise
-    int sample_steps;                                ///< >= 1: the difference estimate's
-                                                     ///< span (the output period in steps)
     const sp_load_profile_t *load;                   ///< NULL: no load profile
 } sp_drive_config_t;
 
@@ -159,7 +159,7 @@ typedef enum {
     sp_drive_param_noise_std,
     sp_drive_param_offset,
     sp_drive_param_gain,
-    sp_drive_param_sample_steps,
+    sp_drive_param_sample_steps,          ///< negative, or above 65535
     sp_drive_param_count,                 ///< n_actuators, n_sensors or a profile's sizes
     sp_drive_param_load,                  ///< a load profile's time or torque (row in index)
     sp_drive_param_plant                  ///< the plant's lags differ from the actuators'
@@ -183,7 +183,7 @@ typedef struct {
 /// Static English text for a parameter ("time_constant", the plant-file key); never NULL.
 const char *sp_drive_param_name(sp_drive_param_t param);
 
-/// The all-off configuration (no actuator, no sensor, seed 0, sample_steps 1, no load),
+/// The all-off configuration (no actuator, no sensor, seed 0, no load),
 /// every entry of both tables zero (so a caller fills in only what it sets). cfg must be
 /// valid. Cost: O(SP_MAX_MASSES).
 void sp_drive_config_default(sp_drive_config_t *cfg);
@@ -250,8 +250,8 @@ typedef struct {
     sp_real_t sens_w[SP_MAX_MASSES];                 ///< held or filtered estimate
     sp_real_t sens_ring[SP_MAX_MASSES][2 * (SP_DRIVE_MAX_DELAY + 1)];
     sp_rng_t sens_rng[SP_MAX_MASSES];
-    int sample_steps;
-    uint32_t sample_age;
+    uint16_t sens_span[SP_MAX_MASSES];               ///< sample_steps, at least 1
+    uint16_t sens_age[SP_MAX_MASSES];                ///< steps since the last sample
     /* The load profile's cursor: the last row whose time has come, -1 before the first. */
     int load_row;
     sp_real_t step_s;

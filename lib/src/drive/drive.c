@@ -46,7 +46,7 @@ const char *sp_drive_param_name(sp_drive_param_t param)
 void sp_drive_config_default(sp_drive_config_t *cfg)
 {
     static const sp_actuator_config_t no_actuator = {0, 0.0, 0, 0.0, 0.0, 0, {{0, 0.0, 0.0}}};
-    static const sp_sensor_config_t no_sensor = {0, 0, sp_speed_true, 0.0, 0.0, 0.0, 0.0, 0};
+    static const sp_sensor_config_t no_sensor = {0, 0, sp_speed_true, 0.0, 0.0, 0.0, 0.0, 0, 0};
     for (int i = 0; i < SP_MAX_MASSES; ++i) {
         cfg->actuators[i] = no_actuator;
         cfg->sensors[i] = no_sensor;
@@ -54,7 +54,6 @@ void sp_drive_config_default(sp_drive_config_t *cfg)
     cfg->n_actuators = 0;
     cfg->n_sensors = 0;
     cfg->seed = 0u;
-    cfg->sample_steps = 1;
     cfg->load = NULL;
 }
 
@@ -131,6 +130,9 @@ static sp_status_t check_sensor(const sp_sensor_config_t *s, int index, int angl
     if (s->delay_steps < 0 || s->delay_steps > SP_DRIVE_MAX_DELAY) {
         return fail(diag, sec, index, s->mass, sp_drive_param_delay_steps);
     }
+    if (s->sample_steps < 0 || s->sample_steps > UINT16_MAX) {
+        return fail(diag, sec, index, s->mass, sp_drive_param_sample_steps);
+    }
     return SP_OK;
 }
 
@@ -190,9 +192,6 @@ sp_status_t sp_drive_check(const sp_drive_config_t *cfg, int n_masses, int angle
     }
     if (cfg->n_sensors < 0 || cfg->n_sensors > n_masses) {
         return fail(diag, sp_drive_section_sensor, 0, 0, sp_drive_param_count);
-    }
-    if (cfg->sample_steps < 1) {
-        return fail(diag, sp_drive_section_sensor, 0, 0, sp_drive_param_sample_steps);
     }
     for (int a = 0; a < cfg->n_actuators; ++a) {
         const int m = cfg->actuators[a].mass;
@@ -279,7 +278,6 @@ sp_status_t sp_drive_init(sp_drive_t *drive, const sp_drive_config_t *cfg,
     drive->load = cfg->load;
     drive->step_s = (sp_real_t)h;
     drive->load_eps_s = (sp_real_t)(h * LOAD_TIME_TOLERANCE);
-    drive->sample_steps = cfg->sample_steps;
     for (int i = 0; i < n; ++i) {
         drive->mass_act[i] = -1;
     }
@@ -304,12 +302,14 @@ sp_status_t sp_drive_init(sp_drive_t *drive, const sp_drive_config_t *cfg,
     for (int s = 0; s < cfg->n_sensors; ++s) {
         const sp_sensor_config_t *c = &cfg->sensors[s];
         const double res = c->counts_per_rev > 0 ? (double)c->counts_per_rev : 1.0;
+        const int span = c->sample_steps > 0 ? c->sample_steps : 1;
+        drive->sens_span[s] = (uint16_t)span;
         drive->sens_mass[s] = (unsigned char)(c->mass - 1);
         drive->sens_speed[s] = (unsigned char)c->speed;
         drive->sens_delay[s] = (unsigned char)c->delay_steps;
         drive->sens_counts[s] = (sp_real_t)c->counts_per_rev;
         drive->sens_res[s] = (sp_real_t)res;
-        drive->sens_diff_scale[s] = (sp_real_t)(TWO_PI / (res * (double)cfg->sample_steps * h));
+        drive->sens_diff_scale[s] = (sp_real_t)(TWO_PI / (res * (double)span * h));
         drive->sens_step_scale[s] = (sp_real_t)(TWO_PI / (res * h));
         drive->sens_filter[s] = c->speed == sp_speed_filter
                                     ? (sp_real_t)-expm1(-h / c->filter_time_constant_s)
@@ -326,7 +326,6 @@ void sp_drive_reset(sp_drive_t *drive)
 {
     const int n = drive->n_masses;
     drive->step = 0u;
-    drive->sample_age = 0u;
     drive->load_row = -1;
     for (int i = 0; i < n; ++i) {
         drive->cut[i] = 0u;
@@ -346,6 +345,7 @@ void sp_drive_reset(sp_drive_t *drive)
     for (int s = 0; s < drive->n_sens; ++s) {
         drive->sens_head[s] = 0u;
         drive->sens_primed[s] = 0u;
+        drive->sens_age[s] = 0u;
         drive->sens_w[s] = (sp_real_t)0;
         drive->sens_turns[s] = (sp_real_t)0;
         drive->sens_pos[s] = (sp_real_t)0;
@@ -474,7 +474,6 @@ void sp_drive_after_step(sp_drive_t *drive, const sp_real_t *y_true, sp_real_t *
 {
     const int n = drive->n_masses;
     const sp_real_t *yt = y_true;
-    const int sample = drive->sample_age == 0u;
     for (int i = 0; i < SP_NY(n); ++i) {
         y_meas[i] = yt[i];
     }
@@ -497,7 +496,7 @@ void sp_drive_after_step(sp_drive_t *drive, const sp_real_t *y_true, sp_real_t *
         switch ((sp_speed_estimate_t)drive->sens_speed[s]) {
         case sp_speed_true: break;
         case sp_speed_difference:
-            if (sample) {
+            if (drive->sens_age[s] == 0u) {
                 drive->sens_w[s] = moved * drive->sens_diff_scale[s];
                 drive->sens_prev_turns[s] = turns;
                 drive->sens_prev_pos[s] = pos;
@@ -523,7 +522,7 @@ void sp_drive_after_step(sp_drive_t *drive, const sp_real_t *y_true, sp_real_t *
         drive->sens_head[s] = (unsigned char)head;
         y_meas[SP_Y_SPEED(n, m + 1)] = drive->sens_ring[s][2 * head];
         y_meas[SP_Y_ANGLE(n, m + 1)] = drive->sens_ring[s][2 * head + 1];
+        drive->sens_age[s] = (uint16_t)(drive->sens_age[s] + 1u < drive->sens_span[s] ? drive->sens_age[s] + 1u : 0u);
     }
-    drive->sample_age = drive->sample_age + 1u < (uint32_t)drive->sample_steps ? drive->sample_age + 1u : 0u;
     drive->step += 1u;
 }

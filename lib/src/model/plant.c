@@ -249,7 +249,8 @@ static int discretise_dense_angles(const sp_chain_t *chain, double step_s, sp_me
  * states appended, s = [x, theta, z], driven by [u, v] held over the step (z_j' = (v_j -
  * z_j) / tau_j, and z_j acts on its mass as tau does). The rows of x and theta give the
  * step and angle coefficients over the kernel's inputs [u, v, z]; the lag states' own row
- * is the caller's exact scalar update. */
+ * is the caller's exact scalar update. The angles are in the exponential with or without
+ * the plant's angles, so turning them on leaves the step coefficients bit for bit. */
 static int discretise_lagged(const sp_chain_t *chain, const double *lag_s, double step_s,
                              int n_lags, int angles, double *coeff, double *angle, double *work)
 {
@@ -258,7 +259,7 @@ static int discretise_lagged(const sp_chain_t *chain, const double *lag_s, doubl
     const size_t ux = (size_t)sp_chain_states(chain);
     const size_t uu = (size_t)SP_NU(n);
     const size_t ul = (size_t)n_lags;
-    const size_t ut = angles ? un : 0u;
+    const size_t ut = un;
     const size_t z0 = ux + ut;          /* first lag-state column */
     const size_t u0 = z0 + ul;          /* first input column */
     const size_t v0 = u0 + uu;          /* first lag-command column */
@@ -301,7 +302,7 @@ static int discretise_lagged(const sp_chain_t *chain, const double *lag_s, doubl
         for (size_t r = 0; r < ux; ++r) {
             coeff[c * ux + r] = f[r * na + col];
         }
-        for (size_t r = 0; r < ut; ++r) {
+        for (size_t r = 0; angles && r < ut; ++r) {
             angle[c * un + r] = f[(ux + r) * na + col] * SP_TURNS_PER_RAD;
         }
     }

@@ -255,11 +255,11 @@ static void encoder_and_speed(void)
     CHECK(make_plant(&plant, k, 3, NULL, h) >= SP_OK);
     sp_drive_config_t cfg;
     sp_drive_config_default(&cfg);
-    cfg.sample_steps = span;
     cfg.n_sensors = 3;
     for (int s = 0; s < 3; ++s) {
         cfg.sensors[s].mass = s + 1;
         cfg.sensors[s].counts_per_rev = cpr;
+        cfg.sensors[s].sample_steps = span;
     }
     cfg.sensors[1].speed = sp_speed_difference;
     cfg.sensors[2].speed = sp_speed_filter;
