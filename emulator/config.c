@@ -438,7 +438,7 @@ static int read_udbc(emu_config_t *cfg, pf_doc_t *doc, const key_set_t *set, pf_
 
 int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
 {
-    static const char *const sections[] = {"can", NULL};
+    static const char *const sections[] = {"can", PF_DRIVE_SECTIONS, NULL};
     pf_doc_t doc;
     memset(cfg, 0, sizeof *cfg);
     snprintf(cfg->path, sizeof cfg->path, "%s", path);
@@ -449,7 +449,8 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
     if (pf_open(&doc, path, err) != 0) {
         return -1;
     }
-    if (pf_read_plant(&doc, sections, &cfg->plant_file, err) != 0) {
+    if (pf_read_plant(&doc, sections, &cfg->plant_file, err) != 0 ||
+        pf_read_drive(&doc, &cfg->plant_file, &cfg->drive_file, err) != 0) {
         pf_close(&doc);
         return -1;
     }
@@ -604,6 +605,52 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
     }
 }
 
+/* The drive of the drive's sections, on the emulator's plant, attached to emu: the
+ * actuators act between the profile's held inputs and the plant, and the frames carry
+ * what the sensors report. */
+static int attach_drive(emu_config_t *cfg, sp_emu_t *emu, pf_error_t *err)
+{
+    const pf_drive_t *pd = &cfg->drive_file;
+    sp_drive_config_t dcfg = pd->cfg;
+    cfg->drive = malloc(sizeof *cfg->drive);
+    if (cfg->drive == NULL) {
+        snprintf(err->text, sizeof err->text, "%s: out of memory", cfg->path);
+        return -1;
+    }
+    if (pd->has_load) {
+        const size_t len = (size_t)pd->load_rows * (size_t)(pd->load_columns + 1);
+        cfg->load_table = malloc(len * sizeof *cfg->load_table);
+        if (cfg->load_table == NULL) {
+            snprintf(err->text, sizeof err->text, "%s: out of memory", cfg->path);
+            return -1;
+        }
+        for (size_t i = 0; i < len; ++i) {
+            cfg->load_table[i] = (sp_real_t)pd->load_table[i];
+        }
+        cfg->load.table = cfg->load_table;
+        cfg->load.n_rows = pd->load_rows;
+        cfg->load.n_columns = pd->load_columns;
+        for (int c = 0; c < pd->load_columns; ++c) {
+            cfg->load.mass[c] = pd->load_mass[c];
+        }
+        cfg->load.interpolation = pd->load_interpolation;
+        dcfg.load = &cfg->load;
+    }
+    sp_drive_diag_t diag;
+    const sp_status_t status = sp_drive_init(cfg->drive, &dcfg, &cfg->plant, &diag);
+    if (status != SP_OK) {
+        snprintf(err->text, sizeof err->text, "%s: %s: entry %d: %s: %s", cfg->path,
+                 diag.section == sp_drive_section_sensor ? "sensors" : "actuator",
+                 diag.index + 1, sp_drive_param_name(diag.param), sp_status_str(status));
+        return -1;
+    }
+    if (sp_emu_attach_drive(emu, cfg->drive) != SP_OK) {
+        snprintf(err->text, sizeof err->text, "%s: the drive does not fit the plant", cfg->path);
+        return -1;
+    }
+    return 0;
+}
+
 int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t state_len,
                      const char *const override[sp_emu_key_count], pf_error_t *err)
 {
@@ -620,9 +667,21 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
         angles |= sp_emu_out_selected(&cfg->can, (sp_emu_out_t)k) &&
                   sp_emu_out_kind((sp_emu_out_t)k)->needs_angles;
     }
+    /* The drive's encoders, estimates and ripple read the angles too. */
+    const pf_drive_t *pd = &cfg->drive_file;
+    angles |= pd->present && pd->needs_angles;
     sp_chain_t chain = {cfg->plant_file.components, n, angles};
-    const size_t coeff_len = (size_t)SP_COEFF_LEN(n);
-    const size_t work_len = (size_t)SP_WORK_LEN(n);
+    double lags[SP_MAX_MASSES];
+    sp_drive_diag_t ddiag;
+    const int n_lags = pd->present ? sp_drive_lags(&pd->cfg, n, lags, &ddiag) : 0;
+    if (n_lags < 0) {
+        snprintf(err->text, sizeof err->text, "%s: %s: entry %d: %s: %s", cfg->path,
+                 ddiag.section == sp_drive_section_sensor ? "sensors" : "actuator",
+                 ddiag.index + 1, sp_drive_param_name(ddiag.param), sp_status_str(n_lags));
+        return -1;
+    }
+    const size_t coeff_len = (size_t)(n_lags > 0 ? SP_COEFF_LEN_LAGS(n) : SP_COEFF_LEN(n));
+    const size_t work_len = (size_t)(n_lags > 0 ? SP_WORK_LEN_LAGS(n) : SP_WORK_LEN(n));
     sp_diag_t diag = {0, sp_param_none};
 
     cfg->coeff = malloc(coeff_len * sizeof *cfg->coeff);
@@ -632,8 +691,9 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
         snprintf(err->text, sizeof err->text, "%s: out of memory for %d masses", cfg->path, n);
         return -1;
     }
-    int status = sp_plant_init(&cfg->plant, &chain, cfg->plant_file.step_s, sp_method_zoh,
-                               cfg->coeff, coeff_len, work, work_len, &diag);
+    int status = sp_plant_init_lags(&cfg->plant, &chain, n_lags > 0 ? lags : NULL,
+                                    cfg->plant_file.step_s, sp_method_zoh, cfg->coeff,
+                                    coeff_len, work, work_len, &diag);
     free(work);
     if (status < 0) {
         snprintf(err->text, sizeof err->text, "%s: masses[%d].%s: %s", cfg->path, diag.mass,
@@ -676,13 +736,18 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
         }
         return -1;
     }
-    return 0;
+    return pd->present ? attach_drive(cfg, emu, err) : 0;
 }
 
 void emu_config_free(emu_config_t *cfg)
 {
     free(cfg->coeff);
     cfg->coeff = NULL;
+    free(cfg->drive);
+    cfg->drive = NULL;
+    free(cfg->load_table);
+    cfg->load_table = NULL;
+    pf_drive_free(&cfg->drive_file);
     free(cfg->udbc);
     cfg->udbc = NULL;
     cfg->can.udbc = NULL;

@@ -5,6 +5,7 @@
 
 #include <stddef.h>
 
+#include "pf_drive.h"
 #include "plantfile.h"
 #include "sixpole/emu.h"
 #include "dbc_map.h"
@@ -32,6 +33,12 @@ typedef struct {
     /* The dbc profile's table and what resolving it found (malloc'd; NULL for the other
      * profiles). */
     emu_dbcmap_t *udbc;
+    /* The drive's sections (actuator, sensors, seed, load_profile) and, when present,
+     * the drive the emulator runs (malloc'd by emu_config_setup, as its load table). */
+    pf_drive_t drive_file;
+    sp_drive_t *drive;
+    sp_real_t *load_table;
+    sp_load_profile_t load;
 } emu_config_t;
 
 /* Reads CONFIG (plant plus `can:`) with defaults for absent keys. Returns 0, or -1 with

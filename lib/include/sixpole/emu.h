@@ -299,7 +299,9 @@ typedef struct {
     const sp_plant_t *plant;
     sp_real_t *x;                               ///< caller's state, SP_STATE_LEN(n)
     sp_emu_config_t cfg;
-    sp_real_t u[SP_NU(SP_MAX_MASSES)];          ///< held inputs u[k]
+    sp_real_t u[SP_NU(SP_MAX_MASSES) + 2 * SP_MAX_MASSES]; ///< held inputs u[k]; the lag
+                                                ///< inputs of a plant with lags stay 0
+                                                ///< (a drive_stage supplies them)
     sp_real_t y[SP_NY(SP_MAX_MASSES)];          ///< outputs of the last step
     uint8_t last_counter[SP_MAX_MASSES + 1];    ///< per command message (w0 last)
     uint8_t synced[SP_MAX_MASSES + 1];          ///< 1 once a frame of that message was accepted

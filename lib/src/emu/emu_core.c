@@ -298,7 +298,7 @@ void sp_emu_reset(sp_emu_t *emu)
     int i;
 
     sp_state_zero(emu->plant, emu->x);
-    for (i = 0; i < SP_NU(SP_MAX_MASSES); ++i) {
+    for (i = 0; i < SP_NU(SP_MAX_MASSES) + 2 * SP_MAX_MASSES; ++i) {
         emu->u[i] = (sp_real_t)0;
     }
     emu->step = 0u;
