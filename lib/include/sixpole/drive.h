@@ -250,6 +250,8 @@ typedef struct {
     sp_real_t sens_w[SP_MAX_MASSES];                 ///< held or filtered estimate
     sp_real_t sens_ring[SP_MAX_MASSES][2 * (SP_DRIVE_MAX_DELAY + 1)];
     sp_rng_t sens_rng[SP_MAX_MASSES];
+    sp_real_t sens_spare[SP_MAX_MASSES];             ///< float variant: Box-Muller's second
+    unsigned char sens_has_spare[SP_MAX_MASSES];
     uint16_t sens_span[SP_MAX_MASSES];               ///< sample_steps, at least 1
     uint16_t sens_age[SP_MAX_MASSES];                ///< steps since the last sample
     /* The load profile's cursor: the last row whose time has come, -1 before the first. */
@@ -299,7 +301,9 @@ const sp_real_t *sp_drive_before_step(sp_drive_t *drive, const sp_real_t *x,
 /// The sensor stage, after sp_step wrote the true outputs y_true (SP_NY(n) values): writes
 /// the measured outputs to y_meas (SP_NY(n) values, not aliasing y_true; the true ones for
 /// what no sensor measures) and advances the drive's step. Cannot fail by contract. Cost: O(n) with, per sensor, one floor, a few
-/// multiply-adds and, with noise, one sp_rng_normal.
+/// multiply-adds and, with noise, one standard normal deviate (sp_rng_normal in double;
+/// in float the same Box-Muller transform in float from 24-bit uniforms, so the float
+/// variant's step has no double arithmetic: the two variants' noise sequences differ).
 void sp_drive_after_step(sp_drive_t *drive, const sp_real_t *y_true, sp_real_t *y_meas);
 
 #ifdef __cplusplus

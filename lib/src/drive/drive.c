@@ -8,6 +8,11 @@
 #define REAL_FLOOR floorf
 #define REAL_COS cosf
 #define REAL_HUGE HUGE_VALF
+/* The float variant's normal deviates: Box-Muller in float from the top 24 bits of two
+ * draws, so its step path has no double arithmetic (software on a single-precision FPU).
+ * u1 is in (0, 1], so the logarithm is finite. */
+#define FLOAT_BITS_SHIFT 40
+#define FLOAT_UNIT (1.0f / 16777216.0f)
 #else
 #define REAL_FLOOR floor
 #define REAL_COS cos
@@ -357,6 +362,8 @@ void sp_drive_reset(sp_drive_t *drive)
         /* The stream is the mass index: a sensor added on another mass leaves this one's
          * noise as it was. */
         sp_rng_seed(&drive->sens_rng[s], drive->seed, (uint32_t)drive->sens_mass[s]);
+        drive->sens_has_spare[s] = 0u;
+        drive->sens_spare[s] = (sp_real_t)0;
     }
 }
 
@@ -402,6 +409,26 @@ static void add_load(sp_drive_t *d, sp_real_t *u)
     for (int c = 1; c < stride; ++c) {
         u[p->mass[c - 1] - 1] += row[c];
     }
+}
+
+/* One standard normal deviate of sensor s's stream. */
+static sp_real_t normal(sp_drive_t *d, int s)
+{
+#if SP_REAL_IS_FLOAT
+    if (d->sens_has_spare[s]) {
+        d->sens_has_spare[s] = 0u;
+        return d->sens_spare[s];
+    }
+    const float u1 = (float)((sp_rng_u64(&d->sens_rng[s]) >> FLOAT_BITS_SHIFT) + 1u) * FLOAT_UNIT;
+    const float u2 = (float)(sp_rng_u64(&d->sens_rng[s]) >> FLOAT_BITS_SHIFT) * FLOAT_UNIT;
+    const float r = sqrtf(-2.0f * logf(u1));
+    const float a = (float)TWO_PI * u2;
+    d->sens_spare[s] = r * sinf(a);
+    d->sens_has_spare[s] = 1u;
+    return r * cosf(a);
+#else
+    return sp_rng_normal(&d->sens_rng[s]);
+#endif
 }
 
 static sp_real_t clamp(sp_real_t v, sp_real_t limit)
@@ -512,7 +539,7 @@ void sp_drive_after_step(sp_drive_t *drive, const sp_real_t *y_true, sp_real_t *
         }
         w = drive->sens_gain[s] * w + drive->sens_offset[s];
         if (drive->sens_noise[s] > (sp_real_t)0) {
-            w += drive->sens_noise[s] * (sp_real_t)sp_rng_normal(&drive->sens_rng[s]);
+            w += drive->sens_noise[s] * normal(drive, s);
         }
         const int len = drive->sens_delay[s] + 1;
         int head = drive->sens_head[s];
