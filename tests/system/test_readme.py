@@ -93,6 +93,7 @@ SHELL_COMMANDS = [
     *blocks(section("sixpole-sim"), "sh")[0].splitlines(),
     blocks(section("sixpole-emu"), "sh")[0].splitlines()[0],
     blocks(section("A CANopen servo drive (CiA 402)"), "sh")[0].splitlines()[0],
+    blocks(section("The drive and its sensors"), "sh")[0].splitlines()[0],
 ]
 
 
@@ -110,6 +111,14 @@ def test_shell_commands_run_as_written(command: str, sixpole_build: Path) -> Non
     target = ROOT / command.split("> ")[1]
     header = target.read_text().splitlines()[0]
     assert header.startswith(("t,", "f,", "VERSION", "[FileInfo]")), header
+
+
+def test_drive_section_shows_the_shipped_example() -> None:
+    (shown,) = blocks(section("The drive and its sensors"), "yaml")
+    shipped = yaml.safe_load((ROOT / "examples" / "drive.yaml").read_text())
+    assert yaml.safe_load(shown) == {
+        k: v for k, v in shipped.items() if k not in ("step", "masses")
+    }
 
 
 def test_user_dbc_section_shows_the_shipped_mapping() -> None:
