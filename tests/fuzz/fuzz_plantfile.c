@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "fuzz_check.h"
+#include "pf_drive.h"
 #include "plantfile.h"
 
 #define NAME "fuzz.yaml"
@@ -55,7 +56,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         pf_close(&doc);
         return 0;
     }
-    static const char *const extra[] = {"can", NULL};
+    static const char *const extra[] = {"can", PF_DRIVE_SECTIONS, NULL};
     pf_plant_t plant;
     if (pf_read_plant(&doc, extra, &plant, &err) == 0) {
         FUZZ_REQUIRE(plant.n_masses >= 1 && plant.n_masses <= SP_MAX_MASSES, "mass count");
@@ -64,6 +65,18 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         FUZZ_REQUIRE(sp_chain_validate(&chain, NULL) == SP_OK, "accepted chain is valid");
         for (int i = 0; i < plant.n_masses; ++i) {
             FUZZ_REQUIRE(memchr(plant.names[i], '\0', PF_NAME_LEN) != NULL, "name terminated");
+        }
+        /* The drive's sections, but not a load profile: its CSV is a file the input
+         * would name. */
+        if (pf_section(&doc, "load_profile") == NULL) {
+            static pf_drive_t drive;
+            if (pf_read_drive(&doc, &plant, &drive, &err) == 0) {
+                FUZZ_REQUIRE(sp_drive_check(&drive.cfg, plant.n_masses, 1, NULL) == SP_OK,
+                             "an accepted drive passes the library's check");
+            } else {
+                require_message(&err);
+            }
+            pf_drive_free(&drive);
         }
     } else {
         require_message(&err);
