@@ -13,6 +13,7 @@ set(SIXPOLE_LIB_CORE_SOURCES
   src/drive/drive.c
   src/emu/emu_codec.c
   src/emu/emu_core.c
+  src/emu/emu_drive.c
   src/emu/emu_layout.c
   src/emu/emu_pace.c
   src/emu/profile_native.c

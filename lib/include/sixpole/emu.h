@@ -330,6 +330,9 @@ typedef struct {
     } drive;
     sp_drive_t *drive_stage;                    ///< actuators and sensors (sp_emu_attach_
                                                 ///< drive), NULL (the default) for none
+    const struct sp_emu_drive_ops *drive_ops;   ///< the drive's stages, called through
+                                                ///< these so that a program that never
+                                                ///< attaches a drive does not link them
     sp_real_t y_true[SP_NY(SP_MAX_MASSES)];     ///< with a drive_stage: the true outputs of
                                                 ///< the last step (y holds the measured
                                                 ///< ones); without one not written

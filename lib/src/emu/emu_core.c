@@ -270,6 +270,7 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     emu->plant = plant;
     emu->x = state;
     emu->drive_stage = NULL;
+    emu->drive_ops = NULL;
     emu->cfg = *cfg;
     emu->output_on = 1;
     emu->pending = 0u;
@@ -304,7 +305,7 @@ void sp_emu_reset(sp_emu_t *emu)
     emu->step = 0u;
     emu->n_replies = 0u;
     if (emu->drive_stage != NULL) {
-        sp_drive_reset(emu->drive_stage);
+        emu->drive_ops->reset(emu->drive_stage);
     }
     switch (emu->cfg.profile) {
     case sp_profile_native: emu_native_reset(emu); break;
@@ -348,18 +349,6 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     return taken;
 }
 
-sp_status_t sp_emu_attach_drive(sp_emu_t *emu, sp_drive_t *drive)
-{
-    if (emu == NULL || (drive != NULL && drive->plant != emu->plant)) {
-        return SP_ERR_ARGUMENT;
-    }
-    emu->drive_stage = drive;
-    if (drive != NULL) {
-        sp_drive_reset(drive);
-    }
-    return SP_OK;
-}
-
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
 {
     uint32_t k = emu->step;
@@ -374,12 +363,12 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     case sp_profile_count: break;
     }
     if (emu->drive_stage != NULL) {
-        u = sp_drive_before_step(emu->drive_stage, emu->x, emu->u);
+        u = emu->drive_ops->before_step(emu->drive_stage, emu->x, emu->u);
         y = emu->y_true;
     }
     sp_step(emu->plant, emu->x, u, y);
     if (emu->drive_stage != NULL) {
-        sp_drive_after_step(emu->drive_stage, emu->y_true, emu->y);
+        emu->drive_ops->after_step(emu->drive_stage, emu->y_true, emu->y);
     }
     emu->step = k + 1u;
     emu_add_saturating(&emu->counts.steps, 1u);

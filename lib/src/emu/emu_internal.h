@@ -97,4 +97,13 @@ void emu_add_saturating(uint32_t *count, uint32_t n);
  * belongs to a known step. */
 uint32_t emu_period_steps(const sp_plant_t *plant, double period_s);
 
+/* The drive's stages as sp_emu_attach_drive (emu_drive.c) sets them: the core calls them
+ * only through this table, so sp_emu_step does not pull the drive's code (and the float
+ * libm it needs) into a program that never attaches one. */
+struct sp_emu_drive_ops {
+    const sp_real_t *(*before_step)(sp_drive_t *drive, const sp_real_t *x, const sp_real_t *u_cmd);
+    void (*after_step)(sp_drive_t *drive, const sp_real_t *y_true, sp_real_t *y_meas);
+    void (*reset)(sp_drive_t *drive);
+};
+
 #endif
