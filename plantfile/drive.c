@@ -14,25 +14,19 @@
 #define CSV_LINE_LEN 4096
 #define TORQUE_PREFIX "torque_"
 
-static void fail_at(pf_error_t *err, const pf_doc_t *doc, int line, const char *context,
-                    const char *key, const char *fmt, ...)
 #if defined(__GNUC__)
-    __attribute__((format(printf, 6, 7)))
+__attribute__((format(printf, 6, 7)))
 #endif
-    ;
-
 static void fail_at(pf_error_t *err, const pf_doc_t *doc, int line, const char *context,
                     const char *key, const char *fmt, ...)
 {
-    const int used = snprintf(err->text, sizeof err->text, "%s:%d: %s%s%s: ", doc->path, line,
-                              context, key[0] != '\0' ? "." : "", key);
-    if (used < 0 || (size_t)used >= sizeof err->text) {
-        return;
-    }
+    char problem[PF_ERROR_LEN / 2];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(err->text + used, sizeof err->text - (size_t)used, fmt, ap);
+    vsnprintf(problem, sizeof problem, fmt, ap);
     va_end(ap);
+    snprintf(err->text, sizeof err->text, "%.255s:%d: %.80s%s%.80s: %.500s", doc->path, line,
+             context, key[0] != '\0' ? "." : "", key, problem);
 }
 
 static int node_line(const yaml_node_t *node)
@@ -250,14 +244,12 @@ static int read_sensor(pf_doc_t *doc, yaml_node_t *node, int index, const pf_pla
         return -1;
     }
     s->counts_per_rev = counts;
-    if (!fields[2].seen) {
+    if (!fields[2].seen || strcmp(speed, "true") == 0) {
         s->speed = sp_speed_true;
     } else if (strcmp(speed, "difference") == 0) {
         s->speed = sp_speed_difference;
     } else if (strcmp(speed, "filter") == 0) {
         s->speed = sp_speed_filter;
-    } else if (strcmp(speed, "true") == 0) {
-        s->speed = sp_speed_true;
     } else {
         fail_at(err, doc, fields[2].line, context, "speed",
                 "unknown estimate '%s' (expected difference, filter or true)", speed);
@@ -439,7 +431,7 @@ static int read_csv(const pf_doc_t *doc, int yaml_line, const pf_plant_t *plant,
         const int stride = drive->load_columns + 1;
         if (n != stride) {
             snprintf(err->text, sizeof err->text, "%s:%d: %d values, the header has %d", path,
-                     lineno, n > stride ? n : n, stride);
+                     lineno, n, stride);
             goto done;
         }
         if ((size_t)drive->load_rows + 1 > cap) {

@@ -214,7 +214,7 @@ typedef struct {
     uint32_t step;                                   ///< steps since the last reset
     /* Per actuator (slot a), prepared at init in the real type. */
     unsigned char act_mass[SP_MAX_MASSES];           ///< 0-based mass
-    signed char act_lag[SP_MAX_MASSES];              ///< lag slot j, or -1
+    int16_t act_lag[SP_MAX_MASSES];                  ///< lag slot j, or -1
     unsigned char act_delay[SP_MAX_MASSES];
     unsigned char act_head[SP_MAX_MASSES];           ///< delay line's oldest entry
     unsigned char act_ripples[SP_MAX_MASSES];
@@ -224,7 +224,7 @@ typedef struct {
     sp_real_t act_last[SP_MAX_MASSES];               ///< output of the slew limiter
     sp_real_t lag_z[SP_MAX_MASSES];                  ///< lag state per lag slot
     sp_real_t act_ring[SP_MAX_MASSES][SP_DRIVE_MAX_DELAY + 1];
-    signed char mass_act[SP_MAX_MASSES];             ///< actuator slot of each mass, or -1
+    int16_t mass_act[SP_MAX_MASSES];                 ///< actuator slot of each mass, or -1
     unsigned char cut[SP_MAX_MASSES];                ///< per mass: 1 while sp_drive_cut holds it
     sp_real_t ripple_order[SP_MAX_MASSES][SP_DRIVE_MAX_HARMONICS];
     sp_real_t ripple_amp[SP_MAX_MASSES][SP_DRIVE_MAX_HARMONICS];

@@ -257,7 +257,7 @@ sp_status_t sp_drive_init(sp_drive_t *drive, const sp_drive_config_t *cfg,
     }
     const double h = plant->step_s;
     /* Lag slots in ascending mass order, as the plant's inputs (sp_chain_t). */
-    signed char slot[SP_MAX_MASSES];
+    int16_t slot[SP_MAX_MASSES];
     int lags = 0;
     for (int i = 0; i < n; ++i) {
         slot[i] = -1;
@@ -269,7 +269,7 @@ sp_status_t sp_drive_init(sp_drive_t *drive, const sp_drive_config_t *cfg,
     }
     for (int i = 0; i < n; ++i) {
         if (slot[i] == 0) {
-            slot[i] = (signed char)lags++;
+            slot[i] = (int16_t)lags++;
         }
     }
     if (lags != plant->n_lags) {
@@ -289,7 +289,7 @@ sp_status_t sp_drive_init(sp_drive_t *drive, const sp_drive_config_t *cfg,
     for (int a = 0; a < cfg->n_actuators; ++a) {
         const sp_actuator_config_t *c = &cfg->actuators[a];
         const int m = c->mass - 1;
-        drive->mass_act[m] = (signed char)a;
+        drive->mass_act[m] = (int16_t)a;
         drive->act_mass[a] = (unsigned char)m;
         drive->act_lag[a] = slot[m];
         drive->act_delay[a] = (unsigned char)c->delay_steps;

@@ -355,7 +355,7 @@ static void noise_moments(void)
     double sum = 0.0;
     double sq = 0.0;
     double cross = 0.0;
-    sp_real_t first[4];
+    sp_real_t first[4] = {0, 0, 0, 0};
     for (int j = 0; j < samples; ++j) {
         (void)sp_drive_before_step(&drive, x, u);
         sp_step(&plant, x, drive.u, y);
