@@ -36,7 +36,10 @@ set(_libm acos asin atan atan2 cos sin tan cosh sinh tanh exp exp2 expm1 log log
     log2 pow sqrt cbrt hypot fabs floor ceil fmod frexp ldexp modf round trunc fmin fmax fma
     copysign nextafter scalbn ilogb
     __fpclassifyd __fpclassifyf __isinfd __isnand __isinff __isnanf __finite __isinf __isnan
-    __fpclassify finite isinf isnan)
+    __fpclassify finite isinf isnan
+    # gcc merges a sin and a cos of one argument (Box-Muller's pair) into sincos, a libm
+    # function of glibc and newlib alike.
+    sincos)
 # The linker defines _GLOBAL_OFFSET_TABLE_ for position-independent code on i386 (-m32).
 set(_compiler memcpy memset memmove memcmp _GLOBAL_OFFSET_TABLE_)
 
