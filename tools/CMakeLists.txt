@@ -17,3 +17,4 @@ add_dependencies(sixpole-sim sixpole_float)
 install(TARGETS sixpole-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 add_subdirectory(gen)
+add_subdirectory(fmu)
