@@ -18,11 +18,24 @@ typedef struct {
 static void fmu2_log(void *env, int is_error, const char *message)
 {
     const fmu2_instance_t *inst = (const fmu2_instance_t *)env;
-    if (inst->callbacks.logger != NULL) {
-        inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->name,
-                               is_error ? fmi2Error : fmi2OK,
-                               is_error ? "logStatusError" : "logEvents", "%s", message);
+    if (inst->callbacks.logger == NULL) {
+        return;
     }
+    /* The logger takes a printf format: the message goes as one with its '%' doubled, so
+     * that importers that read no further arguments (a logger written in Python through
+     * ctypes) still receive the whole text. */
+    char format[2 * FMU_MESSAGE_LEN];
+    size_t k = 0;
+    for (const char *c = message; *c != '\0' && k + 2 < sizeof format; ++c) {
+        if (*c == '%') {
+            format[k++] = '%';
+        }
+        format[k++] = *c;
+    }
+    format[k] = '\0';
+    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->name,
+                           is_error ? fmi2Error : fmi2OK, is_error ? "logStatusError" : "logEvents",
+                           format);
 }
 
 /* Memory from the importer's allocator goes back to it; without one, to the C library. */

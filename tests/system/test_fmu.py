@@ -1,0 +1,525 @@
+"""sixpole-fmu: FMI 2.0 and 3.0 co-simulation FMUs, checked by third-party importers.
+
+Every FMU here is built by the real tool from a plant file and run by FMPy (its own
+loader binds every FMI function of the binary). The reference is `sixpole-sim run` on the
+same plant file with the same input: the FMU holds its inputs over a DoStep, as the
+simulator holds input row k over step k, so the two agree bit for bit (the tolerance is
+zero: np.array_equal). The plants are random (seeded) chains and trees written here, not
+the repository's examples.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import zipfile
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.build import build_platform_binary
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+from conftest import REPO, plant_yaml
+
+Masses = list[dict[str, object]]
+
+
+@pytest.fixture(scope="session")
+def sixpole_fmu(sixpole_build: Path) -> Path:
+    """Path of the sixpole-fmu executable in the build."""
+    tool = sixpole_build / "bin" / "sixpole-fmu"
+    if not tool.is_file():
+        raise FileNotFoundError(
+            f"{tool} is missing: build the sixpole-fmu target (it needs libzip-dev and the "
+            "FMI headers from fmpy: scripts/setup installs both)"
+        )
+    return tool
+
+
+FmuBuilder = Callable[..., Path]
+
+
+@pytest.fixture
+def build_fmu(sixpole_fmu: Path, tmp_path: Path) -> FmuBuilder:
+    """build_fmu(plant, fmi, *extra) runs sixpole-fmu and returns the FMU's path."""
+    counter = [0]
+
+    def build(plant: Path, fmi: int, *extra: str) -> Path:
+        counter[0] += 1
+        out = tmp_path / f"{plant.stem}-{counter[0]}-fmi{fmi}.fmu"
+        proc = subprocess.run(
+            [str(sixpole_fmu), str(plant), "-o", str(out), "--fmi", str(fmi), *extra],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=False,
+        )
+        assert proc.returncode == 0, f"sixpole-fmu failed: {proc.stderr}"
+        return out
+
+    return build
+
+
+def random_chain(rng: np.random.Generator, n: int) -> Masses:
+    """A straight chain: mass 1 free, every further mass on an elastic, damped shaft."""
+    masses: Masses = []
+    for i in range(n):
+        mass: dict[str, object] = {
+            "name": f"m{i + 1}",
+            "inertia": float(rng.uniform(0.005, 0.1)),
+            "friction": float(rng.uniform(0.0, 0.02)),
+        }
+        if i > 0:
+            mass["stiffness"] = float(rng.uniform(200.0, 3000.0))
+            mass["damping"] = float(rng.uniform(0.05, 0.8))
+        masses.append(mass)
+    return masses
+
+
+def random_tree(rng: np.random.Generator) -> Masses:
+    """A motor, a gearbox behind a reduction, and two geared branches off the gearbox."""
+    masses = random_chain(rng, 4)
+    masses[1]["gear"] = float(rng.uniform(2.0, 6.0))
+    masses[2]["gear"] = -float(rng.uniform(1.2, 3.0))
+    masses[2]["parent"] = "m2"
+    masses[3]["gear"] = float(rng.uniform(0.5, 2.0))
+    masses[3]["parent"] = "m2"
+    return masses
+
+
+def write_plant_file(path: Path, step: float, masses: Masses) -> Path:
+    path.write_text(plant_yaml(step, masses))
+    return path
+
+
+def sim_reference(
+    sixpole_sim: Path,
+    plant: Path,
+    tmp_path: Path,
+    columns: Mapping[str, Sequence[float]],
+    angles: bool = False,
+) -> np.ndarray:
+    """`sixpole-sim run --format npy` on plant with per-plant-step input columns."""
+    names = list(columns)
+    steps = len(columns[names[0]])
+    csv = tmp_path / f"{plant.stem}-input.csv"
+    rows = zip(*(columns[c] for c in names), strict=True)
+    csv.write_text(
+        ",".join(names) + "\n" + "\n".join(",".join(repr(float(v)) for v in r) for r in rows)
+    )
+    args = [str(sixpole_sim), "run", str(plant), "--input", str(csv), "--format", "npy"]
+    if angles:
+        args.append("--angles")
+    out = tmp_path / f"{plant.stem}-sim.npy"
+    with out.open("wb") as f:
+        subprocess.run(args, stdout=f, check=True, timeout=120)
+    data = np.load(out)
+    assert data.shape[0] == steps + 1
+    return data
+
+
+def output_names(n: int, angles: bool = False) -> list[str]:
+    kinds = ["w", "M", "Mc"] + (["theta"] if angles else [])
+    return [f"{k}_{i}" for k in kinds for i in range(1, n + 1)]
+
+
+def held_inputs(
+    rng: np.random.Generator, n: int, intervals: int, k: int, w0: float | None
+) -> dict[str, np.ndarray]:
+    """Inputs constant over each communication interval of k plant steps, one value per
+    plant step (the simulator's rows); w0 a constant when given, else random."""
+    cols: dict[str, np.ndarray] = {}
+    for i in range(1, n + 1):
+        cols[f"tau_{i}"] = np.repeat(rng.uniform(-2.0, 2.0, intervals), k)
+    cols["w0"] = (
+        np.full(intervals * k, w0)
+        if w0 is not None
+        else np.repeat(rng.uniform(-5.0, 5.0, intervals), k)
+    )
+    return cols
+
+
+def fmpy_signal(cols: Mapping[str, np.ndarray], k: int, h: float) -> np.ndarray:
+    """The same inputs as an FMPy input signal: a step at every communication point
+    (two rows with the same time), so that FMPy applies exactly the held value there."""
+    names = list(cols)
+    intervals = len(cols[names[0]]) // k
+    times: list[float] = []
+    values: list[list[float]] = []
+    for j in range(intervals):
+        t = j * h
+        row = [float(cols[c][j * k]) for c in names]
+        if j > 0:
+            times.append(t)
+            values.append(values[-1])
+        times.append(t)
+        values.append(row)
+    times.append(intervals * h)
+    values.append(values[-1])
+    dtype = [("time", np.float64)] + [(c, np.float64) for c in names]
+    return np.array([(t, *v) for t, v in zip(times, values, strict=True)], dtype=dtype)
+
+
+PLANT_STEP = 1e-3
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("shape", ["chain", "tree"])
+def test_simulate_fmu_reproduces_sixpole_sim(
+    fmi: int,
+    shape: str,
+    build_fmu: FmuBuilder,
+    sixpole_sim: Path,
+    tmp_path: Path,
+) -> None:
+    """FMPy's simulate_fmu with inputs, three plant steps per DoStep, against sixpole-sim
+    at every communication point, every output (angles included), bit for bit. w0 is a
+    constant here: FMPy samples the outputs after a DoStep before it sets the next
+    inputs, so M_1's direct term b_1 w0 would carry the previous w0 (the hand-driven test
+    below sets w0 freely)."""
+    rng = np.random.default_rng(11 if shape == "chain" else 12)
+    masses = random_chain(rng, 3) if shape == "chain" else random_tree(rng)
+    plant = write_plant_file(tmp_path / f"{shape}.yaml", PLANT_STEP, masses)
+    fmu = build_fmu(plant, fmi, "--angles")
+    assert validate_fmu(str(fmu)) == []
+    n, k, intervals = len(masses), 3, 40
+    h = k * PLANT_STEP
+    cols = held_inputs(rng, n, intervals, k, w0=0.0 if shape == "tree" else 7.5)
+    result = simulate_fmu(
+        str(fmu),
+        stop_time=intervals * h,
+        output_interval=h,
+        input=fmpy_signal(cols, k, h),
+        output=output_names(n, angles=True),
+    )
+    ref = sim_reference(sixpole_sim, plant, tmp_path, cols, angles=True)
+    assert len(result) == intervals + 1
+    np.testing.assert_array_equal(result["time"], np.arange(intervals + 1) * h)
+    sampled = ref[::k]
+    for column, name in enumerate(output_names(n, angles=True), start=1):
+        assert np.array_equal(result[name], sampled[:, column]), name
+    assert np.max(np.abs(sampled[:, 1 : n + 1])) > 0.1, "the run should move the masses"
+
+
+def drive_by_hand(
+    fmu: Path,
+    fmi: int,
+    n: int,
+    cols: Mapping[str, np.ndarray],
+    k: int,
+    h: float,
+    start: Mapping[str, float] | None = None,
+) -> np.ndarray:
+    """The co-simulation call sequence, driven directly: at every communication point set
+    the inputs, read every output, then DoStep(h). Rows as sixpole-sim's columns."""
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipdir = fmu.parent / (fmu.stem + "-unzipped")
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(unzipdir)
+    cls = FMU2Slave if fmi == 2 else FMU3Slave
+    slave = cls(
+        guid=md.guid,
+        unzipDirectory=str(unzipdir),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="by-hand",
+    )
+    get = slave.getReal if fmi == 2 else slave.getFloat64
+    put = slave.setReal if fmi == 2 else slave.setFloat64
+    slave.instantiate()
+    if fmi == 2:
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+    else:
+        slave.enterInitializationMode(startTime=0.0)
+    if start:
+        put([vr[name] for name in start], list(start.values()))
+    slave.exitInitializationMode()
+    inputs = [f"tau_{i}" for i in range(1, n + 1)] + ["w0"]
+    outputs = output_names(n)
+    rows = []
+    intervals = len(cols["w0"]) // k
+    for j in range(intervals + 1):
+        at = min(j, intervals - 1) * k
+        put([vr[name] for name in inputs], [float(cols[name][at]) for name in inputs])
+        rows.append(get([vr[name] for name in outputs]))
+        if j < intervals:
+            slave.doStep(currentCommunicationPoint=j * h, communicationStepSize=h)
+    slave.terminate()
+    slave.freeInstance()
+    shutil.rmtree(unzipdir)
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_direct_feedthrough_and_steps_per_dostep(
+    fmi: int, build_fmu: FmuBuilder, sixpole_sim: Path, tmp_path: Path
+) -> None:
+    """Inputs (w0 too) change at every communication point; the outputs read after
+    setting them carry their direct terms as sixpole-sim's row does. Several plant
+    steps per DoStep: 1, 4 and 10."""
+    rng = np.random.default_rng(21 + fmi)
+    masses = random_chain(rng, 4)
+    masses[0]["stiffness"] = 900.0  # shaft 1 tied to w0: M_1 = c phi + b (w0 - w_1)
+    masses[0]["damping"] = 0.4
+    plant = write_plant_file(tmp_path / "tied.yaml", PLANT_STEP, masses)
+    fmu = build_fmu(plant, fmi)
+    for k in (1, 4, 10):
+        cols = held_inputs(rng, 4, 25, k, w0=None)
+        got = drive_by_hand(fmu, fmi, 4, cols, k, k * PLANT_STEP)
+        ref = sim_reference(sixpole_sim, plant, tmp_path, cols)[::k, 1:]
+        assert got.shape == ref.shape
+        assert np.array_equal(got, ref), f"k = {k}: max diff {np.max(np.abs(got - ref))}"
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_non_multiple_communication_step_is_refused(
+    fmi: int, build_fmu: FmuBuilder, tmp_path: Path
+) -> None:
+    """A communication step of 1.5 plant steps: DoStep returns the error status and the
+    logger callback receives the message the README documents."""
+    rng = np.random.default_rng(31)
+    plant = write_plant_file(tmp_path / "p.yaml", PLANT_STEP, random_chain(rng, 2))
+    fmu = build_fmu(plant, fmi)
+    messages: list[tuple[int, str]] = []
+
+    def log2(env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
+        messages.append((status, message.decode()))
+
+    def log3(env: object, status: int, category: bytes, message: bytes) -> None:
+        messages.append((status, message.decode()))
+
+    with pytest.raises(Exception, match="DoStep failed with status 3"):
+        simulate_fmu(
+            str(fmu),
+            stop_time=0.03,
+            output_interval=1.5 * PLANT_STEP,
+            logger=log2 if fmi == 2 else log3,
+        )
+    error = 3  # fmi2Error and fmi3Error
+    assert any(
+        status == error
+        and "communication step 0.0015 s is not a whole multiple of the plant step 0.001 s" in text
+        for status, text in messages
+    ), messages
+    # A whole multiple computed in floating point (0.005 / 0.001 = 5.000000000000001) is
+    # accepted.
+    result = simulate_fmu(str(fmu), stop_time=0.03, output_interval=0.005)
+    assert len(result) == 7
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_parameters_changed_before_init_rediscretise(
+    fmi: int, build_fmu: FmuBuilder, sixpole_sim: Path, tmp_path: Path
+) -> None:
+    """Start values for the step, an inertia, a stiffness, a damping, a friction and a
+    gear ratio: the FMU matches sixpole-sim on the plant file with those values, bit for
+    bit; a parameter set after initialisation is refused."""
+    rng = np.random.default_rng(41)
+    masses = random_tree(rng)
+    plant = write_plant_file(tmp_path / "before.yaml", PLANT_STEP, masses)
+    fmu = build_fmu(plant, fmi)
+    changed = [dict(m) for m in masses]
+    changed[1]["inertia"] = 0.07
+    changed[2]["stiffness"] = 4321.0
+    changed[2]["damping"] = 0.05
+    changed[3]["friction"] = 0.0125
+    changed[3]["gear"] = -2.5
+    new_step = 2.5e-4
+    changed_plant = write_plant_file(tmp_path / "after.yaml", new_step, changed)
+    start = {
+        "step": new_step,
+        "inertia_2": 0.07,
+        "stiffness_3": 4321.0,
+        "damping_3": 0.05,
+        "friction_4": 0.0125,
+        "gear_ratio_4": -2.5,
+    }
+    k, intervals = 2, 30
+    h = k * new_step
+    cols = held_inputs(rng, 4, intervals, k, w0=0.0)
+    result = simulate_fmu(
+        str(fmu),
+        stop_time=intervals * h,
+        output_interval=h,
+        start_values=start,
+        input=fmpy_signal(cols, k, h),
+        output=output_names(4),
+    )
+    ref = sim_reference(sixpole_sim, changed_plant, tmp_path, cols)[::k]
+    old = sim_reference(sixpole_sim, plant, tmp_path, cols)[::k]
+    for column, name in enumerate(output_names(4), start=1):
+        assert np.array_equal(result[name], ref[:, column]), name
+    assert not np.array_equal(result["w_4"], old[:, 4]), "the parameters should matter"
+
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipdir = tmp_path / "late"
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(unzipdir)
+    cls = FMU2Slave if fmi == 2 else FMU3Slave
+    slave = cls(
+        guid=md.guid, unzipDirectory=str(unzipdir), modelIdentifier=md.coSimulation.modelIdentifier
+    )
+    slave.instantiate()
+    if fmi == 2:
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+    else:
+        slave.enterInitializationMode(startTime=0.0)
+    slave.exitInitializationMode()
+    put = slave.setReal if fmi == 2 else slave.setFloat64
+    with pytest.raises(Exception, match="status 3"):
+        put([vr["inertia_2"]], [0.5])
+    slave.freeInstance()
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_invalid_parameter_value_is_refused_naming_it(
+    fmi: int, build_fmu: FmuBuilder, tmp_path: Path
+) -> None:
+    rng = np.random.default_rng(51)
+    plant = write_plant_file(tmp_path / "p.yaml", PLANT_STEP, random_chain(rng, 2))
+    fmu = build_fmu(plant, fmi)
+    messages: list[str] = []
+
+    def log2(env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
+        messages.append(message.decode())
+
+    def log3(env: object, status: int, category: bytes, message: bytes) -> None:
+        messages.append(message.decode())
+
+    with pytest.raises(Exception, match="status 3"):
+        simulate_fmu(
+            str(fmu),
+            stop_time=0.01,
+            start_values={"inertia_2": -1.0},
+            logger=log2 if fmi == 2 else log3,
+        )
+    assert any("inertia_2 = -1: inertia must be positive" in m for m in messages), messages
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmutool_check_reports_nothing(fmi: int, build_fmu: FmuBuilder, tmp_path: Path) -> None:
+    """fmu-manipulation-toolbox's checks (generic conformity, then semantics) on an FMU
+    with angles and a tree."""
+    rng = np.random.default_rng(61)
+    plant = write_plant_file(tmp_path / "tree.yaml", PLANT_STEP, random_tree(rng))
+    fmu = build_fmu(plant, fmi, "--angles")
+    fmutool = Path(os.environ.get("VIRTUAL_ENV", REPO / ".venv")) / "bin" / "fmutool"
+    if not fmutool.is_file():
+        fmutool = REPO / ".venv" / "bin" / "fmutool"
+    proc = subprocess.run(
+        [str(fmutool), "-input", str(fmu), "-check"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 0, text
+    assert f"This FMU seems to be compliant with FMI-{fmi}.0." in text, text
+    assert f"No semantic error against the FMI-{fmi} standard." in text, text
+    findings = [line for line in text.splitlines() if not line.startswith("INFO")]
+    assert findings == [], text
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmpy_compiles_the_sources(
+    fmi: int, build_fmu: FmuBuilder, sixpole_sim: Path, tmp_path: Path
+) -> None:
+    """The FMU's sources alone (its binary removed) build with FMPy's compile step, and
+    the binary built from them gives the shipped binary's results, bit for bit."""
+    rng = np.random.default_rng(71)
+    masses = random_tree(rng)
+    plant = write_plant_file(tmp_path / "src.yaml", PLANT_STEP, masses)
+    fmu = build_fmu(plant, fmi)
+    unzipdir = tmp_path / "source-fmu"
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(unzipdir)
+    shutil.rmtree(unzipdir / "binaries")
+    build_platform_binary(str(unzipdir.resolve()), build_dir=None)
+    platform = "linux64" if fmi == 2 else "x86_64-linux"
+    identifier = read_model_description(str(fmu)).coSimulation.modelIdentifier
+    assert (unzipdir / "binaries" / platform / f"{identifier}.so").is_file()
+    k, intervals = 2, 20
+    h = k * PLANT_STEP
+    cols = held_inputs(rng, 4, intervals, k, w0=0.0)
+    kwargs = {
+        "stop_time": intervals * h,
+        "output_interval": h,
+        "input": fmpy_signal(cols, k, h),
+        "output": output_names(4),
+    }
+    compiled = simulate_fmu(str(unzipdir), **kwargs)
+    ref = sim_reference(sixpole_sim, plant, tmp_path, cols)[::k]
+    for column, name in enumerate(output_names(4), start=1):
+        assert np.array_equal(compiled[name], ref[:, column]), name
+
+
+def test_model_description_variables(build_fmu: FmuBuilder, tmp_path: Path) -> None:
+    """The variables the README lists, with the plant file's values as start values;
+    FMI 3.0's time and fixedInternalStepSize."""
+    masses: Masses = [
+        {"name": "motor", "inertia": 0.012, "friction": 0.002},
+        {"name": "load <&>", "inertia": 0.03, "stiffness": 850.0, "damping": 0.35, "gear": 3.0},
+    ]
+    plant = write_plant_file(tmp_path / "two.yaml", 0.002, masses)
+    md2 = read_model_description(str(build_fmu(plant, 2)))
+    md3 = read_model_description(str(build_fmu(plant, 3, "--angles", "--id", "plant_x")))
+    by_name2 = {v.name: v for v in md2.modelVariables}
+    assert [v.name for v in md2.modelVariables if v.causality == "input"] == [
+        "w0",
+        "tau_1",
+        "tau_2",
+    ]
+    assert [v.name for v in md2.modelVariables if v.causality == "output"] == output_names(2)
+    assert float(by_name2["stiffness_2"].start) == 850.0
+    assert float(by_name2["gear_ratio_1"].start) == 1.0
+    assert float(by_name2["gear_ratio_2"].start) == 3.0
+    assert float(by_name2["step"].start) == 0.002
+    assert all(by_name2[p].variability == "fixed" for p in ("step", "inertia_1", "damping_2"))
+    assert "load <&>" in by_name2["tau_2"].description
+    assert md2.coSimulation.modelIdentifier == "two"
+    assert md3.coSimulation.modelIdentifier == "plant_x"
+    assert float(md3.coSimulation.fixedInternalStepSize) == 0.002
+    names3 = [v.name for v in md3.modelVariables]
+    assert names3[0] == "time" and md3.modelVariables[0].causality == "independent"
+    assert [v.name for v in md3.modelVariables if v.causality == "output"] == output_names(
+        2, angles=True
+    )
+    assert md2.guid != md3.instantiationToken
+
+
+def test_plant_file_errors_and_arguments(sixpole_fmu: Path, tmp_path: Path) -> None:
+    """Errors from the C plant-file reader carry file, line and key; bad arguments exit
+    2; --help prints the specification."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("step: 0.001\nmasses:\n  - name: a\n    inertia: -0.5\n")
+    out = tmp_path / "x.fmu"
+    proc = subprocess.run(
+        [str(sixpole_fmu), str(bad), "-o", str(out)], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 1
+    assert f"{bad}:4: masses[1].inertia: mass 1 ('a')" in proc.stderr, proc.stderr
+    assert not out.exists()
+    for args in (
+        ["--fmi", "4", str(bad), "-o", str(out)],
+        [str(bad)],
+        ["--id", "9x", str(bad), "-o", str(out)],
+    ):
+        proc = subprocess.run(
+            [str(sixpole_fmu), *args], capture_output=True, text=True, check=False
+        )
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert "sixpole-fmu" in proc.stderr
+    helptext = subprocess.run(
+        [str(sixpole_fmu), "--help"], capture_output=True, text=True, check=True
+    ).stdout
+    assert "whole multiple" in helptext and "tau_i" in helptext
