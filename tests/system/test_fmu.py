@@ -10,9 +10,10 @@ the repository's examples.
 
 from __future__ import annotations
 
-import os
+import re
 import shutil
 import subprocess
+import sys
 import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -412,9 +413,8 @@ def test_fmutool_check_reports_nothing(fmi: int, build_fmu: FmuBuilder, tmp_path
     rng = np.random.default_rng(61)
     plant = write_plant_file(tmp_path / "tree.yaml", PLANT_STEP, random_tree(rng))
     fmu = build_fmu(plant, fmi, "--angles")
-    fmutool = Path(os.environ.get("VIRTUAL_ENV", REPO / ".venv")) / "bin" / "fmutool"
-    if not fmutool.is_file():
-        fmutool = REPO / ".venv" / "bin" / "fmutool"
+    # The console script installed beside the interpreter running the tests (.venv/bin).
+    fmutool = Path(sys.executable).parent / "fmutool"
     proc = subprocess.run(
         [str(fmutool), "-input", str(fmu), "-check"],
         capture_output=True,
@@ -523,3 +523,31 @@ def test_plant_file_errors_and_arguments(sixpole_fmu: Path, tmp_path: Path) -> N
         [str(sixpole_fmu), "--help"], capture_output=True, text=True, check=True
     ).stdout
     assert "whole multiple" in helptext and "tau_i" in helptext
+
+
+def test_readme_commands_run_as_written(sixpole_build: Path, tmp_path: Path) -> None:
+    """The README section's sixpole-fmu commands, run from a scratch folder with the
+    repository's examples: each writes a valid FMU of the FMI version it says."""
+    readme = (REPO / "README.md").read_text()
+    start = readme.index("## FMI co-simulation FMUs (sixpole-fmu)\n")
+    end = readme.index("\n## ", start + 1)
+    (block,) = re.findall(r"```sh\n(.*?)```", readme[start:end], flags=re.S)
+    (tmp_path / "out").mkdir()
+    (tmp_path / "examples").symlink_to(REPO / "examples")
+    commands = [line.split("#")[0].split() for line in block.splitlines() if line.strip()]
+    assert len(commands) == 2
+    for argv in commands:
+        assert argv[0] == "build/bin/sixpole-fmu"
+        subprocess.run(
+            [str(sixpole_build / "bin" / "sixpole-fmu"), *argv[1:]],
+            cwd=tmp_path,
+            check=True,
+            timeout=60,
+        )
+        fmu = tmp_path / argv[argv.index("-o") + 1]
+        assert validate_fmu(str(fmu)) == []
+        md = read_model_description(str(fmu))
+        assert md.fmiVersion == ("3.0" if "--fmi" in argv else "2.0")
+        outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+        n = len([v for v in md.modelVariables if v.name.startswith("inertia_")])
+        assert outputs == output_names(n, angles="--angles" in argv)

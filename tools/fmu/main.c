@@ -98,7 +98,7 @@ static void default_identifier(const char *name, char *out, size_t len)
 static int read_plant(const char *path, pf_plant_t *plant)
 {
     pf_doc_t doc;
-    pf_error_t err;
+    pf_error_t err = {{0}};
     if (pf_open(&doc, path, &err) != 0) {
         fprintf(stderr, "sixpole-fmu: %s\n", err.text);
         return -1;

@@ -8,15 +8,14 @@
 
 void fmu_model_log(fmu_model_t *m, int is_error, const char *fmt, ...)
 {
-    if (m->log == NULL || (!is_error && !m->debug_logging)) {
-        return;
-    }
     char text[FMU_MESSAGE_LEN];
     va_list ap;
     va_start(ap, fmt);
     (void)vsnprintf(text, sizeof text, fmt, ap);
     va_end(ap);
-    m->log(m->log_env, is_error, text);
+    if (m->log != NULL && (is_error || m->debug_logging)) {
+        m->log(m->log_env, is_error, text);
+    }
 }
 
 /* The resource holds numbers as the hexadecimal bits of their IEEE 754 binary64 form:
@@ -51,6 +50,22 @@ static int read_field(fmu_model_t *m, const char *path, int line, const char *te
     return 0;
 }
 
+/* "key N" with N a decimal whole number. */
+static int read_count(const char *text, const char *key, long *out)
+{
+    const size_t len = strlen(key);
+    if (strncmp(text, key, len) != 0 || text[len] != ' ') {
+        return -1;
+    }
+    char *end = NULL;
+    const long v = strtol(text + len + 1, &end, 10);
+    if (end == text + len + 1 || *end != '\0') {
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
 enum { fmu_line_len = 160 };
 
 static int read_line(FILE *f, char *buf, int *line)
@@ -80,13 +95,13 @@ static int parse_resource(fmu_model_t *m, FILE *f, const char *path)
         return -1;
     }
     (void)snprintf(m->token, sizeof m->token, "%s", buf + 6);
-    if (read_line(f, buf, &line) != 0 || sscanf(buf, "masses %ld", &n) != 1 || n < 1 ||
+    if (read_line(f, buf, &line) != 0 || read_count(buf, "masses", &n) != 0 || n < 1 ||
         n > SP_MAX_MASSES) {
         fmu_model_log(m, 1, "%s:%d: expected 'masses N' with N from 1 to %d (this runtime's "
                       "SP_MAX_MASSES)", path, line, SP_MAX_MASSES);
         return -1;
     }
-    if (read_line(f, buf, &line) != 0 || sscanf(buf, "angles %ld", &angles) != 1 ||
+    if (read_line(f, buf, &line) != 0 || read_count(buf, "angles", &angles) != 0 ||
         (angles != 0 && angles != 1)) {
         fmu_model_log(m, 1, "%s:%d: expected 'angles 0' or 'angles 1'", path, line);
         return -1;
