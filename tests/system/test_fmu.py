@@ -551,3 +551,34 @@ def test_readme_commands_run_as_written(sixpole_build: Path, tmp_path: Path) -> 
         outputs = [v.name for v in md.modelVariables if v.causality == "output"]
         n = len([v for v in md.modelVariables if v.name.startswith("inertia_")])
         assert outputs == output_names(n, angles="--angles" in argv)
+
+
+@pytest.mark.parametrize(("n", "fmi"), [(1, 3), (64, 2)], ids=["one-mass", "64-masses"])
+def test_smallest_and_largest_plants(
+    n: int, fmi: int, build_fmu: FmuBuilder, sixpole_sim: Path, tmp_path: Path
+) -> None:
+    """A single free mass, and a chain of the build's largest size (64 masses) with a free
+    mass in the middle (a shaft without stiffness or damping): still sixpole-sim's numbers,
+    bit for bit, with angles."""
+    rng = np.random.default_rng(81 + n)
+    masses = random_chain(rng, n)
+    if n > 2:
+        masses[n // 2].pop("stiffness")
+        masses[n // 2].pop("damping")
+    plant = write_plant_file(tmp_path / f"n{n}.yaml", PLANT_STEP, masses)
+    fmu = build_fmu(plant, fmi, "--angles")
+    assert validate_fmu(str(fmu)) == []
+    k, intervals = 5, 12
+    h = k * PLANT_STEP
+    cols = held_inputs(rng, n, intervals, k, w0=0.0)
+    names = output_names(n, angles=True)
+    result = simulate_fmu(
+        str(fmu),
+        stop_time=intervals * h,
+        output_interval=h,
+        input=fmpy_signal(cols, k, h),
+        output=names,
+    )
+    ref = sim_reference(sixpole_sim, plant, tmp_path, cols, angles=True)[::k]
+    for column, name in enumerate(names, start=1):
+        assert np.array_equal(result[name], ref[:, column]), name
