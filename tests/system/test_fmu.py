@@ -20,9 +20,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import calloc, free, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
@@ -208,6 +214,71 @@ def test_simulate_fmu_reproduces_sixpole_sim(
     assert np.max(np.abs(sampled[:, 1 : n + 1])) > 0.1, "the run should move the masses"
 
 
+class Slave:
+    """An FMU instance driven by hand through FMPy's bindings, with a logger that records
+    (status, message). Its own callbacks, kept alive as long as the instance: FMPy's
+    simulate_fmu(logger=...) routes FMI 2.0 messages through a process-wide proxy that
+    outlives the Python callback."""
+
+    def __init__(self, fmu: Path, fmi: int, unzipdir: Path) -> None:
+        self.md = read_model_description(str(fmu))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.fmi = fmi
+        self.messages: list[tuple[int, str]] = []
+        with zipfile.ZipFile(fmu) as z:
+            z.extractall(unzipdir)
+        cls = FMU2Slave if fmi == 2 else FMU3Slave
+        self.fmu = cls(
+            guid=self.md.guid,
+            unzipDirectory=str(unzipdir),
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+        )
+        if fmi == 2:
+            # The runtime sends each message as a format without arguments ('%' doubled).
+            def log2(env: object, name: bytes, status: int, cat: bytes, msg: bytes) -> None:
+                self.messages.append((status, msg.decode().replace("%%", "%")))
+
+            self.callbacks = fmi2CallbackFunctions()
+            self.callbacks.logger = fmi2CallbackLoggerTYPE(log2)
+            self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            self.fmu.instantiate(callbacks=self.callbacks)
+        else:
+
+            def log3(env: object, status: int, cat: bytes, msg: bytes) -> None:
+                self.messages.append((status, msg.decode()))
+
+            self.fmu.instantiate(logMessage=log3)
+
+    def initialise(self, start: Mapping[str, float] | None = None) -> None:
+        if self.fmi == 2:
+            self.fmu.setupExperiment(startTime=0.0)
+            self.fmu.enterInitializationMode()
+        else:
+            self.fmu.enterInitializationMode(startTime=0.0)
+        if start:
+            self.set(start)
+        self.fmu.exitInitializationMode()
+
+    def set(self, values: Mapping[str, float]) -> None:
+        refs = [self.vr[name] for name in values]
+        if self.fmi == 2:
+            self.fmu.setReal(refs, list(values.values()))
+        else:
+            self.fmu.setFloat64(refs, list(values.values()))
+
+    def get(self, names: Sequence[str]) -> list[float]:
+        refs = [self.vr[name] for name in names]
+        values = self.fmu.getReal(refs) if self.fmi == 2 else self.fmu.getFloat64(refs)
+        return list(values)
+
+    def free(self) -> None:
+        self.fmu.freeInstance()
+
+
+ERROR = 3  # fmi2Error and fmi3Error
+
+
 def drive_by_hand(
     fmu: Path,
     fmi: int,
@@ -219,42 +290,22 @@ def drive_by_hand(
 ) -> np.ndarray:
     """The co-simulation call sequence, driven directly: at every communication point set
     the inputs, read every output, then DoStep(h). Rows as sixpole-sim's columns."""
-    md = read_model_description(str(fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
     unzipdir = fmu.parent / (fmu.stem + "-unzipped")
-    with zipfile.ZipFile(fmu) as z:
-        z.extractall(unzipdir)
-    cls = FMU2Slave if fmi == 2 else FMU3Slave
-    slave = cls(
-        guid=md.guid,
-        unzipDirectory=str(unzipdir),
-        modelIdentifier=md.coSimulation.modelIdentifier,
-        instanceName="by-hand",
-    )
-    get = slave.getReal if fmi == 2 else slave.getFloat64
-    put = slave.setReal if fmi == 2 else slave.setFloat64
-    slave.instantiate()
-    if fmi == 2:
-        slave.setupExperiment(startTime=0.0)
-        slave.enterInitializationMode()
-    else:
-        slave.enterInitializationMode(startTime=0.0)
-    if start:
-        put([vr[name] for name in start], list(start.values()))
-    slave.exitInitializationMode()
+    slave = Slave(fmu, fmi, unzipdir)
+    slave.initialise(start)
     inputs = [f"tau_{i}" for i in range(1, n + 1)] + ["w0"]
-    outputs = output_names(n)
     rows = []
     intervals = len(cols["w0"]) // k
     for j in range(intervals + 1):
         at = min(j, intervals - 1) * k
-        put([vr[name] for name in inputs], [float(cols[name][at]) for name in inputs])
-        rows.append(get([vr[name] for name in outputs]))
+        slave.set({name: float(cols[name][at]) for name in inputs})
+        rows.append(slave.get(output_names(n)))
         if j < intervals:
-            slave.doStep(currentCommunicationPoint=j * h, communicationStepSize=h)
-    slave.terminate()
-    slave.freeInstance()
+            slave.fmu.doStep(currentCommunicationPoint=j * h, communicationStepSize=h)
+    slave.fmu.terminate()
+    slave.free()
     shutil.rmtree(unzipdir)
+    assert not [m for m in slave.messages if m[0] == ERROR], slave.messages
     return np.array(rows)
 
 
@@ -284,35 +335,25 @@ def test_non_multiple_communication_step_is_refused(
     fmi: int, build_fmu: FmuBuilder, tmp_path: Path
 ) -> None:
     """A communication step of 1.5 plant steps: DoStep returns the error status and the
-    logger callback receives the message the README documents."""
+    logger callback receives the message the README documents; simulate_fmu stops there.
+    A whole multiple computed in floating point (0.005 / 0.001 = 5.000000000000001) is
+    accepted, and the step may vary between DoSteps."""
     rng = np.random.default_rng(31)
     plant = write_plant_file(tmp_path / "p.yaml", PLANT_STEP, random_chain(rng, 2))
     fmu = build_fmu(plant, fmi)
-    messages: list[tuple[int, str]] = []
-
-    def log2(env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
-        messages.append((status, message.decode()))
-
-    def log3(env: object, status: int, category: bytes, message: bytes) -> None:
-        messages.append((status, message.decode()))
+    slave = Slave(fmu, fmi, tmp_path / "by-hand")
+    slave.initialise()
+    slave.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.005)
+    slave.fmu.doStep(currentCommunicationPoint=0.005, communicationStepSize=0.002)
+    with pytest.raises(Exception, match="DoStep failed with status 3"):
+        slave.fmu.doStep(currentCommunicationPoint=0.007, communicationStepSize=0.0015)
+    slave.free()
+    expected = "communication step 0.0015 s is not a whole multiple of the plant step 0.001 s"
+    assert [m for m in slave.messages if m[0] == ERROR and expected in m[1]], slave.messages
 
     with pytest.raises(Exception, match="DoStep failed with status 3"):
-        simulate_fmu(
-            str(fmu),
-            stop_time=0.03,
-            output_interval=1.5 * PLANT_STEP,
-            logger=log2 if fmi == 2 else log3,
-        )
-    error = 3  # fmi2Error and fmi3Error
-    assert any(
-        status == error
-        and "communication step 0.0015 s is not a whole multiple of the plant step 0.001 s" in text
-        for status, text in messages
-    ), messages
-    # A whole multiple computed in floating point (0.005 / 0.001 = 5.000000000000001) is
-    # accepted.
-    result = simulate_fmu(str(fmu), stop_time=0.03, output_interval=0.005)
-    assert len(result) == 7
+        simulate_fmu(str(fmu), stop_time=0.03, output_interval=1.5 * PLANT_STEP)
+    assert len(simulate_fmu(str(fmu), stop_time=0.03, output_interval=0.005)) == 7
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
@@ -359,26 +400,13 @@ def test_parameters_changed_before_init_rediscretise(
         assert np.array_equal(result[name], ref[:, column]), name
     assert not np.array_equal(result["w_4"], old[:, 4]), "the parameters should matter"
 
-    md = read_model_description(str(fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    unzipdir = tmp_path / "late"
-    with zipfile.ZipFile(fmu) as z:
-        z.extractall(unzipdir)
-    cls = FMU2Slave if fmi == 2 else FMU3Slave
-    slave = cls(
-        guid=md.guid, unzipDirectory=str(unzipdir), modelIdentifier=md.coSimulation.modelIdentifier
-    )
-    slave.instantiate()
-    if fmi == 2:
-        slave.setupExperiment(startTime=0.0)
-        slave.enterInitializationMode()
-    else:
-        slave.enterInitializationMode(startTime=0.0)
-    slave.exitInitializationMode()
-    put = slave.setReal if fmi == 2 else slave.setFloat64
+    slave = Slave(fmu, fmi, tmp_path / "late")
+    slave.initialise()
     with pytest.raises(Exception, match="status 3"):
-        put([vr["inertia_2"]], [0.5])
-    slave.freeInstance()
+        slave.set({"inertia_2": 0.5})
+    slave.free()
+    expected = "inertia_2 is a parameter: it may be set only before initialisation ends"
+    assert [m for m in slave.messages if m[0] == ERROR and expected in m[1]], slave.messages
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
@@ -388,22 +416,12 @@ def test_invalid_parameter_value_is_refused_naming_it(
     rng = np.random.default_rng(51)
     plant = write_plant_file(tmp_path / "p.yaml", PLANT_STEP, random_chain(rng, 2))
     fmu = build_fmu(plant, fmi)
-    messages: list[str] = []
-
-    def log2(env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
-        messages.append(message.decode())
-
-    def log3(env: object, status: int, category: bytes, message: bytes) -> None:
-        messages.append(message.decode())
-
+    slave = Slave(fmu, fmi, tmp_path / "bad-value")
     with pytest.raises(Exception, match="status 3"):
-        simulate_fmu(
-            str(fmu),
-            stop_time=0.01,
-            start_values={"inertia_2": -1.0},
-            logger=log2 if fmi == 2 else log3,
-        )
-    assert any("inertia_2 = -1: inertia must be positive" in m for m in messages), messages
+        slave.set({"inertia_2": -1.0})
+    slave.free()
+    expected = "inertia_2 = -1: inertia must be positive"
+    assert [m for m in slave.messages if m[0] == ERROR and expected in m[1]], slave.messages
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
@@ -582,3 +600,51 @@ def test_smallest_and_largest_plants(
     ref = sim_reference(sixpole_sim, plant, tmp_path, cols, angles=True)[::k]
     for column, name in enumerate(names, start=1):
         assert np.array_equal(result[name], ref[:, column]), name
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmu_state_rolls_back(fmi: int, build_fmu: FmuBuilder, tmp_path: Path) -> None:
+    """An FMU state taken mid-run, restored (directly, and after serialising it), replays
+    the same outputs bit for bit; a state from another FMU is refused."""
+    rng = np.random.default_rng(91)
+    plant = write_plant_file(tmp_path / "s.yaml", PLANT_STEP, random_tree(rng))
+    fmu = build_fmu(plant, fmi, "--angles")
+    handle = Slave(fmu, fmi, tmp_path / "state")
+    handle.initialise()
+    slave = handle.fmu
+    outputs = output_names(4, angles=True)
+    torques = [f"tau_{i}" for i in range(1, 5)]
+    h = 2 * PLANT_STEP
+
+    def run(t0: int, steps: int, seed: int) -> np.ndarray:
+        inputs = np.random.default_rng(seed).uniform(-1.0, 1.0, (steps, 4))
+        rows = []
+        for j in range(steps):
+            handle.set(dict(zip(torques, inputs[j], strict=True)))
+            slave.doStep(currentCommunicationPoint=(t0 + j) * h, communicationStepSize=h)
+            rows.append(handle.get(outputs))
+        return np.array(rows)
+
+    run(0, 15, seed=1)
+    # FMPy's FMI 2.0 slave has the FMI 3.0 names as aliases.
+    state = slave.getFMUState()
+    first = run(15, 20, seed=2)
+    serialised = slave.serializeFMUState(state)
+    slave.setFMUState(state)
+    again = run(15, 20, seed=2)
+    assert np.array_equal(first, again)
+    run(35, 5, seed=3)
+    restored = (
+        slave.deSerializeFMUstate(serialised)
+        if fmi == 2
+        else slave.deserializeFMUState(serialised, state)
+    )
+    slave.setFMUState(restored if fmi == 2 else state)
+    assert np.array_equal(first, run(15, 20, seed=2))
+    with pytest.raises(Exception, match="status 3"):
+        bad = serialised[:8] + b"\x00" * (len(serialised) - 8)
+        slave.deSerializeFMUstate(bad) if fmi == 2 else slave.deserializeFMUState(bad)
+    slave.freeFMUState(state)
+    handle.free()
+    expected = "the serialised state belongs to another FMU"
+    assert [m for m in handle.messages if m[0] == ERROR and expected in m[1]], handle.messages

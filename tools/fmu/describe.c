@@ -247,8 +247,8 @@ void fmu_describe_model(const fmu_spec_t *spec, const fmu_payload_file_t *files,
                         "    canRunAsynchronuously=\"false\"\n"
                         "    canBeInstantiatedOnlyOncePerProcess=\"false\"\n"
                         "    canNotUseMemoryManagementFunctions=\"false\"\n"
-                        "    canGetAndSetFMUstate=\"false\"\n"
-                        "    canSerializeFMUstate=\"false\"\n"
+                        "    canGetAndSetFMUstate=\"true\"\n"
+                        "    canSerializeFMUstate=\"true\"\n"
                         "    providesDirectionalDerivative=\"false\">\n"
                         "    <SourceFiles>\n",
                         spec->id);
@@ -266,8 +266,8 @@ void fmu_describe_model(const fmu_spec_t *spec, const fmu_payload_file_t *files,
                         "    canHandleVariableCommunicationStepSize=\"true\"\n"
                         "    fixedInternalStepSize=\"%.17g\"\n"
                         "    canBeInstantiatedOnlyOncePerProcess=\"false\"\n"
-                        "    canGetAndSetFMUState=\"false\"\n"
-                        "    canSerializeFMUState=\"false\"\n"
+                        "    canGetAndSetFMUState=\"true\"\n"
+                        "    canSerializeFMUState=\"true\"\n"
                         "    providesDirectionalDerivatives=\"false\"\n"
                         "    providesAdjointDerivatives=\"false\"\n"
                         "    hasEventMode=\"false\"\n"

@@ -1,5 +1,5 @@
 /* The FMI 2.0 co-simulation function set over fmu_model.c. The capabilities the model
- * description declares absent (FMU state, directional derivatives, input derivatives,
+ * description declares absent (directional derivatives, input derivatives,
  * asynchronous steps) answer fmi2Error with a log message saying so. */
 #include <stdio.h>
 #include <stdlib.h>
@@ -298,47 +298,93 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return fmu2_no_variables(c, vr, nvr, "String");
 }
 
+/* An FMU state is a copy of the model; the importer may hold any number of them. */
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    (void)FMUstate;
-    return fmu2_absent(c, "fmi2GetFMUstate");
+    fmu2_instance_t *inst = (fmu2_instance_t *)c;
+    if (inst == NULL || FMUstate == NULL) {
+        return fmi2Error;
+    }
+    fmu_model_t *state = (fmu_model_t *)*FMUstate;
+    if (state == NULL) {
+        state = (fmu_model_t *)calloc(1, sizeof *state);
+        if (state == NULL) {
+            fmu_model_log(&inst->model, 1, "out of memory copying the FMU state");
+            return fmi2Error;
+        }
+    }
+    fmu_model_copy_state(state, &inst->model);
+    *FMUstate = state;
+    return fmi2OK;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
-    (void)FMUstate;
-    return fmu2_absent(c, "fmi2SetFMUstate");
+    fmu2_instance_t *inst = (fmu2_instance_t *)c;
+    if (inst == NULL || FMUstate == NULL) {
+        return fmi2Error;
+    }
+    fmu_model_copy_state(&inst->model, (const fmu_model_t *)FMUstate);
+    return fmi2OK;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    (void)FMUstate;
-    return fmu2_absent(c, "fmi2FreeFMUstate");
+    if (c == NULL || FMUstate == NULL) {
+        return fmi2Error;
+    }
+    free(*FMUstate);
+    *FMUstate = NULL;
+    return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
     (void)FMUstate;
-    (void)size;
-    return fmu2_absent(c, "fmi2SerializedFMUstateSize");
+    if (c == NULL || size == NULL) {
+        return fmi2Error;
+    }
+    *size = fmu_model_serialised_size();
+    return fmi2OK;
 }
 
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
-                                 fmi2Byte serializedState[], size_t size)
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
+                                 size_t size)
 {
-    (void)FMUstate;
-    (void)serializedState;
-    (void)size;
-    return fmu2_absent(c, "fmi2SerializeFMUstate");
+    fmu2_instance_t *inst = (fmu2_instance_t *)c;
+    if (inst == NULL || FMUstate == NULL) {
+        return fmi2Error;
+    }
+    return fmu2_status(inst, fmu_model_serialise(&inst->model, (const fmu_model_t *)FMUstate,
+                                              (unsigned char *)serializedState, size));
 }
 
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
-                                   size_t size, fmi2FMUstate *FMUstate)
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate)
 {
-    (void)serializedState;
-    (void)size;
-    (void)FMUstate;
-    return fmu2_absent(c, "fmi2DeSerializeFMUstate");
+    fmu2_instance_t *inst = (fmu2_instance_t *)c;
+    if (inst == NULL || FMUstate == NULL) {
+        return fmi2Error;
+    }
+    /* A state given is reused, as FMI allows; otherwise a new one is made. */
+    fmu_model_t *state = (fmu_model_t *)*FMUstate;
+    const int fresh = state == NULL;
+    if (fresh) {
+        state = (fmu_model_t *)calloc(1, sizeof *state);
+    }
+    if (state == NULL) {
+        fmu_model_log(&inst->model, 1, "out of memory reading an FMU state");
+        return fmi2Error;
+    }
+    if (fmu_model_deserialise(&inst->model, (const unsigned char *)serializedState, size,
+                              state) != 0) {
+        if (fresh) {
+            free(state);
+        }
+        return fmi2Error;
+    }
+    *FMUstate = state;
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],

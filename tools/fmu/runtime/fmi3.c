@@ -1,6 +1,6 @@
 /* The FMI 3.0 co-simulation function set over fmu_model.c. An importer binds every
  * function of the standard, so the interfaces this FMU does not offer (model exchange,
- * scheduled execution, event mode, clocks, FMU state, derivatives, variables of types
+ * scheduled execution, event mode, clocks, derivatives, variables of types
  * other than Float64) are here too and answer fmi3Error with a log message saying so. */
 #include <stdio.h>
 #include <stdlib.h>
@@ -110,7 +110,8 @@ fmi3Instance fmi3InstantiateCoSimulation(
         fmu_model_log(&inst->model, 1, "this FMU has no event mode and no intermediate "
                       "variables (hasEventMode and providesIntermediateUpdate are false)");
         ok = 0;
-    } else if (fmu_model_load(&inst->model, resourcePath, instantiationToken, fmu3_log, inst) != 0) {
+    } else if (fmu_model_load(&inst->model, resourcePath, instantiationToken, fmu3_log,
+                              inst) != 0) {
         ok = 0;
     }
     if (!ok) {
@@ -359,47 +360,95 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
     return fmu3_absent(instance, "fmi3GetVariableDependencies");
 }
 
+/* An FMU state is a copy of the model; the importer may hold any number of them. */
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 {
-    (void)FMUState;
-    return fmu3_absent(instance, "fmi3GetFMUState");
+    fmu3_instance_t *inst = (fmu3_instance_t *)instance;
+    if (inst == NULL || FMUState == NULL) {
+        return fmi3Error;
+    }
+    fmu_model_t *state = (fmu_model_t *)*FMUState;
+    if (state == NULL) {
+        state = (fmu_model_t *)calloc(1, sizeof *state);
+        if (state == NULL) {
+            fmu_model_log(&inst->model, 1, "out of memory copying the FMU state");
+            return fmi3Error;
+        }
+    }
+    fmu_model_copy_state(state, &inst->model);
+    *FMUState = state;
+    return fmi3OK;
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
 {
-    (void)FMUState;
-    return fmu3_absent(instance, "fmi3SetFMUState");
+    fmu3_instance_t *inst = (fmu3_instance_t *)instance;
+    if (inst == NULL || FMUState == NULL) {
+        return fmi3Error;
+    }
+    fmu_model_copy_state(&inst->model, (const fmu_model_t *)FMUState);
+    return fmi3OK;
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 {
-    (void)FMUState;
-    return fmu3_absent(instance, "fmi3FreeFMUState");
+    if (instance == NULL || FMUState == NULL) {
+        return fmi3Error;
+    }
+    free(*FMUState);
+    *FMUState = NULL;
+    return fmi3OK;
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
 {
     (void)FMUState;
-    (void)size;
-    return fmu3_absent(instance, "fmi3SerializedFMUStateSize");
+    if (instance == NULL || size == NULL) {
+        return fmi3Error;
+    }
+    *size = fmu_model_serialised_size();
+    return fmi3OK;
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
-                                 fmi3Byte serializedState[], size_t size)
+                                 fmi3Byte serializedState[],
+                                 size_t size)
 {
-    (void)FMUState;
-    (void)serializedState;
-    (void)size;
-    return fmu3_absent(instance, "fmi3SerializeFMUState");
+    fmu3_instance_t *inst = (fmu3_instance_t *)instance;
+    if (inst == NULL || FMUState == NULL) {
+        return fmi3Error;
+    }
+    return fmu3_status(inst, fmu_model_serialise(&inst->model, (const fmu_model_t *)FMUState,
+                                              (unsigned char *)serializedState, size));
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[],
-                                   size_t size, fmi3FMUState *FMUState)
+                                   size_t size,
+                                   fmi3FMUState *FMUState)
 {
-    (void)serializedState;
-    (void)size;
-    (void)FMUState;
-    return fmu3_absent(instance, "fmi3DeserializeFMUState");
+    fmu3_instance_t *inst = (fmu3_instance_t *)instance;
+    if (inst == NULL || FMUState == NULL) {
+        return fmi3Error;
+    }
+    /* A state given is reused, as FMI allows; otherwise a new one is made. */
+    fmu_model_t *state = (fmu_model_t *)*FMUState;
+    const int fresh = state == NULL;
+    if (fresh) {
+        state = (fmu_model_t *)calloc(1, sizeof *state);
+    }
+    if (state == NULL) {
+        fmu_model_log(&inst->model, 1, "out of memory reading an FMU state");
+        return fmi3Error;
+    }
+    if (fmu_model_deserialise(&inst->model, (const unsigned char *)serializedState, size,
+                              state) != 0) {
+        if (fresh) {
+            free(state);
+        }
+        return fmi3Error;
+    }
+    *FMUState = state;
+    return fmi3OK;
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],

@@ -41,7 +41,8 @@ static int read_field(fmu_model_t *m, const char *path, int line, const char *te
                       const char *key, double *out)
 {
     const size_t len = strlen(key);
-    if (strncmp(text, key, len) != 0 || text[len] != ' ' || bits_to_double(text + len + 1, out) != 0) {
+    if (strncmp(text, key, len) != 0 || text[len] != ' ' ||
+        bits_to_double(text + len + 1, out) != 0) {
         fmu_model_log(m, 1, "%s:%d: expected '%s 0x<64-bit pattern>' (the FMU's resources do "
                       "not match this runtime: rebuild it with sixpole-fmu)",
                       path, line, key);
@@ -108,7 +109,8 @@ static int parse_resource(fmu_model_t *m, FILE *f, const char *path)
     }
     m->n_masses = (int)n;
     m->angles = (int)angles;
-    if (read_line(f, buf, &line) != 0 || read_field(m, path, line, buf, "step", &m->file_step_s) != 0) {
+    if (read_line(f, buf, &line) != 0 ||
+        read_field(m, path, line, buf, "step", &m->file_step_s) != 0) {
         return -1;
     }
     for (int i = 0; i < m->n_masses; ++i) {
@@ -418,8 +420,11 @@ int fmu_model_set(fmu_model_t *m, unsigned vr, double value)
     }
     if (vr == FMU_VR_W0 || (base == FMU_VR_TAU && i >= 1 && i <= n)) {
         if (!isfinite(value)) {
-            fmu_model_log(m, 1, "%s%.0d = %g: inputs must be finite", vr == FMU_VR_W0 ? "w0" : "tau_",
-                          vr == FMU_VR_W0 ? 0 : i, value);
+            if (vr == FMU_VR_W0) {
+                fmu_model_log(m, 1, "w0 = %g: inputs must be finite", value);
+            } else {
+                fmu_model_log(m, 1, "tau_%d = %g: inputs must be finite", i, value);
+            }
             return -1;
         }
         m->u[vr == FMU_VR_W0 ? SP_U_W0(n) : SP_U_TORQUE(i)] = (sp_real_t)value;
@@ -512,5 +517,68 @@ int fmu_model_do_step(fmu_model_t *m, double t_s, double h_s)
     }
     m->steps += steps;
     m->outputs_ready = 0;
+    return 0;
+}
+
+void fmu_model_copy_state(fmu_model_t *dst, const fmu_model_t *src)
+{
+    fmu_log_fn *const log = dst->log;
+    void *const log_env = dst->log_env;
+    const int debug_logging = dst->debug_logging;
+    memmove(dst, src, sizeof *dst);
+    dst->log = log;
+    dst->log_env = log_env;
+    dst->debug_logging = debug_logging;
+    dst->plant.coeff = dst->coeff;
+}
+
+/* A serialised state: this header, then the model's bytes. It is read back only by the
+ * same binary (FMI asks no more), which the size and the token check. */
+static const char fmu_state_magic[8] = {'s', 'i', 'x', 'p', 'o', 'l', 'e', '1'};
+
+size_t fmu_model_serialised_size(void)
+{
+    return sizeof fmu_state_magic + sizeof(fmu_model_t);
+}
+
+int fmu_model_serialise(fmu_model_t *m, const fmu_model_t *state, unsigned char *out,
+                        size_t len)
+{
+    if (out == NULL || len < fmu_model_serialised_size()) {
+        fmu_model_log(m, 1, "serialising the FMU state needs %zu bytes (got %zu)",
+                      fmu_model_serialised_size(), len);
+        return -1;
+    }
+    memcpy(out, fmu_state_magic, sizeof fmu_state_magic);
+    memcpy(out + sizeof fmu_state_magic, state, sizeof *state);
+    return 0;
+}
+
+int fmu_model_deserialise(fmu_model_t *m, const unsigned char *in, size_t len,
+                          fmu_model_t *state)
+{
+    if (in == NULL || len != fmu_model_serialised_size() ||
+        memcmp(in, fmu_state_magic, sizeof fmu_state_magic) != 0) {
+        fmu_model_log(m, 1, "not a serialised state of this FMU's binary (%zu bytes; expected "
+                      "%zu)", len, fmu_model_serialised_size());
+        return -1;
+    }
+    fmu_model_t *copy = (fmu_model_t *)malloc(sizeof *copy);
+    if (copy == NULL) {
+        fmu_model_log(m, 1, "out of memory reading an FMU state");
+        return -1;
+    }
+    memcpy(copy, in + sizeof fmu_state_magic, sizeof *copy);
+    const int same_fmu = memcmp(copy->token, m->token, sizeof m->token) == 0 &&
+                         copy->n_masses == m->n_masses && copy->angles == m->angles;
+    if (!same_fmu) {
+        free(copy);
+        fmu_model_log(m, 1, "the serialised state belongs to another FMU (token or size "
+                      "differ)");
+        return -1;
+    }
+    *state = *m;
+    fmu_model_copy_state(state, copy);
+    free(copy);
     return 0;
 }

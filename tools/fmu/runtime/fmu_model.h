@@ -124,6 +124,22 @@ double fmu_model_time(const fmu_model_t *m);
 /// Back to the state after fmu_model_load: parameters at their start values, inputs 0.
 void fmu_model_reset(fmu_model_t *m);
 
+/// Copies the simulation state of src (the parameters, the plant, the phase, the time,
+/// the state and the inputs) into dst, an instance of the same FMU; dst keeps its own
+/// logger. Cost: a copy of the whole model (its coefficients included).
+void fmu_model_copy_state(fmu_model_t *dst, const fmu_model_t *src);
+
+/// Bytes of a serialised state (fmu_model_serialise).
+size_t fmu_model_serialised_size(void);
+/// Writes m's state to out[len] (len >= fmu_model_serialised_size()). Returns 0 or -1
+/// after logging.
+int fmu_model_serialise(fmu_model_t *m, const fmu_model_t *state, unsigned char *out,
+                        size_t len);
+/// Reads a state written by fmu_model_serialise of the same FMU (the same binary and
+/// instantiation token) into state, through m's logger. Returns 0 or -1 after logging.
+int fmu_model_deserialise(fmu_model_t *m, const unsigned char *in, size_t len,
+                          fmu_model_t *state);
+
 /// Marks the instance as failed after an error (FMI: only reset or free may follow).
 void fmu_model_fail(fmu_model_t *m);
 
