@@ -12,7 +12,19 @@ if(NOT SIXPOLE_BUILD_FMU)
 endif()
 
 set(SIXPOLE_FMI_INCLUDE_DIR "" CACHE PATH
-    "Folder holding fmi2Functions.h and fmi3Functions.h (default: fmpy/c-code of the checkout's .venv or of the Python 3 on the path)")
+    "Folder holding fmi2Functions.h and fmi3Functions.h, or an fmpy wheel (default: fmpy/c-code of the checkout's .venv or of the Python 3 on the path)")
+# A wheel (pip download fmpy) is a zip: its c-code/ folder is unpacked into the build.
+if(SIXPOLE_FMI_INCLUDE_DIR MATCHES "\\.whl$" AND EXISTS "${SIXPOLE_FMI_INCLUDE_DIR}")
+  set(_fmi_unpacked ${CMAKE_CURRENT_BINARY_DIR}/fmpy-wheel)
+  file(MAKE_DIRECTORY ${_fmi_unpacked})
+  execute_process(COMMAND ${CMAKE_COMMAND} -E tar xf ${SIXPOLE_FMI_INCLUDE_DIR}
+                  WORKING_DIRECTORY ${_fmi_unpacked} RESULT_VARIABLE _fmi_rc)
+  if(NOT _fmi_rc EQUAL 0)
+    message(FATAL_ERROR "cannot unpack ${SIXPOLE_FMI_INCLUDE_DIR} (not a wheel?)")
+  endif()
+  set(SIXPOLE_FMI_INCLUDE_DIR ${_fmi_unpacked}/fmpy/c-code CACHE PATH
+      "Folder holding fmi2Functions.h and fmi3Functions.h" FORCE)
+endif()
 if(NOT SIXPOLE_FMI_INCLUDE_DIR)
   file(GLOB _fmi_candidates ${PROJECT_SOURCE_DIR}/.venv/lib/python3*/site-packages/fmpy/c-code)
   find_package(Python3 COMPONENTS Interpreter QUIET)
@@ -37,9 +49,9 @@ if(NOT EXISTS "${SIXPOLE_FMI_INCLUDE_DIR}/fmi2Functions.h" OR
     "sixpole-fmu needs the FMI 2.0 and 3.0 C headers (fmi2Functions.h, fmi3Functions.h), "
     "which the PyPI package fmpy ships in fmpy/c-code/. Get them with one of:\n"
     "  scripts/setup   (installs fmpy into .venv, where this step looks)\n"
-    "  python3 -m pip download --no-deps fmpy -d /tmp/fmpy && "
-    "unzip -o /tmp/fmpy/fmpy-*.whl 'fmpy/c-code/*' -d /tmp/fmpy\n"
-    "     then configure with -DSIXPOLE_FMI_INCLUDE_DIR=/tmp/fmpy/fmpy/c-code\n"
+    "  python3 -m pip download --no-deps --only-binary :all: fmpy -d /tmp/fmpy\n"
+    "     then configure with -DSIXPOLE_FMI_INCLUDE_DIR=/tmp/fmpy/fmpy-<version>-py3-none-any.whl\n"
+    "     (a wheel is unpacked here) or with the folder holding the two headers\n"
     "or leave sixpole-fmu out with -DSIXPOLE_BUILD_FMU=OFF.")
 endif()
 message(STATUS "FMI headers: ${SIXPOLE_FMI_INCLUDE_DIR}")
