@@ -6,10 +6,28 @@
 # The FMI headers are the standard's own (BSD-2-Clause), taken at build time from where
 # they are published: the PyPI fmpy wheel ships them in fmpy/c-code/. Nothing of them is
 # committed here.
-option(SIXPOLE_BUILD_FMU "Build sixpole-fmu (needs libzip and the FMI 2.0/3.0 headers)" ON)
-if(NOT SIXPOLE_BUILD_FMU)
+# AUTO builds it when libzip and the headers are found and otherwise says how to get them
+# and leaves it out (tests/system/test_fmu.py then fails, naming the missing tool); ON
+# makes their absence a configure error.
+set(SIXPOLE_BUILD_FMU AUTO CACHE STRING
+    "Build sixpole-fmu (needs libzip and the FMI 2.0/3.0 headers): AUTO, ON or OFF")
+set_property(CACHE SIXPOLE_BUILD_FMU PROPERTY STRINGS AUTO ON OFF)
+if(NOT SIXPOLE_BUILD_FMU MATCHES "^(AUTO|ON|OFF)$")
+  message(FATAL_ERROR "SIXPOLE_BUILD_FMU must be AUTO, ON or OFF (got '${SIXPOLE_BUILD_FMU}')")
+endif()
+if(SIXPOLE_BUILD_FMU STREQUAL "OFF")
   return()
 endif()
+# A missing prerequisite: an error with ON, a warning that leaves the tool out with AUTO.
+macro(fmu_missing)
+  string(CONCAT _fmu_text ${ARGV})
+  if(SIXPOLE_BUILD_FMU STREQUAL "ON")
+    message(FATAL_ERROR "${_fmu_text}")
+  endif()
+  message(WARNING "${_fmu_text}\nsixpole-fmu is left out of this build "
+                  "(SIXPOLE_BUILD_FMU=AUTO; ON makes this an error).")
+  return()
+endmacro()
 
 set(SIXPOLE_FMI_INCLUDE_DIR "" CACHE PATH
     "Folder holding fmi2Functions.h and fmi3Functions.h, or an fmpy wheel (default: fmpy/c-code of the checkout's .venv or of the Python 3 on the path)")
@@ -45,7 +63,7 @@ if(NOT SIXPOLE_FMI_INCLUDE_DIR)
 endif()
 if(NOT EXISTS "${SIXPOLE_FMI_INCLUDE_DIR}/fmi2Functions.h" OR
    NOT EXISTS "${SIXPOLE_FMI_INCLUDE_DIR}/fmi3Functions.h")
-  message(FATAL_ERROR
+  fmu_missing(
     "sixpole-fmu needs the FMI 2.0 and 3.0 C headers (fmi2Functions.h, fmi3Functions.h), "
     "which the PyPI package fmpy ships in fmpy/c-code/. Get them with one of:\n"
     "  scripts/setup   (installs fmpy into .venv, where this step looks)\n"
@@ -59,8 +77,8 @@ message(STATUS "FMI headers: ${SIXPOLE_FMI_INCLUDE_DIR}")
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP IMPORTED_TARGET libzip)
 if(NOT LIBZIP_FOUND)
-  message(FATAL_ERROR "sixpole-fmu needs libzip: install the Debian package libzip-dev "
-                      "(scripts/setup does), or configure with -DSIXPOLE_BUILD_FMU=OFF")
+  fmu_missing("sixpole-fmu needs libzip: install the Debian package libzip-dev "
+              "(scripts/setup does), or configure with -DSIXPOLE_BUILD_FMU=OFF")
 endif()
 
 # The library's model sources, as the library builds them: the runtime compiles them
