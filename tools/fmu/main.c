@@ -1,5 +1,6 @@
 #include <ctype.h>
 #include <getopt.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -113,6 +114,44 @@ static int read_plant(const char *path, pf_plant_t *plant)
     return 0;
 }
 
+/* 1 when the bytes [from, to) of the object at base are not all zero. */
+static int tail_set(const void *base, size_t from, size_t to)
+{
+    const unsigned char *bytes = (const unsigned char *)base;
+    for (size_t k = from; k < to; ++k) {
+        if (bytes[k] != 0u) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* The FMU carries the members it knows (its resource format): inertia, stiffness, damping,
+ * friction, gear and parent per mass, and the step. A plant-file key that sets anything
+ * beyond them (a member added to sp_component_t or pf_plant_t since, zero meaning off;
+ * the reader clears both before it fills them) is refused rather than left out of the
+ * FMU unsaid. */
+static int check_known_members(const char *path, const pf_plant_t *plant)
+{
+    const size_t component_end = offsetof(sp_component_t, parent) + sizeof(int);
+    for (int i = 0; i < plant->n_masses; ++i) {
+        if (tail_set(&plant->components[i], component_end, sizeof(sp_component_t))) {
+            fprintf(stderr, "sixpole-fmu: %s: mass %d ('%s') uses a model feature the FMU "
+                    "does not carry (a key beyond inertia, stiffness, damping, friction, gear "
+                    "and parent): sixpole-fmu exports the linear plant only\n",
+                    path, i + 1, plant->names[i]);
+            return -1;
+        }
+    }
+    if (tail_set(plant, offsetof(pf_plant_t, names) + sizeof plant->names, sizeof *plant)) {
+        fprintf(stderr, "sixpole-fmu: %s: the plant uses a model feature the FMU does not "
+                "carry (beyond step and the masses): sixpole-fmu exports the linear plant "
+                "only\n", path);
+        return -1;
+    }
+    return 0;
+}
+
 /* The FMU would refuse to initialise a plant the library cannot discretise: say so now. */
 static int check_discretises(const char *path, const pf_plant_t *plant, int angles)
 {
@@ -200,7 +239,8 @@ int main(int argc, char **argv)
     }
     const char *plant_path = argv[optind];
     static pf_plant_t plant;
-    if (read_plant(plant_path, &plant) != 0 || check_discretises(plant_path, &plant, angles) != 0) {
+    if (read_plant(plant_path, &plant) != 0 || check_known_members(plant_path, &plant) != 0 ||
+        check_discretises(plant_path, &plant, angles) != 0) {
         return 1;
     }
     fmu_spec_t spec;
