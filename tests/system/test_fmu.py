@@ -351,6 +351,22 @@ def test_non_multiple_communication_step_is_refused(
     expected = "communication step 0.0015 s is not a whole multiple of the plant step 0.001 s"
     assert [m for m in slave.messages if m[0] == ERROR and expected in m[1]], slave.messages
 
+    # A master that sums its steps (t += h) drifts by rounding: still accepted after
+    # 20000 steps; a point a tenth of a plant step off is not.
+    slave = Slave(fmu, fmi, tmp_path / "summing")
+    slave.initialise()
+    t = 0.0
+    for _ in range(20000):
+        slave.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=PLANT_STEP)
+        t += PLANT_STEP
+    assert t != 20000 * PLANT_STEP, "the sum should have drifted for this check to mean much"
+    with pytest.raises(Exception, match="DoStep failed with status 3"):
+        slave.fmu.doStep(
+            currentCommunicationPoint=t + 0.1 * PLANT_STEP, communicationStepSize=PLANT_STEP
+        )
+    slave.free()
+    assert [m for m in slave.messages if m[0] == ERROR and "is not the FMU's time" in m[1]]
+
     with pytest.raises(Exception, match="DoStep failed with status 3"):
         simulate_fmu(str(fmu), stop_time=0.03, output_interval=1.5 * PLANT_STEP)
     assert len(simulate_fmu(str(fmu), stop_time=0.03, output_interval=0.005)) == 7

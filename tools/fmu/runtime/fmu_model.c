@@ -1,5 +1,6 @@
 #include "fmu_model.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -495,18 +496,20 @@ int fmu_model_do_step(fmu_model_t *m, double t_s, double h_s)
                       "an error or termination, reset it)");
         return -1;
     }
+    const double now = fmu_model_time(m);
+    /* A few ulps of the times involved: a master's step may be the difference of two. */
+    const double slack = 4.0 * DBL_EPSILON * (fabs(now) + fabs(h_s));
     const double ratio = h_s / m->step_s;
     const double k = floor(ratio + 0.5);
-    if (!isfinite(ratio) || !(k >= 1.0) || fabs(ratio - k) > FMU_STEP_TOLERANCE * k ||
-        k > 1e15) {
+    if (!isfinite(ratio) || !(k >= 1.0) || k > 1e15 ||
+        fabs(h_s - k * m->step_s) > FMU_STEP_TOLERANCE * m->step_s + slack) {
         fmu_model_log(m, 1, "communication step %.17g s is not a whole multiple of the plant "
                       "step %.17g s (ratio %.17g): this FMU steps the exact discretisation at "
                       "its own step only; use a communication step of k * %.17g s, k = 1, 2, ...",
                       h_s, m->step_s, ratio, m->step_s);
         return -1;
     }
-    const double now = fmu_model_time(m);
-    if (fabs(t_s - now) > FMU_STEP_TOLERANCE * fmax(fabs(now), m->step_s)) {
+    if (!(fabs(t_s - now) <= FMU_STEP_TOLERANCE * m->step_s + slack)) {
         fmu_model_log(m, 1, "communication point %.17g s is not the FMU's time %.17g s (this "
                       "FMU cannot go back or skip ahead)", t_s, now);
         return -1;

@@ -39,10 +39,12 @@
 #define FMU_VR_GEAR 10000u      ///< parameter: gear ratio (1: no gear)
 #define FMU_VR_BLOCK 1000u      ///< distance between two bases
 
-/// Relative tolerance of "a whole multiple of the plant step" for a communication step,
-/// and of "the FMU's own time" for a communication point: masters compute both in
-/// floating point (0.005 / 0.001 is 5.000000000000001).
-#define FMU_STEP_TOLERANCE 1e-9
+/// Tolerance of "a whole multiple of the plant step" for a communication step, and of
+/// "the FMU's own time" for a communication point, as a fraction of the plant step (plus
+/// a few ulps of the time): masters compute both in floating point (0.005 / 0.001 is
+/// 5.000000000000001, and a step taken as the difference of two times carries the
+/// rounding of the times).
+#define FMU_STEP_TOLERANCE 1e-6
 
 /// Where an instance is in the FMI call sequence.
 typedef enum {
@@ -113,7 +115,7 @@ int fmu_model_enter_initialisation(fmu_model_t *m, double start_time_s);
 int fmu_model_exit_initialisation(fmu_model_t *m);
 
 /// Advances from communication point t_s by h_s with the inputs held (a zero-order
-/// hold): h_s / step must be a whole number k >= 1 (within FMU_STEP_TOLERANCE), and the
+/// hold): h_s must be k steps, k >= 1 a whole number (within FMU_STEP_TOLERANCE), and the
 /// plant makes k steps. Anything else is refused with -1 and a log message naming both
 /// steps; so is a t_s that is not the FMU's own time. Returns 0 or -1.
 int fmu_model_do_step(fmu_model_t *m, double t_s, double h_s);
