@@ -269,6 +269,8 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
 
     emu->plant = plant;
     emu->x = state;
+    emu->drive_stage = NULL;
+    emu->drive_ops = NULL;
     emu->cfg = *cfg;
     emu->output_on = 1;
     emu->pending = 0u;
@@ -282,6 +284,7 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     }
     for (i = 0; i < SP_NY(SP_MAX_MASSES); ++i) {
         emu->y[i] = (sp_real_t)0;
+        emu->y_true[i] = (sp_real_t)0;
     }
     emu_native_prepare(emu);
     if (cfg->profile == sp_profile_udbc) {
@@ -296,11 +299,14 @@ void sp_emu_reset(sp_emu_t *emu)
     int i;
 
     sp_state_zero(emu->plant, emu->x);
-    for (i = 0; i < SP_NU(SP_MAX_MASSES); ++i) {
+    for (i = 0; i < SP_NU(SP_MAX_MASSES) + 2 * SP_MAX_MASSES; ++i) {
         emu->u[i] = (sp_real_t)0;
     }
     emu->step = 0u;
     emu->n_replies = 0u;
+    if (emu->drive_stage != NULL) {
+        emu->drive_ops->reset(emu->drive_stage);
+    }
     switch (emu->cfg.profile) {
     case sp_profile_native: emu_native_reset(emu); break;
     case sp_profile_odrive: emu_odrive_reset(emu); break;
@@ -383,9 +389,18 @@ static size_t after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t 
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
 {
     uint32_t k = emu->step;
+    const sp_real_t *u = emu->u;
+    sp_real_t *y = emu->y;
 
     before_step(emu);
-    sp_step(emu->plant, emu->x, emu->u, emu->y);
+    if (emu->drive_stage != NULL) {
+        u = emu->drive_ops->before_step(emu->drive_stage, emu->x, emu->u);
+        y = emu->y_true;
+    }
+    sp_step(emu->plant, emu->x, u, y);
+    if (emu->drive_stage != NULL) {
+        emu->drive_ops->after_step(emu->drive_stage, emu->y_true, emu->y);
+    }
     emu->step = k + 1u;
     emu_add_saturating(&emu->counts.steps, 1u);
     return after_step(emu, k, out, out_len);

@@ -138,8 +138,8 @@ static inline void increment_unrolled(const sp_real_t *restrict g, sp_real_t *re
     }
 }
 
-/* The dense step of two masses without gears, with one or both shafts stiff (3 or 4
- * states; the default plant and the firmware's): n, nx and nu known at compile time, so
+/* The dense step of two masses without gears or lags, with one or both shafts stiff (3 or
+ * 4 states; the default plant and the firmware's): n, nx and nu known at compile time, so
  * the outputs and every column of the increment unroll. The same arithmetic in the same
  * order as the general path. A function of its own: inlined, its registers would cost
  * the longer chains' path (about 2 % more instructions for the eight-mass float step). */
@@ -172,7 +172,7 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
 {
     const int n = plant->n_masses;
     const int nx = plant->n_states;
-    const int nu = n + 1;
+    const int nu = n + 1 + 2 * plant->n_lags;
     const sp_real_t *restrict k = plant->coeff;
     if (plant->method == sp_method_component) {
         const sp_real_t *kc = k + SP_COMPONENT_COEFFS * n;
@@ -203,7 +203,8 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
         return;
     }
     const sp_real_t *restrict g = k;
-    if (n == 2 && !plant->geared && (nx == 3 || nx == 4)) { // NOLINT(readability-magic-numbers)
+    if (n == 2 && !plant->geared && plant->n_lags == 0 &&
+        (nx == 3 || nx == 4)) { // NOLINT(readability-magic-numbers)
         step_two_masses(plant, x, u, y);
         return;
     }
