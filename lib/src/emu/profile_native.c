@@ -1,6 +1,8 @@
 /* The native profile: command hold, counters, watchdog and the frames of an output step
  * (lib/src/emu/PROTOCOL.md, native profile). */
 #include <math.h>
+#include <stddef.h>
+#include <string.h>
 
 #include "emu_internal.h"
 
@@ -308,11 +310,26 @@ void emu_native_before_step(sp_emu_t *emu)
 
 /* A classic frame of the profile with its two 32-bit fields; written whole, as
  * emu_frame_start would, since this is the per-step path. */
+#if EMU_LITTLE_ENDIAN
+/* flags and len are adjacent bytes of sp_can_frame_t, so one halfword stores both. */
+typedef char emu_flags_len_adjacent[offsetof(sp_can_frame_t, len) ==
+                                            offsetof(sp_can_frame_t, flags) + 1u
+                                        ? 1
+                                        : -1];
+#endif
+
 static void put_frame(sp_can_frame_t *f, uint32_t id, uint8_t flags, uint32_t lo, uint32_t hi)
 {
     f->id = id;
+#if EMU_LITTLE_ENDIAN
+    {
+        const uint16_t head = (uint16_t)(flags | ((unsigned)SP_EMU_FRAME_LEN << EMU_BYTE_BITS));
+        memcpy((unsigned char *)f + offsetof(sp_can_frame_t, flags), &head, sizeof head);
+    }
+#else
     f->flags = flags;
     f->len = SP_EMU_FRAME_LEN;
+#endif
     emu_put_u32(f->data, lo);
     emu_put_u32(f->data + EMU_U32_BYTES, hi);
 }
@@ -457,6 +474,8 @@ static inline size_t encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step,
                             sp_can_frame_t *out, size_t out_len, int every_time)
 {
     size_t count = 0u;
+    uint32_t base;
+    uint8_t frame_flags;
     uint32_t overruns;
     unsigned flags;
 
@@ -466,8 +485,11 @@ static inline size_t encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step,
     if (every_time || (emu->pending & COUNT_EVENTS) != 0u) {
         counts_refresh(emu);
     }
+    /* Read once: the frames' stores may alias anything. */
+    base = emu->cfg.base_id;
+    frame_flags = emu->frame_flags;
     if (count < out_len) {
-        put_frame(&out[count++], emu->cfg.base_id + SP_EMU_OFS_COUNTS, emu->frame_flags,
+        put_frame(&out[count++], base + SP_EMU_OFS_COUNTS, frame_flags,
                   emu_get_u32(emu->counts_data), emu_get_u32(emu->counts_data + EMU_U32_BYTES));
     }
     if (count < out_len) {
@@ -477,7 +499,7 @@ static inline size_t encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step,
                 (unsigned)emu->output_on * SP_EMU_ST_OUTPUT | emu->status_fixed;
         overruns = emu->counts.overruns < UINT16_MAX ? emu->counts.overruns : UINT16_MAX;
         /* Bytes 4 to 7: the flags, OVERRUNS (16 bits) and a reserved zero. */
-        put_frame(&out[count++], emu->cfg.base_id + SP_EMU_OFS_STATUS, emu->frame_flags, step,
+        put_frame(&out[count++], base + SP_EMU_OFS_STATUS, frame_flags, step,
                   flags | (overruns << EMU_BYTE_BITS));
         emu->pending = 0u;
     }

@@ -165,10 +165,15 @@ static void step_two_masses(const sp_plant_t *restrict plant, sp_real_t *restric
     }
 }
 
-/* restrict here only (C++ callers include the header): x, u, y and the coefficients
- * never overlap, which lets the compiler keep values in registers across stores. */
-void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
-             const sp_real_t *restrict u, sp_real_t *restrict y)
+/* Every plant but step_two_masses's. restrict here only (C++ callers include the header):
+ * x, u, y and the coefficients never overlap, which lets the compiler keep values in
+ * registers across stores. A function of its own, so that sp_step reaches the two-mass
+ * step before this one saves registers and sets up its frame. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static void step_general(const sp_plant_t *restrict plant, sp_real_t *restrict x,
+                         const sp_real_t *restrict u, sp_real_t *restrict y)
 {
     const int n = plant->n_masses;
     const int nx = plant->n_states;
@@ -203,11 +208,6 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
         return;
     }
     const sp_real_t *restrict g = k;
-    if (n == 2 && !plant->geared && plant->n_lags == 0 &&
-        (nx == 3 || nx == 4)) { // NOLINT(readability-magic-numbers)
-        step_two_masses(plant, x, u, y);
-        return;
-    }
     if (plant->geared) {
         outputs_geared(plant, g + nx * (nx + nu), x, u, y);
     } else {
@@ -226,6 +226,18 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
     case 3: increment(g, x, u, 3, nu); break; // NOLINT(readability-magic-numbers)
     case 4: increment(g, x, u, 4, nu); break; // NOLINT(readability-magic-numbers)
     default: increment(g, x, u, nx, nu); break;
+    }
+}
+
+void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
+             const sp_real_t *restrict u, sp_real_t *restrict y)
+{
+    const int nx = plant->n_states;
+    if (plant->n_masses == 2 && plant->method != sp_method_component && !plant->geared &&
+        plant->n_lags == 0 && (nx == 3 || nx == 4)) { // NOLINT(readability-magic-numbers)
+        step_two_masses(plant, x, u, y);
+    } else {
+        step_general(plant, x, u, y);
     }
 }
 
