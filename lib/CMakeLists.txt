@@ -7,6 +7,7 @@ set(SIXPOLE_LIB_CORE_SOURCES
   src/model/chain.c
   src/model/plant.c
   src/model/step.c
+  src/model/band.c
   src/model/angle.c
   src/model/component.c
   src/emu/emu_codec.c
@@ -82,7 +83,7 @@ if(NOT DEFINED SIXPOLE_LIBM)
 endif()
 
 set(SIXPOLE_MAX_MASSES 64 CACHE STRING
-    "Largest chain of the library build (SP_MAX_MASSES, 1 to 64): sizes sp_plant_t and sp_emu_t; programs take it from the generated sixpole/config.h")
+    "Largest chain of the library build (SP_MAX_MASSES, 1 to 1024): sizes sp_plant_t and sp_emu_t; programs take it from the generated sixpole/config.h")
 
 # sixpole_config_header(DIR MAX [PROFILES LIST]): writes DIR/sixpole/config.h for a
 # library build with SP_MAX_MASSES = MAX and the profiles of LIST (default 'all'). For a
@@ -94,8 +95,8 @@ function(sixpole_config_header dir max)
   if(NOT DEFINED arg_PROFILES)
     set(arg_PROFILES all)
   endif()
-  if(NOT max MATCHES "^[1-9][0-9]*$" OR max GREATER 64)
-    message(FATAL_ERROR "SIXPOLE_MAX_MASSES is '${max}': it must be a whole number from 1 to 64")
+  if(NOT max MATCHES "^[1-9][0-9]*$" OR max GREATER 1024)
+    message(FATAL_ERROR "SIXPOLE_MAX_MASSES is '${max}': it must be a whole number from 1 to 1024")
   endif()
   sixpole_profiles_resolve(selected "${arg_PROFILES}")
   set(SIXPOLE_CONFIG_PROFILES "")

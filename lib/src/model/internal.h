@@ -2,6 +2,8 @@
 #ifndef SIXPOLE_INTERNAL_H
 #define SIXPOLE_INTERNAL_H
 
+#include <float.h>
+
 #include "sixpole/sixpole.h"
 
 /* Output-map values per mass after the step coefficients: c and b, and for a plant with
@@ -16,7 +18,40 @@
 #define sp_eig_hessenberg sp_eig_hessenberg_f
 #define sp_angle_dense sp_angle_dense_f
 #define sp_angle_component sp_angle_component_f
+#define sp_band_discretise sp_band_discretise_f
+#define sp_band_coeffs sp_band_coeffs_f
+#define sp_band_increment sp_band_increment_f
+#define sp_band_increment_double sp_band_increment_double_f
 #endif
+
+/* The banded kernel exists in builds that can hold a chain long enough to want it. */
+#define SP_HAS_BAND (SP_MAX_MASSES >= SP_BAND_MIN_MASSES)
+/* Coefficients per mass and offset: the (w_i, phi_i) rows over (w_j, phi_j, tau_j). */
+#define SP_BAND_BLOCK 6
+/* auto's tolerance on the truncation (rounding level), and the longest banded plant the
+ * float variant's O(nx^3) pole check runs for. */
+#define SP_BAND_TOL (4.0 * DBL_EPSILON)
+#define SP_BAND_CHECK_MASSES 128
+
+typedef struct {
+    int band;
+    int substeps;
+    double bound;
+} sp_band_result_t;
+
+/* Banded discretisation of a valid straight chain (band.c): the kernel's coefficients in
+ * double into coeff (sp_band_coeffs of the result's plant), work SP_BAND_WORK_LEN(n)
+ * doubles ahead of the SP_BAND_COEFF_LEN(n) that coeff may take from its end. Returns
+ * SP_OK or SP_ERR_NUMERIC. */
+int sp_band_discretise(const sp_chain_t *chain, double step_s, double *coeff, double *work,
+                       sp_band_result_t *out);
+/* Step coefficients of a banded plant (before the output map). */
+size_t sp_band_coeffs(const sp_plant_t *p);
+/* x += the banded step (substeps times), outputs aside. */
+void sp_band_increment(const sp_plant_t *p, sp_real_t *x, const sp_real_t *u);
+/* The same increment in double from the stored coefficients, x unchanged, into dx. */
+void sp_band_increment_double(const sp_plant_t *p, const double *x, const double *u,
+                              double *dx);
 
 /* The component method's coefficients: per mass, SP_COMPONENT_COEFFS values, the speed
  * row of the component's step and then its twist row (at SP_KC_ROW), each over the

@@ -21,6 +21,11 @@ static size_t out_offset(const sp_plant_t *p)
     if (p->method == sp_method_component) {
         return SP_COMPONENT_COEFFS * n;
     }
+#if SP_HAS_BAND
+    if (p->kernel == sp_kernel_banded) {
+        return sp_band_coeffs(p);
+    }
+#endif
     return nx * (nx + n + 1);
 }
 
@@ -297,12 +302,35 @@ static int discretise_dense(const sp_chain_t *chain, double step_s, sp_method_t 
     return SP_OK;
 }
 
+/* Multiply-adds per step of the two kernels (outputs aside). */
+static double dense_cost(int n, int nx)
+{
+    return (double)nx * (double)(nx + n + 1);
+}
+
 sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
                           sp_method_t method, sp_real_t *storage, size_t storage_len,
                           double *work, size_t work_len, sp_diag_t *diag)
 {
+    return sp_plant_init_kernel(plant, chain, step_s, method, sp_kernel_auto, storage,
+                                storage_len, work, work_len, diag);
+}
+
+const char *sp_plant_kernel_str(const sp_plant_t *plant)
+{
+    return plant != NULL && plant->kernel == sp_kernel_banded ? "banded" : "dense";
+}
+
+sp_status_t sp_plant_init_kernel(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
+                                 sp_method_t method, sp_kernel_t kernel, sp_real_t *storage,
+                                 size_t storage_len, double *work, size_t work_len,
+                                 sp_diag_t *diag)
+{
     set_diag(diag, 0, sp_param_none);
     if (plant == NULL || storage == NULL || work == NULL) {
+        return SP_ERR_ARGUMENT;
+    }
+    if (kernel != sp_kernel_dense && kernel != sp_kernel_banded && kernel != sp_kernel_auto) {
         return SP_ERR_ARGUMENT;
     }
     int status = sp_chain_validate(chain, diag);
@@ -318,13 +346,10 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
         return SP_ERR_ARGUMENT;
     }
     const int n = chain->n_masses;
-    if (storage_len < (size_t)SP_COEFF_LEN(n) || work_len < (size_t)SP_WORK_LEN(n)) {
-        set_diag(diag, 0, sp_param_count);
-        return SP_ERR_STORAGE;
-    }
     /* A tree's masses have more than two neighbours, which the paper's scheme has no
      * place for; gears it takes. */
     int geared = 0;
+    int branched_any = 0;
     for (int i = 0; i < n; ++i) {
         const sp_component_t *k = &chain->components[i];
         const int branched = k->parent > 0 && k->parent != i;
@@ -332,7 +357,29 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
             set_diag(diag, i + 1, sp_param_parent);
             return SP_ERR_PARAMETER;
         }
+        branched_any |= branched;
         geared |= branched || fabs(k->gear_ratio) > 0.0;
+    }
+    const int dense_fits =
+        storage_len >= (size_t)SP_COEFF_LEN(n) && work_len >= (size_t)SP_WORK_LEN(n);
+    const int band_allowed = SP_HAS_BAND && method == sp_method_zoh && !chain->angles &&
+                             !branched_any;
+    if (kernel == sp_kernel_banded && !band_allowed) {
+        return SP_ERR_ARGUMENT;
+    }
+    int banded = band_allowed && (kernel == sp_kernel_banded ||
+                                  (kernel == sp_kernel_auto && n >= SP_BAND_MIN_MASSES));
+    if (banded && (storage_len < (size_t)SP_BAND_COEFF_LEN(n) ||
+                   work_len < (size_t)SP_BAND_WORK_LEN(n))) {
+        if (kernel == sp_kernel_banded || !dense_fits) {
+            set_diag(diag, 0, sp_param_count);
+            return SP_ERR_STORAGE;
+        }
+        banded = 0;
+    }
+    if (!banded && !dense_fits) {
+        set_diag(diag, 0, sp_param_count);
+        return SP_ERR_STORAGE;
     }
     const int nx = sp_chain_states(chain);
     plant->n_masses = n;
@@ -342,22 +389,52 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
     plant->step_s = step_s;
     plant->coeff = storage;
     plant->geared = geared;
+    plant->kernel = sp_kernel_dense;
+    plant->band = 0;
+    plant->substeps = 0;
+    plant->trunc_bound = 0.0;
 
+    double *coeff = work;
+    double *scratch = NULL;
+#if SP_HAS_BAND
+    if (banded) {
+        /* The banded exponential's matrices first, the coefficients in double after. */
+        coeff = work + (work_len - (size_t)SP_BAND_COEFF_LEN(n));
+        sp_band_result_t res;
+        status = sp_band_discretise(chain, step_s, coeff, work, &res);
+        if (status != SP_OK) {
+            return status;
+        }
+        const double cost = (double)SP_BAND_BLOCK * (double)n * (2.0 * res.band + 1.0) *
+                            (double)res.substeps;
+        if (kernel == sp_kernel_banded || !dense_fits ||
+            (cost < dense_cost(n, nx) && res.bound <= SP_BAND_TOL)) {
+            plant->kernel = sp_kernel_banded;
+            plant->band = res.band;
+            plant->substeps = res.substeps;
+            plant->trunc_bound = res.bound;
+        } else {
+            banded = 0;
+            coeff = work;
+        }
+    }
+#endif
     /* Coefficients are computed in double at the front of work, then rounded once. */
     const size_t used = sp_plant_coeff_used(plant);
-    double *coeff = work;
-    double *scratch = work + used;
-    status = method == sp_method_component
-                 ? discretise_components(chain, step_s, coeff, scratch)
-                 : discretise_dense(chain, step_s, method, coeff, scratch);
-    if (status == SP_OK && plant->angles) {
-        double *angle = coeff + angle_offset(plant);
+    if (!banded) {
+        scratch = work + used;
         status = method == sp_method_component
-                     ? discretise_component_angles(chain, step_s, angle, scratch)
-                     : discretise_dense_angles(chain, step_s, method, coeff, angle, scratch);
-    }
-    if (status != SP_OK) {
-        return status;
+                     ? discretise_components(chain, step_s, coeff, scratch)
+                     : discretise_dense(chain, step_s, method, coeff, scratch);
+        if (status == SP_OK && plant->angles) {
+            double *angle = coeff + angle_offset(plant);
+            status = method == sp_method_component
+                         ? discretise_component_angles(chain, step_s, angle, scratch)
+                         : discretise_dense_angles(chain, step_s, method, coeff, angle, scratch);
+        }
+        if (status != SP_OK) {
+            return status;
+        }
     }
     const size_t off = out_offset(plant);
     int twist = n;
@@ -368,8 +445,8 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
         if (geared) {
             coeff[off + 2 * (size_t)n + (size_t)i] = speed_factor(chain, i);
         }
-        plant->twist[i] = (unsigned char)(k->stiffness_nm_rad > 0.0 ? twist++ : nx);
-        plant->parent[i] = (unsigned char)(k->parent > 0 ? k->parent - 1 : (i > 0 ? i - 1 : 0));
+        plant->twist[i] = (sp_slot_t)(k->stiffness_nm_rad > 0.0 ? twist++ : nx);
+        plant->parent[i] = (sp_slot_t)(k->parent > 0 ? k->parent - 1 : (i > 0 ? i - 1 : 0));
     }
     for (size_t i = 0; i < used; ++i) {
         if (!isfinite(coeff[i])) {
@@ -384,7 +461,9 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
         storage[i] = coeff[i];
 #endif
     }
-    if (method == sp_method_component || SP_REAL_IS_FLOAT) {
+    /* The pole check is O(nx^3): banded plants beyond SP_BAND_CHECK_MASSES skip it. */
+    const int check = method == sp_method_component || SP_REAL_IS_FLOAT;
+    if (check && (!banded || n <= SP_BAND_CHECK_MASSES)) {
         double excess = 0.0;
         status = sp_plant_check_poles(plant, &excess, work, work_len);
         if (status == SP_WARN_POLES && method == sp_method_component) {
@@ -402,6 +481,12 @@ static void increment(const sp_plant_t *p, const double *x, const double *u, dou
     const size_t nx = (size_t)p->n_states;
     const size_t nu = (size_t)SP_NU(n);
     const sp_real_t *k = p->coeff;
+#if SP_HAS_BAND
+    if (p->kernel == sp_kernel_banded) {
+        sp_band_increment_double(p, x, u, dx);
+        return;
+    }
+#endif
     if (p->method != sp_method_component) {
         for (size_t r = 0; r < nx; ++r) {
             double acc = 0.0;

@@ -126,6 +126,19 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
         return;
     }
     const sp_real_t *restrict g = k;
+#if SP_HAS_BAND
+    if (plant->kernel == sp_kernel_banded) {
+        /* Banded plants have no angles (sp_plant_init keeps them dense). */
+        const sp_real_t *kb = k + sp_band_coeffs(plant);
+        if (plant->geared) {
+            outputs_geared(plant, kb, x, u, y);
+        } else {
+            outputs(plant, kb, x, u, y);
+        }
+        sp_band_increment(plant, x, u);
+        return;
+    }
+#endif
     if (plant->geared) {
         outputs_geared(plant, g + nx * (nx + nu), x, u, y);
     } else {

@@ -1,0 +1,592 @@
+/* The banded exact kernel: discretisation of a straight chain by a banded exponential,
+ * and its per-step product.
+ *
+ * Ordered per mass, the chain's state and inputs form blocks (w_i, phi_i, tau_i), with a
+ * block 0 (w_0, two empty slots) for the speed source; A and B augmented as
+ * M = T [[A B] [0 0]] are then block-tridiagonal, and exp(M) decays away from the
+ * diagonal (Lutskiv and Stasenko's chain has only nearest-neighbour coupling). The
+ * exponential is formed by scaling and squaring on banded matrices: a Taylor polynomial of
+ * M / 2^s, then s squarings of the increment F = exp - I (F' = 2 F + F^2), each result
+ * truncated to the band its own measured tail allows. What a truncation drops is summed
+ * exactly (its max-norm), and the squarings' growth of earlier errors is bounded with the
+ * norms of the computed matrices: ||X^2 - T^2|| <= e (||X|| + ||T||) <= e (2 ||X|| + e)
+ * for a computed X = T + E, ||E|| <= e. Nothing is O(n^3); the squarings cost
+ * O(n band^2) each.
+ *
+ * Every intermediate stage j is exp(M / 2^(s-j)): a step of 2^(s-j) sub-steps, each with
+ * the input held, is exactly the step, so the plant may take an earlier stage and apply
+ * it several times when that is cheaper (stiff steps, where the band of the whole step
+ * would be wide). */
+#include <float.h>
+#include <math.h>
+#include <stddef.h>
+
+#include "internal.h"
+
+#if SP_HAS_BAND
+
+/* Per-mass block: speed, twist, torque (block 0: w_0 and two slots that stay empty). */
+#define BLK 3
+#define BLK_W 0
+#define BLK_P 1
+#define BLK_T 2
+/* The scalar half-bandwidth of a band of `nodes` blocks, and of the chain's M. */
+#define BAND_BW(nodes) (BLK * (nodes) + 2)
+#define MODEL_BW 5
+/* Taylor degree and the norm the scaling brings M down to: the remainder
+ * 0.5^17 / 17! ~ 2e-20 is far below rounding. */
+#define TAYLOR_DEGREE 16
+#define TAYLOR_THETA 0.5
+/* The truncation tolerance of auto's choice: rounding level. */
+#define BAND_TOL SP_BAND_TOL
+/* Stages kept for the choice of sub-steps: s never exceeds this for a finite M. */
+#define MAX_STAGES 64
+/* Balancing as in the eigenvalue code: a scaling must gain this much to be taken. */
+#define BAL_GAIN 0.95
+#define BAL_SWEEPS 32
+
+typedef struct {
+    double *a;
+    size_t rows;
+    size_t bw;
+} band_t;
+
+static size_t ld(const band_t *m)
+{
+    return 2 * m->bw + 1;
+}
+
+/* Element (r, c), |r - c| <= bw. */
+static double *el(const band_t *m, size_t r, size_t c)
+{
+    return m->a + r * ld(m) + (c + m->bw - r);
+}
+
+static size_t lo_col(const band_t *m, size_t r)
+{
+    return r > m->bw ? r - m->bw : 0;
+}
+
+static size_t hi_col(const band_t *m, size_t r)
+{
+    const size_t h = r + m->bw;
+    return h < m->rows - 1 ? h : m->rows - 1;
+}
+
+/* Rows of states (inputs and the source block have zero rows in M and in F). */
+static int state_row(size_t r)
+{
+    return r >= BLK && r % BLK != BLK_T;
+}
+
+static void band_zero(band_t *m, size_t bw)
+{
+    m->bw = bw;
+    const size_t len = m->rows * ld(m);
+    for (size_t i = 0; i < len; ++i) {
+        m->a[i] = 0.0;
+    }
+}
+
+static size_t node_gap(size_t r, size_t c)
+{
+    const size_t i = r / BLK;
+    const size_t j = c / BLK;
+    return i > j ? i - j : j - i;
+}
+
+/* c = a b (+ 2 a when twice is set: the squaring of an increment), band a.bw + b.bw, over
+ * the state rows only (the others are zero in every matrix here). */
+static void band_mul(const band_t *a, const band_t *b, band_t *c, int twice)
+{
+    band_zero(c, a->bw + b->bw);
+    for (size_t r = 0; r < a->rows; ++r) {
+        if (!state_row(r)) {
+            continue;
+        }
+        for (size_t k = lo_col(a, r); k <= hi_col(a, r); ++k) {
+            const double v = *el(a, r, k);
+            if (twice) {
+                *el(c, r, k) += 2.0 * v;
+            }
+            if (!state_row(k) || !(fabs(v) > 0.0)) {
+                continue;
+            }
+            const size_t c0 = lo_col(b, k);
+            const size_t c1 = hi_col(b, k);
+            const double *bk = el(b, k, c0);
+            double *dst = el(c, r, c0);
+            for (size_t j = 0; j <= c1 - c0; ++j) {
+                dst[j] += v * bk[j];
+            }
+        }
+    }
+}
+
+/* drop[w] = max over rows of the sum of |c_rj| with node gap above w, w = 0..max_w. */
+static void band_tails(const band_t *c, double *drop, size_t max_w)
+{
+    double row_gap[2 * (2 * SP_BAND_MAX + TAYLOR_DEGREE) + 4];
+    const size_t gaps = c->bw / BLK + 2;
+    for (size_t w = 0; w <= max_w; ++w) {
+        drop[w] = 0.0;
+    }
+    for (size_t r = 0; r < c->rows; ++r) {
+        for (size_t g = 0; g < gaps; ++g) {
+            row_gap[g] = 0.0;
+        }
+        for (size_t j = lo_col(c, r); j <= hi_col(c, r); ++j) {
+            row_gap[node_gap(r, j)] += fabs(*el(c, r, j));
+        }
+        double tail = 0.0;
+        for (size_t g = gaps; g-- > 0;) {
+            if (g <= max_w && tail > drop[g]) {
+                drop[g] = tail;
+            }
+            tail += row_gap[g];
+        }
+    }
+}
+
+/* dst = src truncated to node gap w. */
+static void band_truncate(const band_t *src, band_t *dst, size_t w)
+{
+    size_t bw = BAND_BW(w);
+    band_zero(dst, bw < src->bw ? bw : src->bw);
+    for (size_t r = 0; r < src->rows; ++r) {
+        for (size_t j = lo_col(dst, r); j <= hi_col(dst, r); ++j) {
+            if (node_gap(r, j) <= w) {
+                *el(dst, r, j) = *el(src, r, j);
+            }
+        }
+    }
+}
+
+/* ||I + f|| in the max norm (largest row sum). */
+static double band_norm_id(const band_t *f)
+{
+    double best = 0.0;
+    for (size_t r = 0; r < f->rows; ++r) {
+        double s = 0.0;
+        for (size_t j = lo_col(f, r); j <= hi_col(f, r); ++j) {
+            s += fabs(*el(f, r, j) + (j == r ? 1.0 : 0.0));
+        }
+        best = s > best ? s : best;
+    }
+    return best;
+}
+
+static double band_norm(const band_t *f)
+{
+    double best = 0.0;
+    for (size_t r = 0; r < f->rows; ++r) {
+        double s = 0.0;
+        for (size_t j = lo_col(f, r); j <= hi_col(f, r); ++j) {
+            s += fabs(*el(f, r, j));
+        }
+        best = s > best ? s : best;
+    }
+    return best;
+}
+
+static double gear_factor(const sp_component_t *k)
+{
+    return fabs(k->gear_ratio) > 0.0 ? 1.0 / k->gear_ratio : 1.0;
+}
+
+/* m = T [[A B] [0 0]] of a straight chain in block order (see chain.c for A and B). */
+static void band_model(const sp_chain_t *chain, double step_s, band_t *m)
+{
+    const sp_component_t *k = chain->components;
+    const size_t n = (size_t)chain->n_masses;
+    band_zero(m, MODEL_BW);
+    for (size_t i = 1; i <= n; ++i) {
+        const sp_component_t *ki = &k[i - 1];
+        const double inv = step_s / ki->inertia_kg_m2;
+        const double g = gear_factor(ki);
+        const size_t w = BLK * i + BLK_W;
+        const size_t p = BLK * i + BLK_P;
+        /* The parent's speed: w_0 (block 0's first slot) for mass 1. */
+        const size_t wp = BLK * (i - 1) + BLK_W;
+        *el(m, w, w) -= (ki->damping_nms_rad + ki->friction_nms_rad) * inv;
+        *el(m, w, wp) += ki->damping_nms_rad * g * inv;
+        *el(m, w, BLK * i + BLK_T) = inv;
+        if (i > 1) {
+            const double inv_p = step_s / k[i - 2].inertia_kg_m2;
+            *el(m, wp, wp) -= ki->damping_nms_rad * g * g * inv_p;
+            *el(m, wp, w) += ki->damping_nms_rad * g * inv_p;
+        }
+        if (ki->stiffness_nm_rad > 0.0) {
+            *el(m, w, p) += ki->stiffness_nm_rad * inv;
+            if (i > 1) {
+                *el(m, wp, p) -= ki->stiffness_nm_rad * g * step_s / k[i - 2].inertia_kg_m2;
+            }
+            *el(m, p, wp) = g * step_s;
+            *el(m, p, w) = -step_s;
+        }
+    }
+}
+
+/* Diagonal similarity by powers of two, d[r] M[r][c] / d[c], that makes every state's row
+ * and column comparable; the inputs' columns are then scaled so their largest entry is
+ * the largest of the state part. d starts at 1. */
+static void band_balance(band_t *m, double *d)
+{
+    const size_t rows = m->rows;
+    for (size_t r = 0; r < rows; ++r) {
+        d[r] = 1.0;
+    }
+    int changed = 1;
+    for (int sweep = 0; changed && sweep < BAL_SWEEPS; ++sweep) {
+        changed = 0;
+        for (size_t i = 0; i < rows; ++i) {
+            if (!state_row(i)) {
+                continue;
+            }
+            double row = 0.0;
+            double col = 0.0;
+            for (size_t j = lo_col(m, i); j <= hi_col(m, i); ++j) {
+                if (j != i) {
+                    row += fabs(*el(m, i, j));
+                    col += fabs(*el(m, j, i));
+                }
+            }
+            if (!(row > 0.0 && col > 0.0)) {
+                continue;
+            }
+            const int e = (ilogb(row) - ilogb(col)) / 2;
+            if (e == 0) {
+                continue;
+            }
+            const double f = ldexp(1.0, e);
+            const double inv = ldexp(1.0, -e);
+            if (col * f + row * inv < BAL_GAIN * (col + row)) {
+                for (size_t j = lo_col(m, i); j <= hi_col(m, i); ++j) {
+                    *el(m, i, j) *= inv;
+                    *el(m, j, i) *= f;
+                }
+                d[i] *= inv;
+                changed = 1;
+            }
+        }
+    }
+    double big = 0.0;
+    for (size_t r = 0; r < rows; ++r) {
+        for (size_t j = lo_col(m, r); j <= hi_col(m, r); ++j) {
+            if (state_row(j)) {
+                big = fmax(big, fabs(*el(m, r, j)));
+            }
+        }
+    }
+    for (size_t c = 0; c < rows; ++c) {
+        if (state_row(c)) {
+            continue;
+        }
+        double top = 0.0;
+        for (size_t r = lo_col(m, c); r <= hi_col(m, c); ++r) {
+            top = fmax(top, fabs(*el(m, r, c)));
+        }
+        if (!(top > 0.0) || !(big > 0.0)) {
+            continue;
+        }
+        const int e = ilogb(big) - ilogb(top);
+        const double f = ldexp(1.0, e);
+        for (size_t r = lo_col(m, c); r <= hi_col(m, c); ++r) {
+            *el(m, r, c) *= f;
+        }
+        d[c] = ldexp(1.0, -e);
+    }
+}
+
+typedef struct {
+    size_t band[MAX_STAGES];
+    double err[MAX_STAGES];    /* bound on ||F_j - exact|| of stage j */
+    double norm[MAX_STAGES];   /* ||I + F_j|| */
+    int stages;
+} band_history_t;
+
+/* The smallest gap whose tail is within tol, at most SP_BAND_MAX. */
+static size_t band_choose(const double *drop, size_t max_w, double tol)
+{
+    for (size_t w = 0; w < max_w; ++w) {
+        if (drop[w] <= tol) {
+            return w;
+        }
+    }
+    return max_w;
+}
+
+/* Forms stages 0 .. last of the balanced increment into f (the last one stays there),
+ * recording bands, errors and norms. Returns SP_OK or SP_ERR_NUMERIC. */
+static int band_stages(const band_t *x, int s, int last, int tight, band_t *f, band_t *t1,
+                       band_t *t2, band_history_t *h)
+{
+    const double xn = band_norm(x);
+    double drop[SP_BAND_MAX + 1];
+    /* Horner: P = X/m, then P <- X (I + P) / k for k = m-1 .. 1. */
+    band_zero(t1, x->bw);
+    for (size_t i = 0; i < x->rows * ld(x); ++i) {
+        t1->a[i] = x->a[i] / TAYLOR_DEGREE;
+    }
+    band_t *p = t1;
+    band_t *q = t2;
+    for (int k = TAYLOR_DEGREE - 1; k >= 1; --k) {
+        band_mul(x, p, q, 0);
+        for (size_t r = 0; r < x->rows; ++r) {
+            for (size_t j = lo_col(x, r); j <= hi_col(x, r); ++j) {
+                *el(q, r, j) += *el(x, r, j);
+            }
+        }
+        const double inv = 1.0 / (double)k;
+        for (size_t i = 0; i < q->rows * ld(q); ++i) {
+            q->a[i] *= inv;
+        }
+        band_t *tmp = p;
+        p = q;
+        q = tmp;
+    }
+    double fact = 1.0;
+    for (int k = 2; k <= TAYLOR_DEGREE + 1; ++k) {
+        fact *= (double)k;
+    }
+    const double rem = pow(xn, TAYLOR_DEGREE + 1) / fact / (1.0 - xn / (TAYLOR_DEGREE + 2));
+    const size_t max_w = SP_BAND_MAX;
+    band_tails(p, drop, max_w);
+    const double tol0 = ldexp(BAND_TOL, -(s + 1 + tight));
+    size_t w = band_choose(drop, max_w, tol0);
+    band_truncate(p, f, w);
+    h->band[0] = w;
+    h->err[0] = rem + drop[w];
+    h->norm[0] = band_norm_id(f);
+    h->stages = 1;
+    for (int j = 1; j <= last; ++j) {
+        band_mul(f, f, t1, 1);
+        band_tails(t1, drop, max_w);
+        w = band_choose(drop, max_w, ldexp(BAND_TOL, -(s - j + 1 + tight)));
+        band_truncate(t1, f, w);
+        const double e = h->err[j - 1];
+        h->band[j] = w;
+        h->err[j] = e * (2.0 * h->norm[j - 1] + e) + drop[w];
+        h->norm[j] = band_norm_id(f);
+        h->stages = j + 1;
+        if (!isfinite(h->norm[j])) {
+            return SP_ERR_NUMERIC;
+        }
+    }
+    return isfinite(h->norm[0]) ? SP_OK : SP_ERR_NUMERIC;
+}
+
+/* Bound on the step made of 2^(s-j) applications of stage j: its error grows through the
+ * remaining squarings as the computed stages' norms bound it. */
+static double stage_bound(const band_history_t *h, int j)
+{
+    double f = h->err[j];
+    for (int k = j; k + 1 < h->stages; ++k) {
+        f = f * (2.0 * h->norm[k] + 2.0 * h->err[k] + f);
+    }
+    return f;
+}
+
+/* The cheapest stage whose bound is within the tolerance, or else the best bound; its
+ * bound in *bound. */
+static int band_best(const band_history_t *h, int s, double *bound_out)
+{
+    int best = s;
+    double best_bound = stage_bound(h, s);
+    double best_cost = 2.0 * (double)h->band[s] + 1.0;
+    for (int j = s - 1; j >= 0; --j) {
+        const double bound = stage_bound(h, j);
+        const double cost = ldexp(2.0 * (double)h->band[j] + 1.0, s - j);
+        const int better = best_bound <= BAND_TOL ? bound <= BAND_TOL && cost < best_cost
+                                                  : bound < best_bound;
+        if (better) {
+            best = j;
+            best_bound = bound;
+            best_cost = cost;
+        }
+    }
+    *bound_out = best_bound;
+    return best;
+}
+
+int sp_band_discretise(const sp_chain_t *chain, double step_s, double *coeff, double *work,
+                       sp_band_result_t *out)
+{
+    const size_t n = (size_t)chain->n_masses;
+    const size_t rows = (size_t)SP_BAND_ROWS(n);
+    const size_t wide = 2 * BAND_BW(2 * SP_BAND_MAX) + 1;
+    const size_t narrow = 2 * BAND_BW(SP_BAND_MAX) + 1;
+    band_t t1 = {work, rows, 0};
+    band_t t2 = {t1.a + rows * wide, rows, 0};
+    band_t f = {t2.a + rows * wide, rows, 0};
+    band_t x = {f.a + rows * narrow, rows, 0};
+    double *d = x.a + rows * narrow;
+    /* The third narrow matrix of SP_BAND_WORK_LEN holds nothing but keeps room for
+     * MODEL_BW growth; the coefficients in double come after the matrices. */
+    band_model(chain, step_s, &x);
+    band_balance(&x, d);
+    const double xn = band_norm(&x);
+    if (!isfinite(xn)) {
+        return SP_ERR_NUMERIC;
+    }
+    int s = 0;
+    if (xn > TAYLOR_THETA) {
+        s = (int)ceil(log2(xn / TAYLOR_THETA));
+    }
+    if (s >= MAX_STAGES) {
+        return SP_ERR_NUMERIC;
+    }
+    const double scale = ldexp(1.0, -s);
+    for (size_t i = 0; i < rows * ld(&x); ++i) {
+        x.a[i] *= scale;
+    }
+    /* Each truncation may drop tol 2^-(s - j + 1 + tight) at stage j: tight grows until
+     * the bound that the squarings' growth gives is within the tolerance. */
+    static const int tightness[] = {0, 4, 10, 20};
+    band_history_t h;
+    int best = s;
+    int tight = 0;
+    double best_bound = 0.0;
+    for (size_t t = 0; t < sizeof tightness / sizeof tightness[0]; ++t) {
+        tight = tightness[t];
+        const int status = band_stages(&x, s, s, tight, &f, &t1, &t2, &h);
+        if (status != SP_OK) {
+            return status;
+        }
+        best = band_best(&h, s, &best_bound);
+        if (best_bound <= BAND_TOL) {
+            break;
+        }
+    }
+    if (best != s) {
+        const int status = band_stages(&x, s, best, tight, &f, &t1, &t2, &h);
+        if (status != SP_OK) {
+            return status;
+        }
+    }
+    const size_t w = h.band[best];
+    out->band = (int)w;
+    out->substeps = 1 << (s - best);
+    out->bound = best_bound;
+    /* Unscale and pick the state rows: block (w_i, phi_i) over (w_j, phi_j, tau_j). */
+    const size_t offsets = 2 * w + 1;
+    for (size_t i = 0; i < offsets * SP_BAND_BLOCK * n; ++i) {
+        coeff[i] = 0.0;
+    }
+    for (size_t i = 1; i <= n; ++i) {
+        for (size_t rk = 0; rk < 2; ++rk) {
+            const size_t r = BLK * i + rk;
+            for (size_t c = lo_col(&f, r); c <= hi_col(&f, r); ++c) {
+                const size_t j = c / BLK;
+                const size_t ck = c % BLK;
+                if (node_gap(r, c) > w) {
+                    continue;
+                }
+                const size_t off = j + w - i;
+                const double v = *el(&f, r, c) * d[c] / d[r];
+                coeff[(off * SP_BAND_BLOCK + rk * BLK + ck) * n + (i - 1)] = v;
+            }
+        }
+    }
+    return SP_OK;
+}
+
+size_t sp_band_coeffs(const sp_plant_t *p)
+{
+    return (size_t)SP_BAND_BLOCK * (size_t)(2 * p->band + 1) * (size_t)p->n_masses;
+}
+
+/* The padded block vectors: block j (0 = the source) at index pad + j. */
+#define VEC_LEN (SP_MAX_MASSES + 1 + 2 * SP_BAND_MAX)
+
+void sp_band_increment(const sp_plant_t *restrict p, sp_real_t *restrict x,
+                       const sp_real_t *restrict u)
+{
+    const int n = p->n_masses;
+    const int w = p->band;
+    const int len = n + 1 + 2 * w;
+    const int steps = p->substeps > 1 ? p->substeps : 1;
+    sp_real_t wv[VEC_LEN];
+    sp_real_t pv[VEC_LEN];
+    sp_real_t tv[VEC_LEN];
+    sp_real_t dw[SP_MAX_MASSES];
+    sp_real_t dp[SP_MAX_MASSES];
+    for (int j = 0; j < len; ++j) {
+        wv[j] = pv[j] = tv[j] = (sp_real_t)0;
+    }
+    for (int i = 0; i < n; ++i) {
+        tv[w + 1 + i] = u[i];
+    }
+    for (int s = 0; s < steps; ++s) {
+        wv[w] = u[n];
+        for (int i = 0; i < n; ++i) {
+            wv[w + 1 + i] = x[i];
+            pv[w + 1 + i] = x[p->twist[i]];
+            dw[i] = dp[i] = (sp_real_t)0;
+        }
+        const sp_real_t *restrict k = p->coeff;
+        for (int off = 0; off <= 2 * w; ++off, k += SP_BAND_BLOCK * n) {
+            /* Mass i (0-based) meets block i + 1 + off - w, at index i + 1 + off. */
+            const sp_real_t *restrict a = wv + 1 + off;
+            const sp_real_t *restrict b = pv + 1 + off;
+            const sp_real_t *restrict c = tv + 1 + off;
+            for (int i = 0; i < n; ++i) {
+                dw[i] += k[i] * a[i] + k[n + i] * b[i] + k[2 * n + i] * c[i];
+                dp[i] += k[3 * n + i] * a[i] + k[4 * n + i] * b[i] + k[5 * n + i] * c[i];
+            }
+        }
+        for (int i = 0; i < n; ++i) {
+            x[i] += dw[i];
+            x[p->twist[i]] += dp[i];
+        }
+    }
+}
+
+void sp_band_increment_double(const sp_plant_t *p, const double *x, const double *u,
+                              double *dx)
+{
+    const int n = p->n_masses;
+    const int w = p->band;
+    const int nx = p->n_states;
+    const int steps = p->substeps > 1 ? p->substeps : 1;
+    double cur[SP_NX_MAX(SP_MAX_MASSES) + 1];
+    for (int r = 0; r < nx; ++r) {
+        cur[r] = x[r];
+        dx[r] = 0.0;
+    }
+    cur[nx] = 0.0;
+    for (int s = 0; s < steps; ++s) {
+        double step[SP_NX_MAX(SP_MAX_MASSES) + 1];
+        for (int r = 0; r <= nx; ++r) {
+            step[r] = 0.0;
+        }
+        for (int i = 0; i < n; ++i) {
+            double aw = 0.0;
+            double ap = 0.0;
+            for (int off = 0; off <= 2 * w; ++off) {
+                const int j = i + 1 + off - w;
+                if (j < 0 || j > n) {
+                    continue;
+                }
+                const double vw = j == 0 ? u[n] : cur[j - 1];
+                const double vp = j == 0 ? 0.0 : cur[p->twist[j - 1]];
+                const double vt = j == 0 ? 0.0 : u[j - 1];
+                const sp_real_t *k = p->coeff + (size_t)off * SP_BAND_BLOCK * (size_t)n;
+                const size_t un = (size_t)n;
+                const size_t ui = (size_t)i;
+                aw += (double)k[ui] * vw + (double)k[un + ui] * vp + (double)k[2 * un + ui] * vt;
+                ap += (double)k[3 * un + ui] * vw + (double)k[4 * un + ui] * vp +
+                      (double)k[5 * un + ui] * vt;
+            }
+            step[i] += aw;
+            step[p->twist[i]] += ap;
+        }
+        step[nx] = 0.0;
+        for (int r = 0; r < nx; ++r) {
+            cur[r] += step[r];
+            dx[r] = steps == 1 ? step[r] : cur[r] - x[r];
+        }
+    }
+}
+
+#endif
