@@ -24,3 +24,6 @@ sixpole_eigen_test(eigen_discrete_float discrete_test.cpp sixpole::sixpole_float
 # both variants, so it is tested once, through the static library.
 sixpole_eigen_test(eigen_eig eig_test.cpp sixpole::sixpole)
 target_include_directories(eigen_eig PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/model)
+
+# The banded kernel against Eigen and the dense kernel (double: the 1e-12 comparison).
+sixpole_eigen_test(eigen_band band_test.cpp sixpole::sixpole)
