@@ -6,3 +6,12 @@ foreach(_variant sixpole sixpole_float)
   target_link_libraries(${_target} PRIVATE sixpole::${_variant} sixpole_warnings)
   set_target_properties(${_target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 endforeach()
+
+# Long chains: the library again with SP_MAX_MASSES 1024 (its functions carry _m1024).
+foreach(_real 0 1)
+  set(_name sixpole-bench-long-${_real})
+  sixpole_library(bench_long_lib_${_real} ${_real} 1024 PROFILES native)
+  add_executable(${_name} bench_long.c)
+  target_link_libraries(${_name} PRIVATE bench_long_lib_${_real} sixpole_warnings)
+  set_target_properties(${_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+endforeach()

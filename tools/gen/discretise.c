@@ -19,8 +19,10 @@ int GEN_DISCRETISE(const sp_chain_t *chain, double step_s, sp_method_t method,
     int status = SP_ERR_STORAGE;
     if (storage != NULL && work != NULL) {
         sp_plant_t plant;
-        status = sp_plant_init(&plant, chain, step_s, method, storage, coeff_len, work,
-                               work_len, diag);
+        /* Generated tables are dense: the firmware kernels (SP_MAX_MASSES 8) have no
+         * banded path, and the header's layout is the dense one. */
+        status = sp_plant_init_kernel(&plant, chain, step_s, method, sp_kernel_dense, storage,
+                                      coeff_len, work, work_len, diag);
         if (status >= 0) {
             out->init_status = status;
             out->n_masses = plant.n_masses;

@@ -71,6 +71,13 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
         }
         return 1;
     }
+    if (p.kernel == sp_kernel_banded) {
+        /* Which kernel and what it may drop: the run's accuracy is the user's to judge. */
+        fprintf(stderr,
+                "%s: note: banded kernel (%d masses each side, %d sub-step%s), truncation "
+                "bound %.2e per step (scaled max norm, rounding aside)\n",
+                plant_path, p.band, p.substeps, p.substeps == 1 ? "" : "s", p.trunc_bound);
+    }
     if (status == SP_WARN_UNSTABLE) {
         fprintf(stderr,
                 "%s: warning: the component-wise scheme is unstable at this step (holding the "
