@@ -97,6 +97,8 @@ int main(void)
             sp_real_t *coeff = malloc(cl * sizeof *coeff);
             double *work = malloc(wl * sizeof *work);
             if (coeff == NULL || work == NULL) {
+                free(coeff);
+                free(work);
                 fprintf(stderr, "bench_long: out of memory at n=%d\n", n);
                 return 1;
             }
@@ -108,6 +110,7 @@ int main(void)
             const double init_s = now_s() - t0;
             free(work);
             if (st < 0) {
+                free(coeff);
                 fprintf(stderr, "bench_long: init failed at n=%d: %s\n", n, sp_status_str(st));
                 return 1;
             }

@@ -1,5 +1,7 @@
 #include "loop.h"
 
+#include <stdlib.h>
+
 #include "output.h"
 #include "sixpole/sixpole.h"
 
@@ -16,7 +18,6 @@
 #define SIM_DIGITS 17
 #endif
 
-static sp_real_t coeff[SP_COEFF_LEN(SP_MAX_MASSES)];
 
 /* In float, the responses of masses far from an input decay through the subnormal range,
  * where x86 arithmetic is many times slower; flushing them to zero changes values below
@@ -41,17 +42,48 @@ static void sim_fast_float_end(unsigned saved)
     (void)saved;
 #endif
 }
-static double work[SP_WORK_LEN(SP_MAX_MASSES)];
+/* Longest chain given the dense kernel's storage (beyond, SP_COEFF_LEN and SP_WORK_LEN
+ * grow to gigabytes and the dense discretisation to minutes): longer straight chains step
+ * with the banded kernel only. */
+#define SIM_DENSE_MAX 128
+
+static int sim_run(const pf_plant_t *plant, const char *plant_path, int method, int angles,
+                   const double *inputs, long rows, long steps, int format, FILE *out,
+                   sp_real_t *coeff, size_t coeff_len, double *work, size_t work_len);
 
 int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int angles,
              const double *inputs, long rows, long steps, int format, FILE *out)
+{
+    const int n = plant->n_masses;
+    size_t coeff_len = (size_t)SP_BAND_COEFF_LEN(n);
+    size_t work_len = (size_t)SP_BAND_WORK_LEN(n);
+    if (n <= SIM_DENSE_MAX) {
+        coeff_len = coeff_len > (size_t)SP_COEFF_LEN(n) ? coeff_len : (size_t)SP_COEFF_LEN(n);
+        work_len = work_len > (size_t)SP_WORK_LEN(n) ? work_len : (size_t)SP_WORK_LEN(n);
+    }
+    sp_real_t *coeff = malloc(coeff_len * sizeof *coeff);
+    double *work = malloc(work_len * sizeof *work);
+    int result = 1;
+    if (coeff == NULL || work == NULL) {
+        fprintf(stderr, "%s: out of memory for a plant of %d masses\n", plant_path, n);
+    } else {
+        result = sim_run(plant, plant_path, method, angles, inputs, rows, steps, format, out,
+                         coeff, coeff_len, work, work_len);
+    }
+    free(work);
+    free(coeff);
+    return result;
+}
+
+static int sim_run(const pf_plant_t *plant, const char *plant_path, int method, int angles,
+                   const double *inputs, long rows, long steps, int format, FILE *out,
+                   sp_real_t *coeff, size_t coeff_len, double *work, size_t work_len)
 {
     const sp_chain_t chain = {plant->components, plant->n_masses, angles};
     sp_plant_t p;
     sp_diag_t diag;
     const int status = sp_plant_init(&p, &chain, plant->step_s, (sp_method_t)method, coeff,
-                                     sizeof coeff / sizeof coeff[0], work,
-                                     sizeof work / sizeof work[0], &diag);
+                                     coeff_len, work, work_len, &diag);
     if (status == SP_ERR_PARAMETER && diag.param == sp_param_parent &&
         method == sp_method_component) {
         fprintf(stderr,
@@ -66,6 +98,11 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
             fprintf(stderr, "%s: mass %d ('%s'), %s: %s\n", plant_path, diag.mass,
                     plant->names[diag.mass - 1], sp_param_name(diag.param),
                     sp_status_str(status));
+        } else if (status == SP_ERR_STORAGE) {
+            fprintf(stderr,
+                    "%s: %d masses: beyond %d masses only a straight chain without angles "
+                    "stepped by zoh (the banded kernel) is supported\n",
+                    plant_path, plant->n_masses, SIM_DENSE_MAX);
         } else {
             fprintf(stderr, "%s: %s\n", plant_path, sp_status_str(status));
         }

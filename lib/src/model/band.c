@@ -45,6 +45,14 @@
 #define BAL_GAIN 0.95
 #define BAL_SWEEPS 32
 
+/* The kernel's six coefficient rows per offset, n values each: the speed row (KW_*) and
+ * the twist row (KP_*) of mass i over the speed, twist and torque of the mass it meets. */
+enum { KW_W, KW_P, KW_T, KP_W, KP_P, KP_T };
+
+/* Node gaps a band_tails row can hold: the widest product (two full bands) and the
+ * Taylor polynomial's growth, with room for the partial blocks at either end. */
+#define GAP_SLOTS (2 * SP_BAND_MAX + TAYLOR_DEGREE + BLK)
+
 typedef struct {
     double *a;
     size_t rows;
@@ -126,8 +134,9 @@ static void band_mul(const band_t *a, const band_t *b, band_t *c, int twice)
 /* drop[w] = max over rows of the sum of |c_rj| with node gap above w, w = 0..max_w. */
 static void band_tails(const band_t *c, double *drop, size_t max_w)
 {
-    double row_gap[2 * (2 * SP_BAND_MAX + TAYLOR_DEGREE) + 4];
-    const size_t gaps = c->bw / BLK + 2;
+    double row_gap[GAP_SLOTS] = {0.0};
+    const size_t need = c->bw / BLK + 2;
+    const size_t gaps = need < GAP_SLOTS ? need : GAP_SLOTS;
     for (size_t w = 0; w <= max_w; ++w) {
         drop[w] = 0.0;
     }
@@ -531,8 +540,8 @@ void sp_band_increment(const sp_plant_t *restrict p, sp_real_t *restrict x,
             const sp_real_t *restrict b = pv + 1 + off;
             const sp_real_t *restrict c = tv + 1 + off;
             for (int i = 0; i < n; ++i) {
-                dw[i] += k[i] * a[i] + k[n + i] * b[i] + k[2 * n + i] * c[i];
-                dp[i] += k[3 * n + i] * a[i] + k[4 * n + i] * b[i] + k[5 * n + i] * c[i];
+                dw[i] += k[KW_W * n + i] * a[i] + k[KW_P * n + i] * b[i] + k[KW_T * n + i] * c[i];
+                dp[i] += k[KP_W * n + i] * a[i] + k[KP_P * n + i] * b[i] + k[KP_T * n + i] * c[i];
             }
         }
         for (int i = 0; i < n; ++i) {
@@ -556,10 +565,7 @@ void sp_band_increment_double(const sp_plant_t *p, const double *x, const double
     }
     cur[nx] = 0.0;
     for (int s = 0; s < steps; ++s) {
-        double step[SP_NX_MAX(SP_MAX_MASSES) + 1];
-        for (int r = 0; r <= nx; ++r) {
-            step[r] = 0.0;
-        }
+        double step[SP_NX_MAX(SP_MAX_MASSES) + 1] = {0.0};
         for (int i = 0; i < n; ++i) {
             double aw = 0.0;
             double ap = 0.0;
@@ -574,9 +580,10 @@ void sp_band_increment_double(const sp_plant_t *p, const double *x, const double
                 const sp_real_t *k = p->coeff + (size_t)off * SP_BAND_BLOCK * (size_t)n;
                 const size_t un = (size_t)n;
                 const size_t ui = (size_t)i;
-                aw += (double)k[ui] * vw + (double)k[un + ui] * vp + (double)k[2 * un + ui] * vt;
-                ap += (double)k[3 * un + ui] * vw + (double)k[4 * un + ui] * vp +
-                      (double)k[5 * un + ui] * vt;
+                aw += (double)k[KW_W * un + ui] * vw + (double)k[KW_P * un + ui] * vp +
+                      (double)k[KW_T * un + ui] * vt;
+                ap += (double)k[KP_W * un + ui] * vw + (double)k[KP_P * un + ui] * vp +
+                      (double)k[KP_T * un + ui] * vt;
             }
             step[i] += aw;
             step[p->twist[i]] += ap;
