@@ -7,11 +7,28 @@ foreach(_variant sixpole sixpole_float)
   set_target_properties(${_target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 endforeach()
 
-# Long chains: the library again with SP_MAX_MASSES 1024 (its functions carry _m1024).
-foreach(_real 0 1)
-  set(_name sixpole-bench-long-${_real})
-  sixpole_library(bench_long_lib_${_real} ${_real} 1024 PROFILES native)
-  add_executable(${_name} bench_long.c)
-  target_link_libraries(${_name} PRIVATE bench_long_lib_${_real} sixpole_warnings)
-  set_target_properties(${_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+# Long chains: the library again with SP_MAX_MASSES 1024 (its functions carry _m1024),
+# portable (what every build compiles) and, where the compiler takes it, for this machine's
+# vector unit (-march=native: wider vectors; no contraction into FMA under -std=c99, so
+# the same numbers).
+include(CheckCCompilerFlag)
+check_c_compiler_flag(-march=native SIXPOLE_HAVE_MARCH_NATIVE)
+set(_long_builds portable)
+if(SIXPOLE_HAVE_MARCH_NATIVE)
+  list(APPEND _long_builds native)
+endif()
+foreach(_build IN LISTS _long_builds)
+  set(_opts "")
+  if(_build STREQUAL "native")
+    set(_opts -march=native)
+  endif()
+  foreach(_real 0 1)
+    set(_name sixpole-bench-long-${_build}-${_real})
+    sixpole_library(bench_long_lib_${_build}_${_real} ${_real} 1024 PROFILES native
+                    OPTIONS ${_opts})
+    add_executable(${_name} bench_long.c)
+    target_compile_definitions(${_name} PRIVATE BENCH_BUILD="${_build}")
+    target_link_libraries(${_name} PRIVATE bench_long_lib_${_build}_${_real} sixpole_warnings)
+    set_target_properties(${_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  endforeach()
 endforeach()

@@ -1,7 +1,8 @@
 /* Benchmark of long chains (the library built with SIXPOLE_MAX_MASSES 1024): ns per step
  * of the dense and the banded kernel and their discretisation time, for one real-number
- * variant. One line per measurement:
- *   <variant> <kernel> n=<n> band=<w> substeps=<p> bound=<b> step_ns=<median> init_ms=<t>
+ * variant, compiled portably or with -march=native (BENCH_BUILD). One line per
+ * measurement:
+ *   <build> <variant> <kernel> n=<n> band=<w> substeps=<p> bound=<b> step_ns=<median> init_ms=<t>
  * The dense kernel is measured up to 128 masses (its O(n^3) discretisation and O(n^2)
  * storage beyond are what the banded one is for). Not a test. */
 #define _POSIX_C_SOURCE 199309L
@@ -119,9 +120,9 @@ int main(void)
             long steps = (long)(2e7 / macs);
             steps = steps < 2000 ? 2000 : steps;
             const double step_s = time_steps(&p, steps);
-            printf("%s %s n=%d band=%d substeps=%d bound=%.2e step_ns=%.1f init_ms=%.2f "
+            printf("%s %s %s n=%d band=%d substeps=%d bound=%.2e step_ns=%.1f init_ms=%.2f "
                    "gmac_s=%.2f\n",
-                   variant, sp_plant_kernel_str(&p), n, p.band, p.substeps, p.trunc_bound,
+                   BENCH_BUILD, variant, sp_plant_kernel_str(&p), n, p.band, p.substeps, p.trunc_bound,
                    step_s * 1e9, init_s * 1e3, macs / step_s * 1e-9);
             (void)fflush(stdout);
             free(coeff);

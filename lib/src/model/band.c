@@ -141,14 +141,16 @@ static void band_tails(const band_t *c, double *drop, size_t max_w)
         drop[w] = 0.0;
     }
     for (size_t r = 0; r < c->rows; ++r) {
-        for (size_t g = 0; g < gaps; ++g) {
+        for (size_t g = 0; g < GAP_SLOTS; ++g) {
             row_gap[g] = 0.0;
         }
         for (size_t j = lo_col(c, r); j <= hi_col(c, r); ++j) {
             row_gap[node_gap(r, j)] += fabs(*el(c, r, j));
         }
+        /* From the widest gap inwards: tail is the sum beyond gap g. */
         double tail = 0.0;
-        for (size_t g = gaps; g-- > 0;) {
+        for (size_t left = gaps; left > 0; --left) {
+            const size_t g = left - 1;
             if (g <= max_w && tail > drop[g]) {
                 drop[g] = tail;
             }
