@@ -9,6 +9,9 @@
 
 #include "config.h"
 
+/* Longest chain given the dense kernel's storage (emu_config_setup). */
+#define EMU_DENSE_MAX 128
+
 /* Where a key's value goes once read and checked. */
 typedef enum {
     to_int = 0,      /* int member, range min..max */
@@ -621,8 +624,14 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
                   sp_emu_out_kind((sp_emu_out_t)k)->needs_angles;
     }
     sp_chain_t chain = {cfg->plant_file.components, n, angles};
-    const size_t coeff_len = (size_t)SP_COEFF_LEN(n);
-    const size_t work_len = (size_t)SP_WORK_LEN(n);
+    /* Room for the banded kernel, and for the dense one up to EMU_DENSE_MAX masses
+     * (beyond, its storage grows to gigabytes; a long straight chain steps banded). */
+    size_t coeff_len = (size_t)SP_BAND_COEFF_LEN(n);
+    size_t work_len = (size_t)SP_BAND_WORK_LEN(n);
+    if (n <= EMU_DENSE_MAX) {
+        coeff_len = coeff_len > (size_t)SP_COEFF_LEN(n) ? coeff_len : (size_t)SP_COEFF_LEN(n);
+        work_len = work_len > (size_t)SP_WORK_LEN(n) ? work_len : (size_t)SP_WORK_LEN(n);
+    }
     sp_diag_t diag = {0, sp_param_none};
 
     cfg->coeff = malloc(coeff_len * sizeof *cfg->coeff);
