@@ -86,9 +86,12 @@ typedef double sp_real_t;
 #endif
 
 /// SP_MAX_MASSES, the largest chain this build accepts, comes from the build's
-/// configuration (CMake option SIXPOLE_MAX_MASSES, default 64): it sizes sp_plant_t,
-/// sp_emu_t and the kernel's stack frame, so firmware lowers it (8) for the library and
-/// itself alike by configuring the library, never with -DSP_MAX_MASSES.
+/// configuration (CMake option SIXPOLE_MAX_MASSES, 1 to 1024, default 64): it sizes
+/// sp_plant_t, sp_emu_t and the kernel's stack frame, so firmware lowers it (8) for the
+/// library and itself alike by configuring the library, never with -DSP_MAX_MASSES. Host
+/// programs for long chains (finite-element shaft lines) raise it: a 1024-mass plant is
+/// stepped by the banded kernel, whose storage (SP_BAND_COEFF_LEN, SP_BAND_WORK_LEN) is
+/// linear in n where the dense kernel's is quadratic.
 #include "sixpole/config.h"
 
 /// The type of a state slot in sp_plant_t (unsigned char while the slots fit it).
@@ -362,7 +365,10 @@ typedef struct {
 
 /// Discretises a chain for step step_s with the given method into caller storage
 /// (storage_len >= SP_COEFF_LEN(n) sp_real_t elements; work_len >= SP_WORK_LEN(n)
-/// doubles, used only during the call). Coefficients are computed in double and stored
+/// doubles, used only during the call; or the banded sizes SP_BAND_COEFF_LEN(n) and
+/// SP_BAND_WORK_LEN(n), see sp_plant_init_kernel, which chooses the kernel: this is
+/// sp_plant_init_kernel with sp_kernel_auto, so a zoh plant of a straight chain of
+/// SP_BAND_MIN_MASSES masses or more, without angles, may come out banded). Coefficients are computed in double and stored
 /// in increment form x[k+1] = x[k] + E x[k] + F u[k] (E = Ad - I formed without
 /// cancellation). In the float variant the rounded plant is checked for poles that left
 /// the unit disc: SP_WARN_POLES says so and the plant is still initialised. The
@@ -454,6 +460,10 @@ sp_status_t sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass
 /// fraction to the count. Reentrant for distinct states. No pointer may be NULL (the
 /// contract is checked once, at sp_plant_init). Stack: the increment of the state, about
 /// 1 KB with SP_MAX_MASSES 64 (x86-64; SP_MAX_MASSES 8 cuts it to about 130 bytes).
+/// A banded plant (sp_plant_t.kernel) costs 6 n (2 band + 1) multiply-adds per sub-step
+/// and its outputs, no branch on data either; stack: five vectors of SP_MAX_MASSES +
+/// 2 SP_BAND_MAX + 1 values, about 4 KB with SP_MAX_MASSES 64 and 47 KB with 1024 (double).
+/// A build with SP_MAX_MASSES below SP_BAND_MIN_MASSES has no banded path at all.
 void sp_step(const sp_plant_t *plant, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
 
 /// exp(a) of an n-by-n row-major matrix by scaling and squaring with a Pade approximant

@@ -398,19 +398,25 @@ static double stage_bound(const band_history_t *h, int j)
     return f;
 }
 
-/* The cheapest stage whose bound is within the tolerance, or else the best bound; its
- * bound in *bound. */
+/* The cheapest stage whose bound is within the tolerance; where none is (a stiff step
+ * whose band the cap truncates), the cheapest within a factor STIFF_SLACK of the best
+ * bound, which is then limited by the squarings' growth, as the dense exponential's
+ * rounding is. Its bound in *bound_out. */
+#define STIFF_SLACK 4.0
 static int band_best(const band_history_t *h, int s, double *bound_out)
 {
-    int best = s;
-    double best_bound = stage_bound(h, s);
-    double best_cost = 2.0 * (double)h->band[s] + 1.0;
+    double least = stage_bound(h, s);
     for (int j = s - 1; j >= 0; --j) {
+        least = fmin(least, stage_bound(h, j));
+    }
+    const double accept = fmax(BAND_TOL, STIFF_SLACK * least);
+    int best = -1;
+    double best_cost = 0.0;
+    double best_bound = 0.0;
+    for (int j = s; j >= 0; --j) {
         const double bound = stage_bound(h, j);
         const double cost = ldexp(2.0 * (double)h->band[j] + 1.0, s - j);
-        const int better = best_bound <= BAND_TOL ? bound <= BAND_TOL && cost < best_cost
-                                                  : bound < best_bound;
-        if (better) {
+        if (bound <= accept && (best < 0 || cost < best_cost)) {
             best = j;
             best_bound = bound;
             best_cost = cost;

@@ -2,14 +2,19 @@
 // - its step matrix (sp_plant_discrete) against Eigen's exp([[A, B], [0, 0]] T) in long
 //   double, from the test's own chain model (chains.hpp);
 // - 10^5 steps of the banded and the dense plant under the same piecewise-constant inputs;
-// - sp_plant_init's choice and the truncation bound it reports.
+// - the truncation bound it reports against the part of Eigen's exponential that the band
+//   leaves out (bound_holds);
+// - sp_plant_init's choice.
 // Chains: the benchmark's uniform chain, a geared one, a stiff one (h w_max about 6) and
 // random mixed chains.
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <vector>
 
 #include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "chains.hpp"
@@ -57,6 +62,8 @@ Plant make(const Case &cs, sp_kernel_t kernel)
     return out;
 }
 
+void bound_holds(const Case &cs, const Plant &b, const MatL &ex, int nx);
+
 void against_eigen(const Case &cs, const Plant &b)
 {
     const int n = static_cast<int>(cs.k.size());
@@ -71,6 +78,57 @@ void against_eigen(const Case &cs, const Plant &b)
     check(sp_plant_discrete(&b.p, ad.data(), bd.data()) == SP_OK, cs.name + ": discrete");
     mat_err.add(rel_error(ad, ex.topLeftCorner(nx, nx)), cs.name + " Ad");
     mat_err.add(rel_error(bd, ex.topRightCorner(nx, nu)), cs.name + " Bd");
+    if (b.p.substeps == 1) {
+        bound_holds(cs, b, ex, nx);
+    }
+}
+
+// The node (mass number, 0 for the speed source) of each column of [x; u], public order.
+std::vector<int> column_nodes(const Case &cs)
+{
+    const int n = static_cast<int>(cs.k.size());
+    std::vector<int> node;
+    for (int i = 1; i <= n; ++i) {
+        node.push_back(i);
+    }
+    for (int i = 1; i <= n; ++i) {
+        if (cs.k[static_cast<size_t>(i - 1)].stiffness_nm_rad > 0.0) {
+            node.push_back(i);
+        }
+    }
+    for (int i = 1; i <= n; ++i) {
+        node.push_back(i);
+    }
+    node.push_back(0);
+    return node;
+}
+
+// The bound holds for some diagonal scaling D: ||D Delta D^-1|| <= bound in the max norm,
+// Delta = the banded step's truncation error. Whatever D is, that norm is at least the
+// Perron root of |Delta| (a nonnegative matrix's spectral radius is below every scaled
+// max norm), and |Delta| is at least the exact step's part beyond the band (where the
+// banded step is zero). So the Perron root of what the band leaves out of Eigen's exact
+// exponential must be within the bound; rounding does not enter (long double, no kernel).
+void bound_holds(const Case &cs, const Plant &b, const MatL &ex, int nx)
+{
+    const int nu = static_cast<int>(cs.k.size()) + 1;
+    const std::vector<int> node = column_nodes(cs);
+    Eigen::MatrixXd out = Eigen::MatrixXd::Zero(nx + nu, nx + nu);
+    for (int r = 0; r < nx; ++r) {
+        for (int c = 0; c < nx + nu; ++c) {
+            const int gap = std::abs(node[static_cast<size_t>(r)] - node[static_cast<size_t>(c)]);
+            if (gap > b.p.band) {
+                out(r, c) = static_cast<double>(std::fabs(ex(r, c)));
+            }
+        }
+    }
+    const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(out, false).eigenvalues();
+    const double perron = ev.cwiseAbs().maxCoeff();
+    std::printf("%s: Perron root of the dropped part %s, reported bound %s\n", cs.name.c_str(),
+                sci(perron).c_str(), sci(b.p.trunc_bound).c_str());
+    check(perron <= b.p.trunc_bound, cs.name + ": dropped part " + sci(perron) +
+                                         " beyond the reported bound " +
+                                         sci(b.p.trunc_bound));
 }
 
 void against_dense(const Case &cs, const Plant &b, const Plant &d, int steps)
@@ -123,6 +181,64 @@ void one(const Case &cs, int steps, bool expect_tight)
     against_dense(cs, b, d, steps);
 }
 
+// A very stiff chain (h w_max ~ 18: the band would pass the cap, so sub-steps): both
+// kernels against the exact step (Eigen's exponential in long double) over the run; the
+// banded one may not be worse than the dense one by more than a factor of two.
+void against_exact(const Case &cs, int steps)
+{
+    const Plant b = make(cs, sp_kernel_banded);
+    const Plant d = make(cs, sp_kernel_dense);
+    check(b.status == SP_OK && d.status == SP_OK, cs.name + ": init");
+    if (b.status != SP_OK || d.status != SP_OK) {
+        return;
+    }
+    const int n = static_cast<int>(cs.k.size());
+    const Model own = own_model(cs.k);
+    const int nx = static_cast<int>(own.a.rows());
+    const int nu = n + 1;
+    MatL aug = MatL::Zero(nx + nu, nx + nu);
+    aug.topLeftCorner(nx, nx) = own.a * static_cast<ld>(cs.step);
+    aug.topRightCorner(nx, nu) = own.b * static_cast<ld>(cs.step);
+    const MatL ex = aug.exp();
+    const MatL ad = ex.topLeftCorner(nx, nx);
+    const MatL bd = ex.topRightCorner(nx, nu);
+    Eigen::Matrix<ld, Eigen::Dynamic, 1> x = Eigen::Matrix<ld, Eigen::Dynamic, 1>::Zero(nx);
+    Eigen::Matrix<ld, Eigen::Dynamic, 1> uv(nu);
+    std::vector<sp_real_t> xb(static_cast<size_t>(SP_STATE_LEN(n)), 0);
+    std::vector<sp_real_t> xd(xb);
+    std::vector<sp_real_t> u(static_cast<size_t>(nu), 0);
+    std::vector<sp_real_t> y(static_cast<size_t>(SP_NY(n)));
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> level(-1.0, 1.0);
+    double eb = 0.0;
+    double ed = 0.0;
+    double big = 0.0;
+    for (int s = 0; s < steps; ++s) {
+        if (s % 500 == 0) {
+            for (int i = 0; i < nu; ++i) {
+                u[static_cast<size_t>(i)] = static_cast<sp_real_t>(level(rng));
+                uv(i) = static_cast<ld>(u[static_cast<size_t>(i)]);
+            }
+        }
+        sp_step(&b.p, xb.data(), u.data(), y.data());
+        sp_step(&d.p, xd.data(), u.data(), y.data());
+        x = ad * x + bd * uv;
+        for (int r = 0; r < nx; ++r) {
+            const ld want = x(r);
+            eb = std::max(eb, static_cast<double>(std::fabs(xb[static_cast<size_t>(r)] - want)));
+            ed = std::max(ed, static_cast<double>(std::fabs(xd[static_cast<size_t>(r)] - want)));
+            big = std::max(big, static_cast<double>(std::fabs(want)));
+        }
+    }
+    std::printf("%s: band %d, %d sub-steps, bound %s; against the exact step: banded %s, "
+                "dense %s\n",
+                cs.name.c_str(), b.p.band, b.p.substeps, sci(b.p.trunc_bound).c_str(),
+                sci(eb / big).c_str(), sci(ed / big).c_str());
+    check(b.p.substeps > 1, cs.name + ": a step this stiff takes sub-steps");
+    check(eb <= std::max(2.0 * ed, 1e-12 * big),
+          cs.name + ": banded " + sci(eb / big) + " against dense " + sci(ed / big));
+}
+
 }  // namespace
 
 int main()
@@ -135,6 +251,7 @@ int main()
     one(Case{geared, 1e-3, "geared-40"}, 100000, true);
     // h sqrt(c / I_min) = 1e-3 sqrt(1e6 / 0.03) ~ 5.8: the stiff case.
     one(Case{uniform(40, 1e6), 1e-3, "stiff-40"}, 100000, true);
+    against_exact(Case{uniform(40, 1e7), 1e-3, "very-stiff-40"}, 20000);
     std::mt19937_64 rng(7);
     for (int r = 0; r < 3; ++r) {
         Case cs = random_case(rng, 24, mixed);
