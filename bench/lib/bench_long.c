@@ -116,7 +116,7 @@ int main(void)
                 return 1;
             }
             const double macs = kernel == 0 ? (double)p.n_states * (p.n_states + n + 1)
-                                            : 6.0 * n * (2 * p.band + 1) * p.substeps;
+                                            : (4.0 * (2 * p.band + 1) + 10.0) * n * p.substeps;
             long steps = (long)(2e7 / macs);
             steps = steps < 2000 ? 2000 : steps;
             const double step_s = time_steps(&p, steps);

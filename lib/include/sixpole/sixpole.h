@@ -148,16 +148,18 @@ typedef unsigned char sp_slot_t;
 /// (sp_step has no branch for it).
 #define SP_BAND_MAX 32
 #define SP_BAND_MIN_MASSES 16
-/// Coefficient storage of a banded n-mass plant, in sp_real_t elements: six values per
-/// mass and per offset -band..band (a 2-by-3 block: the mass's speed and twist rows over
-/// the speed, twist and torque of the mass at that offset), then the output map. Far
-/// below SP_COEFF_LEN(n) for long chains (n = 1024: 0.4 M elements against 9.4 M).
-#define SP_BAND_COEFF_LEN(n) (6 * (2 * SP_BAND_MAX + 1) * (n) + 3 * (n))
+/// Coefficient storage of a banded n-mass plant, in sp_real_t elements: four values per
+/// mass and per offset -band..band (Psi = int_0^T exp(sA) ds between the mass's speed and
+/// twist and the other's speed and twist rates), the output map and 3 n + 1 values of the
+/// chain. Far below SP_COEFF_LEN(n) for long chains (n = 1024: 0.27 M elements against
+/// 9.4 M).
+#define SP_BAND_COEFF_LEN(n) (4 * (2 * SP_BAND_MAX + 1) * (n) + 6 * (n) + 1)
 /// Workspace of sp_plant_init for a banded plant, in doubles: the banded exponential's
-/// matrices (3 (n + 1) rows each) and the coefficients in double.
-#define SP_BAND_ROWS(n) (3 * ((n) + 1))
-#define SP_BAND_WORK_LEN(n) \
-    (SP_BAND_ROWS(n) * (2 * (2 * (6 * SP_BAND_MAX + 4) + 1) + 3 * (2 * (3 * SP_BAND_MAX + 2) + 1) + 1) + \
+/// matrices (4 n rows each) and the coefficients in double.
+#define SP_BAND_ROWS(n) (4 * (n))
+#define SP_BAND_WORK_LEN(n)                                                            \
+    (SP_BAND_ROWS(n) * (2 * (2 * (8 * SP_BAND_MAX + 3) + 1) +                          \
+                        3 * (2 * (4 * SP_BAND_MAX + 3) + 1) + 1) +                     \
      SP_BAND_COEFF_LEN(n))
 /// Workspace for sp_expm on an n-by-n matrix, in doubles.
 #define SP_EXPM_WORK_LEN(n) (7 * (n) * (n))
@@ -307,10 +309,11 @@ int sp_chain_states(const sp_chain_t *chain);
 int sp_chain_model(const sp_chain_t *chain, double *a, double *b, sp_diag_t *diag);
 
 /// The kernel a zoh plant steps with (sp_plant_t.kernel). dense: the product of the full
-/// step matrix, nx (nx + n + 1) multiply-adds. banded: the chain's step matrix keeps only
-/// the coefficients between masses at most sp_plant_t.band apart (the exponential of a
-/// chain decays away from its diagonal), applied sp_plant_t.substeps times with the input
-/// held, about 6 n (2 band + 1) substeps multiply-adds; what it drops is bounded by
+/// step matrix, nx (nx + n + 1) multiply-adds. banded: x += Psi (A x + B u) with
+/// Psi = int_0^T exp(sA) ds (exactly the zoh step: Ad - I = Psi A, Bd = Psi B) kept only
+/// between masses at most sp_plant_t.band apart (the exponential of a chain decays away
+/// from its diagonal), applied sp_plant_t.substeps times with the input held, about
+/// (4 n (2 band + 1) + 10 n) substeps multiply-adds; what it drops is bounded by
 /// sp_plant_t.trunc_bound. auto (a request only): sp_plant_init chooses.
 typedef enum {
     sp_kernel_dense = 0,
@@ -357,10 +360,13 @@ typedef struct {
     int substeps;                         ///< banded: sub-steps of h / substeps per step
                                           ///< (0 or 1: one)
     double trunc_bound;                   ///< banded: bound on what the band drops, per
-                                          ///< step: with the diagonal scaling D the init
-                                          ///< chose (powers of two), |D (x' - x'_exact)|
-                                          ///< <= trunc_bound |D [x; u]| (max norms,
-                                          ///< rounding aside); 0 for dense
+                                          ///< (sub-)step: with the diagonal scalings D,
+                                          ///< D_v the init chose (powers of two),
+                                          ///< |D (x' - x'_exact)| <= trunc_bound
+                                          ///< |D_v (A x + B u)| (max norms, rounding
+                                          ///< aside; the bound holds for the whole
+                                          ///< exp([[A I] [0 0]] T) in D-scaled form);
+                                          ///< 0 for dense
 } sp_plant_t;
 
 /// Discretises a chain for step step_s with the given method into caller storage
@@ -460,9 +466,10 @@ sp_status_t sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass
 /// fraction to the count. Reentrant for distinct states. No pointer may be NULL (the
 /// contract is checked once, at sp_plant_init). Stack: the increment of the state, about
 /// 1 KB with SP_MAX_MASSES 64 (x86-64; SP_MAX_MASSES 8 cuts it to about 130 bytes).
-/// A banded plant (sp_plant_t.kernel) costs 6 n (2 band + 1) multiply-adds per sub-step
-/// and its outputs, no branch on data either; stack: five vectors of SP_MAX_MASSES +
-/// 2 SP_BAND_MAX + 1 values, about 4 KB with SP_MAX_MASSES 64 and 47 KB with 1024 (double).
+/// A banded plant (sp_plant_t.kernel) costs 4 n (2 band + 1) + 10 n multiply-adds per
+/// sub-step and its outputs, no branch on data either; stack: five vectors of about
+/// SP_MAX_MASSES + 2 SP_BAND_MAX values, about 3 KB with SP_MAX_MASSES 64 and 42 KB with
+/// 1024 (double).
 /// A build with SP_MAX_MASSES below SP_BAND_MIN_MASSES has no banded path at all.
 void sp_step(const sp_plant_t *plant, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
 

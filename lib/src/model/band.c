@@ -1,10 +1,16 @@
 /* The banded exact kernel: discretisation of a straight chain by a banded exponential,
  * and its per-step product.
  *
- * Ordered per mass, the chain's state and inputs form blocks (w_i, phi_i, tau_i), with a
- * block 0 (w_0, two empty slots) for the speed source; A and B augmented as
- * M = T [[A B] [0 0]] are then block-tridiagonal, and exp(M) decays away from the
- * diagonal (Lutskiv and Stasenko's chain has only nearest-neighbour coupling). The
+ * The step is written x' = x + Psi (A x + B u) with Psi = int_0^T exp(s A) ds (Ad - I =
+ * Psi A and Bd = Psi B, exactly): the derivative v = A x + B u costs O(n) from the
+ * chain's own coefficients (the shaft moments the outputs hold), and only Psi, over the
+ * states alone, is banded: four values per mass and offset, where [Ad - I, Bd] would need
+ * six (its torque columns).
+ *
+ * Ordered per mass, the blocks (w_i, phi_i, f_i, s_i), f_i and s_i entering w_i' and
+ * phi_i' with coefficient 1, make M = T [[A I] [0 0]] block-tridiagonal; exp(M) decays
+ * away from the diagonal (Lutskiv and Stasenko's chain has only nearest-neighbour
+ * coupling) and its top-right block is Psi. The
  * exponential is formed by scaling and squaring on banded matrices: a Taylor polynomial of
  * M / 2^s, then s squarings of the increment F = exp - I (F' = 2 F + F^2), each result
  * truncated to the band its own measured tail allows. What a truncation drops is summed
@@ -25,13 +31,14 @@
 
 #if SP_HAS_BAND
 
-/* Per-mass block: speed, twist, torque (block 0: w_0 and two slots that stay empty). */
-#define BLK 3
+/* Per-mass block: speed, twist, and the unit inputs into their derivatives. */
+#define BLK 4
 #define BLK_W 0
 #define BLK_P 1
-#define BLK_T 2
+#define BLK_F 2
+#define BLK_S 3
 /* The scalar half-bandwidth of a band of `nodes` blocks, and of the chain's M. */
-#define BAND_BW(nodes) (BLK * (nodes) + 2)
+#define BAND_BW(nodes) (BLK * (nodes) + BLK - 1)
 #define MODEL_BW 5
 /* Taylor degree and the norm the scaling brings M down to: the remainder
  * 0.5^17 / 17! ~ 2e-20 is far below rounding. */
@@ -45,9 +52,10 @@
 #define BAL_GAIN 0.95
 #define BAL_SWEEPS 32
 
-/* The kernel's six coefficient rows per offset, n values each: the speed row (KW_*) and
- * the twist row (KP_*) of mass i over the speed, twist and torque of the mass it meets. */
-enum { KW_W, KW_P, KW_T, KP_W, KP_P, KP_T };
+/* The kernel's four coefficient rows per offset, n values each: the speed row (KW_*) and
+ * the twist row (KP_*) of Psi for mass i over the speed and twist derivatives of the mass
+ * it meets. */
+enum { KW_F, KW_S, KP_F, KP_S };
 
 /* Node gaps a band_tails row can hold: the widest product (two full bands) and the
  * Taylor polynomial's growth, with room for the partial blocks at either end. */
@@ -81,10 +89,10 @@ static size_t hi_col(const band_t *m, size_t r)
     return h < m->rows - 1 ? h : m->rows - 1;
 }
 
-/* Rows of states (inputs and the source block have zero rows in M and in F). */
+/* Rows of states (the inputs have zero rows in M and in F). */
 static int state_row(size_t r)
 {
-    return r >= BLK && r % BLK != BLK_T;
+    return r % BLK < BLK_F;
 }
 
 static void band_zero(band_t *m, size_t bw)
@@ -205,35 +213,37 @@ static double gear_factor(const sp_component_t *k)
     return fabs(k->gear_ratio) > 0.0 ? 1.0 / k->gear_ratio : 1.0;
 }
 
-/* m = T [[A B] [0 0]] of a straight chain in block order (see chain.c for A and B). */
+/* m = T [[A I] [0 0]] of a straight chain in block order (see chain.c for A; B, with w_0,
+ * enters through the derivative the kernel forms). */
 static void band_model(const sp_chain_t *chain, double step_s, band_t *m)
 {
     const sp_component_t *k = chain->components;
     const size_t n = (size_t)chain->n_masses;
     band_zero(m, MODEL_BW);
-    for (size_t i = 1; i <= n; ++i) {
-        const sp_component_t *ki = &k[i - 1];
+    for (size_t i = 0; i < n; ++i) {
+        const sp_component_t *ki = &k[i];
         const double inv = step_s / ki->inertia_kg_m2;
         const double g = gear_factor(ki);
         const size_t w = BLK * i + BLK_W;
         const size_t p = BLK * i + BLK_P;
-        /* The parent's speed: w_0 (block 0's first slot) for mass 1. */
-        const size_t wp = BLK * (i - 1) + BLK_W;
         *el(m, w, w) -= (ki->damping_nms_rad + ki->friction_nms_rad) * inv;
-        *el(m, w, wp) += ki->damping_nms_rad * g * inv;
-        *el(m, w, BLK * i + BLK_T) = inv;
-        if (i > 1) {
-            const double inv_p = step_s / k[i - 2].inertia_kg_m2;
+        *el(m, w, BLK * i + BLK_F) = step_s;
+        /* The parent's speed (w_0 for mass 1 is an input, in the kernel's derivative). */
+        const size_t wp = w - BLK;
+        if (i > 0) {
+            const double inv_p = step_s / k[i - 1].inertia_kg_m2;
+            *el(m, w, wp) += ki->damping_nms_rad * g * inv;
             *el(m, wp, wp) -= ki->damping_nms_rad * g * g * inv_p;
             *el(m, wp, w) += ki->damping_nms_rad * g * inv_p;
         }
         if (ki->stiffness_nm_rad > 0.0) {
             *el(m, w, p) += ki->stiffness_nm_rad * inv;
-            if (i > 1) {
-                *el(m, wp, p) -= ki->stiffness_nm_rad * g * step_s / k[i - 2].inertia_kg_m2;
+            if (i > 0) {
+                *el(m, wp, p) -= ki->stiffness_nm_rad * g * step_s / k[i - 1].inertia_kg_m2;
+                *el(m, p, wp) = g * step_s;
             }
-            *el(m, p, wp) = g * step_s;
             *el(m, p, w) = -step_s;
+            *el(m, p, BLK * i + BLK_S) = step_s;
         }
     }
 }
@@ -485,27 +495,40 @@ int sp_band_discretise(const sp_chain_t *chain, double step_s, double *coeff, do
     out->band = (int)w;
     out->substeps = 1 << (s - best);
     out->bound = best_bound;
-    /* Unscale and pick the state rows: block (w_i, phi_i) over (w_j, phi_j, tau_j). */
+    /* Unscale and pick Psi: rows (w_i, phi_i) over the columns (f_j, s_j). */
     const size_t offsets = 2 * w + 1;
     for (size_t i = 0; i < offsets * SP_BAND_BLOCK * n; ++i) {
         coeff[i] = 0.0;
     }
-    for (size_t i = 1; i <= n; ++i) {
+    for (size_t i = 0; i < n; ++i) {
         for (size_t rk = 0; rk < 2; ++rk) {
             const size_t r = BLK * i + rk;
             for (size_t c = lo_col(&f, r); c <= hi_col(&f, r); ++c) {
                 const size_t j = c / BLK;
                 const size_t ck = c % BLK;
-                if (node_gap(r, c) > w) {
+                if (ck < BLK_F || node_gap(r, c) > w) {
                     continue;
                 }
                 const size_t off = j + w - i;
                 const double v = *el(&f, r, c) * d[c] / d[r];
-                coeff[(off * SP_BAND_BLOCK + rk * BLK + ck) * n + (i - 1)] = v;
+                coeff[(off * SP_BAND_BLOCK + rk * 2 + (ck - BLK_F)) * n + i] = v;
             }
         }
     }
     return SP_OK;
+}
+
+void sp_band_extras(const sp_chain_t *chain, double *extra)
+{
+    const size_t n = (size_t)chain->n_masses;
+    for (size_t i = 0; i < n; ++i) {
+        const sp_component_t *k = &chain->components[i];
+        extra[i] = gear_factor(k);
+        extra[n + 1 + i] = 1.0 / k->inertia_kg_m2;
+        extra[2 * n + 1 + i] = k->friction_nms_rad;
+    }
+    /* Beyond the last mass: no shaft, its moment is 0 whatever the factor. */
+    extra[n] = 0.0;
 }
 
 size_t sp_band_coeffs(const sp_plant_t *p)
@@ -513,43 +536,57 @@ size_t sp_band_coeffs(const sp_plant_t *p)
     return (size_t)SP_BAND_BLOCK * (size_t)(2 * p->band + 1) * (size_t)p->n_masses;
 }
 
-/* The padded block vectors: block j (0 = the source) at index pad + j. */
-#define VEC_LEN (SP_MAX_MASSES + 1 + 2 * SP_BAND_MAX)
+/* The padded derivative vectors: mass j (0-based) at index band + j, zeros either side. */
+#define VEC_LEN (SP_MAX_MASSES + 2 * SP_BAND_MAX)
+
+size_t sp_band_extras_offset(const sp_plant_t *p)
+{
+    const size_t map = p->geared ? SP_OUT_GEARED : SP_OUT_CHAIN;
+    return sp_band_coeffs(p) + map * (size_t)p->n_masses;
+}
 
 void sp_band_increment(const sp_plant_t *restrict p, sp_real_t *restrict x,
                        const sp_real_t *restrict u)
 {
     const int n = p->n_masses;
     const int w = p->band;
-    const int len = n + 1 + 2 * w;
     const int steps = p->substeps > 1 ? p->substeps : 1;
-    sp_real_t wv[VEC_LEN];
-    sp_real_t pv[VEC_LEN];
-    sp_real_t tv[VEC_LEN];
+    const sp_real_t *restrict kc = p->coeff + sp_band_coeffs(p);
+    const sp_real_t *restrict kb = kc + n;
+    const sp_real_t *restrict kg = p->coeff + sp_band_extras_offset(p);
+    const sp_real_t *restrict ki = kg + n + 1;
+    const sp_real_t *restrict kd = ki + n;
+    sp_real_t fv[VEC_LEN];
+    sp_real_t sv[VEC_LEN];
+    sp_real_t mo[SP_MAX_MASSES + 1];
     sp_real_t dw[SP_MAX_MASSES];
     sp_real_t dp[SP_MAX_MASSES];
-    for (int j = 0; j < len; ++j) {
-        wv[j] = pv[j] = tv[j] = (sp_real_t)0;
+    for (int j = 0; j < w; ++j) {
+        fv[j] = sv[j] = (sp_real_t)0;
+        fv[w + n + j] = sv[w + n + j] = (sp_real_t)0;
     }
-    for (int i = 0; i < n; ++i) {
-        tv[w + 1 + i] = u[i];
-    }
+    mo[n] = (sp_real_t)0;
     for (int s = 0; s < steps; ++s) {
-        wv[w] = u[n];
+        /* v = A x + B u: twist rates and shaft moments, then the accelerations. */
+        sp_real_t wp = u[n];
         for (int i = 0; i < n; ++i) {
-            wv[w + 1 + i] = x[i];
-            pv[w + 1 + i] = x[p->twist[i]];
+            const sp_real_t rel = kg[i] * wp - x[i];
+            mo[i] = kc[i] * x[p->twist[i]] + kb[i] * rel;
+            sv[w + i] = rel;
+            wp = x[i];
+        }
+        for (int i = 0; i < n; ++i) {
+            fv[w + i] = (mo[i] - kg[i + 1] * mo[i + 1] + u[i] - kd[i] * x[i]) * ki[i];
             dw[i] = dp[i] = (sp_real_t)0;
         }
         const sp_real_t *restrict k = p->coeff;
         for (int off = 0; off <= 2 * w; ++off, k += SP_BAND_BLOCK * n) {
-            /* Mass i (0-based) meets block i + 1 + off - w, at index i + 1 + off. */
-            const sp_real_t *restrict a = wv + 1 + off;
-            const sp_real_t *restrict b = pv + 1 + off;
-            const sp_real_t *restrict c = tv + 1 + off;
+            /* Mass i meets mass i + off - w, at index i + off. */
+            const sp_real_t *restrict a = fv + off;
+            const sp_real_t *restrict b = sv + off;
             for (int i = 0; i < n; ++i) {
-                dw[i] += k[KW_W * n + i] * a[i] + k[KW_P * n + i] * b[i] + k[KW_T * n + i] * c[i];
-                dp[i] += k[KP_W * n + i] * a[i] + k[KP_P * n + i] * b[i] + k[KP_T * n + i] * c[i];
+                dw[i] += k[KW_F * n + i] * a[i] + k[KW_S * n + i] * b[i];
+                dp[i] += k[KP_F * n + i] * a[i] + k[KP_S * n + i] * b[i];
             }
         }
         for (int i = 0; i < n; ++i) {
@@ -566,32 +603,44 @@ void sp_band_increment_double(const sp_plant_t *p, const double *x, const double
     const int w = p->band;
     const int nx = p->n_states;
     const int steps = p->substeps > 1 ? p->substeps : 1;
-    double cur[SP_NX_MAX(SP_MAX_MASSES) + 1];
+    const sp_real_t *kc = p->coeff + sp_band_coeffs(p);
+    const sp_real_t *kb = kc + n;
+    const sp_real_t *kg = p->coeff + sp_band_extras_offset(p);
+    const sp_real_t *ki = kg + n + 1;
+    const sp_real_t *kd = ki + n;
+    double cur[SP_NX_MAX(SP_MAX_MASSES) + 1] = {0.0};
+    double fv[SP_MAX_MASSES] = {0.0};
+    double sv[SP_MAX_MASSES] = {0.0};
+    double mo[SP_MAX_MASSES + 1] = {0.0};
     for (int r = 0; r < nx; ++r) {
         cur[r] = x[r];
-        dx[r] = 0.0;
     }
-    cur[nx] = 0.0;
     for (int s = 0; s < steps; ++s) {
         double step[SP_NX_MAX(SP_MAX_MASSES) + 1] = {0.0};
+        double wp = u[n];
+        for (int i = 0; i < n; ++i) {
+            const double rel = (double)kg[i] * wp - cur[i];
+            mo[i] = (double)kc[i] * cur[p->twist[i]] + (double)kb[i] * rel;
+            sv[i] = rel;
+            wp = cur[i];
+        }
+        mo[n] = 0.0;
+        for (int i = 0; i < n; ++i) {
+            fv[i] = (mo[i] - (double)kg[i + 1] * mo[i + 1] + u[i] - (double)kd[i] * cur[i]) *
+                    (double)ki[i];
+        }
         for (int i = 0; i < n; ++i) {
             double aw = 0.0;
             double ap = 0.0;
             for (int off = 0; off <= 2 * w; ++off) {
-                const int j = i + 1 + off - w;
-                if (j < 0 || j > n) {
+                const int j = i + off - w;
+                if (j < 0 || j >= n) {
                     continue;
                 }
-                const double vw = j == 0 ? u[n] : cur[j - 1];
-                const double vp = j == 0 ? 0.0 : cur[p->twist[j - 1]];
-                const double vt = j == 0 ? 0.0 : u[j - 1];
-                const sp_real_t *k = p->coeff + (size_t)off * SP_BAND_BLOCK * (size_t)n;
                 const size_t un = (size_t)n;
-                const size_t ui = (size_t)i;
-                aw += (double)k[KW_W * un + ui] * vw + (double)k[KW_P * un + ui] * vp +
-                      (double)k[KW_T * un + ui] * vt;
-                ap += (double)k[KP_W * un + ui] * vw + (double)k[KP_P * un + ui] * vp +
-                      (double)k[KP_T * un + ui] * vt;
+                const sp_real_t *k = p->coeff + (size_t)off * SP_BAND_BLOCK * un + (size_t)i;
+                aw += (double)k[KW_F * un] * fv[j] + (double)k[KW_S * un] * sv[j];
+                ap += (double)k[KP_F * un] * fv[j] + (double)k[KP_S * un] * sv[j];
             }
             step[i] += aw;
             step[p->twist[i]] += ap;

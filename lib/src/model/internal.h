@@ -22,12 +22,19 @@
 #define sp_band_coeffs sp_band_coeffs_f
 #define sp_band_increment sp_band_increment_f
 #define sp_band_increment_double sp_band_increment_double_f
+#define sp_band_extras sp_band_extras_f
+#define sp_band_extras_offset sp_band_extras_offset_f
 #endif
 
 /* The banded kernel exists in builds that can hold a chain long enough to want it. */
 #define SP_HAS_BAND (SP_MAX_MASSES >= SP_BAND_MIN_MASSES)
-/* Coefficients per mass and offset: the (w_i, phi_i) rows over (w_j, phi_j, tau_j). */
-#define SP_BAND_BLOCK 6
+/* Coefficients per mass and offset: Psi's (w_i, phi_i) rows over the derivatives of
+ * (w_j, phi_j). After the output map, the kernel's own values: g_1..g_n and a 0, then
+ * 1 / I_i and d_i (SP_BAND_EXTRAS(n) in all). */
+#define SP_BAND_BLOCK 4
+#define SP_BAND_EXTRAS(n) (3 * (n) + 1)
+/* Multiply-adds per mass of the derivative A x + B u and the update, beside Psi's. */
+#define SP_BAND_PER_MASS 10
 /* auto's tolerance on the truncation (rounding level), and the longest banded plant the
  * float variant's O(nx^3) pole check runs for. */
 #define SP_BAND_TOL (4.0 * DBL_EPSILON)
@@ -47,6 +54,10 @@ int sp_band_discretise(const sp_chain_t *chain, double step_s, double *coeff, do
                        sp_band_result_t *out);
 /* Step coefficients of a banded plant (before the output map). */
 size_t sp_band_coeffs(const sp_plant_t *p);
+/* The kernel's own values after the output map (SP_BAND_EXTRAS), in double, and where
+ * they start. */
+void sp_band_extras(const sp_chain_t *chain, double *extra);
+size_t sp_band_extras_offset(const sp_plant_t *p);
 /* x += the banded step (substeps times), outputs aside. */
 void sp_band_increment(const sp_plant_t *p, sp_real_t *x, const sp_real_t *u);
 /* The same increment in double from the stored coefficients, x unchanged, into dx. */

@@ -44,6 +44,12 @@ static size_t angle_offset(const sp_plant_t *p)
 static size_t angle_coeffs(const sp_plant_t *p)
 {
     const size_t n = (size_t)p->n_masses;
+#if SP_HAS_BAND
+    if (p->kernel == sp_kernel_banded) {
+        /* No angles; the banded kernel's own values of the chain take their place. */
+        return SP_BAND_EXTRAS(n);
+    }
+#endif
     if (!p->angles) {
         return 0;
     }
@@ -405,8 +411,8 @@ sp_status_t sp_plant_init_kernel(sp_plant_t *plant, const sp_chain_t *chain, dou
         if (status != SP_OK) {
             return status;
         }
-        const double cost = (double)SP_BAND_BLOCK * (double)n * (2.0 * res.band + 1.0) *
-                            (double)res.substeps;
+        const double cost = ((double)SP_BAND_BLOCK * (2.0 * res.band + 1.0) + SP_BAND_PER_MASS) *
+                            (double)n * (double)res.substeps;
         if (kernel == sp_kernel_banded || !dense_fits ||
             (cost < dense_cost(n, nx) && res.bound <= SP_BAND_TOL)) {
             plant->kernel = sp_kernel_banded;
@@ -448,6 +454,11 @@ sp_status_t sp_plant_init_kernel(sp_plant_t *plant, const sp_chain_t *chain, dou
         plant->twist[i] = (sp_slot_t)(k->stiffness_nm_rad > 0.0 ? twist++ : nx);
         plant->parent[i] = (sp_slot_t)(k->parent > 0 ? k->parent - 1 : (i > 0 ? i - 1 : 0));
     }
+#if SP_HAS_BAND
+    if (banded) {
+        sp_band_extras(chain, coeff + angle_offset(plant));
+    }
+#endif
     for (size_t i = 0; i < used; ++i) {
         if (!isfinite(coeff[i])) {
             return SP_ERR_NUMERIC;

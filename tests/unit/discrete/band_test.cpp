@@ -3,7 +3,7 @@
 //   double, from the test's own chain model (chains.hpp);
 // - 10^5 steps of the banded and the dense plant under the same piecewise-constant inputs;
 // - the truncation bound it reports against the part of Eigen's exponential that the band
-//   leaves out (bound_holds);
+//   leaves out (bound_holds: the Psi form, exp([[A, I], [0, 0]] T));
 // - sp_plant_init's choice.
 // Chains: the benchmark's uniform chain, a geared one, a stiff one (h w_max about 6) and
 // random mixed chains.
@@ -62,7 +62,7 @@ Plant make(const Case &cs, sp_kernel_t kernel)
     return out;
 }
 
-void bound_holds(const Case &cs, const Plant &b, const MatL &ex, int nx);
+void bound_holds(const Case &cs, const Plant &b);
 
 void against_eigen(const Case &cs, const Plant &b)
 {
@@ -79,11 +79,11 @@ void against_eigen(const Case &cs, const Plant &b)
     mat_err.add(rel_error(ad, ex.topLeftCorner(nx, nx)), cs.name + " Ad");
     mat_err.add(rel_error(bd, ex.topRightCorner(nx, nu)), cs.name + " Bd");
     if (b.p.substeps == 1) {
-        bound_holds(cs, b, ex, nx);
+        bound_holds(cs, b);
     }
 }
 
-// The node (mass number, 0 for the speed source) of each column of [x; u], public order.
+// The node (mass number, 0 for the speed source) of each entry of [x; u], public order.
 std::vector<int> column_nodes(const Case &cs)
 {
     const int n = static_cast<int>(cs.k.size());
@@ -103,20 +103,27 @@ std::vector<int> column_nodes(const Case &cs)
     return node;
 }
 
-// The bound holds for some diagonal scaling D: ||D Delta D^-1|| <= bound in the max norm,
-// Delta = the banded step's truncation error. Whatever D is, that norm is at least the
-// Perron root of |Delta| (a nonnegative matrix's spectral radius is below every scaled
-// max norm), and |Delta| is at least the exact step's part beyond the band (where the
-// banded step is zero). So the Perron root of what the band leaves out of Eigen's exact
-// exponential must be within the bound; rounding does not enter (long double, no kernel).
-void bound_holds(const Case &cs, const Plant &b, const MatL &ex, int nx)
+// The banded kernel applies Psi = int_0^T exp(sA) ds, the top-right block of
+// exp([[A T, I T], [0, 0]]), and its bound is on the truncation of that whole exponential
+// E: ||D Delta D^-1|| <= bound in the max norm for a diagonal D the init chose. Whatever D
+// is, that norm is at least the Perron root of |Delta| (a nonnegative matrix's spectral
+// radius is below every scaled max norm), and |Delta| is at least the part of the exact E
+// beyond the band (where the banded one is zero). So the Perron root of what the band
+// leaves out of Eigen's exact exponential must be within the bound; rounding does not
+// enter (long double, no kernel).
+void bound_holds(const Case &cs, const Plant &b)
 {
-    const int nu = static_cast<int>(cs.k.size()) + 1;
+    const Model own = own_model(cs.k);
+    const int nx = static_cast<int>(own.a.rows());
+    MatL aug = MatL::Zero(2 * nx, 2 * nx);
+    aug.topLeftCorner(nx, nx) = own.a * static_cast<ld>(cs.step);
+    aug.topRightCorner(nx, nx) = MatL::Identity(nx, nx) * static_cast<ld>(cs.step);
+    const MatL ex = aug.exp();
     const std::vector<int> node = column_nodes(cs);
-    Eigen::MatrixXd out = Eigen::MatrixXd::Zero(nx + nu, nx + nu);
+    Eigen::MatrixXd out = Eigen::MatrixXd::Zero(2 * nx, 2 * nx);
     for (int r = 0; r < nx; ++r) {
-        for (int c = 0; c < nx + nu; ++c) {
-            const int gap = std::abs(node[static_cast<size_t>(r)] - node[static_cast<size_t>(c)]);
+        for (int c = 0; c < 2 * nx; ++c) {
+            const int gap = std::abs(node[static_cast<size_t>(r)] - node[static_cast<size_t>(c % nx)]);
             if (gap > b.p.band) {
                 out(r, c) = static_cast<double>(std::fabs(ex(r, c)));
             }
