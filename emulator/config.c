@@ -9,6 +9,9 @@
 
 #include "config.h"
 
+/* Longest chain given the dense kernel's storage (emu_config_setup). */
+#define EMU_DENSE_MAX 128
+
 /* Where a key's value goes once read and checked. */
 typedef enum {
     to_int = 0,      /* int member, range min..max */
@@ -680,8 +683,16 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
                  ddiag.index + 1, sp_drive_param_name(ddiag.param), sp_status_str(n_lags));
         return -1;
     }
-    const size_t coeff_len = (size_t)(n_lags > 0 ? SP_COEFF_LEN_LAGS(n) : SP_COEFF_LEN(n));
-    const size_t work_len = (size_t)(n_lags > 0 ? SP_WORK_LEN_LAGS(n) : SP_WORK_LEN(n));
+    /* Room for the banded kernel, and for the dense one up to EMU_DENSE_MAX masses
+     * (beyond, its storage grows to gigabytes; a long straight chain steps banded). */
+    size_t coeff_len = (size_t)SP_BAND_COEFF_LEN(n);
+    size_t work_len = (size_t)SP_BAND_WORK_LEN(n);
+    if (n <= EMU_DENSE_MAX) {
+        const size_t dense_coeff = (size_t)(n_lags > 0 ? SP_COEFF_LEN_LAGS(n) : SP_COEFF_LEN(n));
+        const size_t dense_work = (size_t)(n_lags > 0 ? SP_WORK_LEN_LAGS(n) : SP_WORK_LEN(n));
+        coeff_len = coeff_len > dense_coeff ? coeff_len : dense_coeff;
+        work_len = work_len > dense_work ? work_len : dense_work;
+    }
     sp_diag_t diag = {0, sp_param_none};
 
     cfg->coeff = malloc(coeff_len * sizeof *cfg->coeff);

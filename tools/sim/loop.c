@@ -19,7 +19,6 @@
 #define SIM_DIGITS 17
 #endif
 
-static sp_real_t coeff[SP_COEFF_LEN_LAGS(SP_MAX_MASSES)];
 
 /* In float, the responses of masses far from an input decay through the subnormal range,
  * where x86 arithmetic is many times slower; flushing them to zero changes values below
@@ -44,8 +43,16 @@ static void sim_fast_float_end(unsigned saved)
     (void)saved;
 #endif
 }
-static double work[SP_WORK_LEN_LAGS(SP_MAX_MASSES)];
 static sp_drive_t drive_state;
+/* Longest chain given the dense kernel's storage (beyond, SP_COEFF_LEN and SP_WORK_LEN
+ * grow to gigabytes and the dense discretisation to minutes): longer straight chains step
+ * with the banded kernel only. */
+#define SIM_DENSE_MAX 128
+
+static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plant_path,
+                   int method, int angles, const double *inputs, long rows, long steps,
+                   int format, FILE *out, sp_real_t *coeff, size_t coeff_len, double *work,
+                   size_t work_len);
 
 /* What the drive's check found, as a line of the file's keys. */
 static void drive_problem(const char *plant_path, const pf_plant_t *plant,
@@ -67,6 +74,35 @@ static void drive_problem(const char *plant_path, const pf_plant_t *plant,
 int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plant_path,
              int method, int angles, const double *inputs, long rows, long steps, int format,
              FILE *out)
+{
+    const int n = plant->n_masses;
+    const int lagged = pdrive != NULL && pdrive->present && pdrive->cfg.n_actuators > 0;
+    size_t coeff_len = (size_t)SP_BAND_COEFF_LEN(n);
+    size_t work_len = (size_t)SP_BAND_WORK_LEN(n);
+    if (n <= SIM_DENSE_MAX) {
+        const size_t dense_coeff = (size_t)(lagged ? SP_COEFF_LEN_LAGS(n) : SP_COEFF_LEN(n));
+        const size_t dense_work = (size_t)(lagged ? SP_WORK_LEN_LAGS(n) : SP_WORK_LEN(n));
+        coeff_len = coeff_len > dense_coeff ? coeff_len : dense_coeff;
+        work_len = work_len > dense_work ? work_len : dense_work;
+    }
+    sp_real_t *coeff = malloc(coeff_len * sizeof *coeff);
+    double *work = malloc(work_len * sizeof *work);
+    int result = 1;
+    if (coeff == NULL || work == NULL) {
+        fprintf(stderr, "%s: out of memory for a plant of %d masses\n", plant_path, n);
+    } else {
+        result = sim_run(plant, pdrive, plant_path, method, angles, inputs, rows, steps, format,
+                         out, coeff, coeff_len, work, work_len);
+    }
+    free(work);
+    free(coeff);
+    return result;
+}
+
+static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plant_path,
+                   int method, int angles, const double *inputs, long rows, long steps,
+                   int format, FILE *out, sp_real_t *coeff, size_t coeff_len, double *work,
+                   size_t work_len)
 {
     const int with_drive = pdrive != NULL && pdrive->present;
     /* The drive's encoders, estimates and ripple read the angles; they are printed only
@@ -93,9 +129,8 @@ int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plan
     sp_plant_t p;
     sp_diag_t diag;
     const int status = sp_plant_init_lags(&p, &chain, with_drive ? lags : NULL, plant->step_s,
-                                          (sp_method_t)method, coeff,
-                                          sizeof coeff / sizeof coeff[0], work,
-                                          sizeof work / sizeof work[0], &diag);
+                                          (sp_method_t)method, coeff, coeff_len,
+                                          work, work_len, &diag);
     if (status == SP_ERR_PARAMETER && diag.param == sp_param_parent &&
         method == sp_method_component) {
         fprintf(stderr,
@@ -110,10 +145,22 @@ int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plan
             fprintf(stderr, "%s: mass %d ('%s'), %s: %s\n", plant_path, diag.mass,
                     plant->names[diag.mass - 1], sp_param_name(diag.param),
                     sp_status_str(status));
+        } else if (status == SP_ERR_STORAGE) {
+            fprintf(stderr,
+                    "%s: %d masses: beyond %d masses only a straight chain without angles "
+                    "stepped by zoh (the banded kernel) is supported\n",
+                    plant_path, plant->n_masses, SIM_DENSE_MAX);
         } else {
             fprintf(stderr, "%s: %s\n", plant_path, sp_status_str(status));
         }
         return 1;
+    }
+    if (p.kernel == sp_kernel_banded) {
+        /* Which kernel and what it may drop: the run's accuracy is the user's to judge. */
+        fprintf(stderr,
+                "%s: note: banded kernel (%d masses each side, %d sub-step%s), truncation "
+                "bound %.2e per step (scaled max norm, rounding aside)\n",
+                plant_path, p.band, p.substeps, p.substeps == 1 ? "" : "s", p.trunc_bound);
     }
     if (status == SP_WARN_UNSTABLE) {
         fprintf(stderr,
