@@ -19,6 +19,8 @@ whole build with ASan and UBSan)" OFF)
 option(SIXPOLE_EIGEN_TESTS "Build the tests against Eigen (host only; the slowest to compile)" ON)
 option(SIXPOLE_EXHAUSTIVE_TESTS "Run the float codec against the double code on every float32 \
 pattern (30 s on a 64-bit host, minutes in a 32-bit or instrumented build)" ON)
+option(SIXPOLE_PYTHON "Build the Python extension sixpole._core (python/; its pyproject.toml \
+sets this for scikit-build-core)" OFF)
 # The library is C99; scripts/matrix builds everything as C11 as well.
 set(SIXPOLE_C_STANDARD 99 CACHE STRING "C standard of the project's C code (99 or 11)")
 set_property(CACHE SIXPOLE_C_STANDARD PROPERTY STRINGS 99 11)
@@ -55,10 +57,24 @@ if(SIXPOLE_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# The extension module links the static archives into a shared object.
+if(SIXPOLE_PYTHON)
+  if(CMAKE_CROSSCOMPILING)
+    message(FATAL_ERROR "SIXPOLE_PYTHON is for host builds")
+  endif()
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
+
 add_subdirectory(lib)
 
-if(SIXPOLE_BUILD_TOOLS)
+if(SIXPOLE_BUILD_TOOLS OR SIXPOLE_PYTHON)
   add_subdirectory(plantfile)
+endif()
+if(SIXPOLE_PYTHON)
+  add_subdirectory(python)
+endif()
+
+if(SIXPOLE_BUILD_TOOLS)
   add_subdirectory(tools)
   add_subdirectory(emulator)
   add_subdirectory(bench)

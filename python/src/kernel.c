@@ -1,0 +1,189 @@
+#include "kernel.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#if SP_REAL_IS_FLOAT && defined(__SSE__)
+#include <pmmintrin.h>
+#include <xmmintrin.h>
+#endif
+
+#if SP_REAL_IS_FLOAT
+#define PYK(name) pyk_##name##_float
+typedef pyk_float_t pyk_t;
+#else
+#define PYK(name) pyk_##name##_double
+typedef pyk_double_t pyk_t;
+#endif
+
+/* One allocation per plant: the plant, then its coefficients. */
+#if SP_REAL_IS_FLOAT
+struct pyk_float {
+#else
+struct pyk_double {
+#endif
+    sp_plant_t plant;
+    sp_real_t coeff[];
+};
+
+/* Flush-to-zero and denormals-are-zero around the float kernel, as sixpole-sim runs it
+ * (sixpole.h, "Subnormal numbers"): the same bits, and no slow subnormal arithmetic in
+ * the far masses' responses. The coefficients are computed before, in double. */
+static unsigned fast_float_begin(void)
+{
+#if SP_REAL_IS_FLOAT && defined(__SSE__)
+    const unsigned saved = _mm_getcsr();
+    _mm_setcsr(saved | (unsigned)_MM_FLUSH_ZERO_ON | (unsigned)_MM_DENORMALS_ZERO_ON);
+    return saved;
+#else
+    return 0u;
+#endif
+}
+
+static void fast_float_end(unsigned saved)
+{
+#if SP_REAL_IS_FLOAT && defined(__SSE__)
+    _mm_setcsr(saved);
+#else
+    (void)saved;
+#endif
+}
+
+pyk_t *PYK(new)(const sp_component_t *components, int n, int angles, double step_s,
+                int method, int *status, sp_diag_t *diag)
+{
+    diag->mass = 0;
+    diag->param = sp_param_none;
+    if (n < 1 || n > SP_MAX_MASSES) {
+        *status = SP_ERR_COUNT;
+        diag->param = sp_param_count;
+        return NULL;
+    }
+    const size_t len = (size_t)SP_COEFF_LEN(n);
+    const size_t work_len = (size_t)SP_WORK_LEN(n);
+    pyk_t *k = malloc(sizeof *k + len * sizeof(sp_real_t));
+    double *work = malloc(work_len * sizeof *work);
+    if (k == NULL || work == NULL) {
+        free(k);
+        free(work);
+        *status = SP_ERR_STORAGE;
+        return NULL;
+    }
+    const sp_chain_t chain = {components, n, angles};
+    *status = sp_plant_init(&k->plant, &chain, step_s, (sp_method_t)method, k->coeff, len,
+                            work, work_len, diag);
+    free(work);
+    if (*status < 0) {
+        free(k);
+        return NULL;
+    }
+    return k;
+}
+
+void PYK(free)(pyk_t *k)
+{
+    free(k);
+}
+
+int PYK(states)(const pyk_t *k)
+{
+    return k->plant.n_states;
+}
+
+void PYK(zero)(const pyk_t *k, void *x)
+{
+    sp_state_zero(&k->plant, (sp_real_t *)x);
+}
+
+void PYK(step)(const pyk_t *k, void *x, const double *u, double *y, int count)
+{
+    const int nu = SP_NU(k->plant.n_masses);
+    sp_real_t ur[SP_NU(SP_MAX_MASSES)];
+    sp_real_t yr[SP_NY(SP_MAX_MASSES)];
+    for (int j = 0; j < nu; ++j) {
+        ur[j] = (sp_real_t)u[j];
+    }
+    const unsigned csr = fast_float_begin();
+    sp_step(&k->plant, (sp_real_t *)x, ur, yr);
+    fast_float_end(csr);
+    for (int j = 0; j < count; ++j) {
+        y[j] = (double)yr[j];
+    }
+}
+
+void PYK(run)(const pyk_t *k, void *x, const double *inputs, long rows, long steps,
+              double *out, int count)
+{
+    const sp_plant_t *p = &k->plant;
+    const int n = p->n_masses;
+    const int nu = SP_NU(n);
+    sp_real_t *state = x;
+    sp_real_t u[SP_NU(SP_MAX_MASSES)];
+    sp_real_t y[SP_NY(SP_MAX_MASSES)];
+    sp_real_t last[SP_STATE_LEN(SP_MAX_MASSES)];
+    for (int j = 0; j < nu; ++j) {
+        u[j] = (sp_real_t)0;
+    }
+    const unsigned csr = fast_float_begin();
+    for (long row = 0; row <= steps; ++row) {
+        if (rows > 0) {
+            const double *in = inputs + (row < rows ? row : rows - 1) * nu;
+            for (int j = 0; j < nu; ++j) {
+                u[j] = (sp_real_t)in[j];
+            }
+        }
+        if (row == steps) {
+            /* The last row is the outputs at t = steps T; the state stays there. */
+            memcpy(last, state, (size_t)SP_STATE_LEN(n) * sizeof last[0]);
+            state = last;
+        }
+        sp_step(p, state, u, y);
+        double *o = out + row * count;
+        for (int j = 0; j < count; ++j) {
+            o[j] = (double)y[j];
+        }
+    }
+    fast_float_end(csr);
+}
+
+int PYK(discrete)(const pyk_t *k, double *ad, double *bd)
+{
+    return sp_plant_discrete(&k->plant, ad, bd);
+}
+
+void PYK(output_map)(const pyk_t *k, double *c, double *d)
+{
+    const sp_plant_t *p = &k->plant;
+    const int n = p->n_masses;
+    const int nx = p->n_states;
+    const int nu = SP_NU(n);
+    const int ny = 3 * n;
+    sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
+    sp_real_t u[SP_NU(SP_MAX_MASSES)];
+    sp_real_t y[SP_NY(SP_MAX_MASSES)];
+    /* Column j of [C D] is the output for the j-th unit vector of [x; u]. */
+    for (int j = 0; j < nx + nu; ++j) {
+        sp_state_zero(p, x);
+        for (int i = 0; i < nu; ++i) {
+            u[i] = (sp_real_t)0;
+        }
+        if (j < nx) {
+            x[j] = (sp_real_t)1;
+        } else {
+            u[j - nx] = (sp_real_t)1;
+        }
+        sp_step(p, x, u, y);
+        for (int r = 0; r < ny; ++r) {
+            if (j < nx) {
+                c[r * nx + j] = (double)y[r];
+            } else {
+                d[r * nu + (j - nx)] = (double)y[r];
+            }
+        }
+    }
+}
+
+int PYK(angle)(const pyk_t *k, const void *x, int mass, long *turns, double *fraction)
+{
+    return sp_plant_angle(&k->plant, (const sp_real_t *)x, mass, turns, fraction);
+}
