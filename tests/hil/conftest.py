@@ -3,6 +3,7 @@ emulator come from the sixpole_hil pytest plugin. This file adds the plant files
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pytest
@@ -10,6 +11,9 @@ import pytest
 from sixpole_hil.plant import Plant, read_plant
 
 REPO = Path(__file__).resolve().parents[2]
+# The independent scipy model of chains and trees (tests/system/tree_reference.py) is the
+# oracle the HIL tests judge the emulator by, as the host tests judge sixpole-sim.
+sys.path.insert(0, str(REPO / "tests" / "system"))
 
 
 @pytest.fixture(scope="session")

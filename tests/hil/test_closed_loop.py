@@ -1,5 +1,6 @@
-"""Closed loops over a real vcan interface against sixpole-emu, judged by the offline model
-(sixpole_hil.offline: numpy/scipy, not the C library) and the plant's eigenvalues."""
+"""Closed loops over a real vcan interface against sixpole-emu, judged by the offline run
+(sixpole_hil.offline: the library's kernel through the package sixpole, so the same bits)
+and by the independent scipy model (tests/system/tree_reference.py) and its eigenvalues."""
 
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ from sixpole_hil.emulator import RunningEmulator
 from sixpole_hil.loop import Profile, run_closed_loop
 from sixpole_hil.metrics import oscillation, summarise
 from sixpole_hil.offline import OfflinePlant
-from sixpole_hil.plant import Plant
+from sixpole_hil.plant import Plant, two_mass_resonance_rad_s
+from tree_reference import Tree
 
 Start = Callable[..., RunningEmulator]
 
@@ -53,10 +55,10 @@ def test_closed_loop_reaches_the_setpoint_as_the_offline_run_predicts(
 
     assert len(over_can.t) == profile.n_steps
     np.testing.assert_array_equal(over_can.t, offline.t)
-    # Same float32 commands, same output rounding: only last-bit differences may remain.
-    assert np.max(np.abs(over_can.speeds - offline.speeds)) < 2e-4
-    assert np.max(np.abs(over_can.elastic - offline.elastic)) < 2e-4
-    assert np.max(np.abs(over_can.torque - offline.torque)) < 1e-3
+    # Same float32 commands, same kernel, same output rounding: the same numbers.
+    np.testing.assert_array_equal(over_can.speeds, offline.speeds)
+    np.testing.assert_array_equal(over_can.elastic, offline.elastic)
+    np.testing.assert_array_equal(over_can.torque, offline.torque)
     summary = summarise(over_can, two_mass, profile)
     assert abs(summary.final_error_rad_s) < 0.1
     assert not np.any(over_can.watchdog[1:])
@@ -73,10 +75,10 @@ def test_resonance_in_the_shaft_moment_over_can_matches_the_model(
         elastic = np.array([client.step(2.0).elastic[1] for _ in range(400)])
     emu.stop()
     osc = oscillation(elastic[1:], two_mass.step_s)  # from the step on, the free response
-    mode = two_mass.modes()[0]
+    mode = Tree.of(two_mass).modes()[0]
     assert osc.frequency_rad_s == pytest.approx(mode.damped_rad_s, rel=5e-3)
     assert osc.damping_ratio == pytest.approx(mode.damping_ratio, rel=0.1)
-    assert osc.frequency_rad_s == pytest.approx(two_mass.two_mass_resonance_rad_s(), rel=1e-2)
+    assert osc.frequency_rad_s == pytest.approx(two_mass_resonance_rad_s(two_mass), rel=1e-2)
 
 
 def test_the_watchdog_cuts_the_motor_torque_a_timeout_after_each_command(
@@ -102,7 +104,7 @@ def test_the_watchdog_cuts_the_motor_torque_a_timeout_after_each_command(
         samples = [client.step(tau) for tau in commands]
     stats = emu.stop()
 
-    ad, bd, c, d = two_mass.discretise()
+    ad, bd, c, d = Tree.of(two_mass).discretise()
     layout = Layout.from_dbc(emu.dbc)
     x = np.zeros(ad.shape[0])
     u = np.zeros(two_mass.n + 1)

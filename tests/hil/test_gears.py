@@ -1,8 +1,8 @@
 """A branched, geared drive train over CAN: sixpole-emu runs examples/gearbox-tree.yaml
 (a motor driving two spindles through a gearbox) in lockstep, the HIL client drives the
 motor and loads a spindle, and every speed and moment it receives, one slot per mass in
-the emulator's own DBC, equals the HIL package's independent model of the same plant file
-(sixpole_hil.plant, scipy's matrix exponential) to the DBC's resolution."""
+the emulator's own DBC, equals the independent model of the same plant file
+(tests/system/tree_reference.py, scipy's matrix exponential) to the DBC's resolution."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ import numpy as np
 
 from sixpole_hil.emulator import RunningEmulator
 from sixpole_hil.plant import read_plant
+from tree_reference import Tree
 
 Start = Callable[..., RunningEmulator]
 
@@ -28,8 +29,8 @@ def test_gearbox_tree_over_can(emulator: Start, tmp_path: Path) -> None:
         + "  torque_limit: 20.0\n"
     )
     plant = read_plant(config)
-    assert [m.parent for m in plant.masses] == [None, None, 1, 1]
-    ad, bd, c, d = plant.discretise()
+    assert [m.parent for m in plant.masses] == [None, None, 2, 2]
+    ad, bd, c, d = Tree.of(plant).discretise()
     n = plant.n
     emu = emulator(config)
     steps = 300

@@ -7,9 +7,10 @@
   matrix exponential), because its own `dsim` loses digits to a pseudo-inverse;
 - the closed-form reflection of a geared chain onto an ungeared one (J / R^2, c / R^2,
   b / R^2, d / R^2, torques / R, with R the product of the ratios up to the mass);
-- the HIL package's own reading of the plant file (sixpole_hil.plant), which offline
-  replays use.
-Bad values are refused with the file, line, key and mass.
+- the independent scipy model of trees (tree_reference.py) of the plant as the package
+  sixpole reads it (and sixpole_hil, through it).
+Bad values are refused with the file, line, key and mass, by sixpole-sim and by the
+packages with the same message.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import scipy.linalg
 from conftest import build_c_flags, library_includes
 from sixpole_hil.errors import PlantFileError
 from sixpole_hil.plant import read_plant
+from tree_reference import Tree
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -263,15 +265,15 @@ def test_geared_chain_equals_reflected(simulate: Callable[..., np.ndarray], meth
 def test_hil_plant_matches_sim(
     simulate: Callable[..., np.ndarray], write_plant: PlantWriter, seed: int
 ) -> None:
-    """sixpole_hil.plant reads gear and parent and discretises the same tree (with w_0
-    driving mass 1 through a gear): its outputs equal sixpole-sim's."""
+    """The plant as sixpole_hil reads it (the C reader) and the independent scipy model of
+    its tree (with w_0 driving mass 1 through a gear) give sixpole-sim's outputs."""
     rng = np.random.default_rng([seed, 17])
     step = 5e-4
     spec = random_tree(rng, 6, True, step)
     spec[0].update({"stiffness": 400.0, "damping": 0.1, "gear": -3.0})
     path = write_plant(text=plant_text(step, spec))
     plant = read_plant(path)
-    ad, bd, c, d = plant.discretise()
+    ad, bd, c, d = Tree.of(plant).discretise()
     rows = 300
     tau = random_torques(rng, spec, rows)
     u = np.hstack([tau, np.full((rows, 1), 7.0)])
@@ -368,12 +370,10 @@ def test_bad_gear_and_tree_refused(write_plant: PlantWriter, run_sim: SimRunner,
     message = proc.stderr.strip()
     for part in [f"{plant}:{line}:", key, *parts]:
         assert part in message, f"{part!r} missing from: {message}"
-    if case != "gear not a number" and case != "infinite gear":
-        # The HIL package's reader refuses the same file for the same reason.
-        with pytest.raises(PlantFileError) as caught:
-            read_plant(plant)
-        for part in [key, *parts[:2]]:
-            assert part in str(caught.value), f"{part!r} missing from: {caught.value}"
+    # The HIL package reads plants with the same reader: the same message.
+    with pytest.raises(PlantFileError) as caught:
+        read_plant(plant)
+    assert f"sixpole-sim run: {caught.value}" == message
 
 
 def test_component_scheme_refuses_trees(write_plant: PlantWriter, run_sim: SimRunner) -> None:

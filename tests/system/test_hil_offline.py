@@ -1,6 +1,6 @@
-"""The HIL package's offline parts: its Python chain model against sixpole-sim, the
-oscillation estimator against synthetic signals, and the example controllers' behaviour
-in the offline closed loop."""
+"""The HIL package's offline parts: its offline plant (the C kernel through the package
+sixpole) against sixpole-sim, the oscillation estimator against synthetic signals, and the
+example controllers' behaviour in the offline closed loop."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ from sixpole_hil.controllers import ActiveDampingController, PiSpeedController
 from sixpole_hil.loop import Profile, run_closed_loop
 from sixpole_hil.metrics import oscillation, summarise
 from sixpole_hil.offline import OfflinePlant
-from sixpole_hil.plant import read_plant
+from sixpole_hil.plant import read_plant, two_mass_resonance_rad_s
+from tree_reference import Tree
 
 REPO = Path(__file__).resolve().parents[2]
 TWO_MASS = REPO / "examples" / "two-mass.yaml"
@@ -46,7 +47,7 @@ def _sim_outputs(sim: Path, plant: Path, u: np.ndarray, tmp: Path) -> np.ndarray
 
 
 @pytest.mark.parametrize("text", [None, THREE_MASS_TIED], ids=["two-mass", "three-mass-tied"])
-def test_python_model_matches_sixpole_sim(
+def test_offline_plant_is_sixpole_sim(
     sixpole_sim: Path, tmp_path: Path, text: str | None
 ) -> None:
     path = TWO_MASS
@@ -65,8 +66,8 @@ def test_python_model_matches_sixpole_sim(
     want = np.array(want)
     t = np.arange(len(u)) * plant.step_s
     np.testing.assert_allclose(got[:, 0], t, atol=1e-12)
-    scale = np.max(np.abs(want), axis=0) + 1e-12
-    assert np.max(np.abs(got[:, 1:] - want) / scale) < 1e-9
+    # The same kernel on the same inputs: the same numbers, to the last digit printed.
+    np.testing.assert_array_equal(got[:, 1:], want)
 
 
 def test_oscillation_estimator_recovers_a_damped_sine_on_a_ramp() -> None:
@@ -84,10 +85,10 @@ def test_free_response_frequency_is_the_model_eigenvalue() -> None:
     model = OfflinePlant(plant)
     elastic = np.array([model.step(2.0).elastic[1] for _ in range(300)])
     osc = oscillation(elastic[1:], plant.step_s)
-    mode = plant.modes()[0]
+    mode = Tree.of(plant).modes()[0]
     assert osc.frequency_rad_s == pytest.approx(mode.damped_rad_s, rel=2e-3)
     assert osc.damping_ratio == pytest.approx(mode.damping_ratio, rel=0.05)
-    assert mode.natural_rad_s == pytest.approx(plant.two_mass_resonance_rad_s(), rel=1e-3)
+    assert mode.natural_rad_s == pytest.approx(two_mass_resonance_rad_s(plant), rel=1e-3)
 
 
 def _profile(plant_step: float) -> Profile:

@@ -19,6 +19,8 @@ negative gain) raise ValueError, as python-can does.
 
 from __future__ import annotations
 
+import sixpole
+
 
 class SixpoleError(Exception):
     """Base class of every error this package raises."""
@@ -50,8 +52,9 @@ class ClientStateError(SixpoleError):
     """An EmulatorClient was used while it is not open."""
 
 
-class PlantFileError(SixpoleError):
-    """A plant file could not be read; the message names the file and the key."""
+class PlantFileError(SixpoleError, sixpole.PlantFileError):
+    """A plant file could not be read: the C reader's message, naming the file, the line,
+    the key and the mass (the attributes of sixpole.PlantFileError)."""
 
 
 class DataFileError(SixpoleError):

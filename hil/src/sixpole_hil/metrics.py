@@ -9,7 +9,7 @@ import numpy as np
 
 from sixpole_hil.errors import NoOscillationError
 from sixpole_hil.loop import Profile, Trace
-from sixpole_hil.plant import Plant
+from sixpole_hil.plant import Plant, two_mass_resonance_rad_s
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,7 @@ def summarise(trace: Trace, plant: Plant, profile: Profile) -> Summary:
             resonance = oscillation(window, plant.step_s)
         except NoOscillationError:
             resonance = None
-    model = plant.two_mass_resonance_rad_s() if plant.n == 2 else plant.modes()[0].natural_rad_s
+    model = two_mass_resonance_rad_s(plant) if plant.n == 2 else plant.modes()[0].natural_rad_s
     return Summary(
         rise_time_s=rise,
         overshoot_pct=overshoot,

@@ -1,13 +1,13 @@
-"""The closed loop without CAN: the exact zero-order-hold plant stepped in Python with the
-same timing and the same number formats as a lockstep emulator, so a controller's offline
-run predicts its run over CAN.
+"""The closed loop without CAN: the library's exact zero-order-hold kernel (the package
+sixpole, the code sixpole-emu steps) with the same timing and the same number formats as a
+lockstep emulator, so a controller's offline run predicts its run over CAN.
 
 Timing (lib/src/emu/PROTOCOL.md, lockstep): command j holds its torques over step j; the reply
 to it is y[j] = C x[j] + D u[j], the outputs at the start of that step. A controller that
 answers reply j with command j+1 therefore acts one step late, as a digital drive does.
 
 Which outputs exist, and their factors, come from the emulator's DBC for the same plant
-file (sixpole_hil.dbc.Layout); the values come from the Python model (sixpole_hil.plant).
+file (sixpole_hil.dbc.Layout); the values come from the C kernel (sixpole.Discrete).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from cantools.database.can import Database
 from sixpole_hil.client import Sample, Status
 from sixpole_hil.dbc import Layout, load_dbc
 from sixpole_hil.errors import DbcError
-from sixpole_hil.plant import QUANTITIES, Plant
+from sixpole_hil.plant import QUANTITIES, Plant, can_settings
 
 
 class OfflinePlant:
@@ -44,7 +44,9 @@ class OfflinePlant:
         self.plant = plant
         self.quantize = quantize
         self.n = plant.n
-        self.every = int(plant.can.get("output_every", 1))
+        # Decimal or 0x hex, as sixpole-emu reads its integers (and checks them).
+        every = can_settings(plant.path).get("output_every", "1")
+        self.every = int(every, 16) if every.lower().startswith("0x") else int(every)
         self.layout: Layout | None = None
         if dbc is None and (quantize or not all_outputs):
             if plant.path is None:
@@ -64,17 +66,17 @@ class OfflinePlant:
             if unknown:
                 raise DbcError(
                     f"the DBC has output kind {unknown[0]}, which the Python model "
-                    f"(sixpole_hil.plant.QUANTITIES: {', '.join(QUANTITIES)}) cannot compute"
+                    f"(sixpole_hil.plant.QUANTITIES: {', '.join(QUANTITIES)}) cannot give"
                 )
         sent = list(self.layout.kinds) if self.layout is not None else []
         # The angle states cost n more states: only when the DBC carries angles.
         self.angles = "ANGLE" in sent
         self.kinds = [k for k in QUANTITIES if k != "ANGLE" or self.angles] if all_outputs else sent
-        self.ad, self.bd, self.c, self.d = plant.discretise(angles=self.angles)
+        self.model = plant.with_angles(self.angles).discretise("zoh", "double")
         self.reset()
 
     def reset(self) -> None:
-        self.x = np.zeros(self.ad.shape[0])
+        self.model.reset()
         self.u = np.zeros(self.n + 1)
         self.k = 0
 
@@ -103,9 +105,12 @@ class OfflinePlant:
         if w0_rad_s is not None:
             self.u[self.n] = self._input(w0_rad_s)
         self.u[0] = self._input(torque_nm)
-        y = self.c @ self.x + self.d @ self.u
-        for _ in range(self.every):
-            self.x = self.ad @ self.x + self.bd @ self.u
+        # The reply carries the outputs at the start of the command's first step.
+        first = self.model.step(self.u[: self.n], float(self.u[self.n]))
+        for _ in range(self.every - 1):
+            self.model.step(self.u[: self.n], float(self.u[self.n]))
+        parts = [first.w, first.M, first.Mc] + ([first.theta] if first.theta is not None else [])
+        y = np.concatenate(parts)
         status = Status(step=self.k, signals={"STEP": self.k, "ST_OUTPUT": 1, "ST_LOCKSTEP": 1})
         sample = Sample(
             step=self.k,

@@ -14,7 +14,7 @@ from sixpole_hil.controllers.pi import PiSpeedController
 from sixpole_hil.errors import SixpoleError
 from sixpole_hil.loop import Controller, Profile, Trace, run_closed_loop
 from sixpole_hil.metrics import summarise
-from sixpole_hil.plant import read_plant
+from sixpole_hil.plant import can_settings, read_plant
 
 
 def build_parser(kind: str) -> argparse.ArgumentParser:
@@ -120,7 +120,7 @@ def run_cli(kind: str, argv: list[str] | None = None) -> int:
     prog = f"sixpole_hil.controllers.{kind}"
     try:
         plant = read_plant(args.config)
-        channel = args.channel or str(plant.can.get("interface", "vcan0"))
+        channel = args.channel or can_settings(args.config).get("interface", "vcan0")
         if args.dbc is not None:
             dbc = dbc_from_string(args.dbc.read_text(), str(args.dbc))
         else:
