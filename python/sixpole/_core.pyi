@@ -14,6 +14,7 @@ ERR_COUNT: int
 ERR_STEP: int
 ERR_NUMERIC: int
 ERR_ARGUMENT: int
+PARAM_GEAR: int
 
 class ReadError(Exception): ...
 class InitError(Exception): ...

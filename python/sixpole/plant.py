@@ -84,22 +84,43 @@ class Mode:
         return self.damped_rad_s / (2 * math.pi)
 
 
+_RULES = {
+    "inertia": "must be positive and finite",
+    "stiffness": "must be finite and not negative",
+    "damping": "must be finite and not negative",
+    "friction": "must be finite and not negative",
+    "gear": "must be a finite ratio other than 0 (None for no gear)",
+}
+
+
 def _param_error(masses: Sequence[Mass], status: int, mass: int, param: int) -> ParameterError:
+    """The library's diagnosis (sp_diag_t) as a message naming the mass and the rule."""
     name = _core.param_name(param)
-    problem = _core.status_str(status)
-    if 1 <= mass <= len(masses):
-        m = masses[mass - 1]
-        values = {
-            "inertia": m.inertia,
-            "stiffness": m.stiffness,
-            "damping": m.damping,
-            "friction": m.friction,
-            "gear": m.gear_ratio,
-            "parent": m.parent,
-        }
-        got = f" (got {values[name]!r})" if name in values else ""
-        return ParameterError(f"mass {mass} ('{m.name}'), {name}: {problem}{got}", mass, name)
-    return ParameterError(f"{name}: {problem}", mass, name)
+    if status == _core.ERR_COUNT:
+        return ParameterError(
+            f"masses: {len(masses)} given, a plant has 1 to {_core.MAX_MASSES}", 0, "count"
+        )
+    if not 1 <= mass <= len(masses):
+        return ParameterError(f"{name}: {_core.status_str(status)}", mass, name)
+    m = masses[mass - 1]
+    where = f"mass {mass} ('{m.name}'), {name}"
+    if name == "parent":
+        return ParameterError(
+            f"{where}: must name a mass listed before this one (1..{mass - 1}) or be None for "
+            f"the previous mass; mass 1 has none (got {m.parent!r})",
+            mass,
+            name,
+        )
+    values = {
+        "inertia": m.inertia,
+        "stiffness": m.stiffness,
+        "damping": m.damping,
+        "friction": m.friction,
+        "gear": m.gear_ratio,
+    }
+    rule = _RULES.get(name, _core.status_str(status))
+    got = f" (got {values[name]!r})" if name in values else ""
+    return ParameterError(f"{where}: {rule}{got}", mass, name)
 
 
 class Plant:
@@ -133,6 +154,10 @@ class Plant:
         self.step_s = float(step_s)
         self.angles = bool(angles)
         self.path = Path(path) if path is not None else None
+        for i, m in enumerate(self.masses, start=1):
+            # The library reads 0 as "no gear"; here None says that.
+            if m.gear_ratio is not None and m.gear_ratio == 0.0:
+                raise _param_error(self.masses, _core.ERR_PARAMETER, i, _core.PARAM_GEAR)
         if not (math.isfinite(self.step_s) and self.step_s > 0.0):
             raise ParameterError(
                 f"step: must be positive and finite (got {step_s!r} s)", 0, "step"
