@@ -1,8 +1,14 @@
 """Types of the extension module sixpole._core (python/src/core.c)."""
 
 from collections.abc import Sequence
+from typing import Any
 
-from typing_extensions import Buffer
+import numpy as np
+import numpy.typing as npt
+
+# The C side takes any C-contiguous buffer of float64 (float32 for a float kernel's
+# state); the package passes numpy arrays.
+Buffer = npt.NDArray[np.float64] | npt.NDArray[np.float32] | npt.NDArray[Any]
 
 Component = tuple[float, float, float, float, float, int]
 
@@ -38,7 +44,17 @@ class Kernel:
     def step_s(self) -> float: ...
     def zero(self, state: Buffer, /) -> None: ...
     def step(self, state: Buffer, u: Buffer, y: Buffer, /) -> None: ...
-    def run(self, state: Buffer, inputs: Buffer, rows: int, steps: int, out: Buffer, /) -> None: ...
+    def run(
+        self,
+        state: Buffer,
+        tau: Buffer,
+        rows: int,
+        w0: Buffer,
+        w0_rows: int,
+        steps: int,
+        out: Buffer,
+        /,
+    ) -> None: ...
     def discrete(self, ad: Buffer, bd: Buffer, /) -> None: ...
     def output_map(self, c: Buffer, d: Buffer, /) -> None: ...
     def angle(self, state: Buffer, mass: int, /) -> tuple[int, float]: ...

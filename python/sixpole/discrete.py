@@ -134,38 +134,36 @@ class Discrete:
         self._kernel.output_map(c, d)
         return c, d
 
-    def inputs(self, u: npt.ArrayLike, w0: npt.ArrayLike | None = None) -> Array:
-        """The kernel's input rows [tau_1..tau_n, w_0] for torques u (steps, n) and w0
-        (None, a number, or one value per step)."""
-        torques = np.asarray(u, dtype=np.float64)
+    def _torques(self, u: npt.ArrayLike) -> Array:
+        torques = np.ascontiguousarray(u, dtype=np.float64)
         if torques.ndim != 2 or torques.shape[1] != self.n:
             raise ValueError(
                 f"u: expected the torques as an array of shape (steps, {self.n}), got shape "
                 f"{torques.shape}"
             )
-        rows = np.empty((torques.shape[0], self.n + 1))
-        rows[:, : self.n] = torques
+        return torques
+
+    def _source(self, w0: npt.ArrayLike | None, steps: int) -> Array:
         if w0 is None:
-            rows[:, self.n] = 0.0
-        else:
-            source = np.asarray(w0, dtype=np.float64)
-            if source.ndim > 1 or (source.ndim == 1 and source.shape[0] != torques.shape[0]):
-                raise ValueError(
-                    f"w0: expected a number or {torques.shape[0]} values (one per step), got "
-                    f"shape {source.shape}"
-                )
-            rows[:, self.n] = source
-        return rows
+            return np.zeros(0)
+        source = np.ascontiguousarray(w0, dtype=np.float64)
+        if source.ndim > 1 or (source.ndim == 1 and source.shape[0] != steps):
+            raise ValueError(
+                f"w0: expected a number or {steps} values (one per step), got shape "
+                f"{source.shape}"
+            )
+        return source.reshape(-1)
 
     def simulate(self, u: npt.ArrayLike, w0: npt.ArrayLike | None = None) -> Run:
         """Runs len(u) steps from the current state (see Plant.simulate for the timing):
         steps + 1 rows, the last read without stepping, so the state ends at t = steps T
         and a second call continues the run exactly. The loop is the C kernel's, without
-        the GIL."""
-        rows = self.inputs(u, w0)
-        steps = rows.shape[0]
+        the GIL; u and w0 are read in place when they are float64 and C-contiguous."""
+        torques = self._torques(u)
+        steps = torques.shape[0]
+        source = self._source(w0, steps)
         out = np.empty((steps + 1, self._count))
-        self._kernel.run(self.state, rows, steps, steps, out)
+        self._kernel.run(self.state, torques, steps, source, source.shape[0], steps, out)
         n = self.n
         t = (self.k + np.arange(steps + 1)) * self.step_s
         self.k += steps

@@ -159,9 +159,7 @@ class Plant:
             if m.gear_ratio is not None and m.gear_ratio == 0.0:
                 raise _param_error(self.masses, _core.ERR_PARAMETER, i, _core.PARAM_GEAR)
         if not (math.isfinite(self.step_s) and self.step_s > 0.0):
-            raise ParameterError(
-                f"step: must be positive and finite (got {step_s!r} s)", 0, "step"
-            )
+            raise ParameterError(f"step: must be positive and finite (got {step_s!r} s)", 0, "step")
         try:
             _core.validate(self._components(), self.angles)
         except _core.InitError as exc:
@@ -335,9 +333,7 @@ class Plant:
         zero but (1, 0) = b / r."""
         return np.array(_core.component_direct(self._mass(mass)._component())).reshape(3, 3)
 
-    def component_response(
-        self, mass: int, f_hz: npt.ArrayLike
-    ) -> npt.NDArray[np.complex128]:
+    def component_response(self, mass: int, f_hz: npt.ArrayLike) -> npt.NDArray[np.complex128]:
         """W(j 2 pi f) of component `mass` (the transfer matrix of eq. (19) of Lutskiv and
         Stasenko, 1993, sp_component_tf): shape (len(f), 3, 3)."""
         component = self._mass(mass)._component()

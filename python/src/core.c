@@ -179,42 +179,54 @@ static PyObject *kernel_run(PyObject *self, PyObject *args)
 {
     kernel_object *ko = (kernel_object *)self;
     PyObject *xo;
-    PyObject *io;
+    PyObject *to;
     Py_ssize_t rows;
+    PyObject *wo;
+    Py_ssize_t w0_rows;
     Py_ssize_t steps;
     PyObject *oo;
-    if (!PyArg_ParseTuple(args, "OOnnO:run", &xo, &io, &rows, &steps, &oo)) {
+    if (!PyArg_ParseTuple(args, "OOnOnnO:run", &xo, &to, &rows, &wo, &w0_rows, &steps, &oo)) {
         return NULL;
     }
-    if (rows < 0 || steps < 0) {
+    if (rows < 0 || w0_rows < 0 || steps < 0) {
         PyErr_SetString(PyExc_ValueError, "rows and steps must not be negative");
         return NULL;
     }
     const Py_ssize_t count = output_count(ko);
     Py_buffer x;
-    Py_buffer in;
+    Py_buffer tau;
+    Py_buffer w0;
     Py_buffer out;
     if (get_buffer(xo, &x, state_format(ko), SP_STATE_LEN(ko->n), 1, "state") != 0) {
         return NULL;
     }
-    if (get_buffer(io, &in, 'd', rows * SP_NU(ko->n), 0, "inputs") != 0) {
+    if (get_buffer(to, &tau, 'd', rows * ko->n, 0, "torques") != 0) {
         PyBuffer_Release(&x);
+        return NULL;
+    }
+    if (get_buffer(wo, &w0, 'd', w0_rows, 0, "w0") != 0) {
+        PyBuffer_Release(&x);
+        PyBuffer_Release(&tau);
         return NULL;
     }
     if (get_buffer(oo, &out, 'd', (steps + 1) * count, 1, "outputs") != 0) {
         PyBuffer_Release(&x);
-        PyBuffer_Release(&in);
+        PyBuffer_Release(&tau);
+        PyBuffer_Release(&w0);
         return NULL;
     }
     Py_BEGIN_ALLOW_THREADS
     if (ko->real_float) {
-        pyk_run_float(ko->k, x.buf, in.buf, (long)rows, (long)steps, out.buf, (int)count);
+        pyk_run_float(ko->k, x.buf, tau.buf, (long)rows, w0.buf, (long)w0_rows, (long)steps,
+                      out.buf, (int)count);
     } else {
-        pyk_run_double(ko->k, x.buf, in.buf, (long)rows, (long)steps, out.buf, (int)count);
+        pyk_run_double(ko->k, x.buf, tau.buf, (long)rows, w0.buf, (long)w0_rows, (long)steps,
+                       out.buf, (int)count);
     }
     Py_END_ALLOW_THREADS
     PyBuffer_Release(&x);
-    PyBuffer_Release(&in);
+    PyBuffer_Release(&tau);
+    PyBuffer_Release(&w0);
     PyBuffer_Release(&out);
     Py_RETURN_NONE;
 }
@@ -303,7 +315,7 @@ static PyObject *kernel_angle(PyObject *self, PyObject *args)
 static PyMethodDef kernel_methods[] = {
     {"zero", kernel_zero, METH_O, "zero(state): writes the zero state"},
     {"step", kernel_step, METH_VARARGS, "step(state, u, y): one step"},
-    {"run", kernel_run, METH_VARARGS, "run(state, inputs, rows, steps, out): a run"},
+    {"run", kernel_run, METH_VARARGS, "run(state, tau, rows, w0, w0_rows, steps, out): a run"},
     {"discrete", kernel_discrete, METH_VARARGS, "discrete(ad, bd): Ad and Bd"},
     {"output_map", kernel_output_map, METH_VARARGS, "output_map(c, d): C and D"},
     {"angle", kernel_angle, METH_VARARGS, "angle(state, mass): (turns, fraction)"},

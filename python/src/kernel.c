@@ -111,8 +111,8 @@ void PYK(step)(const pyk_t *k, void *x, const double *u, double *y, int count)
     }
 }
 
-void PYK(run)(const pyk_t *k, void *x, const double *inputs, long rows, long steps,
-              double *out, int count)
+void PYK(run)(const pyk_t *k, void *x, const double *tau, long rows, const double *w0,
+              long w0_rows, long steps, double *out, int count)
 {
     const sp_plant_t *p = &k->plant;
     const int n = p->n_masses;
@@ -127,10 +127,13 @@ void PYK(run)(const pyk_t *k, void *x, const double *inputs, long rows, long ste
     const unsigned csr = fast_float_begin();
     for (long row = 0; row <= steps; ++row) {
         if (rows > 0) {
-            const double *in = inputs + (row < rows ? row : rows - 1) * nu;
-            for (int j = 0; j < nu; ++j) {
+            const double *in = tau + (row < rows ? row : rows - 1) * n;
+            for (int j = 0; j < n; ++j) {
                 u[j] = (sp_real_t)in[j];
             }
+        }
+        if (w0_rows > 0) {
+            u[n] = (sp_real_t)w0[row < w0_rows ? row : w0_rows - 1];
         }
         if (row == steps) {
             /* The last row is the outputs at t = steps T; the state stays there. */

@@ -33,15 +33,15 @@ void pyk_zero_float(const pyk_float_t *k, void *x);
 void pyk_step_double(const pyk_double_t *k, void *x, const double *u, double *y, int count);
 void pyk_step_float(const pyk_float_t *k, void *x, const double *u, double *y, int count);
 
-/* sixpole-sim run's timing from state x: `rows` input rows of SP_NU(n) values (row j held
- * over step j, the last row over any later step; rows 0: zero input), steps + 1 output
- * rows of count values in out, row j at t = j T with the direct terms of its input row.
- * x advances by `steps` steps (the last row is read from a copy), so a run continued
- * from x carries on where this one stopped. */
-void pyk_run_double(const pyk_double_t *k, void *x, const double *inputs, long rows,
-                    long steps, double *out, int count);
-void pyk_run_float(const pyk_float_t *k, void *x, const double *inputs, long rows, long steps,
-                   double *out, int count);
+/* sixpole-sim run's timing from state x: `rows` rows of n torques in tau and w0_rows
+ * values of w_0 in w0 (row j held over step j, the last row over any later step; 0 rows:
+ * zero), steps + 1 output rows of count values in out, row j at t = j T with the direct
+ * terms of its input row. x advances by `steps` steps (the last row is read from a copy),
+ * so a run continued from x carries on where this one stopped. */
+void pyk_run_double(const pyk_double_t *k, void *x, const double *tau, long rows,
+                    const double *w0, long w0_rows, long steps, double *out, int count);
+void pyk_run_float(const pyk_float_t *k, void *x, const double *tau, long rows,
+                   const double *w0, long w0_rows, long steps, double *out, int count);
 
 /* Ad[nx*nx] and Bd[nx*SP_NU(n)] from the stored coefficients (sp_plant_discrete). */
 int pyk_discrete_double(const pyk_double_t *k, double *ad, double *bd);

@@ -47,9 +47,7 @@ def _sim_outputs(sim: Path, plant: Path, u: np.ndarray, tmp: Path) -> np.ndarray
 
 
 @pytest.mark.parametrize("text", [None, THREE_MASS_TIED], ids=["two-mass", "three-mass-tied"])
-def test_offline_plant_is_sixpole_sim(
-    sixpole_sim: Path, tmp_path: Path, text: str | None
-) -> None:
+def test_offline_plant_is_sixpole_sim(sixpole_sim: Path, tmp_path: Path, text: str | None) -> None:
     path = TWO_MASS
     if text is not None:
         path = tmp_path / "plant.yaml"

@@ -98,8 +98,20 @@ CASES: dict[str, tuple[str, int | None, str | None, int | None, str | None]] = {
     "top level a list": ("- 1\n- 2\n", 1, None, None, None),
     "yaml syntax": ("step: 0.001\nmasses: [\n", 3, None, None, None),
     "empty file": ("", None, None, None, None),
-    "gear zero": (tree(4, "  - {name: box, inertia: 0.05, gear: 0}"), 4, "masses[2].gear", 2, "gear"),
-    "gear a word": (tree(4, "  - {name: box, inertia: 0.05, gear: x}"), 4, "masses[2].gear", 2, "gear"),
+    "gear zero": (
+        tree(4, "  - {name: box, inertia: 0.05, gear: 0}"),
+        4,
+        "masses[2].gear",
+        2,
+        "gear",
+    ),
+    "gear a word": (
+        tree(4, "  - {name: box, inertia: 0.05, gear: x}"),
+        4,
+        "masses[2].gear",
+        2,
+        "gear",
+    ),
     "gear infinite": (
         tree(4, "  - {name: box, inertia: 0.05, gear: .inf}"),
         4,
@@ -114,16 +126,41 @@ CASES: dict[str, tuple[str, int | None, str | None, int | None, str | None]] = {
         3,
         "parent",
     ),
-    "parent itself": (tree(5, "  - {name: left, inertia: 0.2, parent: left}"), 5, "masses[3].parent", 3, "parent"),
-    "parent later": (
-        "\n".join([*TREE[:4], "  - {name: left, inertia: 0.2, parent: right}", "  - {name: right, inertia: 0.1}"]) + "\n",
+    "parent itself": (
+        tree(5, "  - {name: left, inertia: 0.2, parent: left}"),
         5,
         "masses[3].parent",
         3,
         "parent",
     ),
-    "parent of the root": (tree(3, "  - {name: motor, inertia: 0.012, parent: box}"), 3, "masses[1].parent", 1, "parent"),
-    "parent ambiguous": (tree(3, "  - {name: box, inertia: 0.012}"), 5, "masses[3].parent", 3, "parent"),
+    "parent later": (
+        "\n".join(
+            [
+                *TREE[:4],
+                "  - {name: left, inertia: 0.2, parent: right}",
+                "  - {name: right, inertia: 0.1}",
+            ]
+        )
+        + "\n",
+        5,
+        "masses[3].parent",
+        3,
+        "parent",
+    ),
+    "parent of the root": (
+        tree(3, "  - {name: motor, inertia: 0.012, parent: box}"),
+        3,
+        "masses[1].parent",
+        1,
+        "parent",
+    ),
+    "parent ambiguous": (
+        tree(3, "  - {name: box, inertia: 0.012}"),
+        5,
+        "masses[3].parent",
+        3,
+        "parent",
+    ),
 }
 
 

@@ -160,14 +160,17 @@ def test_component_response_is_eq_19() -> None:
     f = np.array([0.5, 10.0, 50.0, 400.0])
     s = 2j * np.pi * f
     big_b = inertia * s**2 + (d + b) * s + c
-    want = np.stack(
-        [
-            np.stack([(b * s + c), -s, -s], axis=-1),
-            np.stack([(b * s + c) * (inertia * s + d), b * s + c, b * s + c], axis=-1),
-            np.stack([c * (inertia * s + d), c + 0 * s, c + 0 * s], axis=-1),
-        ],
-        axis=-2,
-    ) / big_b[:, None, None]
+    want = (
+        np.stack(
+            [
+                np.stack([(b * s + c), -s, -s], axis=-1),
+                np.stack([(b * s + c) * (inertia * s + d), b * s + c, b * s + c], axis=-1),
+                np.stack([c * (inertia * s + d), c + 0 * s, c + 0 * s], axis=-1),
+            ],
+            axis=-2,
+        )
+        / big_b[:, None, None]
+    )
     np.testing.assert_allclose(plant.component_response(2, f), want, rtol=1e-13)
     t = np.linspace(0.0, 0.2, 201)
     den = [inertia, d + b, c]
@@ -179,5 +182,7 @@ def test_component_response_is_eq_19() -> None:
 
 def test_oracle_tree_mass_defaults() -> None:
     """The oracle's own conventions, so the comparisons above mean what they say."""
-    plant = sixpole.Plant([sixpole.Mass(1.0), sixpole.Mass(2.0, 3.0, gear_ratio=2.0, parent=1)], 1e-3)
+    plant = sixpole.Plant(
+        [sixpole.Mass(1.0), sixpole.Mass(2.0, 3.0, gear_ratio=2.0, parent=1)], 1e-3
+    )
     assert Tree.of(plant).masses[1] == TreeMass(2.0, 3.0, 0.0, 0.0, 2.0, 0)

@@ -107,9 +107,7 @@ def methods(tree: bool) -> list[str]:
 
 @pytest.mark.parametrize("real", ["double", "float"])
 @pytest.mark.parametrize("example", EXAMPLES)
-def test_examples_bit_for_bit(
-    sixpole_sim: Path, tmp_path: Path, example: str, real: str
-) -> None:
+def test_examples_bit_for_bit(sixpole_sim: Path, tmp_path: Path, example: str, real: str) -> None:
     """Every shipped plant (emulator configurations with their can: sections included),
     every method, with and without angles."""
     path = REPO / "examples" / example
