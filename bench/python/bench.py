@@ -53,7 +53,8 @@ def main() -> int:
     parser.add_argument("build", type=Path, help="CMake build directory (bench/lib's programs)")
     parser.add_argument("--quick", action="store_true", help="fewer steps and repetitions")
     args = parser.parse_args()
-    reps = 3 if args.quick else 7
+    # Many repetitions: the median shrugs off other work on a shared machine.
+    reps = 3 if args.quick else 15
     kernel = run_kernel_bench(args.build, 0.1 if args.quick else 1.0)
     print(f"sixpole.simulate against the C kernel, scipy dlsim and openTorsion dsim; medians of")
     print(f"{reps} repetitions, step {STEP_S} s, bench/lib's chains of n masses (ns per step)")
@@ -65,8 +66,10 @@ def main() -> int:
     worst = 0.0
     for n in SIZES:
         plant = plant_of(n)
-        # Long enough that the call's fixed cost (array checks, allocation) is noise.
-        steps = max(20000, int(4e7 / (4 * n * n + 40))) // (10 if args.quick else 1)
+        # Long enough that the call's fixed cost (array checks) is noise, short enough that
+        # the output arrays stay in the cache: a run of 10^6 steps spends more on the
+        # page faults of its fresh output array than in the kernel (printed below).
+        steps = 5000 if args.quick else 20000
         u = square_wave(n, steps)
         per_step = {}
         for real in ("double", "float"):
@@ -76,9 +79,8 @@ def main() -> int:
         c_float = kernel[("float_ftz", "zoh", n)].step_ns * 1e-9
         d = plant.discretise()
         system = (d.ad, d.bd, d.c, d.d, STEP_S)
-        short = min(steps, 20000)
-        inputs = np.column_stack([u[:short], np.zeros(short)])
-        dlsim = median_s(lambda: scipy.signal.dlsim(system, inputs), reps) / short
+        inputs = np.column_stack([u, np.zeros(steps)])
+        dlsim = median_s(lambda: scipy.signal.dlsim(system, inputs), reps) / steps
         ot_steps = min(steps, 2000 if args.quick else 10000)
         ot = opentorsion_time(n, ot_steps, reps) / ot_steps
         ratio = per_step["double"] / c_double
@@ -92,7 +94,16 @@ def main() -> int:
         )
     print()
     print("(ratio: simulate / C kernel; float C is the kernel with flush-to-zero, as simulate")
-    print(" runs it; x: how many times simulate is faster)")
+    print(" runs it; x: how many times simulate is faster than dlsim and openTorsion)")
+    long_steps = 200_000 if args.quick else 1_000_000
+    plant = plant_of(2)
+    u = square_wave(2, long_steps)
+    long_run = median_s(lambda: plant.simulate(u), reps) / long_steps
+    alloc = median_s(lambda: np.empty((long_steps + 1, 6)).fill(0.0), reps) / long_steps
+    print(
+        f"two masses, one run of {long_steps} steps: {long_run * 1e9:.1f} ns/step, of which "
+        f"{alloc * 1e9:.1f} ns filling a fresh output array of that size"
+    )
     print(
         f"target: simulate within 2x of the C kernel per step: worst {worst:.2f}x -> "
         f"{'met' if worst <= 2.0 else 'NOT met'}"
