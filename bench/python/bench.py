@@ -16,6 +16,7 @@ import argparse
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +25,7 @@ import scipy.signal
 import sixpole
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "lib"))
-from bench import SIZES, STEP_S, chain_parameters, opentorsion_time, run_kernel_bench  # noqa: E402
+from bench import SIZES, STEP_S, chain_parameters, opentorsion_time, run_kernel_bench
 
 
 def plant_of(n: int) -> sixpole.Plant:
@@ -39,11 +40,12 @@ def square_wave(n: int, steps: int) -> np.ndarray:
     return u
 
 
-def median_s(run: object, reps: int) -> float:
+def median_s(reps: int, run: Callable[..., object], *args: object, **kwargs: object) -> float:
+    """Median seconds of run(*args, **kwargs) over `reps` calls."""
     samples = []
     for _ in range(reps):
         t0 = time.perf_counter()
-        run()  # type: ignore[operator]
+        run(*args, **kwargs)
         samples.append(time.perf_counter() - t0)
     return statistics.median(samples)
 
@@ -56,7 +58,7 @@ def main() -> int:
     # Many repetitions: the median shrugs off other work on a shared machine.
     reps = 3 if args.quick else 15
     kernel = run_kernel_bench(args.build, 0.1 if args.quick else 1.0)
-    print(f"sixpole.simulate against the C kernel, scipy dlsim and openTorsion dsim; medians of")
+    print("sixpole.simulate against the C kernel, scipy dlsim and openTorsion dsim; medians of")
     print(f"{reps} repetitions, step {STEP_S} s, bench/lib's chains of n masses (ns per step)")
     print()
     print(
@@ -74,13 +76,13 @@ def main() -> int:
         per_step = {}
         for real in ("double", "float"):
             plant.simulate(u[:10], real=real)  # type: ignore[arg-type]
-            per_step[real] = median_s(lambda r=real: plant.simulate(u, real=r), reps) / steps
+            per_step[real] = median_s(reps, plant.simulate, u, real=real) / steps
         c_double = kernel[("double", "zoh", n)].step_ns * 1e-9
         c_float = kernel[("float_ftz", "zoh", n)].step_ns * 1e-9
         d = plant.discretise()
         system = (d.ad, d.bd, d.c, d.d, STEP_S)
         inputs = np.column_stack([u, np.zeros(steps)])
-        dlsim = median_s(lambda: scipy.signal.dlsim(system, inputs), reps) / steps
+        dlsim = median_s(reps, scipy.signal.dlsim, system, inputs) / steps
         ot_steps = min(steps, 2000 if args.quick else 10000)
         ot = opentorsion_time(n, ot_steps, reps) / ot_steps
         ratio = per_step["double"] / c_double
@@ -98,11 +100,11 @@ def main() -> int:
     long_steps = 200_000 if args.quick else 1_000_000
     plant = plant_of(2)
     u = square_wave(2, long_steps)
-    long_run = median_s(lambda: plant.simulate(u), reps) / long_steps
-    alloc = median_s(lambda: np.empty((long_steps + 1, 6)).fill(0.0), reps) / long_steps
+    long_run = median_s(reps, plant.simulate, u) / long_steps
+    alloc = median_s(reps, np.ones, (long_steps + 1, 6)) / long_steps
     print(
         f"two masses, one run of {long_steps} steps: {long_run * 1e9:.1f} ns/step, of which "
-        f"{alloc * 1e9:.1f} ns filling a fresh output array of that size"
+        f"{alloc * 1e9:.1f} ns are numpy's own cost of a fresh array of the output's size (np.ones)"
     )
     print(
         f"target: simulate within 2x of the C kernel per step: worst {worst:.2f}x -> "

@@ -149,8 +149,7 @@ class Discrete:
         source = np.ascontiguousarray(w0, dtype=np.float64)
         if source.ndim > 1 or (source.ndim == 1 and source.shape[0] != steps):
             raise ValueError(
-                f"w0: expected a number or {steps} values (one per step), got shape "
-                f"{source.shape}"
+                f"w0: expected a number or {steps} values (one per step), got shape {source.shape}"
             )
         return source.reshape(-1)
 

@@ -122,3 +122,33 @@ def test_user_dbc_section_shows_the_shipped_mapping() -> None:
                 assert shipped[key][name] == entry, (key, name)
         else:
             assert shipped[key] == value, key
+
+
+def test_python_package_example_runs_and_is_sixpole_sim(
+    sixpole_build: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (program,) = blocks(section("The Python package sixpole"), "python")
+    monkeypatch.chdir(ROOT)
+    scope: dict[str, object] = {}
+    exec(compile(program, "README.md", "exec"), scope)
+    run = scope["run"]
+    inputs = tmp_path / "u.csv"
+    inputs.write_text("tau_1\n" + "2.0\n" * 1000)
+    out = tmp_path / "run.npy"
+    with out.open("wb") as f:
+        subprocess.run(
+            [
+                str(sixpole_build / "bin" / "sixpole-sim"),
+                "run",
+                "examples/two-mass.yaml",
+                "--input",
+                str(inputs),
+                "--format",
+                "npy",
+            ],
+            stdout=f,
+            check=True,
+        )
+    assert run.columns().tobytes() == np.load(out).tobytes()  # type: ignore[attr-defined]
+    modes = scope["plant"].modes()  # type: ignore[attr-defined]
+    assert round(modes[0].natural_hz, 1) == 50.1
