@@ -5,7 +5,9 @@
  * Python part (python/sixpole), every computation here in the C library. Failures of the
  * C calls come back as ReadError (the reader's "file:line: key: problem" text) and
  * InitError (status, mass, param of sp_diag_t); the package turns both into its own
- * exceptions. Long loops run with the GIL released. */
+ * exceptions. Long loops run with the GIL released (PyEval_SaveThread, the functions
+ * behind Py_BEGIN_ALLOW_THREADS, whose unbalanced braces static analysers cannot
+ * follow). */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
@@ -137,7 +139,7 @@ static PyObject *kernel_zero(PyObject *self, PyObject *arg)
         pyk_zero_double(ko->k, x.buf);
     }
     PyBuffer_Release(&x);
-    Py_RETURN_NONE;
+    return Py_NewRef(Py_None);
 }
 
 static PyObject *kernel_step(PyObject *self, PyObject *args)
@@ -172,7 +174,7 @@ static PyObject *kernel_step(PyObject *self, PyObject *args)
     PyBuffer_Release(&x);
     PyBuffer_Release(&u);
     PyBuffer_Release(&y);
-    Py_RETURN_NONE;
+    return Py_NewRef(Py_None);
 }
 
 static PyObject *kernel_run(PyObject *self, PyObject *args)
@@ -215,7 +217,7 @@ static PyObject *kernel_run(PyObject *self, PyObject *args)
         PyBuffer_Release(&w0);
         return NULL;
     }
-    Py_BEGIN_ALLOW_THREADS
+    PyThreadState *unlocked = PyEval_SaveThread();
     if (ko->real_float) {
         pyk_run_float(ko->k, x.buf, tau.buf, (long)rows, w0.buf, (long)w0_rows, (long)steps,
                       out.buf, (int)count);
@@ -223,12 +225,12 @@ static PyObject *kernel_run(PyObject *self, PyObject *args)
         pyk_run_double(ko->k, x.buf, tau.buf, (long)rows, w0.buf, (long)w0_rows, (long)steps,
                        out.buf, (int)count);
     }
-    Py_END_ALLOW_THREADS
+    PyEval_RestoreThread(unlocked);
     PyBuffer_Release(&x);
     PyBuffer_Release(&tau);
     PyBuffer_Release(&w0);
     PyBuffer_Release(&out);
-    Py_RETURN_NONE;
+    return Py_NewRef(Py_None);
 }
 
 static PyObject *kernel_discrete(PyObject *self, PyObject *args)
@@ -257,7 +259,7 @@ static PyObject *kernel_discrete(PyObject *self, PyObject *args)
         sp_diag_t diag = {0, sp_param_none};
         return raise_init(status, &diag);
     }
-    Py_RETURN_NONE;
+    return Py_NewRef(Py_None);
 }
 
 static PyObject *kernel_output_map(PyObject *self, PyObject *args)
@@ -285,7 +287,7 @@ static PyObject *kernel_output_map(PyObject *self, PyObject *args)
     }
     PyBuffer_Release(&c);
     PyBuffer_Release(&d);
-    Py_RETURN_NONE;
+    return Py_NewRef(Py_None);
 }
 
 static PyObject *kernel_angle(PyObject *self, PyObject *args)
@@ -399,10 +401,10 @@ static PyObject *core_discretise(PyObject *self, PyObject *args)
     }
     int status = SP_OK;
     void *k;
-    Py_BEGIN_ALLOW_THREADS
+    PyThreadState *unlocked = PyEval_SaveThread();
     k = real_float ? (void *)pyk_new_float(comps, n, angles, step_s, method, &status, &diag)
                    : (void *)pyk_new_double(comps, n, angles, step_s, method, &status, &diag);
-    Py_END_ALLOW_THREADS
+    PyEval_RestoreThread(unlocked);
     if (k == NULL) {
         if (status == SP_ERR_STORAGE) {
             return PyErr_NoMemory();
@@ -452,7 +454,7 @@ static PyObject *core_validate(PyObject *self, PyObject *args)
     if (status != SP_OK) {
         return raise_init(status, &diag);
     }
-    Py_RETURN_NONE;
+    return Py_NewRef(Py_None);
 }
 
 static PyObject *core_chain_model(PyObject *self, PyObject *args)
@@ -528,22 +530,22 @@ static PyObject *core_transient(PyObject *self, PyObject *args)
         return NULL;
     }
     int status = SP_OK;
-    Py_ssize_t at = 0;
-    Py_BEGIN_ALLOW_THREADS
+    Py_ssize_t point = 0;
+    PyThreadState *unlocked = PyEval_SaveThread();
     const double *tv = t.buf;
     double *ov = out.buf;
-    for (at = 0; at < points && status == SP_OK; ++at) {
-        status = sp_component_transient(&c, (sp_transient_kind_t)kind, tv[at],
-                                        ov + at * SP_COMPONENT_TF_LEN);
+    for (point = 0; point < points && status == SP_OK; ++point) {
+        status = sp_component_transient(&c, (sp_transient_kind_t)kind, tv[point],
+                                        ov + point * SP_COMPONENT_TF_LEN);
     }
-    Py_END_ALLOW_THREADS
+    PyEval_RestoreThread(unlocked);
     PyBuffer_Release(&t);
     PyBuffer_Release(&out);
     if (status != SP_OK) {
         sp_diag_t diag = {0, sp_param_none};
         return raise_init(status, &diag);
     }
-    Py_RETURN_NONE;
+    return Py_NewRef(Py_None);
 }
 
 static PyObject *core_component_tf(PyObject *self, PyObject *args)
@@ -569,22 +571,22 @@ static PyObject *core_component_tf(PyObject *self, PyObject *args)
         PyBuffer_Release(&s);
         return NULL;
     }
-    Py_BEGIN_ALLOW_THREADS
+    PyThreadState *unlocked = PyEval_SaveThread();
     const double *sv = s.buf;
     double *ov = out.buf;
     for (Py_ssize_t k = 0; k < points; ++k) {
-        const sp_complex_t at = {sv[2 * k], sv[2 * k + 1]};
+        const sp_complex_t s_k = {sv[2 * k], sv[2 * k + 1]};
         sp_complex_t w[SP_COMPONENT_TF_LEN];
-        sp_component_tf(&c, at, w);
+        sp_component_tf(&c, s_k, w);
         for (int j = 0; j < SP_COMPONENT_TF_LEN; ++j) {
             ov[(k * SP_COMPONENT_TF_LEN + j) * 2] = w[j].re;
             ov[(k * SP_COMPONENT_TF_LEN + j) * 2 + 1] = w[j].im;
         }
     }
-    Py_END_ALLOW_THREADS
+    PyEval_RestoreThread(unlocked);
     PyBuffer_Release(&s);
     PyBuffer_Release(&out);
-    Py_RETURN_NONE;
+    return Py_NewRef(Py_None);
 }
 
 static PyObject *core_component_direct(PyObject *self, PyObject *arg)
