@@ -100,15 +100,16 @@ void PYK(step)(const pyk_t *k, void *x, const double *u, double *y, int count)
     const int nu = SP_NU(k->plant.n_masses);
     sp_real_t ur[SP_NU(SP_MAX_MASSES)];
     sp_real_t yr[SP_NY(SP_MAX_MASSES)];
+    /* The conversions too, as in a run: flush-to-zero also rounds a subnormal input. */
+    const unsigned csr = fast_float_begin();
     for (int j = 0; j < nu; ++j) {
         ur[j] = (sp_real_t)u[j];
     }
-    const unsigned csr = fast_float_begin();
     sp_step(&k->plant, (sp_real_t *)x, ur, yr);
-    fast_float_end(csr);
     for (int j = 0; j < count; ++j) {
         y[j] = (double)yr[j];
     }
+    fast_float_end(csr);
 }
 
 void PYK(run)(const pyk_t *k, void *x, const double *tau, long rows, const double *w0,

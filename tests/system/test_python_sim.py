@@ -41,10 +41,13 @@ def random_plant_text(rng: np.random.Generator, n: int, tree: bool) -> str:
 
 
 def random_input(rng: np.random.Generator, n: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """Piecewise-constant torques on every mass and a speed source."""
+    """Piecewise-constant torques on every mass and a speed source, with a few values
+    that are subnormal in float."""
     hold = int(rng.integers(1, 12))
     u = np.repeat(rng.normal(0.0, 0.5, size=(steps // hold + 1, n)), hold, axis=0)[:steps]
     w0 = np.repeat(rng.normal(0.0, 3.0, size=steps // hold + 1), hold)[:steps]
+    # Torques below float's normal range, which the float kernel flushes to zero.
+    u[::37, -1] = 1e-40
     return u, w0
 
 
