@@ -40,14 +40,30 @@ def square_wave(n: int, steps: int) -> np.ndarray:
     return u
 
 
-def median_s(reps: int, run: Callable[..., object], *args: object, **kwargs: object) -> float:
-    """Median seconds of run(*args, **kwargs) over `reps` calls."""
+def steps_for(n: int, quick: bool) -> int:
+    """Steps of one timed run: long enough that the call's fixed cost (array checks) is
+    noise, short enough that its output (3n doubles a step) stays in the cache, as the C
+    benchmark's does; a run of 10^6 steps spends more on the page faults and memory
+    traffic of its fresh output array than in the kernel (printed below)."""
+    steps = min(20000, max(2000, int(1.5e6 / (24 * n))))
+    return steps // 4 if quick else steps
+
+
+def timings_s(
+    reps: int, run: Callable[..., object], *args: object, **kwargs: object
+) -> list[float]:
+    """Seconds of each of `reps` calls of run(*args, **kwargs)."""
     samples = []
     for _ in range(reps):
         t0 = time.perf_counter()
         run(*args, **kwargs)
         samples.append(time.perf_counter() - t0)
-    return statistics.median(samples)
+    return samples
+
+
+def median_s(reps: int, run: Callable[..., object], *args: object, **kwargs: object) -> float:
+    """Median seconds of run(*args, **kwargs) over `reps` calls."""
+    return statistics.median(timings_s(reps, run, *args, **kwargs))
 
 
 def main() -> int:
@@ -55,48 +71,65 @@ def main() -> int:
     parser.add_argument("build", type=Path, help="CMake build directory (bench/lib's programs)")
     parser.add_argument("--quick", action="store_true", help="fewer steps and repetitions")
     args = parser.parse_args()
-    # Many repetitions: the median shrugs off other work on a shared machine.
+    # Many repetitions, and rounds that alternate the C benchmark with the Python runs:
+    # the medians shrug off other work on a shared machine.
     reps = 3 if args.quick else 15
-    kernel = run_kernel_bench(args.build, 0.1 if args.quick else 1.0)
+    rounds = 1 if args.quick else 3
+    plants = {n: plant_of(n) for n in SIZES}
+    inputs = {n: square_wave(n, steps_for(n, args.quick)) for n in SIZES}
+    c_ns: dict[tuple[str, int], list[float]] = {}
+    py_ns: dict[tuple[str, int], list[float]] = {}
+    py_best: dict[tuple[str, int], float] = {}
+    for _ in range(rounds):
+        kernel = run_kernel_bench(args.build, 0.1 if args.quick else 0.5)
+        for n in SIZES:
+            c_ns.setdefault(("double", n), []).append(kernel[("double", "zoh", n)].step_ns)
+            c_ns.setdefault(("float", n), []).append(kernel[("float_ftz", "zoh", n)].step_ns)
+            u = inputs[n]
+            for real in ("double", "float"):
+                plants[n].simulate(u[:10], real=real)  # type: ignore[arg-type]
+                took = timings_s(reps, plants[n].simulate, u, real=real)
+                py_ns.setdefault((real, n), []).append(statistics.median(took) / len(u) * 1e9)
+                best = min(took) / len(u) * 1e9
+                py_best[(real, n)] = min(py_best.get((real, n), best), best)
     print("sixpole.simulate against the C kernel, scipy dlsim and openTorsion dsim; medians of")
-    print(f"{reps} repetitions, step {STEP_S} s, bench/lib's chains of n masses (ns per step)")
+    print(f"{reps} repetitions in each of {rounds} rounds, step {STEP_S} s, bench/lib's chains")
+    print("of n masses (ns per step)")
     print()
     print(
         f"{'n':>3} {'C kernel':>9} {'simulate':>9} {'ratio':>6} {'float C':>8} {'float py':>9} "
         f"{'ratio':>6} {'dlsim':>9} {'x':>6} {'openTorsion':>12} {'x':>6}"
     )
     worst = 0.0
+    best_ratio: dict[int, float] = {}
     for n in SIZES:
-        plant = plant_of(n)
-        # Long enough that the call's fixed cost (array checks) is noise, short enough that
-        # the output arrays stay in the cache: a run of 10^6 steps spends more on the
-        # page faults of its fresh output array than in the kernel (printed below).
-        steps = 5000 if args.quick else 20000
-        u = square_wave(n, steps)
-        per_step = {}
-        for real in ("double", "float"):
-            plant.simulate(u[:10], real=real)  # type: ignore[arg-type]
-            per_step[real] = median_s(reps, plant.simulate, u, real=real) / steps
-        c_double = kernel[("double", "zoh", n)].step_ns * 1e-9
-        c_float = kernel[("float_ftz", "zoh", n)].step_ns * 1e-9
+        plant, u = plants[n], inputs[n]
+        steps = len(u)
+        c_double = statistics.median(c_ns[("double", n)])
+        c_float = statistics.median(c_ns[("float", n)])
+        py_double = statistics.median(py_ns[("double", n)])
+        py_float = statistics.median(py_ns[("float", n)])
         d = plant.discretise()
         system = (d.ad, d.bd, d.c, d.d, STEP_S)
-        inputs = np.column_stack([u, np.zeros(steps)])
-        dlsim = median_s(reps, scipy.signal.dlsim, system, inputs) / steps
+        rows = np.column_stack([u, np.zeros(steps)])
+        dlsim = median_s(reps, scipy.signal.dlsim, system, rows) / steps * 1e9
         ot_steps = min(steps, 2000 if args.quick else 10000)
-        ot = opentorsion_time(n, ot_steps, reps) / ot_steps
-        ratio = per_step["double"] / c_double
-        ratio_f = per_step["float"] / c_float
+        ot = opentorsion_time(n, ot_steps, reps) / ot_steps * 1e9
+        ratio, ratio_f = py_double / c_double, py_float / c_float
         worst = max(worst, ratio, ratio_f)
+        best_ratio[n] = py_best[("double", n)] / min(c_ns[("double", n)])
         print(
-            f"{n:>3} {c_double * 1e9:>9.1f} {per_step['double'] * 1e9:>9.1f} {ratio:>6.2f} "
-            f"{c_float * 1e9:>8.1f} {per_step['float'] * 1e9:>9.1f} {ratio_f:>6.2f} "
-            f"{dlsim * 1e9:>9.0f} {dlsim / per_step['double']:>6.0f} {ot * 1e9:>12.0f} "
-            f"{ot / per_step['double']:>6.0f}"
+            f"{n:>3} {c_double:>9.1f} {py_double:>9.1f} {ratio:>6.2f} {c_float:>8.1f} "
+            f"{py_float:>9.1f} {ratio_f:>6.2f} {dlsim:>9.0f} {dlsim / py_double:>6.0f} "
+            f"{ot:>12.0f} {ot / py_double:>6.0f}"
         )
     print()
     print("(ratio: simulate / C kernel; float C is the kernel with flush-to-zero, as simulate")
     print(" runs it; x: how many times simulate is faster than dlsim and openTorsion)")
+    print(
+        "fastest repetition against the C benchmark's fastest median, double (robust to other "
+        "work on the machine): " + ", ".join(f"n={n} {r:.2f}" for n, r in best_ratio.items())
+    )
     long_steps = 200_000 if args.quick else 1_000_000
     plant = plant_of(2)
     u = square_wave(2, long_steps)
