@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import subprocess
 import threading
+import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -187,26 +189,34 @@ def test_a_run_continues_across_calls_and_step_is_simulate(real: str) -> None:
 
 
 def test_the_gil_is_released_during_a_run() -> None:
-    """Another Python thread keeps running while a long simulate() is in the C loop."""
-    plant = sixpole.load(REPO / "examples" / "eight-mass.yaml")
-    u = np.zeros((1_500_000, plant.n))
+    """Another Python thread runs while simulate() is in the C loop about as much as while
+    this thread sleeps; holding the GIL, the loop would stop it for the whole call."""
+    masses = [sixpole.Mass(0.012)] + [sixpole.Mass(0.03, 850.0, 0.35, 0.01)] * 63
+    plant = sixpole.Plant(masses, 1e-3)
+    u = np.zeros((15000, plant.n))  # about 0.1 s of the 64-mass kernel, 30 MB out
     u[:, 0] = 1.0
-    done = threading.Event()
-    ticks_during = 0
+    plant.simulate(u[:10])
+    ticks = [0]
+    stop = threading.Event()
 
-    def worker() -> None:
-        plant.simulate(u)
-        done.set()
+    def spin() -> None:
+        while not stop.is_set():
+            ticks[0] += 1
 
-    plant.simulate(u[:10])  # discretised before the thread starts
-    thread = threading.Thread(target=worker)
+    def rate(call: Callable[[], object]) -> float:
+        before, t0 = ticks[0], time.perf_counter()
+        call()
+        return (ticks[0] - before) / (time.perf_counter() - t0)
+
+    thread = threading.Thread(target=spin)
     thread.start()
-    while not done.is_set():
-        ticks_during += 1
-    thread.join()
-    # Holding the GIL, the loop would leave this thread a switch interval (5 ms) at most
-    # around the call; released, it spins for the whole run (about 0.1 s).
-    assert ticks_during > 100_000, ticks_during
+    try:
+        free = rate(lambda: time.sleep(0.1))
+        during = rate(lambda: plant.simulate(u))
+    finally:
+        stop.set()
+        thread.join()
+    assert during > 0.2 * free, (during, free)
 
 
 def test_an_emulator_configuration_and_a_step_in_exponent_form_are_plant_files(
@@ -223,3 +233,7 @@ def test_an_emulator_configuration_and_a_step_in_exponent_form_are_plant_files(
     for plant in (sixpole.load(path), read_plant(path)):
         assert plant.step_s == 1e-3 and plant.n == 2
     assert sixpole.read_section(path, "can")["output_every"] == "1"
+    # The HIL package's plant carries the emulator's settings, typed as sixpole-emu reads them.
+    can = read_plant(path).can
+    assert can["interface"] == "vcan0" and can["output_every"] == 1 and can["base_id"] == 0x100
+    assert can["send_shaft"] is True and can["speed_factor"] == 1.0e-4

@@ -6,10 +6,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from sixpole import Plant
 
 from sixpole_hil.errors import NoOscillationError
 from sixpole_hil.loop import Profile, Trace
-from sixpole_hil.plant import Plant, two_mass_resonance_rad_s
+from sixpole_hil.plant import two_mass_resonance_rad_s
 
 
 @dataclass(frozen=True)

@@ -17,11 +17,12 @@ from collections.abc import Mapping
 
 import numpy as np
 from cantools.database.can import Database
+from sixpole import Plant
 
 from sixpole_hil.client import Sample, Status
 from sixpole_hil.dbc import Layout, load_dbc
 from sixpole_hil.errors import DbcError
-from sixpole_hil.plant import QUANTITIES, Plant, can_settings
+from sixpole_hil.plant import QUANTITIES, can_settings
 
 
 class OfflinePlant:

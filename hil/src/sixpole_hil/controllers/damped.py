@@ -15,9 +15,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from sixpole import Plant
+
 from sixpole_hil.client import Sample
 from sixpole_hil.controllers.pi import PiSpeedController
-from sixpole_hil.plant import Plant
 
 
 @dataclass
