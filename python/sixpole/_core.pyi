@@ -21,6 +21,7 @@ ERR_STEP: int
 ERR_NUMERIC: int
 ERR_ARGUMENT: int
 PARAM_GEAR: int
+PARAM_PARENT: int
 
 class ReadError(Exception): ...
 class InitError(Exception): ...

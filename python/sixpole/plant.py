@@ -158,6 +158,9 @@ class Plant:
             # The library reads 0 as "no gear"; here None says that.
             if m.gear_ratio is not None and m.gear_ratio == 0.0:
                 raise _param_error(self.masses, _core.ERR_PARAMETER, i, _core.PARAM_GEAR)
+            # The library reads parent 0 as "the previous mass"; here None says that.
+            if isinstance(m.parent, int) and m.parent < 1:
+                raise _param_error(self.masses, _core.ERR_PARAMETER, i, _core.PARAM_PARENT)
         if not (math.isfinite(self.step_s) and self.step_s > 0.0):
             raise ParameterError(f"step: must be positive and finite (got {step_s!r} s)", 0, "step")
         try:

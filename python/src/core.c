@@ -795,7 +795,8 @@ PyMODINIT_FUNC PyInit__core(void)
         PyModule_AddIntConstant(m, "ERR_STEP", SP_ERR_STEP) != 0 ||
         PyModule_AddIntConstant(m, "ERR_NUMERIC", SP_ERR_NUMERIC) != 0 ||
         PyModule_AddIntConstant(m, "ERR_ARGUMENT", SP_ERR_ARGUMENT) != 0 ||
-        PyModule_AddIntConstant(m, "PARAM_GEAR", sp_param_gear) != 0) {
+        PyModule_AddIntConstant(m, "PARAM_GEAR", sp_param_gear) != 0 ||
+        PyModule_AddIntConstant(m, "PARAM_PARENT", sp_param_parent) != 0) {
         Py_DECREF(m);
         return NULL;
     }

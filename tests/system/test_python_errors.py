@@ -225,6 +225,7 @@ CODE: dict[str, tuple[list[sixpole.Mass], float, int, str]] = {
     "gear infinite": ([M(0.012), M(0.03, stiffness=1.0, gear_ratio=math.inf)], 1e-3, 2, "gear"),
     "parent forward": ([M(0.012), M(0.03, parent=3), M(0.01)], 1e-3, 2, "parent"),
     "parent of the root": ([M(0.012, parent=1)], 1e-3, 1, "parent"),
+    "parent zero": ([M(0.012), M(0.03, parent=0)], 1e-3, 2, "parent"),
     "parent unknown name": ([M(0.012, name="a"), M(0.03, parent="b")], 1e-3, 2, "parent"),
     "step zero": ([M(0.012)], 0.0, 0, "step"),
     "step infinite": ([M(0.012)], math.inf, 0, "step"),
