@@ -1,5 +1,6 @@
 #include "kernel.h"
 
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -16,14 +17,17 @@ typedef pyk_float_t pyk_t;
 typedef pyk_double_t pyk_t;
 #endif
 
-/* One allocation per plant: the plant, then its coefficients. */
+/* The plant and its coefficients, these on a cache line's boundary as a static array of
+ * sixpole-sim's is: the kernel's column loops then load them as it does. */
+#define PYK_ALIGN 64u
 #if SP_REAL_IS_FLOAT
 struct pyk_float {
 #else
 struct pyk_double {
 #endif
     sp_plant_t plant;
-    sp_real_t coeff[];
+    void *block;
+    sp_real_t *coeff;
 };
 
 /* Flush-to-zero and denormals-are-zero around the float kernel, as sixpole-sim runs it
@@ -61,19 +65,25 @@ pyk_t *PYK(new)(const sp_component_t *components, int n, int angles, double step
     }
     const size_t len = (size_t)SP_COEFF_LEN(n);
     const size_t work_len = (size_t)SP_WORK_LEN(n);
-    pyk_t *k = malloc(sizeof *k + len * sizeof(sp_real_t));
+    pyk_t *k = malloc(sizeof *k);
+    void *block = malloc(len * sizeof(sp_real_t) + PYK_ALIGN);
     double *work = malloc(work_len * sizeof *work);
-    if (k == NULL || work == NULL) {
+    if (k == NULL || block == NULL || work == NULL) {
         free(k);
+        free(block);
         free(work);
         *status = SP_ERR_STORAGE;
         return NULL;
     }
+    const uintptr_t at = (uintptr_t)block;
+    k->block = block;
+    k->coeff = (sp_real_t *)(void *)(at + (PYK_ALIGN - at % PYK_ALIGN) % PYK_ALIGN);
     const sp_chain_t chain = {components, n, angles};
     *status = sp_plant_init(&k->plant, &chain, step_s, (sp_method_t)method, k->coeff, len,
                             work, work_len, diag);
     free(work);
     if (*status < 0) {
+        free(block);
         free(k);
         return NULL;
     }
@@ -82,6 +92,7 @@ pyk_t *PYK(new)(const sp_component_t *components, int n, int angles, double step
 
 void PYK(free)(pyk_t *k)
 {
+    free(k->block);
     free(k);
 }
 
