@@ -88,7 +88,7 @@ def test_the_watchdog_cuts_the_motor_torque_a_timeout_after_each_command(
     steps per command and a watchdog of 4.5 ms (five steps at 1 ms), each command drives
     the motor for five steps and the watchdog then holds the safe torque (0 N m) for the
     other five (PROTOCOL.md, Watchdog: the timeout counts steps without a CMD_TORQUE_1).
-    The replies equal the Python model stepped with exactly that torque, to the DBC's
+    The replies equal the scipy model stepped with exactly that torque, to the DBC's
     resolution; the emulator counts one trip per command, and every reply, taken just
     after a command, shows the watchdog clear."""
     per, cut = 10, 5

@@ -28,7 +28,7 @@ from sixpole_hil.plant import QUANTITIES, can_settings
 class OfflinePlant:
     """A plant with the EmulatorClient's step() and reset(). The outputs are those of the
     DBC `dbc` (default: what `sixpole-emu dbc` prints for the plant's file), each kind
-    computed by the model. With `quantize` the torques travel as float32 and every output
+    from the library's kernel. With `quantize` the torques travel as float32 and every output
     is rounded, saturated and NaN-marked as its DBC signal is on the bus. With
     `all_outputs` every quantity of the model is given, sent or not (those the DBC does not
     carry unrounded; the DBC is not needed unless `quantize`; angles only when the DBC
@@ -66,8 +66,8 @@ class OfflinePlant:
             unknown = [k for k in self.layout.kinds if k not in QUANTITIES]
             if unknown:
                 raise DbcError(
-                    f"the DBC has output kind {unknown[0]}, which the Python model "
-                    f"(sixpole_hil.plant.QUANTITIES: {', '.join(QUANTITIES)}) cannot give"
+                    f"the DBC has output kind {unknown[0]}, which the plant model "
+                    f"(sixpole_hil.plant.QUANTITIES: {', '.join(QUANTITIES)}) does not have"
                 )
         sent = list(self.layout.kinds) if self.layout is not None else []
         # The angle states cost n more states: only when the DBC carries angles.
