@@ -12,6 +12,8 @@
 #include <Python.h>
 
 #include <math.h>
+#include <stddef.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "kernel.h"
@@ -640,6 +642,45 @@ static int get_sections(PyObject *seq, const char **names, size_t max, PyObject 
 
 #define CORE_MAX_SECTIONS 32
 
+/* 1 when the bytes [from, to) of the object at base are not all zero. */
+static int tail_set(const void *base, size_t from, size_t to)
+{
+    const unsigned char *bytes = (const unsigned char *)base;
+    for (size_t k = from; k < to; ++k) {
+        if (bytes[k] != 0u) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* The package carries inertia, stiffness, damping, friction, gear and parent per mass,
+ * and the step. A plant-file key that sets a member added since (to sp_component_t or
+ * pf_plant_t, zero meaning off; the reader clears both before it fills them) makes the
+ * file a plant this package would simulate without it: refused, not dropped unsaid. */
+static int check_known_members(const char *path, const pf_plant_t *plant, pf_error_t *err)
+{
+    const size_t component_end = offsetof(sp_component_t, parent) + sizeof(int);
+    for (int i = 0; i < plant->n_masses; ++i) {
+        if (tail_set(&plant->components[i], component_end, sizeof(sp_component_t))) {
+            snprintf(err->text, sizeof err->text,
+                     "%s: mass %d ('%s') uses a model feature the Python package sixpole "
+                     "does not carry yet (a key beyond inertia, stiffness, damping, friction, "
+                     "gear and parent): it simulates the linear plant only",
+                     path, i + 1, plant->names[i]);
+            return -1;
+        }
+    }
+    if (tail_set(plant, offsetof(pf_plant_t, names) + sizeof plant->names, sizeof *plant)) {
+        snprintf(err->text, sizeof err->text,
+                 "%s: the plant uses a model feature the Python package sixpole does not "
+                 "carry yet (beyond step and the masses): it simulates the linear plant only",
+                 path);
+        return -1;
+    }
+    return 0;
+}
+
 static PyObject *core_read_plant(PyObject *self, PyObject *args)
 {
     (void)self;
@@ -660,6 +701,9 @@ static PyObject *core_read_plant(PyObject *self, PyObject *args)
     if (status == 0) {
         status = pf_read_plant(&doc, sections, &plant, &err);
         pf_close(&doc);
+    }
+    if (status == 0) {
+        status = check_known_members(path, &plant, &err);
     }
     Py_DECREF(keep);
     if (status != 0) {
