@@ -17,6 +17,7 @@
 #include <string.h>
 
 #include "kernel.h"
+#include "pf_drive.h"
 #include "plantfile.h"
 #include "sixpole/sixpole.h"
 
@@ -689,10 +690,21 @@ static PyObject *core_read_plant(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "sO:read_plant", &path, &seq)) {
         return NULL;
     }
+    /* The drive's sections are known after the caller's, as sixpole-sim lists them, so an
+     * unknown key gets the same message; a file that has one is refused below. */
+    static const char *const drive_sections[] = {PF_DRIVE_SECTIONS, NULL};
+    const size_t n_drive = sizeof drive_sections / sizeof drive_sections[0] - 1;
     const char *sections[CORE_MAX_SECTIONS];
     PyObject *keep = NULL;
-    if (get_sections(seq, sections, CORE_MAX_SECTIONS, &keep) != 0) {
+    if (get_sections(seq, sections, CORE_MAX_SECTIONS - n_drive, &keep) != 0) {
         return NULL;
+    }
+    size_t used = 0;
+    while (sections[used] != NULL) {
+        ++used;
+    }
+    for (size_t j = 0; j <= n_drive; ++j) {
+        sections[used + j] = drive_sections[j];
     }
     pf_doc_t doc;
     pf_plant_t plant;
@@ -700,6 +712,17 @@ static PyObject *core_read_plant(PyObject *self, PyObject *args)
     int status = pf_open(&doc, path, &err);
     if (status == 0) {
         status = pf_read_plant(&doc, sections, &plant, &err);
+        for (size_t j = 0; j < n_drive && status == 0; ++j) {
+            const yaml_node_t *node = pf_section(&doc, drive_sections[j]);
+            if (node != NULL) {
+                pf_error_at(&err, &doc, node, drive_sections[j],
+                            "the drive's sections (actuator, sensors, seed, load_profile) are "
+                            "run by sixpole-sim and sixpole-emu; the Python package sixpole "
+                            "does not carry them yet and would simulate the plant without "
+                            "them: leave them out of the file given to it");
+                status = -1;
+            }
+        }
         pf_close(&doc);
     }
     if (status == 0) {

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 import sixpole
-from conftest import SimRunner
+from conftest import REPO, SimRunner
 from sixpole_hil import SixpoleError
 from sixpole_hil.plant import read_plant
 
@@ -276,3 +276,15 @@ def test_bad_arguments_are_value_errors() -> None:
         plant.transient(2, [-1.0])
     with pytest.raises(ValueError, match="no angles"):
         plant.discretise().angle(1)
+
+
+def test_a_plant_with_the_drives_sections_is_refused_not_simulated_without_them() -> None:
+    """sixpole-sim runs examples/drive.yaml's actuator and sensors; the package does not
+    carry them yet, so it says so at the section rather than simulate another plant."""
+    path = REPO / "examples" / "drive.yaml"
+    with pytest.raises(sixpole.PlantFileError) as caught:
+        sixpole.load(path)
+    line = next(i for i, text in enumerate(path.read_text().splitlines(), 1) if text.strip())
+    assert caught.value.key in ("actuator", "sensors", "seed", "load_profile")
+    assert caught.value.line is not None and caught.value.line >= line
+    assert "does not carry them yet" in str(caught.value)

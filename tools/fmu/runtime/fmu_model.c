@@ -237,6 +237,7 @@ static unsigned param_base(sp_param_t p)
     case sp_param_step:
     case sp_param_count:
     case sp_param_parent:
+    case sp_param_lag:
     default:
         return 0u;
     }
