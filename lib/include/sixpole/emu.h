@@ -151,6 +151,7 @@ typedef enum {
 #define SP_EMU_ST_TX_DROPPED 0x10u
 #define SP_EMU_ST_OUTPUT 0x20u
 #define SP_EMU_ST_LOCKSTEP 0x40u
+#define SP_EMU_ST_FAULT 0x80u     ///< a scenario entry acted (scenario.h)
 
 /// Bits of the CONTROL byte 0.
 #define SP_EMU_CTRL_RESET 0x01u
@@ -213,6 +214,7 @@ typedef struct {
     sp_odrive_config_t odrive;  ///< odrive profile
     sp_cia402_config_t cia402;  ///< cia402 profile
     const sp_udbc_table_t *udbc; ///< udbc profile: the layout (caller's, outlives the emulator)
+    double overspeed_limit_rad_s; ///< native: >= 0; |w_1| above it trips (0 = off)
 } sp_emu_config_t;
 
 /// Which configuration key sp_emu_init found at fault.
@@ -254,6 +256,7 @@ typedef enum {
     sp_emu_key_increments_per_rev,
     sp_emu_key_plant,            ///< the plant (null, or more masses than fit the block)
     sp_emu_key_dbc,              ///< udbc profile: the layout table (sp_udbc_check says why)
+    sp_emu_key_overspeed_limit,  ///< native: negative or not finite
     sp_emu_key_count
 } sp_emu_key_t;
 
@@ -288,6 +291,8 @@ typedef struct {
     uint32_t saturations;       ///< output values that saturated
     uint32_t watchdog_trips;    ///< trips after a valid command (not the start state)
     uint32_t steps;             ///< steps run (unlike the step index, not reset)
+    uint32_t faults_started;    ///< scenario entries begun (scenario.h; STATUS byte 7)
+    uint32_t overspeed_trips;   ///< times the overspeed limit tripped (native profile)
 } sp_emu_counts_t;
 
 /// One emulator instance. The caller owns it; every field is read-only for the caller
@@ -324,6 +329,9 @@ typedef struct {
         sp_cia402_t cia402;                     ///< profile cia402
         sp_udbc_t udbc;                         ///< profile udbc
     } drive;
+    struct sp_scenario *scenario;               ///< attached scenario (scenario.h); NULL: none
+    int overspeed;                              ///< native: the overspeed limit holds the torque
+    sp_real_t overspeed_limit;                  ///< overspeed_limit_rad_s in the real type
 } sp_emu_t;
 
 /// Writes v to p[0..3], least significant byte first. O(1); stack under 32 bytes.

@@ -51,6 +51,7 @@ void sp_emu_config_default(sp_emu_config_t *cfg)
     cfg->w0_limit_rad_s = (double)SP_CAN_RAW_MAX * cfg->speed_factor;
     cfg->watchdog_timeout_s = DEFAULT_WATCHDOG_TIMEOUT_S;
     cfg->watchdog_torque_nm = 0.0;
+    cfg->overspeed_limit_rad_s = 0.0;
     emu_odrive_config_default(&cfg->odrive);
     emu_cia402_config_default(&cfg->cia402);
 }
@@ -90,6 +91,7 @@ static const char *const key_names[sp_emu_key_count] = {
     [sp_emu_key_increments_per_rev] = "increments_per_rev",
     [sp_emu_key_plant] = "masses",
     [sp_emu_key_dbc] = "dbc",
+    [sp_emu_key_overspeed_limit] = "overspeed_limit",
 };
 
 const char *sp_emu_key_name(sp_emu_key_t key)
@@ -277,6 +279,9 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     emu->counts.saturations = 0u;
     emu->counts.watchdog_trips = 0u;
     emu->counts.steps = 0u;
+    emu->counts.faults_started = 0u;
+    emu->counts.overspeed_trips = 0u;
+    emu->scenario = NULL;
     for (i = 0; i < (int)sp_rx_count; ++i) {
         emu->counts.rx[i] = 0u;
     }
@@ -346,6 +351,8 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
 {
     uint32_t k = emu->step;
+    const sp_real_t *u;
+    size_t count = 0u;
 
     switch (emu->cfg.profile) {
     case sp_profile_native: emu_native_before_step(emu); break;
@@ -354,17 +361,21 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     case sp_profile_udbc: emu_udbc_before_step(emu); break;
     case sp_profile_count: break;
     }
-    sp_step(emu->plant, emu->x, emu->u, emu->y);
+    u = emu->scenario == NULL ? emu->u : emu_faults_input(emu);
+    sp_step(emu->plant, emu->x, u, emu->y);
+    if (emu->scenario != NULL) {
+        emu_faults_outputs(emu, k);
+    }
     emu->step = k + 1u;
     emu_add_saturating(&emu->counts.steps, 1u);
     switch (emu->cfg.profile) {
-    case sp_profile_native: return emu_native_after_step(emu, k, out, out_len);
-    case sp_profile_odrive: return emu_odrive_after_step(emu, k, out, out_len);
-    case sp_profile_cia402: return emu_cia402_after_step(emu, k, out, out_len);
-    case sp_profile_udbc: return emu_udbc_after_step(emu, k, out, out_len);
+    case sp_profile_native: count = emu_native_after_step(emu, k, out, out_len); break;
+    case sp_profile_odrive: count = emu_odrive_after_step(emu, k, out, out_len); break;
+    case sp_profile_cia402: count = emu_cia402_after_step(emu, k, out, out_len); break;
+    case sp_profile_udbc: count = emu_udbc_after_step(emu, k, out, out_len); break;
     case sp_profile_count: break;
     }
-    return 0u;
+    return emu->scenario == NULL ? count : emu_faults_frames(emu, k, out, count, out_len);
 }
 
 void sp_emu_overrun(sp_emu_t *emu, uint32_t missed)

@@ -97,4 +97,13 @@ void emu_add_saturating(uint32_t *count, uint32_t n);
  * belongs to a known step. */
 uint32_t emu_period_steps(const sp_plant_t *plant, double period_s);
 
+/* The scenario's stages of sp_emu_step (lib/src/drive/scenario.c), called only with a
+ * scenario attached: a: the plant's inputs for step emu->step (emu->u or the scenario's
+ * copy with cuts and load steps; sets ST_FAULT while an entry acts); e: freezes and
+ * offsets on emu->y, then the frame faults on the step's count frames in out. */
+const sp_real_t *emu_faults_input(sp_emu_t *emu);
+void emu_faults_outputs(sp_emu_t *emu, uint32_t k);
+size_t emu_faults_frames(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t count,
+                         size_t out_len);
+
 #endif

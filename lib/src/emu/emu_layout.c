@@ -55,7 +55,9 @@ static const sp_emu_signal_t status_signals[] = {
     {"ST_TX_DROPPED", "", 36, 1, sp_emu_sig_unsigned, 0.0, 1.0, sp_emu_key_none, ""},
     {"ST_OUTPUT", "", 37, 1, sp_emu_sig_unsigned, 0.0, 1.0, sp_emu_key_none, ""},
     {"ST_LOCKSTEP", "", 38, 1, sp_emu_sig_unsigned, 0.0, 1.0, sp_emu_key_none, ""},
+    {"ST_FAULT", "", 39, 1, sp_emu_sig_unsigned, 0.0, 1.0, sp_emu_key_none, ""},
     {"OVERRUNS", "", 40, 16, sp_emu_sig_unsigned, 0.0, 65535.0, sp_emu_key_none, ""},
+    {"FAULTS", "", 56, 8, sp_emu_sig_unsigned, 0.0, 255.0, sp_emu_key_none, ""},
 };
 
 #define SIGNALS(a) (a), (int)(sizeof(a) / sizeof((a)[0]))

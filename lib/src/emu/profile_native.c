@@ -14,6 +14,7 @@
 #define CMD_COUNTER_AT 4
 #define STATUS_FLAGS_AT 4
 #define STATUS_OVERRUNS_AT 5
+#define STATUS_FAULTS_AT 7
 /* A counter difference of half the 8-bit counter's range or more is an older frame. */
 #define COUNTER_STALE 128u
 
@@ -109,6 +110,9 @@ int emu_native_check(const sp_emu_config_t *cfg, const sp_plant_t *plant, sp_emu
         fabs(cfg->watchdog_torque_nm) > cfg->torque_limit_nm) {
         return fail(key, sp_emu_key_watchdog_torque, SP_ERR_ARGUMENT);
     }
+    if (!isfinite(cfg->overspeed_limit_rad_s) || cfg->overspeed_limit_rad_s < 0.0) {
+        return fail(key, sp_emu_key_overspeed_limit, SP_ERR_ARGUMENT);
+    }
     return SP_OK;
 }
 
@@ -166,6 +170,7 @@ void emu_native_prepare(sp_emu_t *emu)
     emu->torque_limit_bits = sp_can_f32_limit(cfg->torque_limit_nm);
     emu->w0_limit_bits = sp_can_f32_limit(cfg->w0_limit_rad_s);
     emu->watchdog_torque = (sp_real_t)cfg->watchdog_torque_nm;
+    emu->overspeed_limit = (sp_real_t)cfg->overspeed_limit_rad_s;
     /* A timeout is valid for whole steps: a command is honoured for at least the
      * configured time, never less (the check keeps this below 2^32). */
     emu->watchdog_limit = (uint32_t)ceil(cfg->watchdog_timeout_s / emu->plant->step_s);
@@ -184,6 +189,7 @@ void emu_native_reset(sp_emu_t *emu)
         emu->u[SP_U_TORQUE(1)] = emu->watchdog_torque;
     }
     emu->watchdog_age = 0u;
+    emu->overspeed = 0;
 }
 
 sp_rx_t emu_native_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
@@ -263,6 +269,26 @@ sp_rx_t emu_native_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
     return sp_rx_command;
 }
 
+/* The fault reaction to overspeed: the drive's own speed measurement (the plant's true
+ * w_1, not the sensor the controller sees) above the limit holds the motor torque at the
+ * watchdog value for the step, as a trip does; the next CMD_TORQUE_1 rearms it, and it
+ * trips again while the speed stays beyond the limit. */
+static void native_overspeed(sp_emu_t *emu)
+{
+    sp_real_t w = emu->x[0];
+    int over = w > emu->overspeed_limit || w < -emu->overspeed_limit;
+
+    if (over) {
+        if (!emu->overspeed) {
+            emu_add_saturating(&emu->counts.overspeed_trips, 1u);
+        }
+        emu->tripped = 1;
+        emu->u[SP_U_TORQUE(1)] = emu->watchdog_torque;
+        emu->synced[0] = 0u;
+    }
+    emu->overspeed = over;
+}
+
 void emu_native_before_step(sp_emu_t *emu)
 {
     if (emu->watchdog_limit > 0u && !emu->tripped) {
@@ -274,6 +300,9 @@ void emu_native_before_step(sp_emu_t *emu)
         } else {
             emu->watchdog_age += 1u;
         }
+    }
+    if (emu->overspeed_limit > (sp_real_t)0) {
+        native_overspeed(emu);
     }
 }
 
@@ -405,6 +434,7 @@ size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_fr
         f->data[STATUS_FLAGS_AT] = (uint8_t)flags;
         f->data[STATUS_OVERRUNS_AT] = (uint8_t)(overruns & EMU_BYTE_MASK);
         f->data[STATUS_OVERRUNS_AT + 1] = (uint8_t)(overruns >> EMU_BYTE_BITS);
+        f->data[STATUS_FAULTS_AT] = clamp_u8(c->faults_started);
         emu->pending = 0u;
     }
     return count;
