@@ -63,6 +63,8 @@ static const key_row_t key_table[] = {
      sp_emu_key_watchdog_timeout, ANY_PROFILE},
     {"watchdog_torque", to_double, CAN(watchdog_torque_nm), 0, 0, sp_emu_key_watchdog_torque,
      ANY_PROFILE},
+    {"overspeed_limit", to_double, CAN(overspeed_limit_rad_s), 0, 0,
+     sp_emu_key_overspeed_limit, sp_profile_native},
     /* ODrive CANSimple (odrive.h); keep this block contiguous. */
     {"odrive_version", to_odrive_version, CAN(odrive.version), 0, 0,
      sp_emu_key_odrive_version, sp_profile_odrive},
@@ -438,7 +440,7 @@ static int read_udbc(emu_config_t *cfg, pf_doc_t *doc, const key_set_t *set, pf_
 
 int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
 {
-    static const char *const sections[] = {"can", NULL};
+    static const char *const sections[] = {"can", "scenario", "seed", NULL};
     pf_doc_t doc;
     memset(cfg, 0, sizeof *cfg);
     snprintf(cfg->path, sizeof cfg->path, "%s", path);
@@ -449,7 +451,8 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
     if (pf_open(&doc, path, err) != 0) {
         return -1;
     }
-    if (pf_read_plant(&doc, sections, &cfg->plant_file, err) != 0) {
+    if (pf_read_plant(&doc, sections, &cfg->plant_file, err) != 0 ||
+        pf_read_scenario(&doc, cfg->plant_file.step_s, &cfg->scenario_file, err) != 0) {
         pf_close(&doc);
         return -1;
     }
@@ -542,6 +545,10 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
         snprintf(text, len, "must be finite and within torque_limit %g N m (got %g)",
                  c->torque_limit_nm, c->watchdog_torque_nm);
         break;
+    case sp_emu_key_overspeed_limit:
+        snprintf(text, len, "must be 0 (off) or a positive speed in rad/s (got %g)",
+                 c->overspeed_limit_rad_s);
+        break;
     case sp_emu_key_plant:
         snprintf(text, len, "%d masses: the identifier block holds at most 64",
                  cfg->plant_file.n_masses);
@@ -602,6 +609,35 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
         snprintf(text, len, "invalid");
         break;
     }
+}
+
+/* The scenario checked against the plant and attached to the emulator. */
+static int setup_scenario(emu_config_t *cfg, sp_emu_t *emu, pf_error_t *err)
+{
+    const pf_scenario_t *file = &cfg->scenario_file;
+    const int n = cfg->plant.n_masses;
+    const size_t queue_len = SP_SCENARIO_QUEUE_LEN(n, file->longest_delay);
+    if (file->n_faults == 0) {
+        return 0;
+    }
+    if (queue_len > 0) {
+        cfg->queue = calloc(queue_len, sizeof *cfg->queue);
+        if (cfg->queue == NULL) {
+            snprintf(err->text, sizeof err->text, "%s: out of memory for the delay queue",
+                     cfg->path);
+            return -1;
+        }
+    }
+    if (pf_check_scenario(file, n, cfg->plant.angles, &cfg->scenario, cfg->queue, queue_len,
+                          err) != 0) {
+        return -1;
+    }
+    sp_scenario_diag_t diag;
+    if (sp_scenario_attach(&cfg->scenario, emu, &diag) != SP_OK) {
+        pf_scenario_error(file, &diag, n, err);
+        return -1;
+    }
+    return 0;
 }
 
 int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t state_len,
@@ -676,11 +712,13 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
         }
         return -1;
     }
-    return 0;
+    return setup_scenario(cfg, emu, err);
 }
 
 void emu_config_free(emu_config_t *cfg)
 {
+    free(cfg->queue);
+    cfg->queue = NULL;
     free(cfg->coeff);
     cfg->coeff = NULL;
     free(cfg->udbc);

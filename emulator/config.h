@@ -6,6 +6,7 @@
 #include <stddef.h>
 
 #include "plantfile.h"
+#include "scenario_file.h"
 #include "sixpole/emu.h"
 #include "dbc_map.h"
 
@@ -32,6 +33,11 @@ typedef struct {
     /* The dbc profile's table and what resolving it found (malloc'd; NULL for the other
      * profiles). */
     emu_dbcmap_t *udbc;
+    /* The `scenario:` section, and once set up the scenario attached to the emulator with
+     * its delay queue (malloc'd; NULL without delays). */
+    pf_scenario_t scenario_file;
+    sp_scenario_t scenario;
+    sp_can_frame_t *queue;
 } emu_config_t;
 
 /* Reads CONFIG (plant plus `can:`) with defaults for absent keys. Returns 0, or -1 with

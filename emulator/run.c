@@ -90,9 +90,9 @@ typedef struct {
     int lockstep;
     long long max_steps;
     /* Frames kept for the next step under tx_full: retry. */
-    sp_can_frame_t pending[SP_EMU_MAX_FRAMES(SP_MAX_MASSES)];
+    sp_can_frame_t pending[SP_SCENARIO_MAX_FRAMES(SP_MAX_MASSES)];
     size_t n_pending;
-    sp_can_frame_t out[SP_EMU_MAX_FRAMES(SP_MAX_MASSES)];
+    sp_can_frame_t out[SP_SCENARIO_MAX_FRAMES(SP_MAX_MASSES)];
     unsigned long long frames_out;
     unsigned long long tx_retried;
     int tx_error_reported;
@@ -234,6 +234,26 @@ static void log_inputs(run_t *r, uint32_t k)
     }
 }
 
+/* The scenario's entries that start at step k, and those that ended before it (k is
+ * the first step without them), one line each on stderr. */
+static void log_faults(const run_t *r, uint32_t k)
+{
+    const sp_scenario_t *sc = r->emu.scenario;
+    for (size_t i = 0; i < sc->n_faults; ++i) {
+        const sp_fault_t *f = &sc->faults[i];
+        if (k == f->start_step) {
+            fprintf(stderr, "sixpole-emu: scenario[%zu] %s starts at step %lu\n", i,
+                    sp_fault_kind_name(f->kind), (unsigned long)k);
+        }
+        if (k - f->start_step == f->steps) {
+            fprintf(stderr,
+                    "sixpole-emu: scenario[%zu] %s ends at step %lu (%lu steps, %lu frames)\n",
+                    i, sp_fault_kind_name(f->kind), (unsigned long)k,
+                    (unsigned long)sc->counts[i].steps, (unsigned long)sc->counts[i].frames);
+        }
+    }
+}
+
 /* One step of the plant, its inputs logged (after sp_emu_step, so a watchdog trip in
  * that step is in the row) and its frames sent. */
 static void step_once(run_t *r)
@@ -242,6 +262,9 @@ static void step_once(run_t *r)
     const size_t n = sp_emu_step(&r->emu, r->out, sizeof r->out / sizeof r->out[0]);
     if (r->input_log != NULL) {
         log_inputs(r, k);
+    }
+    if (r->emu.scenario != NULL) {
+        log_faults(r, k);
     }
     transmit(r, n);
 }
@@ -405,6 +428,17 @@ static void print_summary(const run_t *r)
                     "watchdog trips %lu\n",
             (unsigned long)c->overruns, (unsigned long)c->tx_dropped, r->tx_retried,
             (unsigned long)c->saturations, (unsigned long)c->watchdog_trips);
+    if (r->cfg.can.overspeed_limit_rad_s > 0.0) {
+        fprintf(stderr, "  overspeed trips %lu\n", (unsigned long)c->overspeed_trips);
+    }
+    if (r->emu.scenario != NULL) {
+        const sp_scenario_t *sc = r->emu.scenario;
+        for (size_t i = 0; i < sc->n_faults; ++i) {
+            fprintf(stderr, "  scenario[%zu] %s: steps %lu, frames %lu\n", i,
+                    sp_fault_kind_name(sc->faults[i].kind), (unsigned long)sc->counts[i].steps,
+                    (unsigned long)sc->counts[i].frames);
+        }
+    }
     if (!r->lockstep) {
         print_percentiles(stderr, "wake latency", &r->wake);
     }
@@ -437,6 +471,23 @@ static int write_json(const run_t *r, const char *path)
     fprintf(out, "  \"tx_dropped\": %lu,\n  \"tx_retried\": %llu,\n  \"saturations\": %lu,\n",
             (unsigned long)c->tx_dropped, r->tx_retried, (unsigned long)c->saturations);
     fprintf(out, "  \"watchdog_trips\": %lu,\n", (unsigned long)c->watchdog_trips);
+    fprintf(out, "  \"overspeed_trips\": %lu,\n", (unsigned long)c->overspeed_trips);
+    fprintf(out, "  \"faults_started\": %lu,\n", (unsigned long)c->faults_started);
+    fprintf(out, "  \"scenario\": [");
+    if (r->emu.scenario != NULL) {
+        const sp_scenario_t *sc = r->emu.scenario;
+        for (size_t i = 0; i < sc->n_faults; ++i) {
+            const sp_fault_t *f = &sc->faults[i];
+            fprintf(out,
+                    "%s\n    {\"fault\": \"%s\", \"start_step\": %lu, \"steps\": %lu, "
+                    "\"acted_steps\": %lu, \"frames\": %lu, \"starts\": %lu}",
+                    i > 0 ? "," : "", sp_fault_kind_name(f->kind), (unsigned long)f->start_step,
+                    (unsigned long)f->steps, (unsigned long)sc->counts[i].steps,
+                    (unsigned long)sc->counts[i].frames, (unsigned long)sc->counts[i].starts);
+        }
+        fprintf(out, "\n  ");
+    }
+    fprintf(out, "],\n");
     if (r->cfg.udbc != NULL) {
         /* The dbc profile's frames by message of the user's DBC. */
         const sp_udbc_t *d = &r->emu.drive.udbc;
