@@ -11,6 +11,7 @@ set(SIXPOLE_LIB_CORE_SOURCES
   src/model/component.c
   src/drive/rng.c
   src/drive/scenario.c
+  src/drive/scenario_emu.c
   src/emu/emu_codec.c
   src/emu/emu_core.c
   src/emu/emu_layout.c

@@ -39,7 +39,7 @@ int cli_read_plant(const char *cmd, const char *path, pf_plant_t *plant)
     }
     /* An emulator configuration is a plant file too: its can: section is the emulator's
      * to check, so the same file reproduces an emulator run offline. */
-    static const char *const others[] = {"can", NULL};
+    static const char *const others[] = {"can", "scenario", "seed", NULL};
     const int status = pf_read_plant(&doc, others, plant, &err);
     pf_close(&doc);
     if (status != 0) {
@@ -59,5 +59,22 @@ int cli_component(const char *cmd, const char *mass_arg, long mass, const pf_pla
         return 2;
     }
     *component = &plant->components[mass - 1];
+    return 0;
+}
+
+int cli_read_scenario(const char *cmd, const char *path, double step_s, pf_scenario_t *sc)
+{
+    pf_doc_t doc;
+    pf_error_t err;
+    if (pf_open(&doc, path, &err) != 0) {
+        fprintf(stderr, "sixpole-sim %s: %s\n", cmd, err.text);
+        return 1;
+    }
+    const int status = pf_read_scenario(&doc, step_s, sc, &err);
+    pf_close(&doc);
+    if (status != 0) {
+        fprintf(stderr, "sixpole-sim %s: %s\n", cmd, err.text);
+        return 1;
+    }
     return 0;
 }

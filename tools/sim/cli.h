@@ -3,6 +3,7 @@
 #define SIXPOLE_SIM_CLI_H
 
 #include "plantfile.h"
+#include "scenario_file.h"
 
 /* A whole decimal number; 0 or -1. */
 int cli_parse_long(const char *s, long *out);
@@ -14,6 +15,9 @@ int cli_parse_positive(const char *s, double *out);
  * Returns 0, or 1 after printing
  * "sixpole-sim CMD: file:line: key: problem" on stderr. */
 int cli_read_plant(const char *cmd, const char *path, pf_plant_t *plant);
+/* Reads the file's scenario: and seed: (scenario_file.h) for a plant of step step_s;
+ * returns 0, or 1 after printing the error. */
+int cli_read_scenario(const char *cmd, const char *path, double step_s, pf_scenario_t *sc);
 
 /* The component that --mass `mass_arg` (parsed as `mass`, >= 1) names. Returns 0, or 2
  * after printing which masses the plant has. */

@@ -1,6 +1,9 @@
 #include "loop.h"
 
+#include <stdlib.h>
+
 #include "output.h"
+#include "sixpole/scenario.h"
 #include "sixpole/sixpole.h"
 
 #if SP_REAL_IS_FLOAT && defined(__SSE__)
@@ -42,9 +45,69 @@ static void sim_fast_float_end(unsigned saved)
 #endif
 }
 static double work[SP_WORK_LEN(SP_MAX_MASSES)];
+static sp_scenario_t scenario_state;
+
+/* The measured columns a scenario adds: for each mass and signal that a freeze or offset
+ * names, its y index, in mass order, speeds before angles. Returns their number. */
+static int measured_columns(const pf_scenario_t *sc, int n, int at[2 * SP_MAX_MASSES],
+                            char names[2 * SP_MAX_MASSES][24])
+{
+    int count = 0;
+    for (int signal = 0; signal < 2; ++signal) {
+        for (int mass = 1; mass <= n; ++mass) {
+            int named = 0;
+            for (size_t i = 0; i < sc->n_faults; ++i) {
+                const sp_fault_t *f = &sc->faults[i];
+                named |= (f->kind == sp_fault_freeze || f->kind == sp_fault_offset) &&
+                         f->mass == mass && (int)f->signal == signal;
+            }
+            if (named) {
+                at[count] = signal == (int)sp_fault_angle ? SP_Y_ANGLE(n, mass) : SP_Y_SPEED(n, mass);
+                snprintf(names[count], sizeof names[count], "%s_meas_%d",
+                         signal == (int)sp_fault_angle ? "theta" : "w", mass);
+                ++count;
+            }
+        }
+    }
+    return count;
+}
+
+/* Checks the scenario for the plant and says which entries cannot act offline. */
+static int scenario_begin(const pf_scenario_t *file, const char *plant_path, int n, int angles,
+                          sp_can_frame_t **queue)
+{
+    const size_t queue_len = SP_SCENARIO_QUEUE_LEN(n, file->longest_delay);
+    *queue = NULL;
+    if (queue_len > 0) {
+        *queue = calloc(queue_len, sizeof **queue);
+        if (*queue == NULL) {
+            fprintf(stderr, "%s: out of memory for the scenario\n", plant_path);
+            return -1;
+        }
+    }
+    sp_scenario_diag_t diag;
+    if (sp_scenario_init(&scenario_state, file->faults, file->n_faults, n, angles, file->seed,
+                         *queue, queue_len, &diag) != SP_OK) {
+        pf_error_t err;
+        pf_scenario_error(file, &diag, n, &err);
+        fprintf(stderr, "%s\n", err.text);
+        return -1;
+    }
+    for (size_t i = 0; i < file->n_faults; ++i) {
+        const sp_fault_kind_t kind = file->faults[i].kind;
+        if (kind == sp_fault_drop || kind == sp_fault_delay || kind == sp_fault_silence) {
+            fprintf(stderr,
+                    "%s:%d: scenario[%zu]: note: fault %s acts on CAN frames; sixpole-sim runs "
+                    "offline, so it has no effect here (sixpole-emu applies it)\n",
+                    plant_path, file->line[i][pf_sk_entry], i, sp_fault_kind_name(kind));
+        }
+    }
+    return 0;
+}
 
 int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int angles,
-             const double *inputs, long rows, long steps, int format, FILE *out)
+             const double *inputs, long rows, long steps, int format,
+             const pf_scenario_t *scenario, FILE *out)
 {
     const sp_chain_t chain = {plant->components, plant->n_masses, angles};
     sp_plant_t p;
@@ -92,11 +155,29 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
     for (int j = 0; j < nu; ++j) {
         u[j] = (sp_real_t)0;
     }
-    if (sim_output_begin(out, (sim_format_t)format, n, angles, steps + 1) != 0) {
+    const int faults = scenario != NULL && scenario->n_faults > 0;
+    sp_can_frame_t *queue = NULL;
+    int measured_at[2 * SP_MAX_MASSES];
+    char measured_names[2 * SP_MAX_MASSES][24];
+    const char *measured[2 * SP_MAX_MASSES];
+    int n_measured = 0;
+    if (faults) {
+        if (scenario_begin(scenario, plant_path, n, angles, &queue) != 0) {
+            return 1;
+        }
+        n_measured = measured_columns(scenario, n, measured_at, measured_names);
+        for (int j = 0; j < n_measured; ++j) {
+            measured[j] = measured_names[j];
+        }
+    }
+    if (sim_output_begin(out, (sim_format_t)format, n, angles, steps + 1, measured,
+                         n_measured) != 0) {
+        free(queue);
         fprintf(stderr, "%s: error writing the output\n", plant_path);
         return 1;
     }
-    const int count = 1 + SP_Y_ANGLE(n, 1) + (angles ? n : 0);
+    const int plant_count = 1 + SP_Y_ANGLE(n, 1) + (angles ? n : 0);
+    const int count = plant_count + n_measured;
     double row[SIM_MAX_COLUMNS];
     const unsigned csr = sim_fast_float_begin();
     for (long k = 0; k <= steps; ++k) {
@@ -106,17 +187,32 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
                 u[j] = (sp_real_t)in[j];
             }
         }
-        sp_step(&p, x, u, y);
-        row[0] = (double)k * plant->step_s;
-        for (int j = 1; j < count; ++j) {
-            row[j] = (double)y[j - 1];
+        if (faults) {
+            /* Row k is step k of the scenario's clock, as the emulator's step index. */
+            const uint32_t step = (uint32_t)k;
+            sp_step(&p, x, sp_scenario_input(&scenario_state, step, u), y);
+            for (int j = 1; j < plant_count; ++j) {
+                row[j] = (double)y[j - 1];
+            }
+            sp_scenario_outputs(&scenario_state, step, y);
+            for (int j = 0; j < n_measured; ++j) {
+                row[plant_count + j] = (double)y[measured_at[j]];
+            }
+        } else {
+            sp_step(&p, x, u, y);
+            for (int j = 1; j < plant_count; ++j) {
+                row[j] = (double)y[j - 1];
+            }
         }
+        row[0] = (double)k * plant->step_s;
         if (sim_output_row(out, (sim_format_t)format, row, count, SIM_DIGITS) != 0) {
             sim_fast_float_end(csr);
+            free(queue);
             fprintf(stderr, "%s: error writing the output at step %ld\n", plant_path, k);
             return 1;
         }
     }
     sim_fast_float_end(csr);
+    free(queue);
     return 0;
 }

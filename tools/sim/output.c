@@ -33,9 +33,10 @@ static int npy_begin(FILE *out, long rows, int columns)
     return 0;
 }
 
-int sim_output_begin(FILE *out, sim_format_t format, int n, int angles, long rows)
+int sim_output_begin(FILE *out, sim_format_t format, int n, int angles, long rows,
+                     const char *const *extra, int n_extra)
 {
-    const int columns = 1 + (angles ? 4 : 3) * n;
+    const int columns = 1 + (angles ? 4 : 3) * n + n_extra;
     if (format == sim_npy) {
         return npy_begin(out, rows, columns);
     }
@@ -45,6 +46,9 @@ int sim_output_begin(FILE *out, sim_format_t format, int n, int angles, long row
         for (int j = 1; j <= n; ++j) {
             fprintf(out, ",%s_%d", blocks[b], j);
         }
+    }
+    for (int j = 0; j < n_extra; ++j) {
+        fprintf(out, ",%s", extra[j]);
     }
     return fputc('\n', out) == EOF ? -1 : 0;
 }

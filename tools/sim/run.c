@@ -48,6 +48,12 @@ static void print_usage(FILE *out)
         "                      > out.npy\n"
         "  -h, --help          this text\n"
         "\n"
+        "A scenario: section (see README, Scenarios) acts as in sixpole-emu: cut and\n"
+        "load_step change the inputs of the steps they cover, freeze and offset the\n"
+        "measured values, appended as columns w_meas_<i> (theta_meas_<i>) for each mass\n"
+        "they name (the w_<i> columns stay the true plant). Its frame faults (drop, delay,\n"
+        "silence) need a bus and have no effect offline (a note on stderr says so).\n"
+        "\n"
         "CSV numbers are printed with full precision (%%.17g in double, %%.9g in float);\n"
         ".npy stores them exactly. In float the kernel runs with flush-to-zero and\n"
         "denormals-are-zero (x86 SSE): subnormal numbers in the far masses' responses\n"
@@ -142,6 +148,10 @@ int sim_run(int argc, char **argv)
     if (cli_read_plant("run", plant_path, &plant) != 0) {
         return 1;
     }
+    static pf_scenario_t scenario;
+    if (cli_read_scenario("run", plant_path, plant.step_s, &scenario) != 0) {
+        return 1;
+    }
     sim_inputs_t table = {NULL, 0};
     if (input != NULL) {
         char err[512];
@@ -170,9 +180,9 @@ int sim_run(int argc, char **argv)
     }
     const int status =
         use_float ? sim_loop_float(&plant, plant_path, method, angles, inputs, rows, steps,
-                                   (int)format, stdout)
+                                   (int)format, &scenario, stdout)
                   : sim_loop_double(&plant, plant_path, method, angles, inputs, rows, steps,
-                                    (int)format, stdout);
+                                    (int)format, &scenario, stdout);
     sim_inputs_free(&table);
     if (fflush(stdout) != 0 || ferror(stdout)) {
         fprintf(stderr, "sixpole-sim run: error writing the output\n");
