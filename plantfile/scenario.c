@@ -446,8 +446,9 @@ void pf_scenario_error(const pf_scenario_t *sc, const sp_scenario_diag_t *diag, 
                      (unsigned long)f->can_id);
         } else if (f->message == sp_fault_msg_output) {
             snprintf(why, sizeof why,
-                     "the emulator does not send OUT_%s frames (can.%s is off, or CAN FD "
-                     "packs them into OUT_ALL: use feedback)",
+                     "the emulator does not send OUT_%s frames (can.%s is off; CAN FD "
+                     "packs them into OUT_ALL: use feedback; or the profile is not native: "
+                     "give id)",
                      sp_emu_out_kind(f->out_kind)->kind, sp_emu_out_kind(f->out_kind)->send_key);
         } else {
             snprintf(why, sizeof why,
