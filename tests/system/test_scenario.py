@@ -58,15 +58,7 @@ def test_cut_and_load_step_match_the_reference_with_those_inputs(
     tau = 0.4 + 0.001 * np.arange(steps + 1)
     inputs = tmp_path / "u.csv"
     inputs.write_text("tau_1\n" + "\n".join(repr(float(v)) for v in tau) + "\n")
-    proc = run(
-        sixpole_sim,
-        "run",
-        plant,
-        "--input",
-        inputs,
-        "--steps",
-        len(inputs.read_text().splitlines()) - 2,
-    )
+    proc = run(sixpole_sim, "run", plant, "--input", inputs, "--steps", steps)
     assert proc.returncode == 0, proc.stderr
     header, got = read_csv(proc.stdout)
     assert header == ["t", "w_1", "w_2", "M_1", "M_2", "Mc_1", "Mc_2"]
@@ -95,15 +87,7 @@ def test_freeze_and_offset_act_on_the_measured_column_only(
     )
     inputs = tmp_path / "u.csv"
     inputs.write_text("tau_1\n" + "1.0\n" * 101)
-    proc = run(
-        sixpole_sim,
-        "run",
-        plant,
-        "--input",
-        inputs,
-        "--steps",
-        len(inputs.read_text().splitlines()) - 2,
-    )
+    proc = run(sixpole_sim, "run", plant, "--input", inputs, "--steps", 100)
     assert proc.returncode == 0, proc.stderr
     assert f"{plant}:6: scenario[0]: note: fault drop acts on CAN frames" in proc.stderr
     header, got = read_csv(proc.stdout)
@@ -129,24 +113,56 @@ def test_freeze_and_offset_act_on_the_measured_column_only(
 
 # Each bad entry (written after a good one on line 5) and the key and words of its error.
 BAD_ENTRIES = [
-    ("{at: 0.5, duration: -0.1, fault: cut, mass: 1}", "scenario[1].duration", "end before"),
+    (
+        "{at: 0.5, duration: -0.1, fault: cut, mass: 1}",
+        "scenario[1].duration",
+        "end before",
+    ),
     (
         "{at_step: 10, duration_steps: 0, fault: cut, mass: 1}",
         "scenario[1].duration_steps",
         "end before",
     ),
-    ("{at: 0.5, duration: 0.1, fault: cut, mass: 3}", "scenario[1].mass", "masses 1 to 2"),
-    ("{at: 0.5, duration: 0.1, fault: cut}", "scenario[1].mass", "missing"),
-    ("{at: 0.5, duration: 0.1, fault: drop, fraction: 1.5}", "scenario[1].fraction", "[0, 1]"),
-    ("{at: 0.5, duration: 0.1, fault: drop, fraction: -0.2}", "scenario[1].fraction", "[0, 1]"),
+    (
+        "{at: 0.5, duration: 0.1, fault: cut, mass: 3}",
+        "scenario[1].mass",
+        "masses 1 to 2",
+    ),
+    (
+        "{at: 0.5, duration: 0.1, fault: cut}",
+        "scenario[1].mass",
+        "missing",
+    ),
+    (
+        "{at: 0.5, duration: 0.1, fault: drop, fraction: 1.5}",
+        "scenario[1].fraction",
+        "[0, 1]",
+    ),
+    (
+        "{at: 0.5, duration: 0.1, fault: drop, fraction: -0.2}",
+        "scenario[1].fraction",
+        "[0, 1]",
+    ),
     (
         "{at: 0.5, duration: 0.1, fault: drop, message: nope}",
         "scenario[1].message",
         "unknown message",
     ),
-    ("{at: 0.5, duration: 0.1, fault: delay, steps: 0}", "scenario[1].steps", "1 to 64"),
-    ("{at: 0.5, duration: 0.1, fault: delay}", "scenario[1].steps", "missing"),
-    ("{at: 0.5, duration: 0.1, fault: jam}", "scenario[1].fault", "unknown fault"),
+    (
+        "{at: 0.5, duration: 0.1, fault: delay, steps: 0}",
+        "scenario[1].steps",
+        "1 to 64",
+    ),
+    (
+        "{at: 0.5, duration: 0.1, fault: delay}",
+        "scenario[1].steps",
+        "missing",
+    ),
+    (
+        "{at: 0.5, duration: 0.1, fault: jam}",
+        "scenario[1].fault",
+        "unknown fault",
+    ),
     (
         "{at: 0.5, duration: 0.1, fault: freeze, mass: 1, torque: 2}",
         "scenario[1].torque",
@@ -162,17 +178,41 @@ BAD_ENTRIES = [
         "scenario[1].signal",
         "angles",
     ),
-    ("{at: 0.0005, duration: 0.1, fault: cut, mass: 2}", "scenario[1].at", "whole number of steps"),
-    ("{at: -1, duration: 0.1, fault: cut, mass: 2}", "scenario[1].at", "0 or later"),
-    ("{duration: 0.1, fault: cut, mass: 2}", "scenario[1].at", "missing"),
-    ("{at: 0.05, duration: 0.1, fault: cut, mass: 2}", "scenario[1].at", "time order"),
-    ("{at: 0.15, duration: 0.1, fault: freeze, mass: 1}", "scenario[1].at", "overlaps scenario[0]"),
+    (
+        "{at: 0.0005, duration: 0.1, fault: cut, mass: 2}",
+        "scenario[1].at",
+        "whole number of steps",
+    ),
+    (
+        "{at: -1, duration: 0.1, fault: cut, mass: 2}",
+        "scenario[1].at",
+        "0 or later",
+    ),
+    (
+        "{duration: 0.1, fault: cut, mass: 2}",
+        "scenario[1].at",
+        "missing",
+    ),
+    (
+        "{at: 0.05, duration: 0.1, fault: cut, mass: 2}",
+        "scenario[1].at",
+        "time order",
+    ),
+    (
+        "{at: 0.15, duration: 0.1, fault: freeze, mass: 1}",
+        "scenario[1].at",
+        "overlaps scenario[0]",
+    ),
     (
         "{at: 0.5, duration: 0.1, fault: offset, mass: 1, value: .nan}",
         "scenario[1].value",
         "finite",
     ),
-    ("{at: 0.5, duration: 0.1, fault: load_step, mass: 1}", "scenario[1].torque", "missing"),
+    (
+        "{at: 0.5, duration: 0.1, fault: load_step, mass: 1}",
+        "scenario[1].torque",
+        "missing",
+    ),
 ]
 
 
@@ -198,13 +238,26 @@ def test_bad_entries_are_refused_with_file_line_and_key(
 
 
 @pytest.mark.parametrize(
-    ("text", "where"),
+    (
+        "text",
+        "where",
+    ),
     [
-        ("seed: -4\n", ":5: seed: "),
-        ("seed: 1.5\n", ":5: seed: "),
-        ("scenario: {fault: cut}\n", ":5: scenario: expected a list"),
         (
-            "scenario:\n  - fault: cut\n    at: 0.1\n    duration: 0.1\n    mass: 2\n    extra: 1\n",
+            "seed: -4\n",
+            ":5: seed: ",
+        ),
+        (
+            "seed: 1.5\n",
+            ":5: seed: ",
+        ),
+        (
+            "scenario: {fault: cut}\n",
+            ":5: scenario: expected a list",
+        ),
+        (
+            "scenario:\n  - fault: cut\n    at: 0.1\n    duration: 0.1\n"
+            "    mass: 2\n    extra: 1\n",
             ":10: scenario[0].extra: unknown key",
         ),
     ],
@@ -224,7 +277,12 @@ def test_bad_seed_and_section_shapes(
 
 
 @pytest.mark.parametrize(
-    ("entry", "can", "key", "words"),
+    (
+        "entry",
+        "can",
+        "key",
+        "words",
+    ),
     [
         (
             "{at: 0.5, duration: 0.1, fault: drop, id: 0x555}",
