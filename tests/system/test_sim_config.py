@@ -34,6 +34,7 @@ def test_other_unknown_sections_are_still_errors(sixpole_sim: Path, tmp_path: Pa
     proc = run(sixpole_sim, bad, "run", "--steps", "1")
     assert proc.returncode == 1
     assert proc.stdout == ""
-    assert f"bad.yaml:{line}: cann: unknown top-level key (expected one of: step, masses, can)" in (
-        proc.stderr
+    assert (
+        f"bad.yaml:{line}: cann: unknown top-level key "
+        "(expected one of: step, masses, can, scenario, seed)" in proc.stderr
     )

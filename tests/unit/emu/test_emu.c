@@ -290,6 +290,7 @@ static void vector_tx(const profile_t *p, const char *message, const sp_can_fram
     } status_bits[] = {
         {"ST_OVERRUN", SP_EMU_ST_OVERRUN},   {"ST_SATURATED", SP_EMU_ST_SATURATED},
         {"ST_REJECTED", SP_EMU_ST_REJECTED}, {"ST_TX_DROPPED", SP_EMU_ST_TX_DROPPED},
+        {"ST_FAULT", SP_EMU_ST_FAULT},
     };
     static const struct {
         const char *name;
@@ -334,6 +335,7 @@ static void vector_tx(const profile_t *p, const char *message, const sp_can_fram
     if (lookup(sig, n_sig, inp, n_inp, "ST_WATCHDOG", &v)) emu.tripped = v > 0.5;
     if (lookup(sig, n_sig, inp, n_inp, "ST_OUTPUT", &v)) emu.output_on = v > 0.5;
     if (lookup(sig, n_sig, inp, n_inp, "OVERRUNS", &v)) emu.counts.overruns = (uint32_t)v;
+    if (lookup(sig, n_sig, inp, n_inp, "FAULTS", &v)) emu.counts.faults_started = (uint32_t)v;
     for (i = 0; i < sizeof status_bits / sizeof status_bits[0]; ++i) {
         if (lookup(sig, n_sig, inp, n_inp, status_bits[i].name, &v) && v > 0.5) {
             emu.pending |= status_bits[i].bit;
