@@ -329,3 +329,23 @@ def test_overspeed_limit_is_checked(sixpole_build: Path, tmp_path: Path) -> None
     proc = run(sixpole_build / "bin" / "sixpole-emu", "check", plant)
     assert proc.returncode == 1
     assert f"{plant}:6: can.overspeed_limit: " in proc.stderr, proc.stderr
+
+
+def test_readme_scenario_runs_as_written(
+    sixpole_sim: Path, sixpole_build: Path, tmp_path: Path
+) -> None:
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    start = readme.index("## Scenarios and fault injection\n")
+    shown = readme[start:].split("```yaml\n", 1)[1].split("```", 1)[0]
+    config = tmp_path / "faults.yaml"
+    config.write_text(shown)
+    check = run(sixpole_build / "bin" / "sixpole-emu", "check", config)
+    assert check.returncode == 0, check.stderr
+    proc = run(sixpole_sim, "run", config, "--steps", 4000)
+    assert proc.returncode == 0, proc.stderr
+    header, y = read_csv(proc.stdout)
+    assert header[-2:] == ["w_meas_1", "w_meas_2"]
+    # No input: only the load step moves the plant, from step 3500 on.
+    assert np.all(y[:3500, 1:7] == 0.0) and y[3999, 2] < 0.0
+    assert np.all(y[1200:1300, -1] == 0.5)  # the offset on the resting load's sensor
+    assert proc.stderr.count("acts on CAN frames") == 3
