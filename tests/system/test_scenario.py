@@ -91,23 +91,16 @@ def test_freeze_and_offset_act_on_the_measured_column_only(
     assert proc.returncode == 0, proc.stderr
     assert f"{plant}:6: scenario[0]: note: fault drop acts on CAN frames" in proc.stderr
     header, got = read_csv(proc.stdout)
-    assert header[-1] == "w_meas_2" and header[:-1] == [
-        "t",
-        "w_1",
-        "w_2",
-        "M_1",
-        "M_2",
-        "Mc_1",
-        "Mc_2",
-    ]
+    plain = ["t", "w_1", "w_2", "M_1", "M_2", "Mc_1", "Mc_2"]
+    assert header == [*plain, "w_meas_2", "theta_meas_2"]
     want = simulate(CHAIN, input_matrix(2, 100, {"tau_1": np.ones(101)}))
-    np.testing.assert_allclose(got[:, :-1], want, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(got[:, :-2], want, rtol=1e-9, atol=1e-12)
     w2 = got[:, 2]
     k = np.arange(101)
     measured = w2.copy()
     measured[(k >= 20) & (k < 50)] = w2[20]
     measured[(k >= 40) & (k < 60)] += 0.5
-    np.testing.assert_array_equal(got[:, -1], measured)
+    np.testing.assert_array_equal(got[:, -2], measured)
     assert w2[49] > w2[20] + 0.1  # the true speed moved on while the sensor was frozen
 
 
@@ -172,11 +165,6 @@ BAD_ENTRIES = [
         "{at: 0.5, duration: 0.1, fault: freeze, mass: 2, signal: torque}",
         "scenario[1].signal",
         "speed or angle",
-    ),
-    (
-        "{at: 0.5, duration: 0.1, fault: freeze, mass: 2, signal: angle}",
-        "scenario[1].signal",
-        "angles",
     ),
     (
         "{at: 0.0005, duration: 0.1, fault: cut, mass: 2}",
@@ -285,6 +273,12 @@ def test_bad_seed_and_section_shapes(
     ),
     [
         (
+            "{at: 0.5, duration: 0.1, fault: freeze, mass: 2, signal: angle}",
+            "",
+            "scenario[1].signal",
+            "angles",
+        ),
+        (
             "{at: 0.5, duration: 0.1, fault: drop, id: 0x555}",
             "",
             "scenario[1].id",
@@ -344,8 +338,8 @@ def test_readme_scenario_runs_as_written(
     proc = run(sixpole_sim, "run", config, "--steps", 4000)
     assert proc.returncode == 0, proc.stderr
     header, y = read_csv(proc.stdout)
-    assert header[-2:] == ["w_meas_1", "w_meas_2"]
+    assert header[-4:] == ["w_meas_1", "theta_meas_1", "w_meas_2", "theta_meas_2"]
     # No input: only the load step moves the plant, from step 3500 on.
     assert np.all(y[:3500, 1:7] == 0.0) and y[3999, 2] < 0.0
-    assert np.all(y[1200:1300, -1] == 0.5)  # the offset on the resting load's sensor
+    assert np.all(y[1200:1300, -2] == 0.5)  # the offset on the resting load's sensor
     assert proc.stderr.count("acts on CAN frames") == 3

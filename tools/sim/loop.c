@@ -3,6 +3,7 @@
 #include <stdlib.h>
 
 #include "output.h"
+#include "sixpole/drive.h"
 #include "sixpole/scenario.h"
 #include "sixpole/sixpole.h"
 
@@ -19,7 +20,7 @@
 #define SIM_DIGITS 17
 #endif
 
-static sp_real_t coeff[SP_COEFF_LEN(SP_MAX_MASSES)];
+static sp_real_t coeff[SP_COEFF_LEN_LAGS(SP_MAX_MASSES)];
 
 /* In float, the responses of masses far from an input decay through the subnormal range,
  * where x86 arithmetic is many times slower; flushing them to zero changes values below
@@ -44,35 +45,25 @@ static void sim_fast_float_end(unsigned saved)
     (void)saved;
 #endif
 }
-static double work[SP_WORK_LEN(SP_MAX_MASSES)];
+static double work[SP_WORK_LEN_LAGS(SP_MAX_MASSES)];
+static sp_drive_t drive_state;
 static sp_scenario_t scenario_state;
 
-/* The measured columns a scenario adds: for each mass and signal that a freeze or offset
- * names, its y index, in mass order, speeds before angles. Returns their number. */
-static int measured_columns(const pf_scenario_t *sc, int n, int at[2 * SP_MAX_MASSES],
-                            char names[2 * SP_MAX_MASSES][24])
+/* 1 when a freeze or offset of the scenario names the signal of mass. */
+static int scenario_names(const pf_scenario_t *sc, int mass, int angle_only)
 {
-    int count = 0;
-    for (int signal = 0; signal < 2; ++signal) {
-        for (int mass = 1; mass <= n; ++mass) {
-            int named = 0;
-            for (size_t i = 0; i < sc->n_faults; ++i) {
-                const sp_fault_t *f = &sc->faults[i];
-                named |= (f->kind == sp_fault_freeze || f->kind == sp_fault_offset) &&
-                         f->mass == mass && (int)f->signal == signal;
-            }
-            if (named) {
-                at[count] = signal == (int)sp_fault_angle ? SP_Y_ANGLE(n, mass) : SP_Y_SPEED(n, mass);
-                snprintf(names[count], sizeof names[count], "%s_meas_%d",
-                         signal == (int)sp_fault_angle ? "theta" : "w", mass);
-                ++count;
-            }
+    for (size_t i = 0; sc != NULL && i < sc->n_faults; ++i) {
+        const sp_fault_t *f = &sc->faults[i];
+        if ((f->kind == sp_fault_freeze || f->kind == sp_fault_offset) && f->mass == mass &&
+            (!angle_only || f->signal == sp_fault_angle)) {
+            return 1;
         }
     }
-    return count;
+    return 0;
 }
 
-/* Checks the scenario for the plant and says which entries cannot act offline. */
+/* Checks the scenario for the plant (angles: 1 when it integrates them) and says which
+ * entries cannot act offline. queue receives the delay queue (malloc'd, may be NULL). */
 static int scenario_begin(const pf_scenario_t *file, const char *plant_path, int n, int angles,
                           sp_can_frame_t **queue)
 {
@@ -105,16 +96,59 @@ static int scenario_begin(const pf_scenario_t *file, const char *plant_path, int
     return 0;
 }
 
-int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int angles,
-             const double *inputs, long rows, long steps, int format,
-             const pf_scenario_t *scenario, FILE *out)
+/* What the drive's check found, as a line of the file's keys. */
+static void drive_problem(const char *plant_path, const pf_plant_t *plant,
+                          const sp_drive_diag_t *diag, int status)
 {
-    const sp_chain_t chain = {plant->components, plant->n_masses, angles};
+    const char *section = diag->section == sp_drive_section_sensor     ? "sensors"
+                          : diag->section == sp_drive_section_load     ? "load_profile"
+                                                                        : "actuator";
+    if (diag->mass > 0 && diag->mass <= plant->n_masses) {
+        fprintf(stderr, "%s: %s[%d].%s: mass %d ('%s'): %s\n", plant_path, section,
+                diag->index + 1, sp_drive_param_name(diag->param), diag->mass,
+                plant->names[diag->mass - 1], sp_status_str(status));
+    } else {
+        fprintf(stderr, "%s: %s: %s: %s\n", plant_path, section,
+                sp_drive_param_name(diag->param), sp_status_str(status));
+    }
+}
+
+int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const pf_scenario_t *scenario,
+             const char *plant_path, int method, int angles, const double *inputs, long rows,
+             long steps, int format, FILE *out)
+{
+    const int with_drive = pdrive != NULL && pdrive->present;
+    const int faults = scenario != NULL && scenario->n_faults > 0;
+    /* The drive's encoders, estimates and ripple read the angles, as does a scenario's
+     * fault on an angle; they are printed only with --angles. */
+    int integrate = angles || (with_drive && pdrive->needs_angles);
+    for (int m = 1; m <= plant->n_masses; ++m) {
+        integrate |= scenario_names(scenario, m, 1);
+    }
+    const sp_chain_t chain = {plant->components, plant->n_masses, integrate};
+    double lags[SP_MAX_MASSES];
+    sp_drive_diag_t ddiag;
+    if (with_drive && method != sp_method_zoh) {
+        for (int a = 0; a < pdrive->cfg.n_actuators; ++a) {
+            if (pdrive->cfg.actuators[a].time_constant_s > 0.0) {
+                fprintf(stderr,
+                        "%s: actuator: mass %d: a time_constant (current-loop lag) is exact "
+                        "under the zero-order hold only: use --method zoh\n",
+                        plant_path, pdrive->cfg.actuators[a].mass);
+                return 1;
+            }
+        }
+    }
+    if (with_drive && sp_drive_lags(&pdrive->cfg, plant->n_masses, lags, &ddiag) < 0) {
+        drive_problem(plant_path, plant, &ddiag, SP_ERR_PARAMETER);
+        return 1;
+    }
     sp_plant_t p;
     sp_diag_t diag;
-    const int status = sp_plant_init(&p, &chain, plant->step_s, (sp_method_t)method, coeff,
-                                     sizeof coeff / sizeof coeff[0], work,
-                                     sizeof work / sizeof work[0], &diag);
+    const int status = sp_plant_init_lags(&p, &chain, with_drive ? lags : NULL, plant->step_s,
+                                          (sp_method_t)method, coeff,
+                                          sizeof coeff / sizeof coeff[0], work,
+                                          sizeof work / sizeof work[0], &diag);
     if (status == SP_ERR_PARAMETER && diag.param == sp_param_parent &&
         method == sp_method_component) {
         fprintf(stderr,
@@ -151,33 +185,96 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
     sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
     sp_real_t u[SP_NU(SP_MAX_MASSES)];
     sp_real_t y[SP_NY(SP_MAX_MASSES)];
+    sp_real_t ym[SP_NY(SP_MAX_MASSES)];
     sp_state_zero(&p, x);
     for (int j = 0; j < nu; ++j) {
         u[j] = (sp_real_t)0;
     }
-    const int faults = scenario != NULL && scenario->n_faults > 0;
-    sp_can_frame_t *queue = NULL;
-    int measured_at[2 * SP_MAX_MASSES];
-    char measured_names[2 * SP_MAX_MASSES][24];
-    const char *measured[2 * SP_MAX_MASSES];
-    int n_measured = 0;
-    if (faults) {
-        if (scenario_begin(scenario, plant_path, n, angles, &queue) != 0) {
+    /* The drive's columns in mass order, and the slot of each. */
+    sim_extra_t extra = {0, {0}, 0, {0}};
+    int act_slot[SP_MAX_MASSES];
+    int sens_mass[SP_MAX_MASSES];
+    sp_load_profile_t load;
+    sp_real_t *table = NULL;
+    if (with_drive) {
+        sp_drive_config_t cfg = pdrive->cfg;
+        if (pdrive->has_load) {
+            const size_t len = (size_t)pdrive->load_rows * (size_t)(pdrive->load_columns + 1);
+            table = malloc(len * sizeof *table);
+            if (table == NULL) {
+                fprintf(stderr, "%s: out of memory for the load profile\n", plant_path);
+                return 1;
+            }
+            for (size_t i = 0; i < len; ++i) {
+                table[i] = (sp_real_t)pdrive->load_table[i];
+            }
+            load.table = table;
+            load.n_rows = pdrive->load_rows;
+            load.n_columns = pdrive->load_columns;
+            for (int c = 0; c < pdrive->load_columns; ++c) {
+                load.mass[c] = pdrive->load_mass[c];
+            }
+            load.interpolation = pdrive->load_interpolation;
+            cfg.load = &load;
+        }
+        const sp_status_t ds = sp_drive_init(&drive_state, &cfg, &p, &ddiag);
+        if (ds != SP_OK) {
+            free(table);
+            drive_problem(plant_path, plant, &ddiag, ds);
             return 1;
         }
-        n_measured = measured_columns(scenario, n, measured_at, measured_names);
-        for (int j = 0; j < n_measured; ++j) {
-            measured[j] = measured_names[j];
+        for (int m = 1; m <= n; ++m) {
+            for (int a = 0; a < cfg.n_actuators; ++a) {
+                if (cfg.actuators[a].mass == m) {
+                    act_slot[extra.n_act] = a;
+                    extra.act[extra.n_act++] = m;
+                }
+            }
+            for (int s = 0; s < cfg.n_sensors; ++s) {
+                if (cfg.sensors[s].mass == m) {
+                    sens_mass[extra.n_sens] = m;
+                    extra.sens[extra.n_sens++] = m;
+                }
+            }
         }
     }
-    if (sim_output_begin(out, (sim_format_t)format, n, angles, steps + 1, measured,
-                         n_measured) != 0) {
+    /* The masses a freeze or offset names are measured too (without a sensor of the
+     * drive, the measured values are the true ones until the fault acts). */
+    for (int m = 1; m <= n && faults; ++m) {
+        int listed = 0;
+        for (int s = 0; s < extra.n_sens; ++s) {
+            listed |= extra.sens[s] == m;
+        }
+        if (!listed && scenario_names(scenario, m, 0)) {
+            int at = extra.n_sens;
+            while (at > 0 && extra.sens[at - 1] > m) {
+                extra.sens[at] = extra.sens[at - 1];
+                sens_mass[at] = sens_mass[at - 1];
+                --at;
+            }
+            extra.sens[at] = m;
+            sens_mass[at] = m;
+            ++extra.n_sens;
+        }
+    }
+    sp_can_frame_t *queue = NULL;
+    if (faults) {
+        if (scenario_begin(scenario, plant_path, n, integrate, &queue) != 0) {
+            free(table);
+            return 1;
+        }
+        if (with_drive) {
+            sp_scenario_use_drive(&scenario_state, &drive_state);
+        }
+    }
+    if (sim_output_begin(out, (sim_format_t)format, n, angles, &extra, steps + 1) != 0) {
         free(queue);
+        free(table);
         fprintf(stderr, "%s: error writing the output\n", plant_path);
         return 1;
     }
-    const int plant_count = 1 + SP_Y_ANGLE(n, 1) + (angles ? n : 0);
-    const int count = plant_count + n_measured;
+    const int plain = 1 + SP_Y_ANGLE(n, 1) + (angles ? n : 0);
+    const int count = plain + extra.n_act + 2 * extra.n_sens;
     double row[SIM_MAX_COLUMNS];
     const unsigned csr = sim_fast_float_begin();
     for (long k = 0; k <= steps; ++k) {
@@ -187,32 +284,45 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
                 u[j] = (sp_real_t)in[j];
             }
         }
-        if (faults) {
-            /* Row k is step k of the scenario's clock, as the emulator's step index. */
-            const uint32_t step = (uint32_t)k;
-            sp_step(&p, x, sp_scenario_input(&scenario_state, step, u), y);
-            for (int j = 1; j < plant_count; ++j) {
-                row[j] = (double)y[j - 1];
-            }
-            sp_scenario_outputs(&scenario_state, step, y);
-            for (int j = 0; j < n_measured; ++j) {
-                row[plant_count + j] = (double)y[measured_at[j]];
-            }
+        /* Row k is step k of the scenario's clock, as the emulator's step index. */
+        const uint32_t step = (uint32_t)k;
+        const sp_real_t *uc = faults ? sp_scenario_input(&scenario_state, step, u) : u;
+        if (with_drive) {
+            const sp_real_t *up = sp_drive_before_step(&drive_state, x, uc);
+            sp_step(&p, x, up, y);
+            sp_drive_after_step(&drive_state, y, ym);
         } else {
-            sp_step(&p, x, u, y);
-            for (int j = 1; j < plant_count; ++j) {
-                row[j] = (double)y[j - 1];
+            sp_step(&p, x, uc, y);
+            if (faults) {
+                for (int j = 0; j < SP_NY(n); ++j) {
+                    ym[j] = y[j];
+                }
             }
         }
+        if (faults) {
+            sp_scenario_outputs(&scenario_state, step, ym);
+        }
         row[0] = (double)k * plant->step_s;
+        for (int j = 1; j < plain; ++j) {
+            row[j] = (double)y[j - 1];
+        }
+        for (int a = 0; a < extra.n_act; ++a) {
+            row[plain + a] = (double)drive_state.tau_act[act_slot[a]];
+        }
+        for (int s = 0; s < extra.n_sens; ++s) {
+            row[plain + extra.n_act + 2 * s] = (double)ym[SP_Y_SPEED(n, sens_mass[s])];
+            row[plain + extra.n_act + 2 * s + 1] = (double)ym[SP_Y_ANGLE(n, sens_mass[s])];
+        }
         if (sim_output_row(out, (sim_format_t)format, row, count, SIM_DIGITS) != 0) {
-            sim_fast_float_end(csr);
             free(queue);
+            free(table);
+            sim_fast_float_end(csr);
             fprintf(stderr, "%s: error writing the output at step %ld\n", plant_path, k);
             return 1;
         }
     }
     sim_fast_float_end(csr);
     free(queue);
+    free(table);
     return 0;
 }

@@ -6,7 +6,7 @@
 /// - on the inputs (stage a, before the plant step): cut the actuator of a mass (its
 ///   commanded torque is 0), add a load-torque step on a mass;
 /// - on what leaves the step (stage e): freeze or offset a measured speed or angle (on the
-///   outputs the profile encodes), and, for an emulator, on the step's frames: drop a
+///   outputs the profile encodes, after the drive's sensor stage), and, for an emulator, on the step's frames: drop a
 ///   fraction of them, delay them by whole steps, silence the bus.
 /// The plant-side faults act the same offline (sixpole-sim calls sp_scenario_input and
 /// sp_scenario_outputs itself); the frame faults need an emulator (sp_scenario_attach).
@@ -27,6 +27,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "sixpole/drive.h"
 #include "sixpole/emu.h"
 #include "sixpole/rng.h"
 #include "sixpole/sixpole.h"
@@ -38,6 +39,7 @@ extern "C" {
 #if SP_REAL_IS_FLOAT
 #define sp_scenario_init sp_scenario_init_f
 #define sp_scenario_attach sp_scenario_attach_f
+#define sp_scenario_use_drive sp_scenario_use_drive_f
 #define sp_scenario_active sp_scenario_active_f
 #define sp_scenario_input sp_scenario_input_f
 #define sp_scenario_outputs sp_scenario_outputs_f
@@ -166,6 +168,8 @@ typedef struct sp_scenario {
     uint32_t output_mask;                          ///< entries that act on the outputs
     uint32_t silence_mask;                         ///< the silences
     uint32_t drop_mask;                            ///< the drops
+    uint32_t cut_mask;                             ///< the cuts
+    sp_drive_t *drive;                             ///< cuts go through sp_drive_cut (or NULL)
 } sp_scenario_t;
 
 /// Checks a table for an n-mass plant (angles: 1 when it integrates the angles) and
@@ -189,12 +193,20 @@ sp_status_t sp_scenario_init(sp_scenario_t *sc, const sp_fault_t *faults, size_t
                              size_t queue_len, sp_scenario_diag_t *diag);
 
 /// Attaches an initialised scenario to an initialised emulator for the same plant: the
-/// message selections are resolved against the emulator's profile and identifiers, and
+/// message selections are resolved against the emulator's profile and identifiers, the
+/// cuts go through the emulator's drive stage if it has one (sp_scenario_use_drive), and
 /// sp_emu_step applies the scenario from then on (sc NULL detaches it). Returns SP_OK,
 /// or SP_ERR_ARGUMENT (emu NULL, a plant of another size, or a message the emulator does
 /// not send: *diag names the entry with field message). Cost: O(entries); stack under
 /// 200 bytes.
 sp_status_t sp_scenario_attach(sp_scenario_t *sc, sp_emu_t *emu, sp_scenario_diag_t *diag);
+
+/// Makes the cuts act through the drive's actuators (drive.h: sp_drive_cut, the torque
+/// the actuator applies exactly 0, its lag emptied), switched on at the step a cut begins
+/// and off at the first step after it, instead of zeroing the command; drive NULL goes
+/// back to zeroing the command. sp_scenario_attach does it for an emulator with a drive
+/// attached (attach the drive first). Cannot fail. O(1).
+void sp_scenario_use_drive(sp_scenario_t *sc, sp_drive_t *drive);
 
 /// 1 when entry i acts on step k by the schedule, else 0 (0 for i out of range). O(1).
 int sp_scenario_active(const sp_scenario_t *sc, size_t i, uint32_t k);

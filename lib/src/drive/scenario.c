@@ -154,6 +154,8 @@ sp_status_t sp_scenario_init(sp_scenario_t *sc, const sp_fault_t *faults, size_t
     sc->output_mask = 0u;
     sc->silence_mask = 0u;
     sc->drop_mask = 0u;
+    sc->cut_mask = 0u;
+    sc->drive = NULL;
     sc->begun_mask = 0u;
     for (i = 0u; i < SP_SCENARIO_MAX_FAULTS; ++i) {
         sc->counts[i].steps = 0u;
@@ -167,7 +169,7 @@ sp_status_t sp_scenario_init(sp_scenario_t *sc, const sp_fault_t *faults, size_t
     }
     for (i = 0u; i < n_faults; ++i) {
         switch (faults[i].kind) {
-        case sp_fault_cut:
+        case sp_fault_cut: sc->input_mask |= SCENARIO_BIT(i); sc->cut_mask |= SCENARIO_BIT(i); break;
         case sp_fault_load_step: sc->input_mask |= SCENARIO_BIT(i); break;
         case sp_fault_freeze:
         case sp_fault_offset: sc->output_mask |= SCENARIO_BIT(i); break;
@@ -194,6 +196,24 @@ int sp_scenario_active(const sp_scenario_t *sc, size_t i, uint32_t k)
 }
 
 
+void sp_scenario_use_drive(sp_scenario_t *sc, sp_drive_t *drive)
+{
+    sc->drive = drive;
+}
+
+/* Switches the drive's cut of each cut entry in mask. */
+static void drive_cuts(sp_scenario_t *sc, uint32_t mask, int cut)
+{
+    size_t i;
+
+    mask &= sc->cut_mask;
+    for (i = 0u; mask != 0u && i < sc->n_faults; ++i) {
+        if ((mask & SCENARIO_BIT(i)) != 0u) {
+            (void)sp_drive_cut(sc->drive, sc->faults[i].mass, cut);
+        }
+    }
+}
+
 const sp_real_t *sp_scenario_input(sp_scenario_t *sc, uint32_t k, const sp_real_t *u)
 {
     uint32_t mask = 0u;
@@ -211,6 +231,10 @@ const sp_real_t *sp_scenario_input(sp_scenario_t *sc, uint32_t k, const sp_real_
         }
     }
     sc->begun_mask = mask & ~sc->active_mask;
+    if (sc->drive != NULL) {
+        drive_cuts(sc, sc->begun_mask, 1);
+        drive_cuts(sc, sc->active_mask & ~mask, 0);
+    }
     sc->active_mask = mask;
     for (i = 0u; i < sc->n_faults; ++i) {
         if ((sc->begun_mask & SCENARIO_BIT(i)) != 0u) {
@@ -218,7 +242,7 @@ const sp_real_t *sp_scenario_input(sp_scenario_t *sc, uint32_t k, const sp_real_
             scenario_count_one(&sc->started);
         }
     }
-    acting = mask & sc->input_mask;
+    acting = mask & sc->input_mask & (sc->drive != NULL ? ~sc->cut_mask : ~0u);
     if (acting == 0u) {
         return u;
     }

@@ -120,6 +120,7 @@ sp_status_t sp_scenario_attach(sp_scenario_t *sc, sp_emu_t *emu, sp_scenario_dia
         sc->msg_last[i] = last;
         sc->msg_extended[i] = extended;
     }
+    sp_scenario_use_drive(sc, emu->drive_stage);
     emu->scenario = sc;
     return SP_OK;
 }

@@ -563,6 +563,50 @@ static void silence(void)
     CHECK(r.emu.counts.rx[sp_rx_motor] == 10u);
 }
 
+/* The cut through the drive's hook: with a drive stage attached (a 2-step delayed
+ * actuator on mass 1), the torque it applies is exactly 0 while the cut acts, the held
+ * command goes on into its delay line, and it is given back at the end. */
+static void cut_through_the_drive(void)
+{
+    sp_fault_t f;
+    rig_t r;
+    static sp_drive_t drive;
+    sp_drive_config_t dcfg;
+    sp_drive_diag_t ddiag;
+    sp_scenario_diag_t diag;
+    sp_can_frame_t out[FRAMES];
+    int zero_while_cut = 1;
+    int delayed_outside = 1;
+    uint32_t k;
+
+    memset(&f, 0, sizeof f);
+    f.kind = sp_fault_cut;
+    f.start_step = 10u;
+    f.steps = 10u;
+    f.mass = 1;
+    rig_init(&r, NULL, 0, 0u, 0.0);
+    sp_drive_config_default(&dcfg);
+    dcfg.n_actuators = 1;
+    dcfg.actuators[0].mass = 1;
+    dcfg.actuators[0].delay_steps = 2;
+    CHECK(sp_drive_init(&drive, &dcfg, &plant.plant, &ddiag) == SP_OK);
+    CHECK(sp_emu_attach_drive(&r.emu, &drive) == SP_OK);
+    CHECK(sp_scenario_init(&r.sc, &f, 1, N, 0, 0u, NULL, 0, &diag) == SP_OK);
+    CHECK(sp_scenario_attach(&r.sc, &r.emu, &diag) == SP_OK);
+    CHECK(r.sc.drive == &drive);
+    for (k = 0u; k < 30u; ++k) {
+        run_step(&r, out);
+        if (k >= 10u && k < 20u) {
+            zero_while_cut &= same_real(drive.tau_act[0], (sp_real_t)0) && drive.cut[0] == 1u;
+        } else if (k >= 2u) {
+            delayed_outside &= same_real(drive.tau_act[0], (sp_real_t)(float)motor_at(k - 2u)) &&
+                               drive.cut[0] == 0u;
+        }
+    }
+    CHECK(zero_while_cut);
+    CHECK(delayed_outside);
+}
+
 /* ------------------------------------------------------- the profile's reaction ---- */
 
 /* The overspeed limit holds the motor torque at the watchdog value on every step that
@@ -613,6 +657,7 @@ int main(void)
     drop_fraction();
     delay_frames();
     silence();
+    cut_through_the_drive();
     overspeed();
     return check_report("scenario");
 }
