@@ -235,7 +235,7 @@ static void validation(void)
 
 static void attach_checks_messages(void)
 {
-    rig_t r;
+    static rig_t r;
     sp_fault_t f;
     sp_scenario_diag_t diag;
 
@@ -267,7 +267,7 @@ static void attach_checks_messages(void)
 static void cut_and_load_step(void)
 {
     sp_fault_t f[2];
-    rig_t r;
+    static rig_t r;
     sp_real_t x[SP_STATE_LEN(N)];
     sp_real_t u[SP_NU(N)];
     sp_real_t y[SP_NY(N)];
@@ -309,8 +309,8 @@ static void cut_and_load_step(void)
 static void freeze_and_offset(void)
 {
     sp_fault_t f[2];
-    rig_t r;
-    rig_t ref;
+    static rig_t r;
+    static rig_t ref;
     sp_can_frame_t out[FRAMES];
     sp_can_frame_t out_ref[FRAMES];
     sp_real_t frozen = (sp_real_t)0;
@@ -373,8 +373,8 @@ static int has_id(const sp_can_frame_t *out, size_t n, uint32_t id)
 static void drop_one_message(void)
 {
     sp_fault_t f;
-    rig_t r;
-    rig_t ref;
+    static rig_t r;
+    static rig_t ref;
     sp_can_frame_t out[FRAMES];
     sp_can_frame_t out_ref[FRAMES];
     int ok = 1;
@@ -461,8 +461,8 @@ static void drop_fraction(void)
     /* A CONTROL reset starts over: after it, the same decisions as a fresh run. */
     {
         sp_fault_t f;
-        rig_t a;
-        rig_t b;
+        static rig_t a;
+        static rig_t b;
         sp_can_frame_t oa[FRAMES];
         sp_can_frame_t ob[FRAMES];
         sp_can_frame_t c;
@@ -498,10 +498,10 @@ static void drop_fraction(void)
 static void delay_frames(void)
 {
     sp_fault_t f;
-    rig_t r;
-    rig_t ref;
+    static rig_t r;
+    static rig_t ref;
     sp_can_frame_t out[FRAMES];
-    sp_can_frame_t ref_log[40][FRAMES];
+    static sp_can_frame_t ref_log[40][FRAMES];
     size_t ref_n[40];
     int ok = 1;
     uint32_t k;
@@ -540,8 +540,8 @@ static void delay_frames(void)
 static void silence(void)
 {
     sp_fault_t f;
-    rig_t r;
-    rig_t ref;
+    static rig_t r;
+    static rig_t ref;
     sp_can_frame_t out[FRAMES];
     int ok = 1;
     uint32_t k;
@@ -569,7 +569,7 @@ static void silence(void)
 static void cut_through_the_drive(void)
 {
     sp_fault_t f;
-    rig_t r;
+    static rig_t r;
     static sp_drive_t drive;
     sp_drive_config_t dcfg;
     sp_drive_diag_t ddiag;
@@ -613,7 +613,7 @@ static void cut_through_the_drive(void)
  * starts beyond it: the plant against sp_step fed the torque the rule gives. */
 static void overspeed(void)
 {
-    rig_t r;
+    static rig_t r;
     sp_can_frame_t out[FRAMES];
     sp_real_t x[SP_STATE_LEN(N)];
     sp_real_t u[SP_NU(N)];
