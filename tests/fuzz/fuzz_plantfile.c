@@ -11,6 +11,7 @@
 
 #include "fuzz_check.h"
 #include "plantfile.h"
+#include "scenario_file.h"
 
 #define NAME "fuzz.yaml"
 
@@ -45,6 +46,26 @@ static void read_can_section(pf_doc_t *doc, yaml_node_t *can)
     }
 }
 
+/* The scenario: refused with a message, or a table the library's check accepts or
+ * refuses naming an entry. */
+static void read_scenario(pf_doc_t *doc, const pf_plant_t *plant)
+{
+    static pf_scenario_t file;
+    static sp_scenario_t sc;
+    static sp_can_frame_t queue[SP_SCENARIO_QUEUE_LEN(SP_MAX_MASSES, SP_SCENARIO_MAX_DELAY)];
+    pf_error_t err;
+    memset(&err, 0, sizeof err);
+    if (pf_read_scenario(doc, plant->step_s, &file, &err) != 0) {
+        require_message(&err);
+        return;
+    }
+    FUZZ_REQUIRE(file.n_faults <= SP_SCENARIO_MAX_FAULTS, "entry count");
+    if (pf_check_scenario(&file, plant->n_masses, 1, &sc, queue,
+                          sizeof queue / sizeof queue[0], &err) != 0) {
+        require_message(&err);
+    }
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     pf_doc_t doc;
@@ -55,7 +76,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         pf_close(&doc);
         return 0;
     }
-    static const char *const extra[] = {"can", NULL};
+    static const char *const extra[] = {"can", "scenario", "seed", NULL};
     pf_plant_t plant;
     if (pf_read_plant(&doc, extra, &plant, &err) == 0) {
         FUZZ_REQUIRE(plant.n_masses >= 1 && plant.n_masses <= SP_MAX_MASSES, "mass count");
@@ -65,6 +86,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         for (int i = 0; i < plant.n_masses; ++i) {
             FUZZ_REQUIRE(memchr(plant.names[i], '\0', PF_NAME_LEN) != NULL, "name terminated");
         }
+        read_scenario(&doc, &plant);
     } else {
         require_message(&err);
     }
