@@ -481,7 +481,7 @@ void pf_scenario_error(const pf_scenario_t *sc, const sp_scenario_diag_t *diag, 
                  "overlaps scenario[%d] (line %d, steps %lu to %lu), which also %s: the two "
                  "contradict each other",
                  diag->other, sc->line[diag->other][pf_sk_entry], (unsigned long)g->start_step,
-                 (unsigned long)(g->start_step + (g->steps - 1u)), what);
+                 (unsigned long)g->start_step + (unsigned long)(g->steps - 1u), what);
         break;
     }
     case sp_fault_field_kind:

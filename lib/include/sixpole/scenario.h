@@ -100,7 +100,8 @@ typedef struct {
     uint32_t steps;               ///< number of steps it acts on, >= 1
     int mass;                     ///< freeze, offset, cut, load_step: 1..n
     sp_fault_signal_t signal;     ///< freeze, offset
-    double value;                 ///< offset: rad/s or rad; load_step: N m; finite
+    double value;                 ///< offset: rad/s or rad; load_step: N m; finite (and
+                                  ///< within the float range in the float variant)
     double fraction;              ///< drop: probability in [0, 1]
     uint32_t delay_steps;         ///< delay: 1..SP_SCENARIO_MAX_DELAY
     sp_fault_message_t message;   ///< drop, delay: which frames
@@ -117,7 +118,7 @@ typedef enum {
     sp_fault_field_steps,         ///< 0, or start + steps beyond the 32-bit step index
     sp_fault_field_mass,          ///< outside 1..n
     sp_fault_field_signal,        ///< unknown, or an angle of a plant without angles
-    sp_fault_field_value,         ///< not finite
+    sp_fault_field_value,         ///< not finite (or beyond the float range, float variant)
     sp_fault_field_fraction,      ///< outside [0, 1] (or NaN)
     sp_fault_field_delay,         ///< outside 1..SP_SCENARIO_MAX_DELAY, or the queue too short
     sp_fault_field_message,       ///< unknown, an identifier the emulator does not send, or
@@ -152,6 +153,9 @@ typedef struct sp_scenario {
     sp_rng_t rng;                                  ///< the frame-drop decisions
     sp_fault_counts_t counts[SP_SCENARIO_MAX_FAULTS];
     sp_real_t held[SP_SCENARIO_MAX_FAULTS];        ///< freeze: the frozen value
+    sp_real_t value[SP_SCENARIO_MAX_FAULTS];       ///< offset, load_step: value in the real type
+    uint64_t drop_below[SP_SCENARIO_MAX_FAULTS];   ///< drop: ceil(fraction 2^53); a draw's
+                                                   ///< top 53 bits below it drop the frame
     uint32_t active_mask;                          ///< bit i: entry i acts on this step
     uint32_t frame_mask;                           ///< the frame faults among them
     uint32_t started;                              ///< entries begun (all of counts.starts)

@@ -2,9 +2,18 @@
  * act (scenario.h). The per-step functions touch only the entries that act on the step:
  * the schedule is one pass that builds a bit mask, and each stage returns at once when
  * its part of the mask is empty. */
+#include <float.h>
 #include <math.h>
 
 #include "scenario_internal.h"
+
+/* The largest value the build's real type holds: a value beyond it is refused, as a
+ * conversion would not be defined. */
+#if SP_REAL_IS_FLOAT
+#define REAL_MAX ((double)FLT_MAX)
+#else
+#define REAL_MAX DBL_MAX
+#endif
 
 static int uses_mass(sp_fault_kind_t kind)
 {
@@ -58,7 +67,8 @@ static sp_fault_field_t entry_field(const sp_fault_t *f, int n, int angles)
          (f->signal == sp_fault_angle && !angles))) {
         return sp_fault_field_signal;
     }
-    if ((f->kind == sp_fault_offset || f->kind == sp_fault_load_step) && !isfinite(f->value)) {
+    if ((f->kind == sp_fault_offset || f->kind == sp_fault_load_step) &&
+        !(fabs(f->value) <= REAL_MAX)) {
         return sp_fault_field_value;
     }
     if (f->kind == sp_fault_drop && !(f->fraction >= 0.0 && f->fraction <= 1.0)) {
@@ -162,6 +172,13 @@ sp_status_t sp_scenario_init(sp_scenario_t *sc, const sp_fault_t *faults, size_t
         sc->counts[i].frames = 0u;
         sc->counts[i].starts = 0u;
         sc->held[i] = (sp_real_t)0;
+        sc->value[i] = i < n_faults && (faults[i].kind == sp_fault_offset ||
+                                        faults[i].kind == sp_fault_load_step)
+                           ? (sp_real_t)faults[i].value
+                           : (sp_real_t)0;
+        sc->drop_below[i] = i < n_faults && faults[i].kind == sp_fault_drop
+                                ? (uint64_t)ceil(ldexp(faults[i].fraction, SCENARIO_UNIFORM_BITS))
+                                : 0u;
         /* Offline nothing is resolved: a frame entry matches nothing until attached. */
         sc->msg_first[i] = 1u;
         sc->msg_last[i] = 0u;
@@ -257,7 +274,7 @@ const sp_real_t *sp_scenario_input(sp_scenario_t *sc, uint32_t k, const sp_real_
     }
     for (i = 0u; i < sc->n_faults; ++i) {
         if ((acting & SCENARIO_BIT(i)) != 0u && sc->faults[i].kind == sp_fault_load_step) {
-            sc->u[SP_U_TORQUE(sc->faults[i].mass)] += (sp_real_t)sc->faults[i].value;
+            sc->u[SP_U_TORQUE(sc->faults[i].mass)] += sc->value[i];
         }
     }
     return sc->u;
@@ -291,7 +308,7 @@ void sp_scenario_outputs(sp_scenario_t *sc, uint32_t k, sp_real_t *y)
     for (i = 0u; i < sc->n_faults; ++i) {
         const sp_fault_t *f = &sc->faults[i];
         if ((acting & SCENARIO_BIT(i)) != 0u && f->kind == sp_fault_offset) {
-            y[signal_index(f, sc->n_masses)] += (sp_real_t)f->value;
+            y[signal_index(f, sc->n_masses)] += sc->value[i];
         }
     }
 }

@@ -161,7 +161,7 @@ static int divert(sp_scenario_t *sc, uint32_t k, uint32_t acting, const sp_can_f
     if (i < sc->n_faults) {
         /* The first matching drop decides; a draw for every frame it matches keeps the
          * sequence independent of what the draws decided before. */
-        if (sp_rng_uniform(&sc->rng) < sc->faults[i].fraction) {
+        if ((sp_rng_u64(&sc->rng) >> SCENARIO_UNIFORM_SHIFT) < sc->drop_below[i]) {
             scenario_count_one(&sc->counts[i].frames);
             return 1;
         }
@@ -190,7 +190,6 @@ size_t sp_scenario_frames(sp_scenario_t *sc, sp_emu_t *emu, uint32_t k, sp_can_f
     size_t kept = 0u;
     size_t due = 0u;
     size_t j;
-    uint32_t slot = 0u;
 
     if (acting == 0u && sc->n_slots == 0u) {
         return count;
@@ -202,7 +201,7 @@ size_t sp_scenario_frames(sp_scenario_t *sc, sp_emu_t *emu, uint32_t k, sp_can_f
     }
     if (sc->n_slots > 0u) {
         const sp_can_frame_t *waiting;
-        slot = k % sc->n_slots;
+        const uint32_t slot = k % sc->n_slots;
         waiting = sc->queue + (size_t)slot * sc->slot_frames;
         due = sc->slot_count[slot] < out_len ? sc->slot_count[slot] : out_len;
         lost += (uint32_t)(sc->slot_count[slot] - due);

@@ -9,6 +9,11 @@
 
 /* Extended-identifier selector of an entry that matches frames of either kind. */
 #define SCENARIO_MSG_EITHER 2u
+/* A drop decision compares the top 53 bits of a draw, m, with ceil(fraction 2^53): the
+ * same as sp_rng_uniform's m 2^-53 < fraction, without double arithmetic per frame (a
+ * single-precision FPU has none). */
+#define SCENARIO_UNIFORM_BITS 53
+#define SCENARIO_UNIFORM_SHIFT (64 - SCENARIO_UNIFORM_BITS)
 /* The mask bit of entry i. */
 #define SCENARIO_BIT(i) ((uint32_t)1u << (i))
 

@@ -102,10 +102,22 @@ static size_t run_step(rig_t *r, sp_can_frame_t *out)
     return sp_emu_step(&r->emu, out, FRAMES);
 }
 
-/* Bit-for-bit equality of two reals (the runs compared take the same operations). */
+/* Equality of two reals without -Wfloat-equal (the runs compared take the same
+ * operations, so they agree exactly). */
 static int same_real(sp_real_t a, sp_real_t b)
 {
-    return memcmp(&a, &b, sizeof a) == 0;
+    return !(a < b) && !(a > b);
+}
+
+/* Equality of n reals. */
+static int same_reals(const sp_real_t *a, const sp_real_t *b, int n)
+{
+    int i;
+    int same = 1;
+    for (i = 0; i < n; ++i) {
+        same &= same_real(a[i], b[i]);
+    }
+    return same;
 }
 
 static int same_frame(const sp_can_frame_t *a, const sp_can_frame_t *b)
@@ -294,7 +306,7 @@ static void cut_and_load_step(void)
         u[1] = (sp_real_t)(k >= 25u && k < 40u ? -0.8 : 0.0);
         u[2] = (sp_real_t)0;
         sp_step(&plant.plant, x, u, y);
-        exact &= memcmp(y, r.emu.y, sizeof y) == 0;
+        exact &= same_reals(y, r.emu.y, SP_NY(N));
         /* The held command is the controller's, not the faulty one. */
         held &= same_real(r.emu.u[0], (sp_real_t)(float)motor_at(k));
     }
@@ -347,7 +359,7 @@ static void freeze_and_offset(void)
         }
         ok &= same_real(r.emu.y[SP_Y_SPEED(N, 1)], want);
         /* Only the measurement is wrong: the plant and the other outputs are not. */
-        plant_same &= memcmp(r.x, ref.x, sizeof r.x) == 0 &&
+        plant_same &= same_reals(r.x, ref.x, SP_STATE_LEN(N)) &&
                       same_real(r.emu.y[SP_Y_SPEED(N, 2)], ref.emu.y[SP_Y_SPEED(N, 2)]);
     }
     CHECK(ok);
@@ -558,7 +570,7 @@ static void silence(void)
         ok &= (n == 0u) == (k >= 3u && k < 7u);
     }
     CHECK(ok);
-    CHECK(memcmp(r.x, ref.x, sizeof r.x) == 0);
+    CHECK(same_reals(r.x, ref.x, SP_STATE_LEN(N)));
     CHECK(r.sc.counts[0].frames == 16u);
     CHECK(r.emu.counts.rx[sp_rx_motor] == 10u);
 }
@@ -635,7 +647,7 @@ static void overspeed(void)
         u[1] = (sp_real_t)0;
         u[2] = (sp_real_t)0;
         sp_step(&plant.plant, x, u, y);
-        exact &= memcmp(y, r.emu.y, sizeof y) == 0;
+        exact &= same_reals(y, r.emu.y, SP_NY(N));
         flagged &= ((out[n - 1u].data[4] & SP_EMU_ST_WATCHDOG) != 0u) == over;
         over_steps += over ? 1u : 0u;
     }
