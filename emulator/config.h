@@ -5,6 +5,7 @@
 
 #include <stddef.h>
 
+#include "pf_drive.h"
 #include "plantfile.h"
 #include "scenario_file.h"
 #include "sixpole/emu.h"
@@ -33,6 +34,12 @@ typedef struct {
     /* The dbc profile's table and what resolving it found (malloc'd; NULL for the other
      * profiles). */
     emu_dbcmap_t *udbc;
+    /* The drive's sections (actuator, sensors, seed, load_profile) and, when present,
+     * the drive the emulator runs (malloc'd by emu_config_setup, as its load table). */
+    pf_drive_t drive_file;
+    sp_drive_t *drive;
+    sp_real_t *load_table;
+    sp_load_profile_t load;
     /* The `scenario:` section, and once set up the scenario attached to the emulator with
      * its delay queue (malloc'd; NULL without delays). */
     pf_scenario_t scenario_file;

@@ -272,6 +272,7 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     emu->plant = plant;
     emu->x = state;
     emu->drive_stage = NULL;
+    emu->drive_ops = NULL;
     emu->cfg = *cfg;
     emu->output_on = 1;
     emu->pending = 0u;
@@ -303,13 +304,13 @@ void sp_emu_reset(sp_emu_t *emu)
     int i;
 
     sp_state_zero(emu->plant, emu->x);
-    for (i = 0; i < SP_NU(SP_MAX_MASSES); ++i) {
+    for (i = 0; i < SP_NU(SP_MAX_MASSES) + 2 * SP_MAX_MASSES; ++i) {
         emu->u[i] = (sp_real_t)0;
     }
     emu->step = 0u;
     emu->n_replies = 0u;
     if (emu->drive_stage != NULL) {
-        sp_drive_reset(emu->drive_stage);
+        emu->drive_ops->reset(emu->drive_stage);
     }
     switch (emu->cfg.profile) {
     case sp_profile_native: emu_native_reset(emu); break;
@@ -353,18 +354,6 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     return taken;
 }
 
-sp_status_t sp_emu_attach_drive(sp_emu_t *emu, sp_drive_t *drive)
-{
-    if (emu == NULL || (drive != NULL && drive->plant != emu->plant)) {
-        return SP_ERR_ARGUMENT;
-    }
-    emu->drive_stage = drive;
-    if (drive != NULL) {
-        sp_drive_reset(drive);
-    }
-    return SP_OK;
-}
-
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
 {
     uint32_t k = emu->step;
@@ -383,12 +372,12 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
         u = emu_faults_input(emu);
     }
     if (emu->drive_stage != NULL) {
-        u = sp_drive_before_step(emu->drive_stage, emu->x, u);
+        u = emu->drive_ops->before_step(emu->drive_stage, emu->x, u);
         y = emu->y_true;
     }
     sp_step(emu->plant, emu->x, u, y);
     if (emu->drive_stage != NULL) {
-        sp_drive_after_step(emu->drive_stage, emu->y_true, emu->y);
+        emu->drive_ops->after_step(emu->drive_stage, emu->y_true, emu->y);
     }
     if (emu->scenario != NULL) {
         emu_faults_outputs(emu, k);
