@@ -344,6 +344,8 @@ typedef struct {
     struct sp_scenario *scenario;               ///< attached scenario (scenario.h); NULL: none
     int overspeed;                              ///< native: the overspeed limit holds the torque
     sp_real_t overspeed_limit;                  ///< overspeed_limit_rad_s in the real type
+    uint8_t overspeed_on;                       ///< 1 when overspeed_limit_rad_s > 0
+    uint8_t status_faults;                      ///< FAULTS of STATUS: faults_started, saturated
 } sp_emu_t;
 
 /// Writes v to p[0..3], least significant byte first. O(1); stack under 32 bytes.

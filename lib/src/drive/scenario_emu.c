@@ -236,17 +236,18 @@ const sp_real_t *emu_faults_input(sp_emu_t *emu)
     while (begun != 0u) {
         begun &= begun - 1u;
         emu_add_saturating(&emu->counts.faults_started, 1u);
+        emu->status_faults = (uint8_t)(emu->counts.faults_started > UINT8_MAX
+                                           ? UINT8_MAX
+                                           : emu->counts.faults_started);
     }
     return u;
 }
 
-void emu_faults_outputs(sp_emu_t *emu, uint32_t k)
+size_t emu_faults_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t out_len)
 {
-    sp_scenario_outputs(emu->scenario, k, emu->y);
-}
+    size_t count;
 
-size_t emu_faults_frames(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t count,
-                         size_t out_len)
-{
+    sp_scenario_outputs(emu->scenario, k, emu->y);
+    count = emu_profile_after_step(emu, k, out, out_len);
     return sp_scenario_frames(emu->scenario, emu, k, out, count, out_len);
 }

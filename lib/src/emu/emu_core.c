@@ -284,6 +284,7 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     emu->counts.faults_started = 0u;
     emu->counts.overspeed_trips = 0u;
     emu->scenario = NULL;
+    emu->status_faults = 0u;
     for (i = 0; i < (int)sp_rx_count; ++i) {
         emu->counts.rx[i] = 0u;
     }
@@ -354,12 +355,23 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     return taken;
 }
 
+size_t emu_profile_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t out_len)
+{
+    switch (emu->cfg.profile) {
+    case sp_profile_native: return emu_native_after_step(emu, k, out, out_len);
+    case sp_profile_odrive: return emu_odrive_after_step(emu, k, out, out_len);
+    case sp_profile_cia402: return emu_cia402_after_step(emu, k, out, out_len);
+    case sp_profile_udbc: return emu_udbc_after_step(emu, k, out, out_len);
+    case sp_profile_count: break;
+    }
+    return 0u;
+}
+
 size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
 {
     uint32_t k = emu->step;
     const sp_real_t *u = emu->u;
     sp_real_t *y = emu->y;
-    size_t count = 0u;
 
     switch (emu->cfg.profile) {
     case sp_profile_native: emu_native_before_step(emu); break;
@@ -379,19 +391,19 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     if (emu->drive_stage != NULL) {
         emu->drive_ops->after_step(emu->drive_stage, emu->y_true, emu->y);
     }
-    if (emu->scenario != NULL) {
-        emu_faults_outputs(emu, k);
-    }
     emu->step = k + 1u;
     emu_add_saturating(&emu->counts.steps, 1u);
+    if (emu->scenario != NULL) {
+        return emu_faults_after_step(emu, k, out, out_len);
+    }
     switch (emu->cfg.profile) {
-    case sp_profile_native: count = emu_native_after_step(emu, k, out, out_len); break;
-    case sp_profile_odrive: count = emu_odrive_after_step(emu, k, out, out_len); break;
-    case sp_profile_cia402: count = emu_cia402_after_step(emu, k, out, out_len); break;
-    case sp_profile_udbc: count = emu_udbc_after_step(emu, k, out, out_len); break;
+    case sp_profile_native: return emu_native_after_step(emu, k, out, out_len);
+    case sp_profile_odrive: return emu_odrive_after_step(emu, k, out, out_len);
+    case sp_profile_cia402: return emu_cia402_after_step(emu, k, out, out_len);
+    case sp_profile_udbc: return emu_udbc_after_step(emu, k, out, out_len);
     case sp_profile_count: break;
     }
-    return emu->scenario == NULL ? count : emu_faults_frames(emu, k, out, count, out_len);
+    return 0u;
 }
 
 void sp_emu_overrun(sp_emu_t *emu, uint32_t missed)

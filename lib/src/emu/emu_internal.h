@@ -106,13 +106,16 @@ struct sp_emu_drive_ops {
     void (*reset)(sp_drive_t *drive);
 };
 
-/* The scenario's stages of sp_emu_step (lib/src/drive/scenario.c), called only with a
- * scenario attached: a: the plant's inputs for step emu->step (emu->u or the scenario's
+/* The scenario's stages of sp_emu_step (lib/src/drive/scenario_emu.c), called only with
+ * a scenario attached: a: the plant's inputs for step emu->step (emu->u or the scenario's
  * copy with cuts and load steps; sets ST_FAULT while an entry acts); e: freezes and
- * offsets on emu->y, then the frame faults on the step's count frames in out. */
+ * offsets on emu->y, the profile's frames of step k (emu_profile_after_step), then the
+ * frame faults on them. Without a scenario sp_emu_step calls the profile itself, so its
+ * own path keeps its tail calls. */
 const sp_real_t *emu_faults_input(sp_emu_t *emu);
-void emu_faults_outputs(sp_emu_t *emu, uint32_t k);
-size_t emu_faults_frames(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t count,
-                         size_t out_len);
+size_t emu_faults_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t out_len);
+
+/* The profile's after_step for emu->cfg.profile (the dispatch of sp_emu_step). */
+size_t emu_profile_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t out_len);
 
 #endif

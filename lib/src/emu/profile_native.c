@@ -171,6 +171,7 @@ void emu_native_prepare(sp_emu_t *emu)
     emu->w0_limit_bits = sp_can_f32_limit(cfg->w0_limit_rad_s);
     emu->watchdog_torque = (sp_real_t)cfg->watchdog_torque_nm;
     emu->overspeed_limit = (sp_real_t)cfg->overspeed_limit_rad_s;
+    emu->overspeed_on = cfg->overspeed_limit_rad_s > 0.0 ? 1u : 0u;
     /* A timeout is valid for whole steps: a command is honoured for at least the
      * configured time, never less (the check keeps this below 2^32). */
     emu->watchdog_limit = (uint32_t)ceil(cfg->watchdog_timeout_s / emu->plant->step_s);
@@ -301,7 +302,7 @@ void emu_native_before_step(sp_emu_t *emu)
             emu->watchdog_age += 1u;
         }
     }
-    if (emu->overspeed_limit > (sp_real_t)0) {
+    if (emu->overspeed_on) {
         native_overspeed(emu);
     }
 }
@@ -434,7 +435,7 @@ size_t sp_emu_encode(sp_emu_t *emu, const sp_real_t *y, uint32_t step, sp_can_fr
         f->data[STATUS_FLAGS_AT] = (uint8_t)flags;
         f->data[STATUS_OVERRUNS_AT] = (uint8_t)(overruns & EMU_BYTE_MASK);
         f->data[STATUS_OVERRUNS_AT + 1] = (uint8_t)(overruns >> EMU_BYTE_BITS);
-        f->data[STATUS_FAULTS_AT] = clamp_u8(c->faults_started);
+        f->data[STATUS_FAULTS_AT] = emu->status_faults;
         emu->pending = 0u;
     }
     return count;

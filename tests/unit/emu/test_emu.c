@@ -335,7 +335,10 @@ static void vector_tx(const profile_t *p, const char *message, const sp_can_fram
     if (lookup(sig, n_sig, inp, n_inp, "ST_WATCHDOG", &v)) emu.tripped = v > 0.5;
     if (lookup(sig, n_sig, inp, n_inp, "ST_OUTPUT", &v)) emu.output_on = v > 0.5;
     if (lookup(sig, n_sig, inp, n_inp, "OVERRUNS", &v)) emu.counts.overruns = (uint32_t)v;
-    if (lookup(sig, n_sig, inp, n_inp, "FAULTS", &v)) emu.counts.faults_started = (uint32_t)v;
+    if (lookup(sig, n_sig, inp, n_inp, "FAULTS", &v)) {
+        emu.counts.faults_started = (uint32_t)v;
+        emu.status_faults = (uint8_t)(v > 255.0 ? 255.0 : v);
+    }
     for (i = 0; i < sizeof status_bits / sizeof status_bits[0]; ++i) {
         if (lookup(sig, n_sig, inp, n_inp, status_bits[i].name, &v) && v > 0.5) {
             emu.pending |= status_bits[i].bit;
