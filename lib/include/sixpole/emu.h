@@ -511,6 +511,9 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 /// is off).
 /// With a drive attached (sp_emu_attach_drive) its actuator stage runs before the plant
 /// step and its sensor stage after it, so the frames carry the measured values.
+/// With a scenario attached (scenario.h: sp_scenario_attach) its faults act on the inputs
+/// before the drive's stage, on the measured outputs after it and on the step's frames
+/// (size out with SP_SCENARIO_MAX_FRAMES(n) then).
 /// Cost: one sp_step plus O(n) (udbc: plus O(bits) per sent signal; a drive: its stages); stack: sp_step's
 /// plus under 250 bytes (udbc: under 450; about 1.1 KB in all with SP_MAX_MASSES 64).
 /// Cannot fail by contract.
