@@ -12,6 +12,8 @@ set(SIXPOLE_LIB_CORE_SOURCES
   src/model/component.c
   src/drive/rng.c
   src/drive/drive.c
+  src/drive/scenario.c
+  src/drive/scenario_emu.c
   src/emu/emu_codec.c
   src/emu/emu_core.c
   src/emu/emu_drive.c

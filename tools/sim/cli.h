@@ -4,6 +4,7 @@
 
 #include "pf_drive.h"
 #include "plantfile.h"
+#include "scenario_file.h"
 
 /* A whole decimal number; 0 or -1. */
 int cli_parse_long(const char *s, long *out);
@@ -15,6 +16,9 @@ int cli_parse_positive(const char *s, double *out);
  * Returns 0, or 1 after printing
  * "sixpole-sim CMD: file:line: key: problem" on stderr. */
 int cli_read_plant(const char *cmd, const char *path, pf_plant_t *plant);
+/* Reads the file's scenario: and seed: (scenario_file.h) for a plant of step step_s;
+ * returns 0, or 1 after printing the error. */
+int cli_read_scenario(const char *cmd, const char *path, double step_s, pf_scenario_t *sc);
 
 /* cli_read_plant and the drive's sections (actuator, sensors, seed, load_profile) into
  * drive (free it with pf_drive_free, also after a failure). */

@@ -56,6 +56,12 @@ static void print_usage(FILE *out)
         "above stay the true plant. An emulator's --input-log with the same file\n"
         "reproduces the values it sent (the measured ones) bit for bit.\n"
         "\n"
+        "A scenario: section (see README, Scenarios) acts as in sixpole-emu: cut and\n"
+        "load_step change the inputs of the steps they cover, freeze and offset the\n"
+        "measured values; each mass they name gets the w_meas_<i>, theta_meas_<i>\n"
+        "columns (the w_<i> columns stay the true plant). Its frame faults (drop, delay,\n"
+        "silence) need a bus and have no effect offline (a note on stderr says so).\n"
+        "\n"
         "CSV numbers are printed with full precision (%%.17g in double, %%.9g in float);\n"
         ".npy stores them exactly. In float the kernel runs with flush-to-zero and\n"
         "denormals-are-zero (x86 SSE): subnormal numbers in the far masses' responses\n"
@@ -152,6 +158,11 @@ int sim_run(int argc, char **argv)
         pf_drive_free(&drive);
         return 1;
     }
+    static pf_scenario_t scenario;
+    if (cli_read_scenario("run", plant_path, plant.step_s, &scenario) != 0) {
+        pf_drive_free(&drive);
+        return 1;
+    }
     sim_inputs_t table = {NULL, 0};
     if (input != NULL) {
         char err[512];
@@ -181,10 +192,10 @@ int sim_run(int argc, char **argv)
         fprintf(stderr, "sixpole-sim run: note: stdout keeps its default buffering\n");
     }
     const int status =
-        use_float ? sim_loop_float(&plant, &drive, plant_path, method, angles, inputs, rows,
-                                   steps, (int)format, stdout)
-                  : sim_loop_double(&plant, &drive, plant_path, method, angles, inputs, rows,
-                                    steps, (int)format, stdout);
+        use_float ? sim_loop_float(&plant, &drive, &scenario, plant_path, method, angles, inputs,
+                                   rows, steps, (int)format, stdout)
+                  : sim_loop_double(&plant, &drive, &scenario, plant_path, method, angles, inputs,
+                                    rows, steps, (int)format, stdout);
     sim_inputs_free(&table);
     pf_drive_free(&drive);
     if (fflush(stdout) != 0 || ferror(stdout)) {
