@@ -7,6 +7,7 @@
 
 #include "pf_drive.h"
 #include "plantfile.h"
+#include "scenario_file.h"
 #include "sixpole/emu.h"
 #include "dbc_map.h"
 
@@ -39,6 +40,11 @@ typedef struct {
     sp_drive_t *drive;
     sp_real_t *load_table;
     sp_load_profile_t load;
+    /* The `scenario:` section, and once set up the scenario attached to the emulator with
+     * its delay queue (malloc'd; NULL without delays). */
+    pf_scenario_t scenario_file;
+    sp_scenario_t scenario;
+    sp_can_frame_t *queue;
 } emu_config_t;
 
 /* Reads CONFIG (plant plus `can:`) with defaults for absent keys. Returns 0, or -1 with

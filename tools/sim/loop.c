@@ -4,6 +4,7 @@
 
 #include "output.h"
 #include "sixpole/drive.h"
+#include "sixpole/scenario.h"
 #include "sixpole/sixpole.h"
 
 #if SP_REAL_IS_FLOAT && defined(__SSE__)
@@ -19,7 +20,6 @@
 #define SIM_DIGITS 17
 #endif
 
-static sp_real_t coeff[SP_COEFF_LEN_LAGS(SP_MAX_MASSES)];
 
 /* In float, the responses of masses far from an input decay through the subnormal range,
  * where x86 arithmetic is many times slower; flushing them to zero changes values below
@@ -44,8 +44,64 @@ static void sim_fast_float_end(unsigned saved)
     (void)saved;
 #endif
 }
-static double work[SP_WORK_LEN_LAGS(SP_MAX_MASSES)];
 static sp_drive_t drive_state;
+/* Longest chain given the dense kernel's storage (beyond, SP_COEFF_LEN and SP_WORK_LEN
+ * grow to gigabytes and the dense discretisation to minutes): longer straight chains step
+ * with the banded kernel only. */
+#define SIM_DENSE_MAX 128
+
+static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
+                   const pf_scenario_t *scenario, const char *plant_path, int method, int angles,
+                   const double *inputs, long rows, long steps, int format, FILE *out,
+                   sp_real_t *coeff, size_t coeff_len, double *work, size_t work_len);
+static sp_scenario_t scenario_state;
+
+/* 1 when a freeze or offset of the scenario names the signal of mass. */
+static int scenario_names(const pf_scenario_t *sc, int mass, int angle_only)
+{
+    for (size_t i = 0; sc != NULL && i < sc->n_faults; ++i) {
+        const sp_fault_t *f = &sc->faults[i];
+        if ((f->kind == sp_fault_freeze || f->kind == sp_fault_offset) && f->mass == mass &&
+            (!angle_only || f->signal == sp_fault_angle)) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Checks the scenario for the plant (angles: 1 when it integrates them) and says which
+ * entries cannot act offline. queue receives the delay queue (malloc'd, may be NULL). */
+static int scenario_begin(const pf_scenario_t *file, const char *plant_path, int n, int angles,
+                          sp_can_frame_t **queue)
+{
+    const size_t queue_len = SP_SCENARIO_QUEUE_LEN(n, file->longest_delay);
+    *queue = NULL;
+    if (queue_len > 0) {
+        *queue = calloc(queue_len, sizeof **queue);
+        if (*queue == NULL) {
+            fprintf(stderr, "%s: out of memory for the scenario\n", plant_path);
+            return -1;
+        }
+    }
+    sp_scenario_diag_t diag;
+    if (sp_scenario_init(&scenario_state, file->faults, file->n_faults, n, angles, file->seed,
+                         *queue, queue_len, &diag) != SP_OK) {
+        pf_error_t err;
+        pf_scenario_error(file, &diag, n, &err);
+        fprintf(stderr, "%s\n", err.text);
+        return -1;
+    }
+    for (size_t i = 0; i < file->n_faults; ++i) {
+        const sp_fault_kind_t kind = file->faults[i].kind;
+        if (kind == sp_fault_drop || kind == sp_fault_delay || kind == sp_fault_silence) {
+            fprintf(stderr,
+                    "%s:%d: scenario[%zu]: note: fault %s acts on CAN frames; sixpole-sim runs "
+                    "offline, so it has no effect here (sixpole-emu applies it)\n",
+                    plant_path, file->line[i][pf_sk_entry], i, sp_fault_kind_name(kind));
+        }
+    }
+    return 0;
+}
 
 /* What the drive's check found, as a line of the file's keys. */
 static void drive_problem(const char *plant_path, const pf_plant_t *plant,
@@ -64,14 +120,47 @@ static void drive_problem(const char *plant_path, const pf_plant_t *plant,
     }
 }
 
-int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plant_path,
-             int method, int angles, const double *inputs, long rows, long steps, int format,
-             FILE *out)
+int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const pf_scenario_t *scenario,
+             const char *plant_path, int method, int angles, const double *inputs, long rows,
+             long steps, int format, FILE *out)
+{
+    const int n = plant->n_masses;
+    const int lagged = pdrive != NULL && pdrive->present && pdrive->cfg.n_actuators > 0;
+    size_t coeff_len = (size_t)SP_BAND_COEFF_LEN(n);
+    size_t work_len = (size_t)SP_BAND_WORK_LEN(n);
+    if (n <= SIM_DENSE_MAX) {
+        const size_t dense_coeff = (size_t)(lagged ? SP_COEFF_LEN_LAGS(n) : SP_COEFF_LEN(n));
+        const size_t dense_work = (size_t)(lagged ? SP_WORK_LEN_LAGS(n) : SP_WORK_LEN(n));
+        coeff_len = coeff_len > dense_coeff ? coeff_len : dense_coeff;
+        work_len = work_len > dense_work ? work_len : dense_work;
+    }
+    sp_real_t *coeff = malloc(coeff_len * sizeof *coeff);
+    double *work = malloc(work_len * sizeof *work);
+    int result = 1;
+    if (coeff == NULL || work == NULL) {
+        fprintf(stderr, "%s: out of memory for a plant of %d masses\n", plant_path, n);
+    } else {
+        result = sim_run(plant, pdrive, scenario, plant_path, method, angles, inputs, rows, steps,
+                         format, out, coeff, coeff_len, work, work_len);
+    }
+    free(work);
+    free(coeff);
+    return result;
+}
+
+static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
+                   const pf_scenario_t *scenario, const char *plant_path, int method, int angles,
+                   const double *inputs, long rows, long steps, int format, FILE *out,
+                   sp_real_t *coeff, size_t coeff_len, double *work, size_t work_len)
 {
     const int with_drive = pdrive != NULL && pdrive->present;
-    /* The drive's encoders, estimates and ripple read the angles; they are printed only
-     * with --angles. */
-    const int integrate = angles || (with_drive && pdrive->needs_angles);
+    const int faults = scenario != NULL && scenario->n_faults > 0;
+    /* The drive's encoders, estimates and ripple read the angles, as does a scenario's
+     * fault on an angle; they are printed only with --angles. */
+    int integrate = angles || (with_drive && pdrive->needs_angles);
+    for (int m = 1; m <= plant->n_masses; ++m) {
+        integrate |= scenario_names(scenario, m, 1);
+    }
     const sp_chain_t chain = {plant->components, plant->n_masses, integrate};
     double lags[SP_MAX_MASSES];
     sp_drive_diag_t ddiag;
@@ -93,9 +182,8 @@ int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plan
     sp_plant_t p;
     sp_diag_t diag;
     const int status = sp_plant_init_lags(&p, &chain, with_drive ? lags : NULL, plant->step_s,
-                                          (sp_method_t)method, coeff,
-                                          sizeof coeff / sizeof coeff[0], work,
-                                          sizeof work / sizeof work[0], &diag);
+                                          (sp_method_t)method, coeff, coeff_len,
+                                          work, work_len, &diag);
     if (status == SP_ERR_PARAMETER && diag.param == sp_param_parent &&
         method == sp_method_component) {
         fprintf(stderr,
@@ -110,10 +198,22 @@ int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plan
             fprintf(stderr, "%s: mass %d ('%s'), %s: %s\n", plant_path, diag.mass,
                     plant->names[diag.mass - 1], sp_param_name(diag.param),
                     sp_status_str(status));
+        } else if (status == SP_ERR_STORAGE) {
+            fprintf(stderr,
+                    "%s: %d masses: beyond %d masses only a straight chain without angles "
+                    "stepped by zoh (the banded kernel) is supported\n",
+                    plant_path, plant->n_masses, SIM_DENSE_MAX);
         } else {
             fprintf(stderr, "%s: %s\n", plant_path, sp_status_str(status));
         }
         return 1;
+    }
+    if (p.kernel == sp_kernel_banded) {
+        /* Which kernel and what it may drop: the run's accuracy is the user's to judge. */
+        fprintf(stderr,
+                "%s: note: banded kernel (%d masses each side, %d sub-step%s), truncation "
+                "bound %.2e per step (scaled max norm, rounding aside)\n",
+                plant_path, p.band, p.substeps, p.substeps == 1 ? "" : "s", p.trunc_bound);
     }
     if (status == SP_WARN_UNSTABLE) {
         fprintf(stderr,
@@ -185,7 +285,37 @@ int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plan
             }
         }
     }
+    /* The masses a freeze or offset names are measured too (without a sensor of the
+     * drive, the measured values are the true ones until the fault acts). */
+    for (int m = 1; m <= n && faults; ++m) {
+        int listed = 0;
+        for (int s = 0; s < extra.n_sens; ++s) {
+            listed |= extra.sens[s] == m;
+        }
+        if (!listed && scenario_names(scenario, m, 0)) {
+            int at = extra.n_sens;
+            while (at > 0 && extra.sens[at - 1] > m) {
+                extra.sens[at] = extra.sens[at - 1];
+                sens_mass[at] = sens_mass[at - 1];
+                --at;
+            }
+            extra.sens[at] = m;
+            sens_mass[at] = m;
+            ++extra.n_sens;
+        }
+    }
+    sp_can_frame_t *queue = NULL;
+    if (faults) {
+        if (scenario_begin(scenario, plant_path, n, integrate, &queue) != 0) {
+            free(table);
+            return 1;
+        }
+        if (with_drive) {
+            sp_scenario_use_drive(&scenario_state, &drive_state);
+        }
+    }
     if (sim_output_begin(out, (sim_format_t)format, n, angles, &extra, steps + 1) != 0) {
+        free(queue);
         free(table);
         fprintf(stderr, "%s: error writing the output\n", plant_path);
         return 1;
@@ -201,12 +331,23 @@ int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plan
                 u[j] = (sp_real_t)in[j];
             }
         }
+        /* Row k is step k of the scenario's clock, as the emulator's step index. */
+        const uint32_t step = (uint32_t)k;
+        const sp_real_t *uc = faults ? sp_scenario_input(&scenario_state, step, u) : u;
         if (with_drive) {
-            const sp_real_t *up = sp_drive_before_step(&drive_state, x, u);
+            const sp_real_t *up = sp_drive_before_step(&drive_state, x, uc);
             sp_step(&p, x, up, y);
             sp_drive_after_step(&drive_state, y, ym);
         } else {
-            sp_step(&p, x, u, y);
+            sp_step(&p, x, uc, y);
+            if (faults) {
+                for (int j = 0; j < SP_NY(n); ++j) {
+                    ym[j] = y[j];
+                }
+            }
+        }
+        if (faults) {
+            sp_scenario_outputs(&scenario_state, step, ym);
         }
         row[0] = (double)k * plant->step_s;
         for (int j = 1; j < plain; ++j) {
@@ -220,6 +361,7 @@ int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plan
             row[plain + extra.n_act + 2 * s + 1] = (double)ym[SP_Y_ANGLE(n, sens_mass[s])];
         }
         if (sim_output_row(out, (sim_format_t)format, row, count, SIM_DIGITS) != 0) {
+            free(queue);
             free(table);
             sim_fast_float_end(csr);
             fprintf(stderr, "%s: error writing the output at step %ld\n", plant_path, k);
@@ -227,6 +369,7 @@ int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const char *plan
         }
     }
     sim_fast_float_end(csr);
+    free(queue);
     free(table);
     return 0;
 }

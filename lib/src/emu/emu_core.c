@@ -51,6 +51,7 @@ void sp_emu_config_default(sp_emu_config_t *cfg)
     cfg->w0_limit_rad_s = (double)SP_CAN_RAW_MAX * cfg->speed_factor;
     cfg->watchdog_timeout_s = DEFAULT_WATCHDOG_TIMEOUT_S;
     cfg->watchdog_torque_nm = 0.0;
+    cfg->overspeed_limit_rad_s = 0.0;
     emu_odrive_config_default(&cfg->odrive);
     emu_cia402_config_default(&cfg->cia402);
 }
@@ -90,6 +91,7 @@ static const char *const key_names[sp_emu_key_count] = {
     [sp_emu_key_increments_per_rev] = "increments_per_rev",
     [sp_emu_key_plant] = "masses",
     [sp_emu_key_dbc] = "dbc",
+    [sp_emu_key_overspeed_limit] = "overspeed_limit",
 };
 
 const char *sp_emu_key_name(sp_emu_key_t key)
@@ -279,6 +281,10 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     emu->counts.saturations = 0u;
     emu->counts.watchdog_trips = 0u;
     emu->counts.steps = 0u;
+    emu->counts.faults_started = 0u;
+    emu->counts.overspeed_trips = 0u;
+    emu->scenario = NULL;
+    emu->status_faults = 0u;
     for (i = 0; i < (int)sp_rx_count; ++i) {
         emu->counts.rx[i] = 0u;
     }
@@ -371,7 +377,7 @@ static void before_step(sp_emu_t *emu)
     }
 }
 
-static size_t after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t out_len)
+size_t emu_profile_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t out_len)
 {
     if (emu->cfg.profile == sp_profile_native) {
         return emu_native_after_step(emu, k, out, out_len);
@@ -393,8 +399,11 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     sp_real_t *y = emu->y;
 
     before_step(emu);
+    if (emu->scenario != NULL) {
+        u = emu_faults_input(emu);
+    }
     if (emu->drive_stage != NULL) {
-        u = emu->drive_ops->before_step(emu->drive_stage, emu->x, emu->u);
+        u = emu->drive_ops->before_step(emu->drive_stage, emu->x, u);
         y = emu->y_true;
     }
     sp_step(emu->plant, emu->x, u, y);
@@ -403,7 +412,10 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     }
     emu->step = k + 1u;
     emu_add_saturating(&emu->counts.steps, 1u);
-    return after_step(emu, k, out, out_len);
+    if (emu->scenario != NULL) {
+        return emu_faults_after_step(emu, k, out, out_len);
+    }
+    return emu_profile_after_step(emu, k, out, out_len);
 }
 
 void sp_emu_overrun(sp_emu_t *emu, uint32_t missed)

@@ -208,6 +208,19 @@ static void step_general(const sp_plant_t *restrict plant, sp_real_t *restrict x
         return;
     }
     const sp_real_t *restrict g = k;
+#if SP_HAS_BAND
+    if (plant->kernel == sp_kernel_banded) {
+        /* Banded plants have no angles (sp_plant_init keeps them dense). */
+        const sp_real_t *kb = k + sp_band_coeffs(plant);
+        if (plant->geared) {
+            outputs_geared(plant, kb, x, u, y);
+        } else {
+            outputs_n(plant, kb, x, u, y);
+        }
+        sp_band_increment(plant, x, u);
+        return;
+    }
+#endif
     if (plant->geared) {
         outputs_geared(plant, g + nx * (nx + nu), x, u, y);
     } else {
@@ -233,8 +246,12 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
              const sp_real_t *restrict u, sp_real_t *restrict y)
 {
     const int nx = plant->n_states;
-    if (plant->n_masses == 2 && plant->method != sp_method_component && !plant->geared &&
-        plant->n_lags == 0 && (nx == 3 || nx == 4)) { // NOLINT(readability-magic-numbers)
+    int two = plant->n_masses == 2 && plant->method != sp_method_component && !plant->geared &&
+              plant->n_lags == 0 && (nx == 3 || nx == 4); // NOLINT(readability-magic-numbers)
+#if SP_HAS_BAND
+    two = two && plant->kernel != sp_kernel_banded;
+#endif
+    if (two) {
         step_two_masses(plant, x, u, y);
     } else {
         step_general(plant, x, u, y);
