@@ -690,9 +690,10 @@ static PyObject *core_read_plant(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "sO:read_plant", &path, &seq)) {
         return NULL;
     }
-    /* The drive's sections are known after the caller's, as sixpole-sim lists them, so an
-     * unknown key gets the same message; a file that has one is refused below. */
-    static const char *const drive_sections[] = {PF_DRIVE_SECTIONS, NULL};
+    /* The drive's sections and the scenario are known after the caller's, as sixpole-sim
+     * lists them, so an unknown key gets the same message; a file that has one is refused
+     * below. */
+    static const char *const drive_sections[] = {PF_DRIVE_SECTIONS, "scenario", NULL};
     const size_t n_drive = sizeof drive_sections / sizeof drive_sections[0] - 1;
     const char *sections[CORE_MAX_SECTIONS];
     PyObject *keep = NULL;
@@ -716,7 +717,8 @@ static PyObject *core_read_plant(PyObject *self, PyObject *args)
             const yaml_node_t *node = pf_section(&doc, drive_sections[j]);
             if (node != NULL) {
                 pf_error_at(&err, &doc, node, drive_sections[j],
-                            "the drive's sections (actuator, sensors, seed, load_profile) are "
+                            "the drive's sections (actuator, sensors, seed, load_profile) and "
+                            "the scenario are "
                             "run by sixpole-sim and sixpole-emu; the Python package sixpole "
                             "does not carry them yet and would simulate the plant without "
                             "them: leave them out of the file given to it");
