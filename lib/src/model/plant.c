@@ -392,11 +392,13 @@ static int discretise_dense(const sp_chain_t *chain, double step_s, sp_method_t 
     return SP_OK;
 }
 
+#if SP_HAS_BAND
 /* Multiply-adds per step of the two kernels (outputs aside). */
 static double dense_cost(int n, int nx)
 {
     return (double)nx * (double)(nx + n + 1);
 }
+#endif
 
 static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
                               const double *lag_time_constant_s, double step_s,
