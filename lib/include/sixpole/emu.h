@@ -336,6 +336,8 @@ typedef struct {
     uint8_t n_out;                              ///< number of selected kinds
     uint8_t frame_flags;                        ///< SP_CAN_* flags of the profile's frames
     uint8_t status_fixed;                       ///< STATUS flags cfg fixes (ST_LOCKSTEP)
+    uint8_t staged;                             ///< 1 when a drive_stage or a scenario is
+                                                ///< attached (one test on the step path)
     uint8_t counts_data[SP_EMU_FRAME_LEN];      ///< STATUS_COUNTS bytes as of the last event
     uint16_t n_out_frames;                      ///< output frames of a classic CAN step
     sp_emu_out_frame_t out_frames[SP_EMU_OUT_FRAMES_MAX]; ///< those frames, in sending order

@@ -90,6 +90,7 @@ sp_status_t sp_scenario_attach(sp_scenario_t *sc, sp_emu_t *emu, sp_scenario_dia
     }
     if (sc == NULL) {
         emu->scenario = NULL;
+        emu->staged = emu->drive_stage != NULL;
         return SP_OK;
     }
     if (sc->n_masses != emu->plant->n_masses) {
@@ -122,6 +123,7 @@ sp_status_t sp_scenario_attach(sp_scenario_t *sc, sp_emu_t *emu, sp_scenario_dia
     }
     sp_scenario_use_drive(sc, emu->drive_stage);
     emu->scenario = sc;
+    emu->staged = 1;
     return SP_OK;
 }
 

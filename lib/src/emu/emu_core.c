@@ -284,6 +284,7 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     emu->counts.faults_started = 0u;
     emu->counts.overspeed_trips = 0u;
     emu->scenario = NULL;
+    emu->staged = 0;
     emu->status_faults = 0u;
     for (i = 0; i < (int)sp_rx_count; ++i) {
         emu->counts.rx[i] = 0u;
@@ -392,13 +393,11 @@ size_t emu_profile_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, si
     return 0u;
 }
 
-size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
+/* The step with a drive or a scenario attached: their stages around the plant step. */
+static size_t step_staged(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t out_len)
 {
-    uint32_t k = emu->step;
     const sp_real_t *u = emu->u;
     sp_real_t *y = emu->y;
-
-    before_step(emu);
     if (emu->scenario != NULL) {
         u = emu_faults_input(emu);
     }
@@ -415,6 +414,21 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     if (emu->scenario != NULL) {
         return emu_faults_after_step(emu, k, out, out_len);
     }
+    return emu_profile_after_step(emu, k, out, out_len);
+}
+
+size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
+{
+    const uint32_t k = emu->step;
+    before_step(emu);
+    /* Without drive or scenario (a firmware's usual case) one test leads to the plain
+     * step. */
+    if (emu->staged) {
+        return step_staged(emu, k, out, out_len);
+    }
+    sp_step(emu->plant, emu->x, emu->u, emu->y);
+    emu->step = k + 1u;
+    emu_add_saturating(&emu->counts.steps, 1u);
     return emu_profile_after_step(emu, k, out, out_len);
 }
 

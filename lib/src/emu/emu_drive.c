@@ -15,6 +15,7 @@ sp_status_t sp_emu_attach_drive(sp_emu_t *emu, sp_drive_t *drive)
     }
     emu->drive_stage = drive;
     emu->drive_ops = &drive_ops;
+    emu->staged = drive != NULL || emu->scenario != NULL;
     if (drive != NULL) {
         sp_drive_reset(drive);
     }
