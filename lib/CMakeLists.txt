@@ -9,6 +9,7 @@ set(SIXPOLE_LIB_CORE_SOURCES
   src/model/step.c
   src/model/angle.c
   src/model/component.c
+  src/model/nonlinear.c
   src/emu/emu_codec.c
   src/emu/emu_core.c
   src/emu/emu_layout.c

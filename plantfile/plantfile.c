@@ -317,9 +317,51 @@ int pf_map_read(pf_doc_t *doc, yaml_node_t *map, const char *context, pf_field_t
     return 0;
 }
 
-static const char *param_problem(sp_param_t param)
+static double param_value(const sp_component_t *c, sp_param_t param)
 {
-    return param == sp_param_inertia ? "must be positive" : "must not be negative";
+    switch (param) {
+    case sp_param_inertia: return c->inertia_kg_m2;
+    case sp_param_stiffness: return c->stiffness_nm_rad;
+    case sp_param_damping: return c->damping_nms_rad;
+    case sp_param_friction: return c->friction_nms_rad;
+    case sp_param_backlash: return c->backlash_rad;
+    case sp_param_coulomb: return c->coulomb_nm;
+    case sp_param_stiction: return c->stiction_nm;
+    case sp_param_none:
+    case sp_param_step:
+    case sp_param_count:
+    case sp_param_gear:
+    case sp_param_parent:
+    default: return 0.0;
+    }
+}
+
+/* What a valid value is; a finite, non-negative backlash or stiction can still be
+ * refused, for the reasons param_hint gives. */
+static const char *param_problem(const sp_component_t *c, sp_param_t param)
+{
+    if (param == sp_param_inertia) {
+        return "must be positive";
+    }
+    if (param == sp_param_backlash && c->backlash_rad > 0.0 && isfinite(c->backlash_rad)) {
+        return "needs a shaft with stiffness";
+    }
+    if (param == sp_param_stiction && c->stiction_nm > 0.0 && isfinite(c->stiction_nm)) {
+        return "must not be below the Coulomb torque";
+    }
+    return "must not be negative";
+}
+
+static const char *param_hint(const sp_component_t *c, sp_param_t param)
+{
+    if (param == sp_param_backlash && c->backlash_rad > 0.0 && isfinite(c->backlash_rad)) {
+        return ": the gap (rad) closes onto the shaft's spring; give the mass a 'stiffness'";
+    }
+    if (param == sp_param_stiction && c->stiction_nm > 0.0 && isfinite(c->stiction_nm)) {
+        return ": the torque that holds the mass at rest is at least the sliding friction "
+               "'coulomb' (leave 'stiction' out for Ms = Mf)";
+    }
+    return "";
 }
 
 /* Messages longer than the buffer are cut short, which is still a usable message. */
@@ -360,6 +402,9 @@ static int read_mass(pf_doc_t *doc, yaml_node_t *node, int index, pf_plant_t *pl
         {"friction", pf_double, &c->friction_nms_rad, 0, 0, 0, 0},
         {"gear", pf_double, &gear, 0, 0, 0, 0},
         {"parent", pf_string, parent->name, PF_NAME_LEN, 0, 0, 0},
+        {"backlash", pf_double, &c->backlash_rad, 0, 0, 0, 0},
+        {"coulomb", pf_double, &c->coulomb_nm, 0, 0, 0, 0},
+        {"stiction", pf_double, &c->stiction_nm, 0, 0, 0, 0},
     };
     enum { field_gear = 5, field_parent = 6 };
     const size_t nf = sizeof fields / sizeof fields[0];
@@ -386,8 +431,6 @@ static int read_mass(pf_doc_t *doc, yaml_node_t *node, int index, pf_plant_t *pl
     }
     sp_diag_t diag = {index + 1, sp_param_none};
     if (sp_component_validate(c, &diag) != SP_OK) {
-        const double values[] = {0.0, c->inertia_kg_m2, c->stiffness_nm_rad,
-                                 c->damping_nms_rad, c->friction_nms_rad};
         const char *key = sp_param_name(diag.param);
         int line = line_of(node);
         for (size_t i = 0; i < nf; ++i) {
@@ -395,11 +438,10 @@ static int read_mass(pf_doc_t *doc, yaml_node_t *node, int index, pf_plant_t *pl
                 line = fields[i].line;
             }
         }
-        const int p = (int)diag.param;
-        const double v = p >= 1 && p <= 4 ? values[p] : 0.0;
-        snprintf(err->text, sizeof err->text, "%s:%d: %s.%s: mass %d ('%s'): %s %s (got %.17g)",
+        snprintf(err->text, sizeof err->text, "%s:%d: %s.%s: mass %d ('%s'): %s %s (got %.17g)%s",
                  doc->path, line, context, key, index + 1, plant->names[index], key,
-                 param_problem(diag.param), v);
+                 param_problem(c, diag.param), param_value(c, diag.param),
+                 param_hint(c, diag.param));
         return -1;
     }
     return 0;

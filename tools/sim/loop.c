@@ -1,5 +1,7 @@
 #include "loop.h"
 
+#include <stdlib.h>
+
 #include "output.h"
 #include "sixpole/sixpole.h"
 
@@ -43,12 +45,63 @@ static void sim_fast_float_end(unsigned saved)
 }
 static double work[SP_WORK_LEN(SP_MAX_MASSES)];
 
+/* The piecewise-linear plant of a chain with backlash or Coulomb friction, in malloc'd
+ * storage (*storage, which the caller frees). Returns 0, or 1 with a message. */
+static int nl_setup(const pf_plant_t *plant, const char *plant_path, const sp_chain_t *chain,
+                    int method, sp_nl_t *nl, sp_real_t **storage)
+{
+    const int n = plant->n_masses;
+    if (method != sp_method_zoh) {
+        fprintf(stderr,
+                "%s: this plant has backlash or Coulomb friction, which only the exact "
+                "method steps (its events located inside the step): use --method zoh\n",
+                plant_path);
+        return 1;
+    }
+    const size_t work_len = (size_t)SP_NL_WORK_LEN(n);
+    double *scratch = malloc(work_len * sizeof *scratch);
+    sp_diag_t diag = {0, sp_param_none};
+    const size_t len = scratch != NULL ? sp_nl_coeff_len(chain, plant->step_s, scratch, work_len) : 0;
+    *storage = len > 0 ? malloc(len * sizeof **storage) : NULL;
+    const int status = *storage != NULL
+                           ? sp_nl_init(nl, chain, plant->step_s, *storage, len, scratch, work_len,
+                                        &diag)
+                           : SP_ERR_STORAGE;
+    free(scratch);
+    if (status == SP_OK) {
+        return 0;
+    }
+    if (status == SP_ERR_PARAMETER && diag.mass > 0 && sp_nl_elements(chain) > SP_NL_MAX_ELEMENTS) {
+        fprintf(stderr,
+                "%s: masses[%d].%s: mass %d ('%s'): more than %d backlash and Coulomb friction "
+                "elements (each shaft with 'backlash' and each mass with 'coulomb' or "
+                "'stiction' is one; this plant has %d)\n",
+                plant_path, diag.mass, sp_param_name(diag.param), diag.mass,
+                plant->names[diag.mass - 1], SP_NL_MAX_ELEMENTS, sp_nl_elements(chain));
+    } else if (status == SP_ERR_STEP) {
+        fprintf(stderr,
+                "%s: step: %.17g s is too long for the backlash and friction event search on "
+                "this plant (more than %d sub-step levels): use a shorter step\n",
+                plant_path, plant->step_s, SP_NL_MAX_LEVELS);
+    } else if (diag.mass > 0) {
+        fprintf(stderr, "%s: mass %d ('%s'), %s: %s\n", plant_path, diag.mass,
+                plant->names[diag.mass - 1], sp_param_name(diag.param), sp_status_str(status));
+    } else {
+        fprintf(stderr, "%s: %s\n", plant_path, sp_status_str(status == SP_OK ? SP_ERR_STORAGE : status));
+    }
+    free(*storage);
+    *storage = NULL;
+    return 1;
+}
+
 int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int angles,
              const double *inputs, long rows, long steps, int format, FILE *out)
 {
     const sp_chain_t chain = {plant->components, plant->n_masses, angles};
     sp_plant_t p;
     sp_diag_t diag;
+    sp_nl_t nl;
+    sp_real_t *nl_coeff = NULL;
     const int status = sp_plant_init(&p, &chain, plant->step_s, (sp_method_t)method, coeff,
                                      sizeof coeff / sizeof coeff[0], work,
                                      sizeof work / sizeof work[0], &diag);
@@ -83,6 +136,11 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
                 "the unit circle; long runs may grow (use --real double or a smaller step)\n",
                 plant_path);
     }
+    /* The linear plant above also checks the chain and sizes the state for both. */
+    const int nonlinear = sp_nl_elements(&chain) > 0;
+    if (nonlinear && nl_setup(plant, plant_path, &chain, method, &nl, &nl_coeff) != 0) {
+        return 1;
+    }
     const int n = plant->n_masses;
     const int nu = SP_NU(n);
     sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
@@ -93,11 +151,13 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
         u[j] = (sp_real_t)0;
     }
     if (sim_output_begin(out, (sim_format_t)format, n, angles, steps + 1) != 0) {
+        free(nl_coeff);
         fprintf(stderr, "%s: error writing the output\n", plant_path);
         return 1;
     }
     const int count = 1 + SP_Y_ANGLE(n, 1) + (angles ? n : 0);
     double row[SIM_MAX_COLUMNS];
+    long capped = 0;
     const unsigned csr = sim_fast_float_begin();
     for (long k = 0; k <= steps; ++k) {
         if (rows > 0) {
@@ -106,17 +166,30 @@ int SIM_LOOP(const pf_plant_t *plant, const char *plant_path, int method, int an
                 u[j] = (sp_real_t)in[j];
             }
         }
-        sp_step(&p, x, u, y);
+        if (nonlinear) {
+            capped += sp_step_nl(&nl, x, u, y) == SP_NL_CAPPED;
+        } else {
+            sp_step(&p, x, u, y);
+        }
         row[0] = (double)k * plant->step_s;
         for (int j = 1; j < count; ++j) {
             row[j] = (double)y[j - 1];
         }
         if (sim_output_row(out, (sim_format_t)format, row, count, SIM_DIGITS) != 0) {
             sim_fast_float_end(csr);
+            free(nl_coeff);
             fprintf(stderr, "%s: error writing the output at step %ld\n", plant_path, k);
             return 1;
         }
     }
     sim_fast_float_end(csr);
+    free(nl_coeff);
+    if (capped > 0) {
+        fprintf(stderr,
+                "%s: warning: in %ld of %ld steps more than %d backlash or friction events "
+                "fell in one step; the rest of each such step ran without locating them (use "
+                "a shorter step)\n",
+                plant_path, capped, steps + 1, SP_NL_MAX_EVENTS);
+    }
     return 0;
 }

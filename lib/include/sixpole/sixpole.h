@@ -81,6 +81,10 @@ typedef double sp_real_t;
 #define sp_step sp_step_f
 #define sp_expm sp_expm_f
 #define sp_expm_minus_identity sp_expm_minus_identity_f
+#define sp_nl_elements sp_nl_elements_f
+#define sp_nl_coeff_len sp_nl_coeff_len_f
+#define sp_nl_init sp_nl_init_f
+#define sp_step_nl sp_step_nl_f
 #endif
 
 /// SP_MAX_MASSES, the largest chain this build accepts, comes from the build's
@@ -157,8 +161,12 @@ typedef enum {
     sp_param_step,
     sp_param_count,
     sp_param_gear,            ///< sp_component_t.gear_ratio
-    sp_param_parent           ///< sp_component_t.parent (or a tree given to a method
+    sp_param_parent,          ///< sp_component_t.parent (or a tree given to a method
                               ///< that needs a straight chain)
+    sp_param_backlash,        ///< sp_component_t.backlash_rad
+    sp_param_coulomb,         ///< sp_component_t.coulomb_nm (or more nonlinear elements
+                              ///< than SP_NL_MAX_ELEMENTS)
+    sp_param_stiction         ///< sp_component_t.stiction_nm
 } sp_param_t;
 
 /// Where a failing call found the problem: the mass (1-based, 0 when no mass is at
@@ -188,12 +196,19 @@ typedef struct {
     int parent;                ///< mass number (1-based) whose speed drives shaft i, below
                                ///< i; 0 means the previous mass (the speed source w_0 for
                                ///< mass 1), so the masses form a tree rooted at mass 1
+    double backlash_rad;       ///< g_i >= 0, the total gap of shaft i at its driving end
+                               ///< (needs c_i > 0); 0: no backlash. See sp_nl_init
+    double coulomb_nm;         ///< Mf_i >= 0, Coulomb friction on mass i; 0: none
+    double stiction_nm;        ///< Ms_i >= Mf_i, the largest torque that holds mass i at
+                               ///< rest; 0 means Ms_i = Mf_i
 } sp_component_t;
 
 /// Checks one component. Returns SP_OK or SP_ERR_PARAMETER with diag->param set
 /// (diag->mass is left as the caller set it). Zero, negative or non-finite inertia,
-/// negative or non-finite stiffness, damping or friction, and a non-finite gear ratio are
-/// invalid (the parent needs the component's place in the chain: sp_chain_validate checks
+/// negative or non-finite stiffness, damping or friction, a non-finite gear ratio, a
+/// negative or non-finite backlash or one on a shaft without stiffness, a negative or
+/// non-finite Coulomb torque, and a stiction torque that is negative, non-finite or
+/// (when not 0) below the Coulomb torque are invalid (the parent needs the component's place in the chain: sp_chain_validate checks
 /// it). A null c gives SP_ERR_ARGUMENT; diag may be NULL; on success diag->param is
 /// sp_param_none. Cost: O(1); stack: a few words.
 sp_status_t sp_component_validate(const sp_component_t *c, sp_diag_t *diag);
@@ -384,6 +399,144 @@ sp_status_t sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass
 /// contract is checked once, at sp_plant_init). Stack: the increment of the state, about
 /// 1 KB with SP_MAX_MASSES 64 (x86-64; SP_MAX_MASSES 8 cuts it to about 130 bytes).
 void sp_step(const sp_plant_t *plant, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
+
+/// Piecewise-linear elements: backlash in shafts, Coulomb friction and stiction on masses.
+///
+/// Physics and signs (phi_i the twist of shaft i, s = +1 or -1 the side in contact):
+///  - backlash g_i on shaft i (total gap at its driving end, half gap h_i = g_i / 2): in
+///    contact when |phi_i| > h_i, where M_i = c_i (phi_i - s h_i) + b_i (g w_p - w_i) and
+///    Mc_i = c_i (phi_i - s h_i), s = sign(phi_i); in the gap, |phi_i| <= h_i, M_i = Mc_i
+///    = 0 (damping acts only in contact). Contact is geometric: it is made and lost where
+///    |phi_i| = h_i, so the elastic moment is continuous and an impact removes energy only
+///    through b_i.
+///  - Coulomb friction Mf_i and stiction Ms_i on mass i: while w_i != 0 the mass feels
+///    -Mf_i sign(w_i). H_i, the torque needed to hold the mass at rest (every other torque
+///    on it with w_i = 0: M_i - sum of g_j M_j over its children + tau_i), decides the rest:
+///    a mass whose speed reaches 0 sticks (w_i = 0 exactly, held by -H_i) when
+///    |H_i| <= Ms_i, and otherwise slides on in the direction of H_i; a stuck mass breaks
+///    away, in the direction of H_i, when |H_i| exceeds Ms_i. Since |H_i| > Ms_i >= Mf_i
+///    at every break-away, the mass accelerates away from rest and cannot chatter.
+/// Between events the plant is linear: each combination of (shaft in contact or in the
+/// gap) and (mass sliding or stuck), a mode, has its exact zero-order-hold exponential
+/// computed at init, with the signs s and the constants -s h_i, -s Mf_i as extra inputs.
+/// A state buffer keeps its layout (SP_STATE_LEN); the mode is read from it at the start
+/// of each step (w_i = 0 exactly: stuck, unless |H_i| > Ms_i; |phi_i| > h_i: contact).
+///
+/// At most SP_NL_MAX_ELEMENTS elements (each shaft with backlash, each mass with Coulomb
+/// friction or stiction, is one), so at most 2^4 = 16 modes.
+#define SP_NL_MAX_ELEMENTS 4
+#define SP_NL_MAX_MODES (1 << SP_NL_MAX_ELEMENTS)
+/// Events (contact made or lost, a mass sticking, breaking away or reversing) handled in
+/// one step; sp_step_nl reports SP_NL_CAPPED when more fall in a step.
+#define SP_NL_MAX_EVENTS 4
+/// Sub-step ladder: levels L (SP_NL_MIN_LEVELS <= L <= SP_NL_MAX_LEVELS), the least with
+/// rho h <= 1/16 at the finest sub-step h = T / 2^L, where rho = ||(|A|)^2||_1^(1/2) bounds
+/// the rate of every mode (|A| the elementwise magnitude of the all-contact, all-sliding
+/// matrix, which bounds every mode's). Events are bracketed to one sub-step by bisection on
+/// the ladder (exponentials at T / 2^j, j = 0..L) and then located inside it by regula
+/// falsi (Illinois, SP_NL_REFINE iterations) on the event function, the state at a
+/// fraction of h from a Taylor polynomial of SP_NL_TAYLOR_TERMS terms of the mode's
+/// exp(A theta h) (truncation about (1/16)^7 / 7! relative).
+#define SP_NL_MIN_LEVELS 4
+#define SP_NL_MAX_LEVELS 20
+#define SP_NL_REFINE 4
+#define SP_NL_TAYLOR_TERMS 6
+/// The return value of sp_step_nl when more than SP_NL_MAX_EVENTS events fell in the
+/// step: the first SP_NL_MAX_EVENTS were located, the rest of the step ran in the mode
+/// they left (its state is still consistent: stuck speeds stay 0), the next step reads
+/// the mode afresh.
+#define SP_NL_CAPPED (SP_NL_MAX_EVENTS + 1)
+
+/// Rows R = nx + n (the states and the angle increments) and columns C = R + nu + k of
+/// one mode's coefficient block, for n masses and k elements (nx <= 2 n).
+#define SP_NL_ROWS(n) (3 * (n))
+#define SP_NL_COLS(n, k) (SP_NL_ROWS(n) + SP_NU(n) + (k))
+/// Coefficients of a plant with n masses, k elements and L levels, in sp_real_t elements
+/// (an upper bound; sp_nl_coeff_len gives the exact count): the output map (3 n), then
+/// per mode the continuous matrix times h, the L + 1 exponentials minus I, and k rows of
+/// holding torques.
+#define SP_NL_COEFF_LEN(n, k, levels) \
+    (3 * (n) + (1 << (k)) * (((levels) + 2) * SP_NL_ROWS(n) + (k)) * SP_NL_COLS(n, k))
+/// Workspace for sp_nl_init, in doubles.
+#define SP_NL_WORK_LEN(n) \
+    (10 * SP_NL_COLS(n, SP_NL_MAX_ELEMENTS) * SP_NL_COLS(n, SP_NL_MAX_ELEMENTS))
+
+/// Kinds of element.
+typedef enum {
+    sp_nl_backlash = 0,  ///< the gap of a shaft
+    sp_nl_friction = 1   ///< Coulomb friction and stiction on a mass
+} sp_nl_kind_t;
+
+/// One element: its kind, its mass (0-based), its state slot (the shaft's twist or the
+/// mass's speed) and its constants in sp_real_t.
+typedef struct {
+    sp_nl_kind_t kind;
+    int mass;
+    int slot;
+    sp_real_t half_gap;   ///< h_i = g_i / 2, rad (backlash)
+    sp_real_t coulomb;    ///< Mf_i, N m (friction)
+    sp_real_t stiction;   ///< Ms_i (Mf_i when the component gives 0), N m (friction)
+} sp_nl_element_t;
+
+/// A plant with piecewise-linear elements, stepped by sp_step_nl. The coefficients are
+/// caller storage (sp_nl_coeff_len elements), shareable by any number of states.
+typedef struct {
+    int n_masses;
+    int n_states;                         ///< nx, as sp_chain_states
+    int angles;
+    int n_elements;                       ///< k, 1..SP_NL_MAX_ELEMENTS
+    int levels;                           ///< L of the sub-step ladder
+    int rows;                             ///< R = nx + n angles
+    int cols;                             ///< C = R + nu + k
+    double step_s;
+    sp_nl_element_t element[SP_NL_MAX_ELEMENTS];
+    int backlash_of[SP_MAX_MASSES];       ///< element of shaft i's gap, or -1
+    unsigned char twist[SP_MAX_MASSES];   ///< state slot of phi_i, n_states without one
+    unsigned char drive[SP_MAX_MASSES];   ///< slot of the speed driving shaft i in the
+                                          ///< step's vector (w_0's for shaft 1)
+    const sp_real_t *coeff;
+} sp_nl_t;
+
+/// Number of piecewise-linear elements of a chain (may exceed SP_NL_MAX_ELEMENTS; 0 for a
+/// linear chain or NULL). Cost: O(n).
+int sp_nl_elements(const sp_chain_t *chain);
+
+/// Exact number of coefficients sp_nl_init needs for this chain and step, or 0 when it
+/// would fail (invalid chain or step, no element or too many, a step so long that the
+/// ladder would need more than SP_NL_MAX_LEVELS levels, a NULL pointer or work_len below
+/// SP_NL_WORK_LEN(n) doubles, used only during the call). Cost: O(R^3); stack: under 2 KB.
+size_t sp_nl_coeff_len(const sp_chain_t *chain, double step_s, double *work, size_t work_len);
+
+/// Discretises every mode of a chain with 1..SP_NL_MAX_ELEMENTS elements at step step_s
+/// (exact zero-order hold, computed in double, rounded once to sp_real_t) into storage
+/// (storage_len >= sp_nl_coeff_len; work_len >= SP_NL_WORK_LEN(n) doubles, used only
+/// during the call). Gears and parents are allowed. Returns SP_OK or a negative status
+/// with diag (may be NULL): SP_ERR_ARGUMENT (a NULL pointer), SP_ERR_COUNT,
+/// SP_ERR_PARAMETER (the chain's, or sp_param_coulomb with the mass of the first element
+/// beyond SP_NL_MAX_ELEMENTS, or with mass 0 for a chain without elements), SP_ERR_STEP
+/// (not positive and finite, or so long that rho T / 2^SP_NL_MAX_LEVELS > 1/16),
+/// SP_ERR_STORAGE or SP_ERR_NUMERIC. Cost: 2^k (L + 2) exponentials of C x C matrices.
+sp_status_t sp_nl_init(sp_nl_t *nl, const sp_chain_t *chain, double step_s,
+                       sp_real_t *storage, size_t storage_len, double *work,
+                       size_t work_len, sp_diag_t *diag);
+
+/// One fixed step of a plant with piecewise-linear elements, the counterpart of sp_step
+/// (same x, u and y; outputs at the start of the step, u held over it). Between events
+/// the state moves with its mode's exponential, so a step without events is one
+/// R x C matrix-vector product (plus the event tests, one dot product per element).
+/// Accuracy: an event is located to the rounding of the event function (|time error|
+/// below 1e-9 T for the default plant at T = 1 ms, so signals meet 1e-6 of their scale
+/// with a wide margin); at an event the state is carried over exactly (a stuck speed is
+/// set to 0, a twist that makes or loses contact to +-h_i), so no switch adds energy.
+/// Limitation: the event tests run at the ends of the ladder's sub-steps, so a contact
+/// that is made and lost again within one step without showing at its end is not seen.
+/// Returns the number of events located, 0..SP_NL_MAX_EVENTS (a break-away at the start
+/// of the step counts as one), or SP_NL_CAPPED. Worst-case cost per step:
+/// SP_NL_MAX_EVENTS (2 L + SP_NL_TAYLOR_TERMS (SP_NL_REFINE + 2)) + 1 products of R x C
+/// (for the default two-mass plant with one element, L = 4: about 200 products of 6 x 10),
+/// stack under 3 KB with SP_MAX_MASSES 64. No allocation; cannot fail by contract (nl
+/// initialised, no NULL pointer).
+int sp_step_nl(const sp_nl_t *nl, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
 
 /// exp(a) of an n-by-n row-major matrix by scaling and squaring with a Pade approximant
 /// (Higham 2005). out may not alias a. work needs SP_EXPM_WORK_LEN(n) doubles.

@@ -30,6 +30,11 @@ static inline void advance(sp_real_t *restrict frac, sp_real_t *restrict turns, 
     *frac = f - whole;
 }
 
+void sp_angle_advance(sp_real_t *frac, sp_real_t *turns, sp_real_t d, sp_real_t *theta)
+{
+    advance(frac, turns, d, theta);
+}
+
 /* One mass at a time, a dot product along its row of [G H] (stride n): short loops keep
  * the code small on a microcontroller, where the chains are short anyway. */
 void sp_angle_dense(const sp_plant_t *restrict p, const sp_real_t *restrict h,

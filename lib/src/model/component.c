@@ -65,6 +65,15 @@ sp_status_t sp_component_validate(const sp_component_t *c, sp_diag_t *diag)
         bad = sp_param_friction;
     } else if (!isfinite(c->gear_ratio)) {
         bad = sp_param_gear;
+    } else if (!is_nonnegative_finite(c->backlash_rad) ||
+               (c->backlash_rad > 0.0 && !(c->stiffness_nm_rad > 0.0))) {
+        /* A gap needs a spring to close on: without stiffness there is no contact. */
+        bad = sp_param_backlash;
+    } else if (!is_nonnegative_finite(c->coulomb_nm)) {
+        bad = sp_param_coulomb;
+    } else if (!is_nonnegative_finite(c->stiction_nm) ||
+               (c->stiction_nm > 0.0 && c->stiction_nm < c->coulomb_nm)) {
+        bad = sp_param_stiction;
     }
     if (diag != NULL) {
         diag->param = bad;

@@ -16,6 +16,7 @@
 #define sp_eig_hessenberg sp_eig_hessenberg_f
 #define sp_angle_dense sp_angle_dense_f
 #define sp_angle_component sp_angle_component_f
+#define sp_angle_advance sp_angle_advance_f
 #endif
 
 /* The component method's coefficients: per mass, SP_COMPONENT_COEFFS values, the speed
@@ -65,5 +66,9 @@ void sp_angle_dense(const sp_plant_t *p, const sp_real_t *h, sp_real_t *x, const
                     sp_real_t *y);
 void sp_angle_component(const sp_plant_t *p, const sp_real_t *ka, sp_real_t *x,
                         const sp_real_t *u, sp_real_t *y);
+
+/* One angle's advance by d turns, with the kernel's renormalisation; *theta gets the angle
+ * (rad) before it. For the nonlinear step, which integrates the increments itself. */
+void sp_angle_advance(sp_real_t *frac, sp_real_t *turns, sp_real_t d, sp_real_t *theta);
 
 #endif

@@ -28,6 +28,9 @@ const char *sp_param_name(sp_param_t param)
     case sp_param_count: return "number of masses";
     case sp_param_gear: return "gear";
     case sp_param_parent: return "parent";
+    case sp_param_backlash: return "backlash";
+    case sp_param_coulomb: return "coulomb";
+    case sp_param_stiction: return "stiction";
     default: return "unknown parameter";
     }
 }
