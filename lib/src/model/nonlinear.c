@@ -507,6 +507,25 @@ static int rest_or_slide(nl_mode_t *s, int e, sp_real_t *z)
     return 0;
 }
 
+/* Every stuck mass whose holding torque exceeds Ms at z (a switch elsewhere can make it
+ * jump: contact adds its damping moment) breaks away at once. Returns how many did. */
+static int break_away(nl_mode_t *s, sp_real_t *z)
+{
+    int events = 0;
+    for (int e = 0; e < s->nl->n_elements; ++e) {
+        const sp_nl_element_t *el = &s->nl->element[e];
+        if (el->kind == sp_nl_friction && !mode_on(s->mode, e)) {
+            const sp_real_t h = hold_torque(s, e, z);
+            if (h > el->stiction || h < -el->stiction) {
+                set_on(s, e, 1, sign_of(h));
+                ++events;
+            }
+        }
+    }
+    set_constants(s, z);
+    return events;
+}
+
 /* Element e's event at z: the mode switches and the state is carried over exactly. */
 static void switch_mode(nl_mode_t *s, int e, sp_real_t *z)
 {
@@ -622,7 +641,8 @@ static sp_real_t locate(const nl_mode_t *s, const sp_real_t *za, sp_real_t lo,
         }
         const sp_real_t fa = margin(s, e, sd, za);
         const sp_real_t span = fa - fb;
-        const sp_real_t at = span > (sp_real_t)0 ? lo + (one - lo) * (fa / span) : lo;
+        const sp_real_t at =
+            span > (sp_real_t)0 && fa > (sp_real_t)0 ? lo + (one - lo) * (fa / span) : lo;
         if (at <= best) {
             best = at;
             *which = e;
@@ -722,7 +742,7 @@ int sp_step_nl(const sp_nl_t *nl, sp_real_t *x, const sp_real_t *u, sp_real_t *y
         frac = locate(&s, z, frac, z1, at, &which);
         copy(z, at, C);
         switch_mode(&s, which, z);
-        ++events;
+        events += 1 + break_away(&s, z);
         if (!(frac < (sp_real_t)1)) {
             ++t;
             frac = (sp_real_t)0;
