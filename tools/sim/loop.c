@@ -63,10 +63,12 @@ static int nl_setup(const pf_plant_t *plant, const char *plant_path, const sp_ch
     sp_diag_t diag = {0, sp_param_none};
     const size_t len = scratch != NULL ? sp_nl_coeff_len(chain, plant->step_s, scratch, work_len) : 0;
     *storage = len > 0 ? malloc(len * sizeof **storage) : NULL;
-    const int status = *storage != NULL
-                           ? sp_nl_init(nl, chain, plant->step_s, *storage, len, scratch, work_len,
-                                        &diag)
-                           : SP_ERR_STORAGE;
+    /* Without storage the call still names the chain's problem (storage is checked last). */
+    sp_real_t none = (sp_real_t)0;
+    const int status = scratch != NULL ? sp_nl_init(nl, chain, plant->step_s,
+                                                    *storage != NULL ? *storage : &none, len,
+                                                    scratch, work_len, &diag)
+                                       : SP_ERR_STORAGE;
     free(scratch);
     if (status == SP_OK) {
         return 0;
