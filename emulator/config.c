@@ -604,6 +604,48 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
     }
 }
 
+/* Backlash and friction: their modes discretised in malloc'd storage, and the emulator
+ * stepping them. Returns 0, or -1 with a message. */
+static int setup_nonlinear(emu_config_t *cfg, sp_emu_t *emu, const sp_chain_t *chain,
+                           pf_error_t *err)
+{
+    cfg->nl_coeff = NULL;
+    if (sp_nl_elements(chain) == 0) {
+        return 0;
+    }
+    const size_t work_len = (size_t)SP_NL_WORK_LEN(chain->n_masses);
+    double *work = malloc(work_len * sizeof *work);
+    const size_t len = work != NULL ? sp_nl_coeff_len(chain, cfg->plant_file.step_s, work, work_len) : 0;
+    cfg->nl_coeff = len > 0 ? malloc(len * sizeof *cfg->nl_coeff) : NULL;
+    sp_real_t none = (sp_real_t)0;
+    sp_diag_t diag = {0, sp_param_none};
+    int status = work != NULL ? sp_nl_init(&cfg->nl, chain, cfg->plant_file.step_s,
+                                           cfg->nl_coeff != NULL ? cfg->nl_coeff : &none, len,
+                                           work, work_len, &diag)
+                              : SP_ERR_STORAGE;
+    free(work);
+    if (status == SP_OK) {
+        status = sp_emu_use_nonlinear(emu, &cfg->nl);
+    }
+    if (status != SP_OK) {
+        if (diag.mass > 0) {
+            snprintf(err->text, sizeof err->text,
+                     "%s: masses[%d].%s: mass %d ('%s'): %s (at most %d backlash and "
+                     "friction elements)",
+                     cfg->path, diag.mass, sp_param_name(diag.param), diag.mass,
+                     cfg->plant_file.names[diag.mass - 1], sp_status_str(status),
+                     SP_NL_MAX_ELEMENTS);
+        } else {
+            snprintf(err->text, sizeof err->text, "%s: backlash and friction: %s", cfg->path,
+                     sp_status_str(status));
+        }
+        free(cfg->nl_coeff);
+        cfg->nl_coeff = NULL;
+        return -1;
+    }
+    return 0;
+}
+
 int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t state_len,
                      const char *const override[sp_emu_key_count], pf_error_t *err)
 {
@@ -676,13 +718,15 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
         }
         return -1;
     }
-    return 0;
+    return setup_nonlinear(cfg, emu, &chain, err);
 }
 
 void emu_config_free(emu_config_t *cfg)
 {
     free(cfg->coeff);
     cfg->coeff = NULL;
+    free(cfg->nl_coeff);
+    cfg->nl_coeff = NULL;
     free(cfg->udbc);
     cfg->udbc = NULL;
     cfg->can.udbc = NULL;

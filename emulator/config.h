@@ -29,6 +29,9 @@ typedef struct {
     /* The discretised plant and its storage (malloc'd by emu_config_plant). */
     sp_plant_t plant;
     sp_real_t *coeff;
+    /* Its backlash and friction, when it has any (nl_coeff malloc'd, else NULL). */
+    sp_nl_t nl;
+    sp_real_t *nl_coeff;
     /* The dbc profile's table and what resolving it found (malloc'd; NULL for the other
      * profiles). */
     emu_dbcmap_t *udbc;

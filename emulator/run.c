@@ -405,6 +405,12 @@ static void print_summary(const run_t *r)
                     "watchdog trips %lu\n",
             (unsigned long)c->overruns, (unsigned long)c->tx_dropped, r->tx_retried,
             (unsigned long)c->saturations, (unsigned long)c->watchdog_trips);
+    if (r->emu.nl_capped > 0u) {
+        fprintf(stderr,
+                "  warning: in %lu steps more than %d backlash or friction events fell in one "
+                "step (the rest of each ran without locating them; use a shorter step)\n",
+                (unsigned long)r->emu.nl_capped, SP_NL_MAX_EVENTS);
+    }
     if (!r->lockstep) {
         print_percentiles(stderr, "wake latency", &r->wake);
     }
@@ -437,6 +443,9 @@ static int write_json(const run_t *r, const char *path)
     fprintf(out, "  \"tx_dropped\": %lu,\n  \"tx_retried\": %llu,\n  \"saturations\": %lu,\n",
             (unsigned long)c->tx_dropped, r->tx_retried, (unsigned long)c->saturations);
     fprintf(out, "  \"watchdog_trips\": %lu,\n", (unsigned long)c->watchdog_trips);
+    if (r->emu.nl != NULL) {
+        fprintf(out, "  \"nonlinear_capped_steps\": %lu,\n", (unsigned long)r->emu.nl_capped);
+    }
     if (r->cfg.udbc != NULL) {
         /* The dbc profile's frames by message of the user's DBC. */
         const sp_udbc_t *d = &r->emu.drive.udbc;

@@ -94,15 +94,15 @@ int main(int argc, char **argv)
     }
     /* Mass 1 tied to the frame (a bench with a clamped end), so every mode oscillates. */
     const sp_component_t undamped[3] = {
-        {0.012, 2000.0, 0.0, 0.0, 0.0, 0},
-        {0.020, 850.0, 0.0, 0.0, 0.0, 0},
-        {0.030, 1200.0, 0.0, 0.0, 0.0, 0},
+        {0.012, 2000.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0},
+        {0.020, 850.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0},
+        {0.030, 1200.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0},
     };
     /* Damping ratios near 1e-5: the energy falls by about a factor 10 over 10^7 steps. */
     const sp_component_t light[3] = {
-        {0.012, 2000.0, 4e-5, 0.0, 0.0, 0},
-        {0.020, 850.0, 4e-5, 0.0, 0.0, 0},
-        {0.030, 1200.0, 4e-5, 0.0, 0.0, 0},
+        {0.012, 2000.0, 4e-5, 0.0, 0.0, 0, 0.0, 0.0, 0.0},
+        {0.020, 850.0, 4e-5, 0.0, 0.0, 0, 0.0, 0.0, 0.0},
+        {0.030, 1200.0, 4e-5, 0.0, 0.0, 0, 0.0, 0.0, 0.0},
     };
     const sp_chain_t a = {undamped, 3, 0};
     const sp_chain_t b = {light, 3, 0};

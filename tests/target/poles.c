@@ -41,7 +41,7 @@ int main(void)
     double best_excess = 0.0;
     for (int k = 0; k < PL_CANDIDATES; ++k) {
         const double c = c0 * (1.0 + (double)k / 97.0);
-        const sp_component_t mass = {inertia, c, 2.0 * zeta * sqrt(c * inertia), 0.0, 0.0, 0};
+        const sp_component_t mass = {inertia, c, 2.0 * zeta * sqrt(c * inertia), 0.0, 0.0, 0, 0.0, 0.0, 0.0};
         const sp_chain_t chain = {&mass, 1, 0};
         if (pk_float(&chain, step_s, w0, phi0, PL_BLOCKS, PL_BLOCKS, &f) != 0 ||
             pk_double(&chain, step_s, w0, phi0, PL_BLOCKS, PL_BLOCKS, &d) != 0) {
@@ -70,7 +70,7 @@ int main(void)
         return 1;
     }
     const double c = c0 * (1.0 + (double)best / 97.0);
-    const sp_component_t mass = {inertia, c, 2.0 * zeta * sqrt(c * inertia), 0.0, 0.0, 0};
+    const sp_component_t mass = {inertia, c, 2.0 * zeta * sqrt(c * inertia), 0.0, 0.0, 0, 0.0, 0.0, 0.0};
     const sp_chain_t chain = {&mass, 1, 0};
     /* Steps for the float energy to double, and a sixteenth of that in double. */
     const long nf = PL_BLOCKS * (long)ceil(log(2.0) / (2.0 * best_excess) / PL_BLOCKS);

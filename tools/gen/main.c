@@ -216,7 +216,8 @@ static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
     fprintf(out, "/** The step in nanoseconds, rounded, for timer set-up. */\n");
     fprintf(out, "#define %s_STEP_NS %ldL\n", upper, step_ns);
     fprintf(out, "/** The step and the chain's parameters, {inertia, stiffness, damping,\n"
-                 " *  friction, gear ratio (0: none), parent (0: the previous mass)} per mass\n"
+                 " *  friction, gear ratio (0: none), parent (0: the previous mass), backlash,\n"
+                 " *  Coulomb, stiction (0: none)} per mass\n"
                  " *  (SI), for a firmware that discretises at start-up (sp_plant_init) after\n"
                  " *  changing some of them. */\n");
     fprintf(out, "#define %s_STEP_S ", upper);
@@ -233,7 +234,8 @@ static void write_header(FILE *out, const char *path, const pf_plant_t *pf,
         }
         fputs(", ", out);
         print_double(out, c->gear_ratio);
-        fprintf(out, ", %d}, /* ", c->parent);
+        /* Backlash, Coulomb and stiction: sixpole-gen refuses plants with them, so 0. */
+        fprintf(out, ", %d, 0.0, 0.0, 0.0}, /* ", c->parent);
         print_comment_text(out, pf->names[i][0] != '\0' ? pf->names[i] : "unnamed");
         fputs(" */ \\\n", out);
     }
@@ -396,6 +398,20 @@ int main(int argc, char **argv)
     }
 
     const sp_chain_t chain = {pf.components, pf.n_masses, angles};
+    for (int i = 0; i < pf.n_masses; ++i) {
+        const sp_component_t *c = &pf.components[i];
+        if (c->backlash_rad > 0.0 || c->coulomb_nm > 0.0 || c->stiction_nm > 0.0) {
+            fprintf(stderr,
+                    "sixpole-gen: %s: masses[%d].%s: mass %d (%s): sixpole-gen does not yet "
+                    "generate the mode tables of backlash and Coulomb friction (sp_nl_init "
+                    "computes them at start-up on a host; sixpole-sim and sixpole-emu step "
+                    "them): remove the key for a linear firmware plant\n",
+                    path, i + 1,
+                    c->backlash_rad > 0.0 ? "backlash" : (c->coulomb_nm > 0.0 ? "coulomb" : "stiction"),
+                    i + 1, pf.names[i]);
+            return 1;
+        }
+    }
     gen_plant_t plant;
     plant.coeff = calloc((size_t)SP_COEFF_LEN(pf.n_masses), sizeof *plant.coeff);
     if (plant.coeff == NULL) {

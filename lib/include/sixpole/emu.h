@@ -324,6 +324,10 @@ typedef struct {
         sp_cia402_t cia402;                     ///< profile cia402
         sp_udbc_t udbc;                         ///< profile udbc
     } drive;
+    const sp_nl_t *nl;                          ///< the plant's backlash and friction
+                                                ///< (sp_emu_use_nonlinear), NULL: none
+    uint32_t nl_capped;                         ///< steps in which sp_step_nl reported
+                                                ///< SP_NL_CAPPED (saturates)
 } sp_emu_t;
 
 /// Writes v to p[0..3], least significant byte first. O(1); stack under 32 bytes.
@@ -446,6 +450,12 @@ sp_status_t sp_emu_id_clash(const sp_emu_config_t *cfg, const sp_plant_t *plant,
 /// plant. Cost: O(n) plus the clash check; stack under 600 bytes.
 sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_config_t *cfg,
                         sp_real_t *state, size_t state_len, sp_emu_key_t *key);
+
+/// Steps the plant through sp_step_nl with nl (the same chain, step and angles as the
+/// plant given to sp_emu_init, with its backlash and friction) instead of sp_step; NULL
+/// goes back to sp_step. Call after sp_emu_init. Returns SP_OK, or SP_ERR_ARGUMENT (emu
+/// NULL, or nl's masses, states, angles or step not the plant's). Cost: O(1).
+sp_status_t sp_emu_use_nonlinear(sp_emu_t *emu, const sp_nl_t *nl);
 
 /// Back to the start state: zero plant state, zero held load torques and w_0, motor
 /// torque at the watchdog value, counters unsynchronised, watchdog tripped (if on), step

@@ -268,6 +268,8 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     }
 
     emu->plant = plant;
+    emu->nl = NULL;
+    emu->nl_capped = 0u;
     emu->x = state;
     emu->cfg = *cfg;
     emu->output_on = 1;
@@ -354,7 +356,12 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     case sp_profile_udbc: emu_udbc_before_step(emu); break;
     case sp_profile_count: break;
     }
-    sp_step(emu->plant, emu->x, emu->u, emu->y);
+    if (emu->nl == NULL) {
+        sp_step(emu->plant, emu->x, emu->u, emu->y);
+    } else {
+        emu_add_saturating(&emu->nl_capped,
+                           sp_step_nl(emu->nl, emu->x, emu->u, emu->y) == SP_NL_CAPPED ? 1u : 0u);
+    }
     emu->step = k + 1u;
     emu_add_saturating(&emu->counts.steps, 1u);
     switch (emu->cfg.profile) {
@@ -365,6 +372,23 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     case sp_profile_count: break;
     }
     return 0u;
+}
+
+sp_status_t sp_emu_use_nonlinear(sp_emu_t *emu, const sp_nl_t *nl)
+{
+    if (emu == NULL) {
+        return SP_ERR_ARGUMENT;
+    }
+    if (nl != NULL) {
+        const sp_plant_t *p = emu->plant;
+        const double ds = nl->step_s - p->step_s;
+        if (nl->n_masses != p->n_masses || nl->n_states != p->n_states ||
+            nl->angles != p->angles || ds > 0.0 || ds < 0.0) {
+            return SP_ERR_ARGUMENT;
+        }
+    }
+    emu->nl = nl;
+    return SP_OK;
 }
 
 void sp_emu_overrun(sp_emu_t *emu, uint32_t missed)

@@ -38,7 +38,7 @@ static void check(int ok, const char *what, const char *label, double got, doubl
 static sp_component_t make(double inertia, double stiffness, double damping,
                            double friction)
 {
-    sp_component_t c = {0.0, 0.0, 0.0, 0.0, 0.0, 0};
+    sp_component_t c = {0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0};
     c.inertia_kg_m2 = inertia;
     c.stiffness_nm_rad = stiffness;
     c.damping_nms_rad = damping;
@@ -540,28 +540,28 @@ int main(int argc, char **argv)
 {
     /* (I, c, b, d): every regime, its boundaries, c = 0, and extreme scales. */
     const case_t cases[] = {
-        {"default load", {0.030, 850.0, 0.35, 0.01, 0.0, 0}},
-        {"default motor (c = b = 0)", {0.012, 0.0, 0.0, 0.002, 0.0, 0}},
-        {"light damping", {1.0, 100.0, 0.2, 0.0, 0.0, 0}},
-        {"moderate damping", {2.0, 50.0, 3.0, 1.0, 0.0, 0}},
-        {"critical exactly", {1.0, 1.0, 1.5, 0.5, 0.0, 0}},
-        {"critical - 1e-12", {1.0, 1.0 - 1e-12, 1.5, 0.5, 0.0, 0}},
-        {"critical + 1e-12", {1.0, 1.0 + 1e-12, 1.5, 0.5, 0.0, 0}},
-        {"critical - 1e-8", {1.0, 1.0 - 1e-8, 1.5, 0.5, 0.0, 0}},
-        {"critical + 1e-8", {1.0, 1.0 + 1e-8, 1.5, 0.5, 0.0, 0}},
-        {"critical - 1e-4", {1.0, 1.0 - 1e-4, 1.5, 0.5, 0.0, 0}},
-        {"critical + 1e-4", {1.0, 1.0 + 1e-4, 1.5, 0.5, 0.0, 0}},
-        {"overdamped", {0.5, 2.0, 4.0, 1.0, 0.0, 0}},
-        {"strongly overdamped", {0.01, 1e-3, 20.0, 5.0, 0.0, 0}},
-        {"c = 0", {0.2, 0.0, 0.7, 0.1, 0.0, 0}},
-        {"c = 0, d = 0", {0.2, 0.0, 0.7, 0.0, 0.0, 0}},
-        {"c tiny", {0.2, 1e-14, 0.7, 0.1, 0.0, 0}},
-        {"undamped", {0.05, 2000.0, 0.0, 0.0, 0.0, 0}},
-        {"friction only", {0.05, 2000.0, 0.0, 0.3, 0.0, 0}},
-        {"pure inertia", {0.7, 0.0, 0.0, 0.0, 0.0, 0}},
-        {"small and stiff", {1e-6, 1e6, 1e-3, 0.0, 0.0, 0}},
-        {"large and soft", {1e3, 1e-3, 1e-2, 1e-1, 0.0, 0}},
-        {"large damping", {1e-4, 1e4, 1e3, 1e2, 0.0, 0}},
+        {"default load", {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"default motor (c = b = 0)", {0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"light damping", {1.0, 100.0, 0.2, 0.0, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"moderate damping", {2.0, 50.0, 3.0, 1.0, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"critical exactly", {1.0, 1.0, 1.5, 0.5, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"critical - 1e-12", {1.0, 1.0 - 1e-12, 1.5, 0.5, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"critical + 1e-12", {1.0, 1.0 + 1e-12, 1.5, 0.5, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"critical - 1e-8", {1.0, 1.0 - 1e-8, 1.5, 0.5, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"critical + 1e-8", {1.0, 1.0 + 1e-8, 1.5, 0.5, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"critical - 1e-4", {1.0, 1.0 - 1e-4, 1.5, 0.5, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"critical + 1e-4", {1.0, 1.0 + 1e-4, 1.5, 0.5, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"overdamped", {0.5, 2.0, 4.0, 1.0, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"strongly overdamped", {0.01, 1e-3, 20.0, 5.0, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"c = 0", {0.2, 0.0, 0.7, 0.1, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"c = 0, d = 0", {0.2, 0.0, 0.7, 0.0, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"c tiny", {0.2, 1e-14, 0.7, 0.1, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"undamped", {0.05, 2000.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"friction only", {0.05, 2000.0, 0.0, 0.3, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"pure inertia", {0.7, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"small and stiff", {1e-6, 1e6, 1e-3, 0.0, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"large and soft", {1e3, 1e-3, 1e-2, 1e-1, 0.0, 0, 0.0, 0.0, 0.0}},
+        {"large damping", {1e-4, 1e4, 1e3, 1e2, 0.0, 0, 0.0, 0.0, 0.0}},
     };
     size_t n = sizeof cases / sizeof cases[0];
     size_t i;

@@ -569,27 +569,27 @@ void halves_case(const Case &cs)
 
 void errors()
 {
-    const sp_component_t good = {0.01, 100.0, 0.1, 0.0, 0.0, 0};
+    const sp_component_t good = {0.01, 100.0, 0.1, 0.0, 0.0, 0, 0.0, 0.0, 0.0};
     struct Bad {
         sp_component_t k;
         sp_param_t param;
     };
     const Bad bad[] = {
-        {{0.0, 1.0, 0.0, 0.0, 0.0, 0}, sp_param_inertia},
-        {{-1.0, 1.0, 0.0, 0.0, 0.0, 0}, sp_param_inertia},
-        {{NAN, 1.0, 0.0, 0.0, 0.0, 0}, sp_param_inertia},
-        {{INFINITY, 1.0, 0.0, 0.0, 0.0, 0}, sp_param_inertia},
-        {{1.0, -1.0, 0.0, 0.0, 0.0, 0}, sp_param_stiffness},
-        {{1.0, INFINITY, 0.0, 0.0, 0.0, 0}, sp_param_stiffness},
-        {{1.0, 1.0, -0.1, 0.0, 0.0, 0}, sp_param_damping},
-        {{1.0, 1.0, NAN, 0.0, 0.0, 0}, sp_param_damping},
-        {{1.0, 1.0, 0.0, -2.0, 0.0, 0}, sp_param_friction},
-        {{1.0, 1.0, 0.0, INFINITY, 0.0, 0}, sp_param_friction},
-        {{1.0, 1.0, 0.0, 0.0, NAN, 0}, sp_param_gear},
-        {{1.0, 1.0, 0.0, 0.0, -INFINITY, 0}, sp_param_gear},
-        {{1.0, 1.0, 0.0, 0.0, 0.0, -1}, sp_param_parent},
-        {{1.0, 1.0, 0.0, 0.0, 0.0, 4}, sp_param_parent},
-        {{1.0, 1.0, 0.0, 0.0, 2.0, 5}, sp_param_parent},
+        {{0.0, 1.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}, sp_param_inertia},
+        {{-1.0, 1.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}, sp_param_inertia},
+        {{NAN, 1.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}, sp_param_inertia},
+        {{INFINITY, 1.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}, sp_param_inertia},
+        {{1.0, -1.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}, sp_param_stiffness},
+        {{1.0, INFINITY, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}, sp_param_stiffness},
+        {{1.0, 1.0, -0.1, 0.0, 0.0, 0, 0.0, 0.0, 0.0}, sp_param_damping},
+        {{1.0, 1.0, NAN, 0.0, 0.0, 0, 0.0, 0.0, 0.0}, sp_param_damping},
+        {{1.0, 1.0, 0.0, -2.0, 0.0, 0, 0.0, 0.0, 0.0}, sp_param_friction},
+        {{1.0, 1.0, 0.0, INFINITY, 0.0, 0, 0.0, 0.0, 0.0}, sp_param_friction},
+        {{1.0, 1.0, 0.0, 0.0, NAN, 0, 0.0, 0.0, 0.0}, sp_param_gear},
+        {{1.0, 1.0, 0.0, 0.0, -INFINITY, 0, 0.0, 0.0, 0.0}, sp_param_gear},
+        {{1.0, 1.0, 0.0, 0.0, 0.0, -1, 0.0, 0.0, 0.0}, sp_param_parent},
+        {{1.0, 1.0, 0.0, 0.0, 0.0, 4, 0.0, 0.0, 0.0}, sp_param_parent},
+        {{1.0, 1.0, 0.0, 0.0, 2.0, 5, 0.0, 0.0, 0.0}, sp_param_parent},
     };
     for (const Bad &b : bad) {
         std::vector<sp_component_t> k(5, good);

@@ -1157,7 +1157,7 @@ static void test_period_steps(void)
  * plant without angles is refused, and the kind is off by default. */
 static void test_angle_kind(void)
 {
-    static sp_component_t comp[1] = {{0.01, 0.0, 0.0, 0.0, 0.0, 0}};
+    static sp_component_t comp[1] = {{0.01, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     static sp_real_t coeff[SP_COEFF_LEN(1)];
     static double work[SP_WORK_LEN(1)];
     sp_real_t x[SP_STATE_LEN(1)];

@@ -514,7 +514,7 @@ static void test_closed_loop_plant(void)
 {
     const double inertia = 0.012;
     const double friction = 0.002;
-    sp_component_t comp = {0.012, 0.0, 0.0, 0.002, 0.0, 0};
+    sp_component_t comp = {0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0};
     sp_chain_t chain;
     sp_plant_t plant;
     sp_real_t coeff[SP_COEFF_LEN(1)];
@@ -582,7 +582,7 @@ static void test_closed_loop_plant(void)
  * frames, rejections map to the generic outcomes. */
 static void test_through_emulator(void)
 {
-    sp_component_t comp[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}};
+    sp_component_t comp[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0}};
     sp_chain_t chain;
     sp_plant_t plant;
     sp_real_t coeff[SP_COEFF_LEN(2)];

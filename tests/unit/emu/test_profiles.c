@@ -22,8 +22,8 @@ static void check(int ok, const char *what)
 int main(void)
 {
     /* No gear (ratio 0) and each shaft on the previous mass (parent 0). */
-    static const sp_component_t masses[] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0},
-                                            {0.030, 850.0, 0.35, 0.01, 0.0, 0}};
+    static const sp_component_t masses[] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0},
+                                            {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0}};
     static const sp_emu_profile_t absent[] = {sp_profile_odrive, sp_profile_cia402,
                                               sp_profile_udbc};
     static sp_real_t coeff[SP_COEFF_LEN(2)];

@@ -459,9 +459,9 @@ static rig_t rig;
 static void make_plant(int angles)
 {
     static const sp_component_t comp[N_MASSES] = {
-        {0.012, 0.0, 0.0, 0.002, 0.0, 0},
-        {0.030, 850.0, 0.35, 0.01, 0.0, 0},
-        {0.050, 400.0, 0.2, 0.02, 0.0, 0}};
+        {0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0},
+        {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0},
+        {0.050, 400.0, 0.2, 0.02, 0.0, 0, 0.0, 0.0, 0.0}};
     memcpy(rig.comp, comp, sizeof comp);
     rig.chain.components = rig.comp;
     rig.chain.n_masses = N_MASSES;

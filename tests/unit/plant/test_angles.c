@@ -57,7 +57,7 @@ static void test_rigid_mass_closed_form(void)
     const double step = 1e-3;
     const int steps = 3000;
     for (int m = 0; m < 3; ++m) {
-        const sp_component_t k = {inertia, 0.0, 0.0, 0.0, 0.0, 0};
+        const sp_component_t k = {inertia, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0};
         sp_plant_t p;
         CHECK(init(&p, coeff, &k, 1, 1, step, methods[m]) == SP_OK);
         CHECK(p.angles == 1);
@@ -85,7 +85,7 @@ static void test_rigid_mass_closed_form(void)
         CHECK_CLOSE(worst_y, 0.0, bound * TWO_PI);
     }
     const double friction = 0.02;
-    const sp_component_t k = {inertia, 0.0, 0.0, friction, 0.0, 0};
+    const sp_component_t k = {inertia, 0.0, 0.0, friction, 0.0, 0, 0.0, 0.0, 0.0};
     sp_plant_t p;
     CHECK(init(&p, coeff, &k, 1, 1, step, sp_method_zoh) == SP_OK);
     sp_real_t x[SP_STATE_LEN(1)], u[SP_NU(1)] = {(sp_real_t)tau, 0}, y[SP_NY(1)];
@@ -107,9 +107,9 @@ static void test_rigid_mass_closed_form(void)
  * the angle outputs and slots stay 0. */
 static void test_angles_leave_dynamics_alone(void)
 {
-    const sp_component_t two[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}};
+    const sp_component_t two[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0}};
     const sp_component_t three[3] = {
-        {0.02, 300.0, 0.1, 0.0, 0.0, 0}, {0.01, 0.0, 0.2, 0.01, 0.0, 0}, {0.03, 500.0, 0.05, 0.0, 0.0, 0}};
+        {0.02, 300.0, 0.1, 0.0, 0.0, 0, 0.0, 0.0, 0.0}, {0.01, 0.0, 0.2, 0.01, 0.0, 0, 0.0, 0.0, 0.0}, {0.03, 500.0, 0.05, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     const sp_component_t *chains[2] = {two, three};
     const int sizes[2] = {2, 3};
     for (int c = 0; c < 2; ++c) {
@@ -160,7 +160,7 @@ static void test_angles_leave_dynamics_alone(void)
  * sp_plant_angle and the outputs see the offset exactly. */
 static void test_resolution_after_a_million_turns(void)
 {
-    const sp_component_t two[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}};
+    const sp_component_t two[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0}};
     const double offsets[2] = {1e6, -1e6};
     for (int m = 0; m < 3; ++m) {
         const double step = methods[m] == sp_method_component ? 1e-4 : 1e-3;
@@ -214,7 +214,7 @@ static void test_resolution_after_a_million_turns(void)
 static void test_long_constant_speed(void)
 {
     const double step = 1e-3;
-    const sp_component_t k = {0.01, 0.0, 0.0, 0.0, 0.0, 0};
+    const sp_component_t k = {0.01, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0};
     sp_plant_t p;
     CHECK(init(&p, coeff, &k, 1, 1, step, sp_method_zoh) == SP_OK);
     const double speeds[2] = {0.8712 * TWO_PI / step, -0.8712 * TWO_PI / step};
@@ -274,7 +274,7 @@ static void test_long_constant_speed(void)
  * sample), whatever the count did in between. */
 static void test_turns_both_directions(void)
 {
-    const sp_component_t k = {0.01, 4.0, 0.0, 0.001, 0.0, 0};
+    const sp_component_t k = {0.01, 4.0, 0.0, 0.001, 0.0, 0, 0.0, 0.0, 0.0};
     sp_plant_t coarse, fine;
     static sp_real_t coeff_fine[SP_COEFF_LEN(NMAX)];
     CHECK(init(&coarse, coeff, &k, 1, 1, 1e-3, sp_method_zoh) == SP_OK);
@@ -314,7 +314,7 @@ static void test_turns_both_directions(void)
 
 static void test_arguments(void)
 {
-    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}};
+    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0}};
     sp_plant_t p;
     const sp_chain_t bad = {k, 2, 2};
     sp_diag_t d;

@@ -25,7 +25,7 @@ static int init(sp_plant_t *p, const sp_component_t *k, int n, double step, sp_m
 
 static void test_validation(void)
 {
-    sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}};
+    sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0}};
     sp_plant_t p;
     sp_diag_t d;
     const double bad[] = {0.0, -1.0, (double)NAN, (double)INFINITY};
@@ -76,7 +76,7 @@ static void test_validation(void)
 /* One mass with friction under a held torque: w[k] = tau/d (1 - exp(-k d T / I)). */
 static void test_single_mass_closed_form(void)
 {
-    const sp_component_t k[1] = {{0.05, 0.0, 0.0, 0.2, 0.0, 0}};
+    const sp_component_t k[1] = {{0.05, 0.0, 0.0, 0.2, 0.0, 0, 0.0, 0.0, 0.0}};
     const double step = 2e-3;
     const sp_method_t methods[2] = {sp_method_zoh, sp_method_component};
     for (int m = 0; m < 2; ++m) {
@@ -102,7 +102,7 @@ static void test_single_mass_closed_form(void)
 static void test_grounded_oscillator(void)
 {
     const double inertia = 0.02, c = 500.0, tau = 2.0, step = 1e-3;
-    const sp_component_t k[1] = {{inertia, c, 0.0, 0.0, 0.0, 0}};
+    const sp_component_t k[1] = {{inertia, c, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     sp_plant_t p;
     /* On the unit circle, rounding to float may push the pole out: a warning, not a failure. */
     CHECK(init(&p, k, 1, step, sp_method_zoh, NULL) >= SP_OK);
@@ -128,7 +128,7 @@ static void test_grounded_oscillator(void)
  * checked to be of order T instead (test_component_order). */
 static void test_momentum(void)
 {
-    sp_component_t k[8] = {{0.0, 0.0, 0.0, 0.0, 0.0, 0}};
+    sp_component_t k[8] = {{0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     for (int i = 0; i < 8; ++i) {
         k[i].inertia_kg_m2 = 0.01 + 0.003 * i;
         k[i].stiffness_nm_rad = i == 0 ? 0.0 : 200.0 * (i + 1);
@@ -162,7 +162,7 @@ static void test_momentum(void)
 static void test_state_carried(void)
 {
     const sp_component_t k[3] = {
-        {0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}, {0.02, 400.0, 0.1, 0.0, 0.0, 0}};
+        {0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0}, {0.02, 400.0, 0.1, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     sp_plant_t p;
     CHECK(init(&p, k, 3, 1e-3, sp_method_zoh, NULL) == SP_OK);
     sp_real_t a[SP_STATE_LEN(3)], b[SP_STATE_LEN(3)];
@@ -190,7 +190,7 @@ static void test_state_carried(void)
  * halves its distance from the exact chain. */
 static void test_component_order(void)
 {
-    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}};
+    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0}};
     double err[3];
     for (int r = 0; r < 3; ++r) {
         const double step = 1e-4 / (double)(1 << r);
@@ -224,7 +224,7 @@ static void test_component_order(void)
  * reports, and the growth is real; at 0.1 ms it is stable like the exact chain. */
 static void test_component_stability(void)
 {
-    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}};
+    const sp_component_t k[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0}};
     sp_plant_t p;
     CHECK(init(&p, k, 2, 1e-3, sp_method_component, NULL) == SP_WARN_UNSTABLE);
     double excess = 0.0;
@@ -255,7 +255,7 @@ static void test_component_stability(void)
 static void test_discrete_matches_expm(void)
 {
     const sp_component_t k[3] = {
-        {0.012, 100.0, 0.01, 0.002, 0.0, 0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0}, {0.02, 0.0, 0.1, 0.0, 0.0, 0}};
+        {0.012, 100.0, 0.01, 0.002, 0.0, 0, 0.0, 0.0, 0.0}, {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0}, {0.02, 0.0, 0.1, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     const sp_chain_t chain = {k, 3, 0};
     sp_plant_t p;
     CHECK(init(&p, k, 3, 1e-3, sp_method_zoh, NULL) == SP_OK);
@@ -314,7 +314,7 @@ static void test_pole_check(void)
 {
     sp_plant_t p;
     double excess = 0.0;
-    const sp_component_t damped[1] = {{0.05, 0.0, 0.0, 0.2, 0.0, 0}};
+    const sp_component_t damped[1] = {{0.05, 0.0, 0.0, 0.2, 0.0, 0, 0.0, 0.0, 0.0}};
     CHECK(init(&p, damped, 1, 1e-3, sp_method_zoh, NULL) == SP_OK);
     CHECK(sp_plant_check_poles(&p, &excess, work, SP_WORK_LEN(NMAX)) == SP_OK);
     CHECK_CLOSE(excess, expm1(-1e-3 * 0.2 / 0.05), SP_REAL_IS_FLOAT ? 1e-9 : 1e-16);
@@ -325,7 +325,7 @@ static void test_pole_check(void)
         /* w T from 0.3 to about 1.0. */
         const double wt = 0.3 + 0.03 * (double)k;
         const double c = inertia * (wt / step) * (wt / step);
-        const sp_component_t ring[1] = {{inertia, c, 0.0, 0.0, 0.0, 0}};
+        const sp_component_t ring[1] = {{inertia, c, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
         const int status = init(&p, ring, 1, step, sp_method_zoh, NULL);
         CHECK(status == SP_OK || (SP_REAL_IS_FLOAT && status == SP_WARN_POLES));
         double ad[4], bd[2 * SP_NU(1)];
@@ -356,7 +356,7 @@ static void test_pole_check(void)
         CHECK(outward > 0 && inward > 0);
     }
 
-    const sp_component_t free_ring[2] = {{0.012, 0.0, 0.0, 0.0, 0.0, 0}, {0.03, 850.0, 0.0, 0.0, 0.0, 0}};
+    const sp_component_t free_ring[2] = {{0.012, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}, {0.03, 850.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     CHECK(init(&p, free_ring, 2, 1e-3, sp_method_zoh, NULL) >= SP_OK);
     const int status = sp_plant_check_poles(&p, &excess, work, SP_WORK_LEN(NMAX));
     CHECK(status == SP_OK || (SP_REAL_IS_FLOAT && status == SP_WARN_POLES));
@@ -373,12 +373,12 @@ static void test_pole_check(void)
  * every method, with and without angles. */
 static void test_geared_path_is_the_chain(void)
 {
-    const sp_component_t plain[3] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0},
-                                     {0.030, 850.0, 0.35, 0.01, 0.0, 0},
-                                     {0.02, 400.0, 0.1, 0.0, 0.0, 0}};
-    const sp_component_t marked[3] = {{0.012, 0.0, 0.0, 0.002, 1.0, 0},
-                                      {0.030, 850.0, 0.35, 0.01, 0.0, 1},
-                                      {0.02, 400.0, 0.1, 0.0, 1.0, 2}};
+    const sp_component_t plain[3] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0},
+                                     {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.0, 0.0, 0.0},
+                                     {0.02, 400.0, 0.1, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
+    const sp_component_t marked[3] = {{0.012, 0.0, 0.0, 0.002, 1.0, 0, 0.0, 0.0, 0.0},
+                                      {0.030, 850.0, 0.35, 0.01, 0.0, 1, 0.0, 0.0, 0.0},
+                                      {0.02, 400.0, 0.1, 0.0, 1.0, 2, 0.0, 0.0, 0.0}};
     static sp_real_t coeff_b[SP_COEFF_LEN(3)];
     const sp_method_t methods[3] = {sp_method_zoh, sp_method_tustin, sp_method_component};
     for (int m = 0; m < 3; ++m) {
@@ -420,11 +420,11 @@ static void test_geared_path_is_the_chain(void)
  * at the samples, so only rounding may change it. */
 static void test_tree_energy(void)
 {
-    const sp_component_t k[5] = {{0.012, 0.0, 0.0, 0.0, 0.0, 0},
-                                 {0.05, 900.0, 0.0, 0.0, 4.0, 0},
-                                 {0.2, 3000.0, 0.0, 0.0, -2.0, 2},
-                                 {0.1, 1500.0, 0.0, 0.0, 0.0, 2},
-                                 {0.03, 700.0, 0.0, 0.0, -0.7, 1}};
+    const sp_component_t k[5] = {{0.012, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0},
+                                 {0.05, 900.0, 0.0, 0.0, 4.0, 0, 0.0, 0.0, 0.0},
+                                 {0.2, 3000.0, 0.0, 0.0, -2.0, 2, 0.0, 0.0, 0.0},
+                                 {0.1, 1500.0, 0.0, 0.0, 0.0, 2, 0.0, 0.0, 0.0},
+                                 {0.03, 700.0, 0.0, 0.0, -0.7, 1, 0.0, 0.0, 0.0}};
     const sp_chain_t chain = {k, 5, 0};
     sp_plant_t p;
     CHECK(sp_plant_init(&p, &chain, 5e-4, sp_method_zoh, coeff, SP_COEFF_LEN(NMAX), work,
