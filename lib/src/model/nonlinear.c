@@ -60,6 +60,7 @@ static void layout(sp_nl_t *nl, const sp_chain_t *chain, double step_s)
     nl->angles = chain->angles;
     nl->n_elements = k;
     nl->levels = 0;
+    nl->scan = 0;
     nl->rows = nx + (chain->angles ? n : 0);
     nl->cols = nl->rows + SP_NU(n) + k;
     nl->step_s = step_s;
@@ -264,6 +265,13 @@ static sp_status_t prepare(sp_nl_t *nl, const sp_chain_t *chain, double step_s, 
         return SP_ERR_STEP;
     }
     nl->levels = levels;
+    /* The event tests' cubic follows a signal over at most about a radian of its fastest
+     * motion. */
+    int scan = 0;
+    while (scan < levels && rate / (double)(1L << scan) > 1.0) {
+        ++scan;
+    }
+    nl->scan = scan;
     return SP_OK;
 }
 
@@ -473,6 +481,89 @@ static int any_event(const nl_mode_t *s, const sp_real_t *z)
     return 0;
 }
 
+/* The rate of element e's event variable (its twist or speed) at z, times the sub-step h:
+ * one row of A h. */
+static sp_real_t slot_rate(const nl_mode_t *s, int e, const sp_real_t *z)
+{
+    const int C = s->nl->cols;
+    const sp_real_t *row = mode_block(s) + (size_t)s->nl->element[e].slot * (size_t)C;
+    sp_real_t acc = (sp_real_t)0;
+    for (int c = 0; c < C; ++c) {
+        acc += row[c] * z[c];
+    }
+    return acc;
+}
+
+/* Whether the cubic through f0, f1 with slopes d0, d1 (per unit of the interval) dips
+ * below zero (to zero or below for a sliding mass) inside (0, 1); *at gets where. The
+ * stationary points of the cubic a3 t^3 + a2 t^2 + d0 t + f0 are the roots of its
+ * derivative. */
+static int dips(sp_real_t f0, sp_real_t d0, sp_real_t f1, sp_real_t d1, int strict,
+                sp_real_t *at)
+{
+    const sp_real_t two = (sp_real_t)2;
+    const sp_real_t three = (sp_real_t)3;
+    const sp_real_t a2 = three * (f1 - f0) - two * d0 - d1;
+    const sp_real_t a3 = two * (f0 - f1) + d0 + d1;
+    const sp_real_t qa = three * a3;
+    const sp_real_t qb = two * a2;
+    sp_real_t roots[2];
+    int count = 0;
+    const sp_real_t disc = qb * qb - (sp_real_t)4 * qa * d0;
+    if (qa > (sp_real_t)0 || qa < (sp_real_t)0) {
+        if (!(disc < (sp_real_t)0)) {
+            const sp_real_t r = (sp_real_t)sqrt((double)disc);
+            roots[count++] = (-qb - r) / (two * qa);
+            roots[count++] = (-qb + r) / (two * qa);
+        }
+    } else if (qb > (sp_real_t)0 || qb < (sp_real_t)0) {
+        roots[count++] = -d0 / qb;
+    }
+    for (int i = 0; i < count; ++i) {
+        const sp_real_t t = roots[i];
+        if (t > (sp_real_t)0 && t < (sp_real_t)1) {
+            const sp_real_t p = ((a3 * t + a2) * t + d0) * t + f0;
+            if (strict ? !(p > (sp_real_t)0) : p < (sp_real_t)0) {
+                *at = t;
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
+
+/* An event inside the interval from z0 to z1 (span sub-steps long) that its ends do not
+ * show: a contact made and lost, or a speed through zero and back, seen by the cubic
+ * through the event variable's values and rates at both ends. Returns 1 with *at the
+ * fraction of the interval where it dips. The holding torque of a stuck mass is not
+ * checked inside (its rate needs the whole product A z). */
+static int dips_inside(const nl_mode_t *s, const sp_real_t *z0, const sp_real_t *z1,
+                       sp_real_t span, sp_real_t *at)
+{
+    for (int e = 0; e < s->nl->n_elements; ++e) {
+        const sp_nl_element_t *el = &s->nl->element[e];
+        const int on = mode_on(s->mode, e);
+        if (el->kind == sp_nl_friction && !on) {
+            continue;
+        }
+        const sp_real_t r0 = slot_rate(s, e, z0) * span;
+        const sp_real_t r1 = slot_rate(s, e, z1) * span;
+        /* A gap can be closed on either side; contact and sliding have one. */
+        const int sides = (el->kind == sp_nl_backlash && !on) ? 2 : 1;
+        for (int k = 0; k < sides; ++k) {
+            const int side = sides == 2 ? (k == 0 ? 1 : -1) : s->side[e];
+            const sp_real_t sd = (sp_real_t)side;
+            /* margin() is +-(event variable) plus a constant, so its rate is +-rate. */
+            const sp_real_t sign = (el->kind == sp_nl_backlash && !on) ? -sd : sd;
+            if (dips(margin(s, e, side, z0), sign * r0, margin(s, e, side, z1), sign * r1,
+                     el->kind == sp_nl_friction, at)) {
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
+
 /* The mode's constants in z's v slots. */
 static void set_constants(const nl_mode_t *s, sp_real_t *z)
 {
@@ -625,10 +716,9 @@ static void copy(sp_real_t *dst, const sp_real_t *src, int len)
  * regula falsi (Illinois) on its event function. Writes the state at the event to out
  * and returns its fraction; *which is the element. */
 static sp_real_t locate(const nl_mode_t *s, const sp_real_t *za, sp_real_t lo,
-                        const sp_real_t *zb, sp_real_t *out, int *which)
+                        const sp_real_t *zb, sp_real_t hi, sp_real_t *out, int *which)
 {
-    const sp_real_t one = (sp_real_t)1;
-    sp_real_t best = one;
+    sp_real_t best = hi;
     int side = 1;
     *which = 0;
     sp_real_t f_lo = (sp_real_t)0;
@@ -642,7 +732,7 @@ static sp_real_t locate(const nl_mode_t *s, const sp_real_t *za, sp_real_t lo,
         const sp_real_t fa = margin(s, e, sd, za);
         const sp_real_t span = fa - fb;
         const sp_real_t at =
-            span > (sp_real_t)0 && fa > (sp_real_t)0 ? lo + (one - lo) * (fa / span) : lo;
+            span > (sp_real_t)0 && fa > (sp_real_t)0 ? lo + (hi - lo) * (fa / span) : lo;
         if (at <= best) {
             best = at;
             *which = e;
@@ -652,7 +742,7 @@ static sp_real_t locate(const nl_mode_t *s, const sp_real_t *za, sp_real_t lo,
         }
     }
     sp_real_t a = lo;
-    sp_real_t b = one;
+    sp_real_t b = hi;
     sp_real_t t = best;
     int last = 0;
     taylor(s, za, t - lo, out);
@@ -699,39 +789,56 @@ int sp_step_nl(const sp_nl_t *nl, sp_real_t *x, const sp_real_t *u, sp_real_t *y
     int capped = 0;
     const long ticks = 1L << levels;
     long t = 0;
-    int coarsest = 0;     /* the bisection's present level */
+    int coarsest = nl->scan; /* the bisection's present level */
     long bracket = 0;     /* end of the sub-step the bisection works in */
     sp_real_t frac = (sp_real_t)0;
     while (t < ticks) {
+        /* The next interval: the rest of a sub-step after an event, or the longest
+         * sub-step of the ladder that starts at t (no shorter than the bisection's). */
+        int j = levels;
+        sp_real_t span = (sp_real_t)1 - frac;
         if (frac > (sp_real_t)0) {
-            /* The rest of a sub-step after an event. */
-            taylor(&s, z, (sp_real_t)1 - frac, z1);
-            if (capped || !any_event(&s, z1)) {
-                copy(z, z1, C);
-                ++t;
-                frac = (sp_real_t)0;
-                coarsest = 0;
-                continue;
-            }
+            taylor(&s, z, span, z1);
         } else {
-            int j = coarsest;
+            j = coarsest;
             while (j < levels && (t & ((1L << (levels - j)) - 1)) != 0) {
                 ++j;
             }
+            span = (sp_real_t)(1L << (levels - j));
             apply(nl, mode_block(&s) + ((size_t)j + 1) * block, z, z1);
-            if (capped || !any_event(&s, z1)) {
-                copy(z, z1, C);
+        }
+        sp_real_t dip = (sp_real_t)1;
+        int hit = 0;
+        if (!capped) {
+            hit = any_event(&s, z1) ? 1 : dips_inside(&s, z, z1, span, &dip) * 2;
+        }
+        if (hit && j < levels) {
+            coarsest = j + 1;
+            bracket = t + (1L << (levels - j));
+            continue;
+        }
+        sp_real_t hi = (sp_real_t)1;
+        if (hit == 2) {
+            /* Inside one sub-step: the state where the cubic dips shows whether it does. */
+            hi = frac + ((sp_real_t)1 - frac) * dip;
+            taylor(&s, z, hi - frac, z1);
+            if (!any_event(&s, z1)) {
+                hit = 0;
+                taylor(&s, z, (sp_real_t)1 - frac, z1);
+            }
+        }
+        if (!hit) {
+            copy(z, z1, C);
+            if (frac > (sp_real_t)0 || j == levels) {
+                ++t;
+                frac = (sp_real_t)0;
+            } else {
                 t += 1L << (levels - j);
-                if (t >= bracket) {
-                    coarsest = 0;
-                }
-                continue;
             }
-            if (j < levels) {
-                coarsest = j + 1;
-                bracket = t + (1L << (levels - j));
-                continue;
+            if (t >= bracket) {
+                coarsest = nl->scan;
             }
+            continue;
         }
         if (events >= SP_NL_MAX_EVENTS) {
             capped = 1;
@@ -739,15 +846,16 @@ int sp_step_nl(const sp_nl_t *nl, sp_real_t *x, const sp_real_t *u, sp_real_t *y
         }
         int which = 0;
         sp_real_t at[NL_Z_LEN];
-        frac = locate(&s, z, frac, z1, at, &which);
+        frac = locate(&s, z, frac, z1, hi, at, &which);
         copy(z, at, C);
         switch_mode(&s, which, z);
         events += 1 + break_away(&s, z);
         if (!(frac < (sp_real_t)1)) {
             ++t;
             frac = (sp_real_t)0;
-            coarsest = 0;
         }
+        coarsest = levels;
+        bracket = t + 1;
     }
     copy(x, z, nx);
     if (nl->angles) {
