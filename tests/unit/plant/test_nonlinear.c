@@ -5,6 +5,7 @@
 #include <math.h>
 
 #include "../check.h"
+#include "sixpole/emu.h"
 #include "sixpole/sixpole.h"
 
 #if SP_REAL_IS_FLOAT
@@ -273,8 +274,57 @@ static void test_validation(void)
     CHECK(diag.param == sp_param_step);
 }
 
+/* The emulator core with sp_emu_use_nonlinear steps the plant by sp_step_nl: its
+ * outputs after torque commands over CAN are those of sp_step_nl with the same inputs,
+ * bit for bit; without it, those of sp_step. */
+static void test_emulator(void)
+{
+    const sp_component_t c[2] = {{0.012, 0.0, 0.0, 0.002, 0.0, 0, 0.0, 0.0, 0.0},
+                                 {0.030, 850.0, 0.35, 0.01, 0.0, 0, 0.02, 0.05, 0.08}};
+    sp_nl_t nl;
+    if (init(&nl, c, 2, 0, STEP) != SP_OK) {
+        return;
+    }
+    static sp_real_t coeff[SP_COEFF_LEN(2)];
+    static double pwork[SP_WORK_LEN(2)];
+    const sp_chain_t chain = {c, 2, 0};
+    sp_plant_t p;
+    CHECK(sp_plant_init(&p, &chain, STEP, sp_method_zoh, coeff, SP_COEFF_LEN(2), pwork,
+                        SP_WORK_LEN(2), NULL) == SP_OK);
+    static sp_emu_t emu;
+    sp_emu_config_t cfg;
+    sp_emu_config_default(&cfg);
+    cfg.watchdog_timeout_s = 0.0;
+    sp_real_t xe[SP_STATE_LEN(2)];
+    CHECK(sp_emu_init(&emu, &p, &cfg, xe, SP_STATE_LEN(2), NULL) == SP_OK);
+    sp_nl_t other = nl;
+    other.n_masses = 1;
+    CHECK(sp_emu_use_nonlinear(&emu, &other) == SP_ERR_ARGUMENT);
+    CHECK(sp_emu_use_nonlinear(&emu, &nl) == SP_OK);
+    sp_real_t x[SP_STATE_LEN(2)] = {0};
+    sp_real_t u[SP_NU(2)] = {0, 0, 0};
+    sp_real_t y[SP_NY(2)];
+    sp_can_frame_t frames[SP_EMU_MAX_FRAMES(2)];
+    int events = 0;
+    for (int k = 0; k < 600; ++k) {
+        const double tau = k < 200 ? 0.5 : (k < 400 ? -0.5 : 0.0);
+        sp_can_frame_t f;
+        CHECK(sp_emu_encode_torque(&cfg, 1, tau, (uint8_t)k, &f) == SP_OK);
+        CHECK(sp_emu_receive(&emu, &f) == sp_rx_motor);
+        (void)sp_emu_step(&emu, frames, SP_EMU_MAX_FRAMES(2));
+        u[0] = emu.u[0];
+        events += sp_step_nl(&nl, x, u, y);
+        for (int j = 0; j < SP_NY(2); ++j) {
+            CHECK(!(emu.y[j] > y[j]) && !(emu.y[j] < y[j]));
+        }
+    }
+    CHECK(events > 4);
+    CHECK(emu.nl_capped == 0u);
+}
+
 int main(void)
 {
+    test_emulator();
     test_coast_to_rest();
     test_gap_closes();
     test_stiction_hold();
