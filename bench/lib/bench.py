@@ -173,6 +173,18 @@ def main() -> int:
             )
     two = kernel[("double", "zoh", 2)].step_ns
     print()
+    print(
+        "backlash and friction (sp_step_nl) on the two-mass plant, gap 0.02 rad and/or "
+        "Coulomb 0.05 N m on the load, square-wave torque; median ns per step:"
+    )
+    for variant in ("double", "float"):
+        linear = kernel[(variant, "zoh", 2)].step_ns
+        cells = []
+        for name in ("nl_backlash", "nl_friction", "nl_both"):
+            fig = kernel[(variant, name, 2)]
+            cells.append(f"{name[3:]} {fig.step_ns:.0f} ({fig.step_ns / linear:.0f}x)")
+        print(f"  {variant}: linear sp_step {linear:.1f}; " + ", ".join(cells))
+    print()
     print(f"target: two-mass step < 30 ns: {two:.1f} ns -> {'met' if two < 30 else 'NOT met'}")
     worst = min(ratios.values())
     print(

@@ -52,6 +52,9 @@ static void make_chain(int n, sp_component_t *k)
         k[i].friction_nms_rad = i == 0 ? 0.002 : 0.01;
         k[i].gear_ratio = 0.0;
         k[i].parent = 0;
+        k[i].backlash_rad = 0.0;
+        k[i].coulomb_nm = 0.0;
+        k[i].stiction_nm = 0.0;
     }
 }
 
@@ -112,6 +115,64 @@ static double time_steps(const sp_plant_t *p, long steps)
         t[r] = (now_s() - t0) / (double)steps;
     }
     return median(t, REPS);
+}
+
+/* The piecewise-linear step on the default two-mass plant with backlash and/or
+ * friction, under the same square wave (its events: contact made and lost, sticking and
+ * breaking away, a few per period of 128 steps). Prints the median step and init time and
+ * the events per step. */
+static int bench_nonlinear(const char *variant, const char *name, double gap, double coulomb,
+                           double scale)
+{
+    static sp_real_t nl_coeff[SP_NL_COEFF_LEN(2, 2, SP_NL_MAX_LEVELS)];
+    static double nl_work[SP_NL_WORK_LEN(2)];
+    sp_component_t k[2];
+    make_chain(2, k);
+    k[1].backlash_rad = gap;
+    k[1].coulomb_nm = coulomb;
+    k[1].stiction_nm = 1.5 * coulomb;
+    const sp_chain_t chain = {k, 2, 0};
+    sp_nl_t nl;
+    double ti[REPS];
+    for (int r = 0; r < REPS; ++r) {
+        int calls = 0;
+        const double t0 = now_s();
+        double t1;
+        do {
+            if (sp_nl_init(&nl, &chain, 1e-3, nl_coeff, sizeof nl_coeff / sizeof nl_coeff[0],
+                           nl_work, sizeof nl_work / sizeof nl_work[0], NULL) != SP_OK) {
+                fprintf(stderr, "bench: sp_nl_init failed\n");
+                return -1;
+            }
+            ++calls;
+            t1 = now_s();
+        } while (t1 - t0 < 5e-3);
+        ti[r] = (t1 - t0) / calls;
+    }
+    long steps = (long)(200000.0 * scale);
+    steps = steps < 1000 ? 1000 : steps;
+    sp_real_t x[SP_STATE_LEN(2)];
+    sp_real_t u[SP_NU(2)] = {0, 0, 0};
+    sp_real_t y[SP_NY(2)];
+    double t[REPS];
+    long events = 0;
+    for (int r = 0; r < REPS; ++r) {
+        memset(x, 0, sizeof x);
+        events = 0;
+        const double t0 = now_s();
+        for (long s = 0; s < steps; ++s) {
+            u[0] = (s & 64) != 0 ? (sp_real_t)1 : (sp_real_t)-1;
+            events += sp_step_nl(&nl, x, u, y);
+            sink = y[2];
+        }
+        t[r] = (now_s() - t0) / (double)steps;
+    }
+    printf("%s %s n=2 states=%d step_ns=%.2f init_us=%.2f\n", variant, name, nl.n_states,
+           median(t, REPS) * 1e9, median(ti, REPS) * 1e6);
+    fprintf(stderr, "%s %s: %.3f events per step, levels %d\n", variant, name,
+            (double)events / (double)steps, nl.levels);
+    (void)fflush(stdout);
+    return 0;
 }
 
 int main(int argc, char **argv)
@@ -187,6 +248,11 @@ int main(int argc, char **argv)
         printf("%s tree n=%d states=%ld step_ns=%.2f init_us=%.2f\n", variant, n, nx,
                time_steps(&tree, steps) * 1e9, init_s * 1e6);
         (void)fflush(stdout);
+    }
+    if (bench_nonlinear(variant, "nl_backlash", 0.02, 0.0, scale) != 0 ||
+        bench_nonlinear(variant, "nl_friction", 0.0, 0.05, scale) != 0 ||
+        bench_nonlinear(variant, "nl_both", 0.02, 0.05, scale) != 0) {
+        return 1;
     }
     return 0;
 }

@@ -2,8 +2,10 @@
  * pf_read_plant with the emulator's `can:` section allowed, then pf_map_read on that
  * section with one field of each type.
  * Properties: every failure leaves a message naming the file; an accepted plant passes
- * the library's own validation (the reader promises to apply the same rules); documents
- * are freed (LeakSanitizer). */
+ * the library's own validation (the reader promises to apply the same rules); a small
+ * accepted plant with backlash or friction either initialises its piecewise-linear
+ * stepper or is refused with a status, and its steps return an event count in range;
+ * documents are freed (LeakSanitizer). */
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -45,6 +47,38 @@ static void read_can_section(pf_doc_t *doc, yaml_node_t *can)
     }
 }
 
+/* Small plants only: the modes' exponentials cost the fuzzer's time, not its findings. */
+#define NL_FUZZ_MASSES 4
+#define NL_FUZZ_STEPS 20
+
+static void step_nonlinear(const pf_plant_t *plant)
+{
+    static sp_real_t storage[SP_NL_COEFF_LEN(NL_FUZZ_MASSES, SP_NL_MAX_ELEMENTS, SP_NL_MAX_LEVELS)];
+    static double work[SP_NL_WORK_LEN(NL_FUZZ_MASSES)];
+    const sp_chain_t chain = {plant->components, plant->n_masses, 1};
+    if (plant->n_masses > NL_FUZZ_MASSES || sp_nl_elements(&chain) == 0) {
+        return;
+    }
+    sp_nl_t nl;
+    sp_diag_t diag;
+    const size_t len = sp_nl_coeff_len(&chain, plant->step_s, work, SP_NL_WORK_LEN(NL_FUZZ_MASSES));
+    const sp_status_t status = sp_nl_init(&nl, &chain, plant->step_s, storage,
+                                          sizeof storage / sizeof storage[0], work,
+                                          SP_NL_WORK_LEN(NL_FUZZ_MASSES), &diag);
+    FUZZ_REQUIRE(status == SP_OK ? len > 0 : (status < 0 && len == 0), "sizing agrees with init");
+    if (status != SP_OK) {
+        return;
+    }
+    sp_real_t x[SP_STATE_LEN(NL_FUZZ_MASSES)] = {0};
+    sp_real_t u[SP_NU(NL_FUZZ_MASSES)] = {0};
+    sp_real_t y[SP_NY(NL_FUZZ_MASSES)];
+    u[0] = (sp_real_t)1;
+    for (int k = 0; k < NL_FUZZ_STEPS; ++k) {
+        const int r = sp_step_nl(&nl, x, u, y);
+        FUZZ_REQUIRE(r >= 0 && r <= SP_NL_CAPPED, "event count in range");
+    }
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     pf_doc_t doc;
@@ -65,6 +99,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         for (int i = 0; i < plant.n_masses; ++i) {
             FUZZ_REQUIRE(memchr(plant.names[i], '\0', PF_NAME_LEN) != NULL, "name terminated");
         }
+        step_nonlinear(&plant);
     } else {
         require_message(&err);
     }

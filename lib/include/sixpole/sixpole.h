@@ -487,8 +487,8 @@ typedef struct {
     int n_elements;                       ///< k, 1..SP_NL_MAX_ELEMENTS
     int levels;                           ///< L of the sub-step ladder
     int scan;                             ///< the longest sub-step the event tests span,
-                                          ///< T / 2^scan with rho T / 2^scan <= 1 (0 for
-                                          ///< the default plant: a step)
+                                          ///< T / 2^scan with rho T / 2^scan <= 4 (0 for
+                                          ///< the default plant at 1 ms: a step)
     int rows;                             ///< R = nx + n angles
     int cols;                             ///< C = R + nu + k
     double step_s;

@@ -15,6 +15,7 @@
 /* rho h at the finest sub-step: the Taylor polynomial's truncation is about
  * (rho h)^(terms + 1) / (terms + 1)!, 1e-12 here. */
 #define NL_RATE_LIMIT 0.0625
+#define NL_SCAN_LIMIT 4.0
 #define NL_Z_LEN SP_NL_COLS(SP_MAX_MASSES, SP_NL_MAX_ELEMENTS)
 
 static void set_diag(sp_diag_t *diag, int mass, sp_param_t param)
@@ -265,10 +266,11 @@ static sp_status_t prepare(sp_nl_t *nl, const sp_chain_t *chain, double step_s, 
         return SP_ERR_STEP;
     }
     nl->levels = levels;
-    /* The event tests' cubic follows a signal over at most about a radian of its fastest
-     * motion. */
+    /* The event tests' cubic follows a signal over at most NL_SCAN_LIMIT of rho, which
+     * overstates the fastest motion (the default plant's 315 rad/s by about ten times):
+     * about half a radian of it for the default plant. */
     int scan = 0;
-    while (scan < levels && rate / (double)(1L << scan) > 1.0) {
+    while (scan < levels && rate / (double)(1L << scan) > NL_SCAN_LIMIT) {
         ++scan;
     }
     nl->scan = scan;
