@@ -525,20 +525,26 @@ sp_status_t sp_nl_init(sp_nl_t *nl, const sp_chain_t *chain, double step_s,
 
 /// One fixed step of a plant with piecewise-linear elements, the counterpart of sp_step
 /// (same x, u and y; outputs at the start of the step, u held over it). Between events
-/// the state moves with its mode's exponential, so a step without events is one
-/// R x C matrix-vector product (plus the event tests, one dot product per element).
-/// Accuracy: an event is located to the rounding of the event function (|time error|
-/// below 1e-9 T for the default plant at T = 1 ms, so signals meet 1e-6 of their scale
-/// with a wide margin); at an event the state is carried over exactly (a stuck speed is
-/// set to 0, a twist that makes or loses contact to +-h_i), so no switch adds energy.
-/// Limitation: the event tests run at the ends of the ladder's sub-steps, so a contact
-/// that is made and lost again within one step without showing at its end is not seen.
+/// the state moves with its mode's exponential: a step without events is 2^scan
+/// products with an R x C exponential (one for the default plant at 1 ms) plus the event
+/// tests (per element and interval: its event function at the end, and the cubic
+/// through its values and rates at both ends, two dot products, which finds an event
+/// inside the interval that the ends do not show; a stuck mass's holding torque is
+/// tested at the ends only).
+/// Accuracy: an event is located to the rounding of its event function; at an event the
+/// state is carried over exactly (a stuck speed is set to 0, a twist that makes or loses
+/// contact to +-h_i), so no switch adds energy. Measured against an event-located
+/// reference (scipy, tests/system/test_nonlinear.py): about 1e-10 of each signal's scale
+/// on the default plant with backlash and friction at T = 0.5, 1 and 2 ms (the promise is
+/// 1e-6), 2e-6 at 24 to 94 times its stiffness, where contacts last less than a step.
 /// Returns the number of events located, 0..SP_NL_MAX_EVENTS (a break-away at the start
 /// of the step counts as one), or SP_NL_CAPPED. Worst-case cost per step:
-/// SP_NL_MAX_EVENTS (2 L + SP_NL_TAYLOR_TERMS (SP_NL_REFINE + 2)) + 1 products of R x C
-/// (for the default two-mass plant with one element, L = 4: about 200 products of 6 x 10),
-/// stack under 3 KB with SP_MAX_MASSES 64. No allocation; cannot fail by contract (nl
-/// initialised, no NULL pointer).
+/// 2^scan + SP_NL_MAX_EVENTS (2 L + SP_NL_TAYLOR_TERMS (SP_NL_REFINE + 3)) products of
+/// R x C (each event: the bisection down and back up the ladder, the regula falsi's and
+/// the sub-step rest's Taylor polynomials): for the default two-mass plant with backlash
+/// and friction (L = 6, 3 x 8) about 220 products, some 5000 multiply-adds. Stack: five
+/// vectors of C sp_real_t (about 10 KB with SP_MAX_MASSES 64 in double, 500 bytes with 8).
+/// No allocation; cannot fail by contract (nl initialised, no NULL pointer).
 int sp_step_nl(const sp_nl_t *nl, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
 
 /// exp(a) of an n-by-n row-major matrix by scaling and squaring with a Pade approximant
