@@ -57,6 +57,9 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
             comp[i].friction_nms_rad = 0.01;
             comp[i].gear_ratio = 0.0;
             comp[i].parent = 0;
+            comp[i].backlash_rad = 0.0;
+            comp[i].coulomb_nm = 0.0;
+            comp[i].stiction_nm = 0.0;
         }
         sp_chain_t chain = {comp, n, 1}; /* as sixpole-emu builds a cia402 plant */
         FUZZ_REQUIRE(sp_plant_init(&plants[n - 1], &chain, 1e-3, sp_method_zoh, coeff[n - 1],

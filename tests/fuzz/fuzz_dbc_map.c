@@ -41,6 +41,9 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
         k[i].friction_nms_rad = 0.01;
         k[i].gear_ratio = 0.0;
         k[i].parent = 0;
+        k[i].backlash_rad = 0.0;
+        k[i].coulomb_nm = 0.0;
+        k[i].stiction_nm = 0.0;
     }
     const sp_chain_t chain = {k, N_MASSES, 1};
     const int st = sp_plant_init(&plant, &chain, 1e-3, sp_method_zoh, coeff,

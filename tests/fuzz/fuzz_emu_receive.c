@@ -89,6 +89,9 @@ static void build_plant(size_t slot)
         k[i].friction_nms_rad = 0.01;
         k[i].gear_ratio = 0.0;
         k[i].parent = 0;
+        k[i].backlash_rad = 0.0;
+        k[i].coulomb_nm = 0.0;
+        k[i].stiction_nm = 0.0;
     }
     const sp_chain_t chain = {k, n, 0};
     const int st = sp_plant_init(&plants[slot], &chain, 1e-3, sp_method_zoh, coeff[slot],

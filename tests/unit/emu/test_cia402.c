@@ -76,6 +76,9 @@ static void make_plant(void)
         comp[i].friction_nms_rad = (i == 0) ? 0.002 : 0.01;
         comp[i].gear_ratio = 0.0;
         comp[i].parent = 0;
+        comp[i].backlash_rad = 0.0;
+        comp[i].coulomb_nm = 0.0;
+        comp[i].stiction_nm = 0.0;
     }
     chain.components = comp;
     chain.n_masses = 2;

@@ -60,6 +60,9 @@ static void make_plant(test_plant_t *tp, int n, double step_s)
         tp->comp[i].friction_nms_rad = (i == 0) ? 0.002 : 0.01;
         tp->comp[i].gear_ratio = 0.0;
         tp->comp[i].parent = 0;
+        tp->comp[i].backlash_rad = 0.0;
+        tp->comp[i].coulomb_nm = 0.0;
+        tp->comp[i].stiction_nm = 0.0;
     }
     chain.components = tp->comp;
     chain.n_masses = n;
@@ -987,6 +990,9 @@ static void test_fd_too_many(void)
         comp[i].friction_nms_rad = 0.0;
         comp[i].gear_ratio = 0.0;
         comp[i].parent = 0;
+        comp[i].backlash_rad = 0.0;
+        comp[i].coulomb_nm = 0.0;
+        comp[i].stiction_nm = 0.0;
     }
     sp_emu_config_default(&cfg);
     cfg.fd = 1;
