@@ -238,9 +238,14 @@ static int emu_check(int argc, char **argv)
     } else if (cfg.udbc != NULL) {
         emu_dbcmap_summary(stdout, cfg.udbc);
     } else {
-        printf("%s: valid, profile %s, %d masses, step %g s\n", argv[optind],
+        printf("%s: valid, profile %s, %d masses, step %g s", argv[optind],
                sp_emu_profile_name(cfg.can.profile), cfg.plant_file.n_masses,
                cfg.plant_file.step_s);
+        if (emu.nl != NULL) {
+            printf(", %d backlash and friction elements (%d modes, %d sub-step levels)",
+                   emu.nl->n_elements, 1 << emu.nl->n_elements, emu.nl->levels);
+        }
+        printf("\n");
     }
     emu_config_free(&cfg);
     if (fflush(stdout) != 0) {

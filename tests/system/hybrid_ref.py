@@ -170,7 +170,10 @@ class HybridChain:
             evs = self.events(u)
             funcs = []
             for f, d, _ in evs:
-                g = (lambda t, y, *_a, f=f: f(t, y))
+
+                def g(t: float, y: np.ndarray, *_a: object, f: Any = f) -> float:
+                    return float(f(t, y))
+
                 g.terminal = True  # type: ignore[attr-defined]
                 g.direction = d  # type: ignore[attr-defined]
                 funcs.append(g)

@@ -12,13 +12,13 @@ work of a held torque over a step is tau (theta[k+1] - theta[k]), exactly).
 from __future__ import annotations
 
 import io
+import subprocess
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-
 from hybrid_ref import HybridChain, Mass
 
 PlantWriter = Callable[..., Path]
@@ -91,11 +91,13 @@ def reversing(steps: int, level: float, step: float) -> np.ndarray:
 
 
 @pytest.mark.parametrize("step", [0.5e-3, 1e-3, 2e-3])
-def test_backlash_oscillation(write_plant, write_input, run_sim, step: float) -> None:
+def test_backlash_oscillation(
+    write_plant: PlantWriter, write_input: InputWriter, run_sim: SimRunner, step: float
+) -> None:
     """The shaft rattles through its gap under a reversing motor torque: contact made and
     lost many times, both sides."""
     masses = [MOTOR, {**LOAD, "backlash": 0.02}]
-    steps = int(round(0.9 / step))
+    steps = round(0.9 / step)
     lib, ref, _, err = run_both(
         write_plant, write_input, run_sim, masses, [reversing(steps, 0.5, step)], step
     )
@@ -106,11 +108,13 @@ def test_backlash_oscillation(write_plant, write_input, run_sim, step: float) ->
 
 
 @pytest.mark.parametrize("step", [0.5e-3, 1e-3, 2e-3])
-def test_coulomb_stick_slip(write_plant, write_input, run_sim, step: float) -> None:
+def test_coulomb_stick_slip(
+    write_plant: PlantWriter, write_input: InputWriter, run_sim: SimRunner, step: float
+) -> None:
     """Coulomb friction and stiction on the load: it breaks away, slides, reverses, and
     sticks for good once the torque is off (its speed exactly 0 from then on)."""
     masses = [MOTOR, {**LOAD, "coulomb": 0.15, "stiction": 0.2}]
-    steps = int(round(1.5 / step))
+    steps = round(1.5 / step)
     tau = np.where(np.arange(steps) * step < 0.6, reversing(steps, 0.6, step * 2.5), 0.0)
     lib, ref, _, err = run_both(write_plant, write_input, run_sim, masses, [tau], step)
     assert err == ""
@@ -122,14 +126,16 @@ def test_coulomb_stick_slip(write_plant, write_input, run_sim, step: float) -> N
 
 
 @pytest.mark.parametrize("step", [1e-3, 2e-3])
-def test_backlash_and_friction(write_plant, write_input, run_sim, step: float) -> None:
+def test_backlash_and_friction(
+    write_plant: PlantWriter, write_input: InputWriter, run_sim: SimRunner, step: float
+) -> None:
     """Both at once on the load, friction on the motor too: contact adds its damping
     moment to a stuck load, which then breaks away at that instant."""
     masses = [
         {**MOTOR, "coulomb": 0.02},
         {**LOAD, "backlash": 0.02, "coulomb": 0.05, "stiction": 0.08},
     ]
-    steps = int(round(1.0 / step))
+    steps = round(1.0 / step)
     lib, ref, _, err = run_both(
         write_plant, write_input, run_sim, masses, [reversing(steps, 0.5, step)], step
     )
@@ -137,7 +143,9 @@ def test_backlash_and_friction(write_plant, write_input, run_sim, step: float) -
     assert_close(lib, ref, 2)
 
 
-def test_three_masses_gear(write_plant, write_input, run_sim) -> None:
+def test_three_masses_gear(
+    write_plant: PlantWriter, write_input: InputWriter, run_sim: SimRunner
+) -> None:
     """A three-mass chain with a gear behind the gap and torques on two masses."""
     step = 1e-3
     masses = [
@@ -156,7 +164,9 @@ def test_three_masses_gear(write_plant, write_input, run_sim) -> None:
     assert_close(lib, ref, 3)
 
 
-def test_energy_balance(write_plant, write_input, run_sim) -> None:
+def test_energy_balance(
+    write_plant: PlantWriter, write_input: InputWriter, run_sim: SimRunner
+) -> None:
     """Kinetic + elastic + dissipated = input work at every sample: switches neither add
     nor lose energy beyond what damping and friction dissipate."""
     step = 1e-3
@@ -166,7 +176,7 @@ def test_energy_balance(write_plant, write_input, run_sim) -> None:
     ]
     steps = 900
     tau = reversing(steps, 0.5, step)
-    lib, ref, model, err = run_both(
+    lib, _, model, err = run_both(
         write_plant, write_input, run_sim, masses, [tau], step, angles=True
     )
     assert err == ""
@@ -195,7 +205,9 @@ def test_energy_balance(write_plant, write_input, run_sim) -> None:
     assert model.dissipated > 0.0
 
 
-def test_stiction_hold_and_break_away(write_plant, write_input, run_sim) -> None:
+def test_stiction_hold_and_break_away(
+    write_plant: PlantWriter, write_input: InputWriter, run_sim: SimRunner
+) -> None:
     """A torque up to Ms never moves a stuck mass (speed and angle exactly 0); above Ms it
     breaks away in that very step and accelerates at (tau - Mf) / I."""
     step = 1e-3
@@ -226,7 +238,9 @@ def test_stiction_hold_and_break_away(write_plant, write_input, run_sim) -> None
         ({"backlash": "oops"}, "backlash", "expected a number"),
     ],
 )
-def test_bad_values(write_plant, run_sim, extra: dict[str, str], key: str, message: str) -> None:
+def test_bad_values(
+    write_plant: PlantWriter, run_sim: SimRunner, extra: dict[str, str], key: str, message: str
+) -> None:
     masses = [MOTOR, {"name": "load", **LOAD, **extra}]
     plant = write_plant(1e-3, masses)
     proc = run_sim("run", plant, "--steps", "3", check=False)
@@ -238,7 +252,7 @@ def test_bad_values(write_plant, run_sim, extra: dict[str, str], key: str, messa
     assert message in proc.stderr
 
 
-def test_gap_without_spring(write_plant, run_sim) -> None:
+def test_gap_without_spring(write_plant: PlantWriter, run_sim: SimRunner) -> None:
     plant = write_plant(1e-3, [{"name": "motor", "inertia": 0.01, "backlash": 0.02}])
     proc = run_sim("run", plant, "--steps", "3", check=False)
     assert proc.returncode == 1
@@ -249,7 +263,7 @@ def test_gap_without_spring(write_plant, run_sim) -> None:
     )
 
 
-def test_too_many_elements(write_plant, run_sim) -> None:
+def test_too_many_elements(write_plant: PlantWriter, run_sim: SimRunner) -> None:
     masses = [{"inertia": 0.01, "coulomb": 0.1}] + [
         {"inertia": 0.01, "stiffness": 100.0, "backlash": 0.01, "coulomb": 0.1} for _ in range(2)
     ]
@@ -260,18 +274,61 @@ def test_too_many_elements(write_plant, run_sim) -> None:
 
 
 @pytest.mark.parametrize("method", ["tustin", "component"])
-def test_other_methods_refused(write_plant, run_sim, method: str) -> None:
+def test_other_methods_refused(write_plant: PlantWriter, run_sim: SimRunner, method: str) -> None:
     plant = write_plant(1e-3, [MOTOR, {**LOAD, "coulomb": 0.05}])
     proc = run_sim("run", plant, "--steps", "3", "--method", method, check=False)
     assert proc.returncode == 1
     assert "use --method zoh" in proc.stderr
 
 
-def test_event_bound_warning(write_plant, run_sim, write_input) -> None:
+def test_event_bound_warning(
+    write_plant: PlantWriter, run_sim: SimRunner, write_input: InputWriter
+) -> None:
     """A gap that rattles faster than a step can hold: sixpole-sim says how many steps hit
     the bound."""
     plant = write_plant(
         0.02, [{"inertia": 0.012}, {"inertia": 0.03, "stiffness": 85000.0, "backlash": 1e-4}]
     )
     proc = run_sim("run", plant, "--input", write_input({"tau_1": [5.0] + [0.0] * 49}))
-    assert "warning: in " in proc.stderr and "more than 4 backlash or friction events" in proc.stderr
+    assert (
+        "warning: in " in proc.stderr and "more than 4 backlash or friction events" in proc.stderr
+    )
+
+
+@pytest.fixture
+def sixpole_emu(sixpole_build: Path) -> Path:
+    emu = sixpole_build / "bin" / "sixpole-emu"
+    if not emu.is_file():
+        raise FileNotFoundError(f"{emu} is missing: build the sixpole-emu target")
+    return emu
+
+
+def test_emulator_sets_up_the_nonlinear_plant(sixpole_emu: Path, write_plant: PlantWriter) -> None:
+    """`sixpole-emu check` runs the emulator's own set-up: the plant with a gap and
+    friction is stepped by sp_step_nl (its modes reported), and too many elements are
+    refused with the file, key and mass."""
+    masses = [
+        {"name": "motor", **MOTOR, "coulomb": 0.02},
+        {"name": "load", **LOAD, "backlash": 0.02},
+    ]
+    plant = write_plant(1e-3, masses)
+    plant.write_text(plant.read_text() + "can:\n  interface: vcan0\n")
+    done = subprocess.run(
+        [str(sixpole_emu), "check", str(plant)], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    assert "2 backlash and friction elements (4 modes, " in done.stdout
+    many = [{"name": "m1", "inertia": 0.01, "coulomb": 0.1}] + [
+        {"name": f"m{i}", "inertia": 0.01, "stiffness": 100.0, "backlash": 0.01, "coulomb": 0.1}
+        for i in (2, 3)
+    ]
+    bad = write_plant(1e-3, many)
+    bad.write_text(bad.read_text() + "can:\n  interface: vcan0\n")
+    done = subprocess.run(
+        [str(sixpole_emu), "check", str(bad)], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 1
+    assert (
+        f"{bad}: masses[3].backlash: mass 3 ('m3'): invalid component parameter (at most 4"
+        in done.stderr
+    )
