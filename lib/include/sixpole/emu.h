@@ -75,6 +75,7 @@ extern "C" {
 #define sp_emu_encode_w0 sp_emu_encode_w0_f
 #define sp_emu_encode_control sp_emu_encode_control_f
 #define sp_emu_decode_status sp_emu_decode_status_f
+#define sp_emu_use_nonlinear sp_emu_use_nonlinear_f
 #endif
 
 /// Largest data field of a frame (CAN FD), in bytes.
