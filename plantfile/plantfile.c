@@ -458,7 +458,7 @@ static int resolve_parents(const pf_doc_t *doc, pf_plant_t *plant, const pf_pare
         }
         const char *want = ref[i].name;
         const char *own = plant->names[i];
-        pf_error_t at;
+        pf_error_t at = {{0}};
         set_error(&at, "%s:%d: masses[%d].parent: mass %d ('%s')", doc->path,
                  ref[i].line, i + 1, i + 1, own);
         if (i == 0) {

@@ -89,7 +89,7 @@ static int nl_setup(const pf_plant_t *plant, const char *plant_path, const sp_ch
         fprintf(stderr, "%s: mass %d ('%s'), %s: %s\n", plant_path, diag.mass,
                 plant->names[diag.mass - 1], sp_param_name(diag.param), sp_status_str(status));
     } else {
-        fprintf(stderr, "%s: %s\n", plant_path, sp_status_str(status == SP_OK ? SP_ERR_STORAGE : status));
+        fprintf(stderr, "%s: %s\n", plant_path, sp_status_str(status));
     }
     free(*storage);
     *storage = NULL;

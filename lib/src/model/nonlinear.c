@@ -16,6 +16,11 @@
  * (rho h)^(terms + 1) / (terms + 1)!, 1e-12 here. */
 #define NL_RATE_LIMIT 0.0625
 #define NL_SCAN_LIMIT 4.0
+/* The output map's values per mass: c_i, b_i and the gear factor g_i. */
+#define NL_OUT_MAP 3
+/* Terms of a shaft moment: its twist, its gap's constant, and the two damped speeds. */
+#define NL_MOMENT_TERMS 4
+#define NL_TWO_PI 6.283185307179586477
 #define NL_Z_LEN SP_NL_COLS(SP_MAX_MASSES, SP_NL_MAX_ELEMENTS)
 
 static void set_diag(sp_diag_t *diag, int mass, sp_param_t param)
@@ -130,26 +135,19 @@ static void build_mode(const sp_nl_t *nl, const sp_chain_t *chain, unsigned mode
         if (e < 0 || mode_on(mode, e)) {
             /* M_i = c_i (phi_i + v_e) + b_i (g w_p - w_i), on mass i and, divided by r_i,
              * against its parent. */
-            size_t col[4];
-            double val[4];
-            int terms = 0;
-            if ((int)tw < nx) {
-                col[terms] = tw;
-                val[terms++] = c->stiffness_nm_rad;
-            }
-            if (e >= 0) {
-                col[terms] = v0 + (size_t)e;
-                val[terms++] = c->stiffness_nm_rad;
-            }
-            col[terms] = drive;
-            val[terms++] = c->damping_nms_rad * g;
-            col[terms] = row;
-            val[terms++] = -c->damping_nms_rad;
-            for (int t = 0; t < terms; ++t) {
-                a[row * C + col[t]] += val[t] * inv;
-                if (i > 0) {
-                    const double inv_p = 1.0 / chain->components[drive].inertia_kg_m2;
-                    a[drive * C + col[t]] -= g * val[t] * inv_p;
+            /* Its terms: twist (when the shaft has one), gap constant (when it has a gap),
+             * then the damped speeds of its driving end and of the mass. */
+            const size_t col[NL_MOMENT_TERMS] = {tw, v0 + (size_t)(e >= 0 ? e : 0), drive, row};
+            const double val[NL_MOMENT_TERMS] = {
+                (int)tw < nx ? c->stiffness_nm_rad : 0.0, e >= 0 ? c->stiffness_nm_rad : 0.0,
+                c->damping_nms_rad * g, -c->damping_nms_rad};
+            const double inv_p = i > 0 ? 1.0 / chain->components[drive].inertia_kg_m2 : 0.0;
+            for (int t = 0; t < NL_MOMENT_TERMS; ++t) {
+                if (val[t] > 0.0 || val[t] < 0.0) {
+                    a[row * C + col[t]] += val[t] * inv;
+                    if (i > 0) {
+                        a[drive * C + col[t]] -= g * val[t] * inv_p;
+                    }
                 }
             }
         }
@@ -215,7 +213,7 @@ static size_t mode_len(const sp_nl_t *nl)
 
 static size_t total_len(const sp_nl_t *nl)
 {
-    return 3 * (size_t)nl->n_masses + ((size_t)1 << nl->n_elements) * mode_len(nl);
+    return NL_OUT_MAP * (size_t)nl->n_masses + ((size_t)1 << nl->n_elements) * mode_len(nl);
 }
 
 /* Checks the chain, the step and the element count, lays the plant out and finds its
@@ -332,7 +330,7 @@ sp_status_t sp_nl_init(sp_nl_t *nl, const sp_chain_t *chain, double step_s,
     const unsigned modes = 1u << (unsigned)nl->n_elements;
     for (unsigned m = 0; m < modes; ++m) {
         build_mode(nl, chain, m, a, hold);
-        sp_real_t *dst = storage + 3 * (size_t)n + m * mode_len(nl);
+        sp_real_t *dst = storage + NL_OUT_MAP * (size_t)n + m * mode_len(nl);
         for (size_t i = 0; i < R * C; ++i) {
             z[i] = a[i] * tick;
         }
@@ -377,7 +375,7 @@ typedef struct {
 
 static const sp_real_t *mode_block(const nl_mode_t *s)
 {
-    return s->nl->coeff + 3 * (size_t)s->nl->n_masses + s->mode * mode_len(s->nl);
+    return s->nl->coeff + NL_OUT_MAP * (size_t)s->nl->n_masses + s->mode * mode_len(s->nl);
 }
 
 /* out = z + E z over the R state rows (E at rows x C); the inputs are copied. */
@@ -390,6 +388,8 @@ static void apply(const sp_nl_t *nl, const sp_real_t *e, const sp_real_t *z, sp_
         for (int c = 0; c < C; ++c) {
             acc += e[c] * z[c];
         }
+        /* z has C >= R values, all set by the caller (the analyser cannot relate R and C). */
+        /* NOLINTNEXTLINE(clang-analyzer-core.UndefinedBinaryOperatorResult) */
         out[r] = z[r] + acc;
     }
     for (int c = R; c < C; ++c) {
@@ -420,6 +420,8 @@ static void taylor(const nl_mode_t *s, const sp_real_t *z, sp_real_t theta, sp_r
             t[r] = acc;
         }
         for (int r = 0; r < R; ++r) {
+            /* t's R values were set just above; z has C >= R. */
+            /* NOLINTNEXTLINE(clang-analyzer-core.UndefinedBinaryOperatorResult) */
             out[r] = z[r] + scale * t[r];
         }
     }
@@ -491,6 +493,7 @@ static sp_real_t slot_rate(const nl_mode_t *s, int e, const sp_real_t *z)
     const sp_real_t *row = mode_block(s) + (size_t)s->nl->element[e].slot * (size_t)C;
     sp_real_t acc = (sp_real_t)0;
     for (int c = 0; c < C; ++c) {
+        /* NOLINTNEXTLINE(clang-analyzer-core.UndefinedBinaryOperatorResult): z holds C set values */
         acc += row[c] * z[c];
     }
     return acc;
@@ -686,6 +689,7 @@ static void outputs(const nl_mode_t *s, const sp_real_t *z, const sp_real_t *x, 
     const sp_real_t *kc = nl->coeff;
     const sp_real_t *v = z + nl->rows + SP_NU(n);
     for (int i = 0; i < n; ++i) {
+        /* NOLINTNEXTLINE(clang-analyzer-core.uninitialized.Assign): z holds C set values, C > n */
         const sp_real_t w = z[i];
         const sp_real_t wp = z[nl->drive[i]];
         const int tw = nl->twist[i];
@@ -700,7 +704,7 @@ static void outputs(const nl_mode_t *s, const sp_real_t *z, const sp_real_t *x, 
         y[n + i] = m;
         y[2 * n + i] = mc;
         y[SP_Y_ANGLE(n, i + 1)] =
-            nl->angles ? (sp_real_t)(2.0 * 3.14159265358979323846) *
+            nl->angles ? (sp_real_t)NL_TWO_PI *
                              (x[SP_X_TURNS(n, i + 1)] + x[SP_X_FRACTION(n, i + 1)])
                        : (sp_real_t)0;
     }
@@ -709,6 +713,7 @@ static void outputs(const nl_mode_t *s, const sp_real_t *z, const sp_real_t *x, 
 static void copy(sp_real_t *dst, const sp_real_t *src, int len)
 {
     for (int i = 0; i < len; ++i) {
+        /* NOLINTNEXTLINE(clang-analyzer-core.uninitialized.Assign): src holds len set values */
         dst[i] = src[i];
     }
 }
@@ -784,8 +789,7 @@ int sp_step_nl(const sp_nl_t *nl, sp_real_t *x, const sp_real_t *u, sp_real_t *y
     for (int r = 0; r < C; ++r) {
         z[r] = r < nx ? x[r] : (r >= R && r < R + SP_NU(n) ? u[r - R] : (sp_real_t)0);
     }
-    nl_mode_t s;
-    s.nl = nl;
+    nl_mode_t s = {nl, 0u, {1, 1, 1, 1}};
     int events = classify(&s, z);
     outputs(&s, z, x, y);
     int capped = 0;

@@ -55,7 +55,7 @@ static void test_coast_to_rest(void)
         return;
     }
     const double tau_c = inertia / d;
-    const double t_stop = tau_c * log(1.0 + d * w0 / mf);
+    const double t_stop = tau_c * log1p(d * w0 / mf);
     const double decay = 1.0 - exp(-t_stop / tau_c);
     /* theta(t) = (w0 + Mf/d) tau_c (1 - e^{-t/tau_c}) - (Mf/d) t */
     const double theta_want = (w0 + mf / d) * tau_c * decay - (mf / d) * t_stop;
