@@ -11,8 +11,10 @@ set(SIXPOLE_LIB_CORE_SOURCES
   src/model/component.c
   src/model/nonlinear.c
   src/drive/rng.c
+  src/drive/drive.c
   src/emu/emu_codec.c
   src/emu/emu_core.c
+  src/emu/emu_drive.c
   src/emu/emu_layout.c
   src/emu/emu_pace.c
   src/emu/profile_native.c

@@ -332,6 +332,7 @@ static double param_value(const sp_component_t *c, sp_param_t param)
     case sp_param_count:
     case sp_param_gear:
     case sp_param_parent:
+    case sp_param_lag:
     default: return 0.0;
     }
 }
