@@ -9,6 +9,9 @@
 
 #include "config.h"
 
+/* Longest chain given the dense kernel's storage (emu_config_setup). */
+#define EMU_DENSE_MAX 128
+
 /* Where a key's value goes once read and checked. */
 typedef enum {
     to_int = 0,      /* int member, range min..max */
@@ -63,6 +66,8 @@ static const key_row_t key_table[] = {
      sp_emu_key_watchdog_timeout, ANY_PROFILE},
     {"watchdog_torque", to_double, CAN(watchdog_torque_nm), 0, 0, sp_emu_key_watchdog_torque,
      ANY_PROFILE},
+    {"overspeed_limit", to_double, CAN(overspeed_limit_rad_s), 0, 0,
+     sp_emu_key_overspeed_limit, sp_profile_native},
     /* ODrive CANSimple (odrive.h); keep this block contiguous. */
     {"odrive_version", to_odrive_version, CAN(odrive.version), 0, 0,
      sp_emu_key_odrive_version, sp_profile_odrive},
@@ -438,7 +443,7 @@ static int read_udbc(emu_config_t *cfg, pf_doc_t *doc, const key_set_t *set, pf_
 
 int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
 {
-    static const char *const sections[] = {"can", PF_DRIVE_SECTIONS, NULL};
+    static const char *const sections[] = {"can", PF_DRIVE_SECTIONS, "scenario", NULL};
     pf_doc_t doc;
     memset(cfg, 0, sizeof *cfg);
     snprintf(cfg->path, sizeof cfg->path, "%s", path);
@@ -450,7 +455,8 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
         return -1;
     }
     if (pf_read_plant(&doc, sections, &cfg->plant_file, err) != 0 ||
-        pf_read_drive(&doc, &cfg->plant_file, &cfg->drive_file, err) != 0) {
+        pf_read_drive(&doc, &cfg->plant_file, &cfg->drive_file, err) != 0 ||
+        pf_read_scenario(&doc, cfg->plant_file.step_s, &cfg->scenario_file, err) != 0) {
         pf_close(&doc);
         return -1;
     }
@@ -542,6 +548,10 @@ static void describe(const emu_config_t *cfg, sp_emu_key_t key, char *text, size
     case sp_emu_key_watchdog_torque:
         snprintf(text, len, "must be finite and within torque_limit %g N m (got %g)",
                  c->torque_limit_nm, c->watchdog_torque_nm);
+        break;
+    case sp_emu_key_overspeed_limit:
+        snprintf(text, len, "must be 0 (off) or a positive speed in rad/s (got %g)",
+                 c->overspeed_limit_rad_s);
         break;
     case sp_emu_key_plant:
         snprintf(text, len, "%d masses: the identifier block holds at most 64",
@@ -699,6 +709,35 @@ static int attach_drive(emu_config_t *cfg, sp_emu_t *emu, pf_error_t *err)
     return 0;
 }
 
+/* The scenario checked against the plant and attached to the emulator. */
+static int setup_scenario(emu_config_t *cfg, sp_emu_t *emu, pf_error_t *err)
+{
+    const pf_scenario_t *file = &cfg->scenario_file;
+    const int n = cfg->plant.n_masses;
+    const size_t queue_len = SP_SCENARIO_QUEUE_LEN(n, file->longest_delay);
+    if (file->n_faults == 0) {
+        return 0;
+    }
+    if (queue_len > 0) {
+        cfg->queue = calloc(queue_len, sizeof *cfg->queue);
+        if (cfg->queue == NULL) {
+            snprintf(err->text, sizeof err->text, "%s: out of memory for the delay queue",
+                     cfg->path);
+            return -1;
+        }
+    }
+    if (pf_check_scenario(file, n, cfg->plant.angles, &cfg->scenario, cfg->queue, queue_len,
+                          err) != 0) {
+        return -1;
+    }
+    sp_scenario_diag_t diag;
+    if (sp_scenario_attach(&cfg->scenario, emu, &diag) != SP_OK) {
+        pf_scenario_error(file, &diag, n, err);
+        return -1;
+    }
+    return 0;
+}
+
 int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t state_len,
                      const char *const override[sp_emu_key_count], pf_error_t *err)
 {
@@ -728,8 +767,16 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
                  ddiag.index + 1, sp_drive_param_name(ddiag.param), sp_status_str(n_lags));
         return -1;
     }
-    const size_t coeff_len = (size_t)(n_lags > 0 ? SP_COEFF_LEN_LAGS(n) : SP_COEFF_LEN(n));
-    const size_t work_len = (size_t)(n_lags > 0 ? SP_WORK_LEN_LAGS(n) : SP_WORK_LEN(n));
+    /* Room for the banded kernel, and for the dense one up to EMU_DENSE_MAX masses
+     * (beyond, its storage grows to gigabytes; a long straight chain steps banded). */
+    size_t coeff_len = (size_t)SP_BAND_COEFF_LEN(n);
+    size_t work_len = (size_t)SP_BAND_WORK_LEN(n);
+    if (n <= EMU_DENSE_MAX) {
+        const size_t dense_coeff = (size_t)(n_lags > 0 ? SP_COEFF_LEN_LAGS(n) : SP_COEFF_LEN(n));
+        const size_t dense_work = (size_t)(n_lags > 0 ? SP_WORK_LEN_LAGS(n) : SP_WORK_LEN(n));
+        coeff_len = coeff_len > dense_coeff ? coeff_len : dense_coeff;
+        work_len = work_len > dense_work ? work_len : dense_work;
+    }
     sp_diag_t diag = {0, sp_param_none};
 
     cfg->coeff = malloc(coeff_len * sizeof *cfg->coeff);
@@ -787,11 +834,17 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
     if (pd->present && attach_drive(cfg, emu, err) != 0) {
         return -1;
     }
-    return setup_nonlinear(cfg, emu, &chain, err);
+    if (setup_nonlinear(cfg, emu, &chain, err) != 0) {
+        return -1;
+    }
+    /* After the drive: the scenario's cuts go through its actuators. */
+    return setup_scenario(cfg, emu, err);
 }
 
 void emu_config_free(emu_config_t *cfg)
 {
+    free(cfg->queue);
+    cfg->queue = NULL;
     free(cfg->coeff);
     cfg->coeff = NULL;
     free(cfg->nl_coeff);

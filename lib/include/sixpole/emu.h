@@ -154,6 +154,7 @@ typedef enum {
 #define SP_EMU_ST_TX_DROPPED 0x10u
 #define SP_EMU_ST_OUTPUT 0x20u
 #define SP_EMU_ST_LOCKSTEP 0x40u
+#define SP_EMU_ST_FAULT 0x80u     ///< a scenario entry acted (scenario.h)
 
 /// Bits of the CONTROL byte 0.
 #define SP_EMU_CTRL_RESET 0x01u
@@ -216,6 +217,7 @@ typedef struct {
     sp_odrive_config_t odrive;  ///< odrive profile
     sp_cia402_config_t cia402;  ///< cia402 profile
     const sp_udbc_table_t *udbc; ///< udbc profile: the layout (caller's, outlives the emulator)
+    double overspeed_limit_rad_s; ///< native: >= 0; |w_1| above it trips (0 = off)
 } sp_emu_config_t;
 
 /// Which configuration key sp_emu_init found at fault.
@@ -257,6 +259,7 @@ typedef enum {
     sp_emu_key_increments_per_rev,
     sp_emu_key_plant,            ///< the plant (null, or more masses than fit the block)
     sp_emu_key_dbc,              ///< udbc profile: the layout table (sp_udbc_check says why)
+    sp_emu_key_overspeed_limit,  ///< native: negative or not finite
     sp_emu_key_count
 } sp_emu_key_t;
 
@@ -291,6 +294,8 @@ typedef struct {
     uint32_t saturations;       ///< output values that saturated
     uint32_t watchdog_trips;    ///< trips after a valid command (not the start state)
     uint32_t steps;             ///< steps run (unlike the step index, not reset)
+    uint32_t faults_started;    ///< scenario entries begun (scenario.h; STATUS byte 7)
+    uint32_t overspeed_trips;   ///< times the overspeed limit tripped (native profile)
 } sp_emu_counts_t;
 
 /// One emulator instance. The caller owns it; every field is read-only for the caller
@@ -337,6 +342,11 @@ typedef struct {
     sp_real_t y_true[SP_NY(SP_MAX_MASSES)];     ///< with a drive_stage: the true outputs of
                                                 ///< the last step (y holds the measured
                                                 ///< ones); without one not written
+    struct sp_scenario *scenario;               ///< attached scenario (scenario.h); NULL: none
+    int overspeed;                              ///< native: the overspeed limit holds the torque
+    sp_real_t overspeed_limit;                  ///< overspeed_limit_rad_s in the real type
+    uint8_t overspeed_on;                       ///< 1 when overspeed_limit_rad_s > 0
+    uint8_t status_faults;                      ///< FAULTS of STATUS: faults_started, saturated
     const sp_nl_t *nl;                          ///< the plant's backlash and friction
                                                 ///< (sp_emu_use_nonlinear), NULL: none
     uint32_t nl_capped;                         ///< steps in which sp_step_nl reported
@@ -511,6 +521,9 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len);
 /// is off).
 /// With a drive attached (sp_emu_attach_drive) its actuator stage runs before the plant
 /// step and its sensor stage after it, so the frames carry the measured values.
+/// With a scenario attached (scenario.h: sp_scenario_attach) its faults act on the inputs
+/// before the drive's stage, on the measured outputs after it and on the step's frames
+/// (size out with SP_SCENARIO_MAX_FRAMES(n) then).
 /// Cost: one sp_step plus O(n) (udbc: plus O(bits) per sent signal; a drive: its stages); stack: sp_step's
 /// plus under 250 bytes (udbc: under 450; about 1.1 KB in all with SP_MAX_MASSES 64).
 /// Cannot fail by contract.

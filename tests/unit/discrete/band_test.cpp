@@ -1,0 +1,288 @@
+// The banded kernel (sp_kernel_banded) against Eigen and against the dense kernel:
+// - its step matrix (sp_plant_discrete) against Eigen's exp([[A, B], [0, 0]] T) in long
+//   double, from the test's own chain model (chains.hpp);
+// - 10^5 steps of the banded and the dense plant under the same piecewise-constant inputs;
+// - the truncation bound it reports against the part of Eigen's exponential that the band
+//   leaves out (bound_holds: the Psi form, exp([[A, I], [0, 0]] T));
+// - sp_plant_init's choice.
+// Chains: the benchmark's uniform chain, a geared one, a stiff one (h w_max about 6) and
+// random mixed chains.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "chains.hpp"
+
+using namespace sptest;
+
+namespace {
+
+Worst mat_err("banded [Ad Bd] vs Eigen exp (relative)", 1e-13);
+// The dense kernel itself rounds at this level over 1e5 steps of a stiff chain.
+Worst run_err("banded vs dense over the run (relative)", 5e-12);
+
+std::vector<sp_component_t> uniform(int n, double c)
+{
+    std::vector<sp_component_t> k(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) {
+        sp_component_t &m = k[static_cast<size_t>(i)];
+        m.inertia_kg_m2 = i == 0 ? 0.012 : 0.030;
+        m.stiffness_nm_rad = i == 0 ? 0.0 : c;
+        m.damping_nms_rad = i == 0 ? 0.0 : 0.35;
+        m.friction_nms_rad = i == 0 ? 0.002 : 0.01;
+        m.gear_ratio = 0.0;
+        m.parent = 0;
+    }
+    return k;
+}
+
+struct Plant {
+    sp_plant_t p;
+    std::vector<sp_real_t> coeff;
+    int status;
+};
+
+Plant make(const Case &cs, sp_kernel_t kernel)
+{
+    const int n = static_cast<int>(cs.k.size());
+    Plant out;
+    const size_t cl = static_cast<size_t>(SP_COEFF_LEN(n) + SP_BAND_COEFF_LEN(n));
+    const size_t wl = static_cast<size_t>(SP_WORK_LEN(n) + SP_BAND_WORK_LEN(n));
+    out.coeff.assign(cl, 0);
+    std::vector<double> work(wl);
+    const sp_chain_t chain = as_chain(cs);
+    out.status = sp_plant_init_kernel(&out.p, &chain, cs.step, sp_method_zoh, kernel,
+                                      out.coeff.data(), cl, work.data(), wl, nullptr);
+    return out;
+}
+
+void bound_holds(const Case &cs, const Plant &b);
+
+void against_eigen(const Case &cs, const Plant &b)
+{
+    const int n = static_cast<int>(cs.k.size());
+    const Model own = own_model(cs.k);
+    const int nx = static_cast<int>(own.a.rows());
+    const int nu = n + 1;
+    MatL aug = MatL::Zero(nx + nu, nx + nu);
+    aug.topLeftCorner(nx, nx) = own.a * static_cast<ld>(cs.step);
+    aug.topRightCorner(nx, nu) = own.b * static_cast<ld>(cs.step);
+    const MatL ex = aug.exp();
+    MatD ad(nx, nx), bd(nx, nu);
+    check(sp_plant_discrete(&b.p, ad.data(), bd.data()) == SP_OK, cs.name + ": discrete");
+    mat_err.add(rel_error(ad, ex.topLeftCorner(nx, nx)), cs.name + " Ad");
+    mat_err.add(rel_error(bd, ex.topRightCorner(nx, nu)), cs.name + " Bd");
+    if (b.p.substeps == 1) {
+        bound_holds(cs, b);
+    }
+}
+
+// The node (mass number, 0 for the speed source) of each entry of [x; u], public order.
+std::vector<int> column_nodes(const Case &cs)
+{
+    const int n = static_cast<int>(cs.k.size());
+    std::vector<int> node;
+    for (int i = 1; i <= n; ++i) {
+        node.push_back(i);
+    }
+    for (int i = 1; i <= n; ++i) {
+        if (cs.k[static_cast<size_t>(i - 1)].stiffness_nm_rad > 0.0) {
+            node.push_back(i);
+        }
+    }
+    for (int i = 1; i <= n; ++i) {
+        node.push_back(i);
+    }
+    node.push_back(0);
+    return node;
+}
+
+// The banded kernel applies Psi = int_0^T exp(sA) ds, the top-right block of
+// exp([[A T, I T], [0, 0]]), and its bound is on the truncation of that whole exponential
+// E: ||D Delta D^-1|| <= bound in the max norm for a diagonal D the init chose. Whatever D
+// is, that norm is at least the Perron root of |Delta| (a nonnegative matrix's spectral
+// radius is below every scaled max norm), and |Delta| is at least the part of the exact E
+// beyond the band (where the banded one is zero). So the Perron root of what the band
+// leaves out of Eigen's exact exponential must be within the bound; rounding does not
+// enter (long double, no kernel).
+void bound_holds(const Case &cs, const Plant &b)
+{
+    const Model own = own_model(cs.k);
+    const int nx = static_cast<int>(own.a.rows());
+    MatL aug = MatL::Zero(2 * nx, 2 * nx);
+    aug.topLeftCorner(nx, nx) = own.a * static_cast<ld>(cs.step);
+    aug.topRightCorner(nx, nx) = MatL::Identity(nx, nx) * static_cast<ld>(cs.step);
+    const MatL ex = aug.exp();
+    const std::vector<int> node = column_nodes(cs);
+    Eigen::MatrixXd out = Eigen::MatrixXd::Zero(2 * nx, 2 * nx);
+    for (int r = 0; r < nx; ++r) {
+        for (int c = 0; c < 2 * nx; ++c) {
+            const int gap = std::abs(node[static_cast<size_t>(r)] - node[static_cast<size_t>(c % nx)]);
+            if (gap > b.p.band) {
+                out(r, c) = static_cast<double>(std::fabs(ex(r, c)));
+            }
+        }
+    }
+    const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(out, false).eigenvalues();
+    const double perron = ev.cwiseAbs().maxCoeff();
+    std::printf("%s: Perron root of the dropped part %s, reported bound %s\n", cs.name.c_str(),
+                sci(perron).c_str(), sci(b.p.trunc_bound).c_str());
+    check(perron <= b.p.trunc_bound, cs.name + ": dropped part " + sci(perron) +
+                                         " beyond the reported bound " +
+                                         sci(b.p.trunc_bound));
+}
+
+void against_dense(const Case &cs, const Plant &b, const Plant &d, int steps)
+{
+    const int n = static_cast<int>(cs.k.size());
+    std::vector<sp_real_t> xb(static_cast<size_t>(SP_STATE_LEN(n)), 0);
+    std::vector<sp_real_t> xd(xb);
+    std::vector<sp_real_t> u(static_cast<size_t>(SP_NU(n)), 0);
+    std::vector<sp_real_t> yb(static_cast<size_t>(SP_NY(n)));
+    std::vector<sp_real_t> yd(yb);
+    std::mt19937_64 rng(12);
+    std::uniform_real_distribution<double> level(-1.0, 1.0);
+    double diff = 0.0;
+    double big = 0.0;
+    for (int s = 0; s < steps; ++s) {
+        if (s % 1000 == 0) {
+            for (int i = 0; i <= n; ++i) {
+                u[static_cast<size_t>(i)] = static_cast<sp_real_t>(level(rng) * (i == n ? 10 : 1));
+            }
+        }
+        sp_step(&b.p, xb.data(), u.data(), yb.data());
+        sp_step(&d.p, xd.data(), u.data(), yd.data());
+        for (size_t i = 0; i < yb.size(); ++i) {
+            diff = std::max(diff, std::fabs(static_cast<double>(yb[i] - yd[i])));
+            big = std::max(big, std::fabs(static_cast<double>(yd[i])));
+        }
+    }
+    run_err.add(diff / big, cs.name);
+    std::printf("%s: band %d, %d sub-steps, bound %s, banded vs dense %s\n", cs.name.c_str(),
+                b.p.band, b.p.substeps, sci(b.p.trunc_bound).c_str(), sci(diff / big).c_str());
+}
+
+void one(const Case &cs, int steps, bool expect_tight)
+{
+    const Plant b = make(cs, sp_kernel_banded);
+    const Plant d = make(cs, sp_kernel_dense);
+    check(b.status == SP_OK && b.p.kernel == sp_kernel_banded, cs.name + ": banded init");
+    check(d.status == SP_OK && d.p.kernel == sp_kernel_dense && d.p.trunc_bound <= 0.0,
+          cs.name + ": dense init");
+    if (b.status != SP_OK || d.status != SP_OK) {
+        return;
+    }
+    check(b.p.band >= 1 && b.p.band <= SP_BAND_MAX && b.p.substeps >= 1,
+          cs.name + ": band and sub-steps in range");
+    if (expect_tight) {
+        check(b.p.trunc_bound <= 4 * 2.220446049250313e-16,
+              cs.name + ": bound at rounding level, " + sci(b.p.trunc_bound));
+    }
+    against_eigen(cs, b);
+    against_dense(cs, b, d, steps);
+}
+
+// A very stiff chain (h w_max ~ 18: the band would pass the cap, so sub-steps): both
+// kernels against the exact step (Eigen's exponential in long double) over the run; the
+// banded one may not be worse than the dense one by more than a factor of two.
+void against_exact(const Case &cs, int steps)
+{
+    const Plant b = make(cs, sp_kernel_banded);
+    const Plant d = make(cs, sp_kernel_dense);
+    check(b.status == SP_OK && d.status == SP_OK, cs.name + ": init");
+    if (b.status != SP_OK || d.status != SP_OK) {
+        return;
+    }
+    const int n = static_cast<int>(cs.k.size());
+    const Model own = own_model(cs.k);
+    const int nx = static_cast<int>(own.a.rows());
+    const int nu = n + 1;
+    MatL aug = MatL::Zero(nx + nu, nx + nu);
+    aug.topLeftCorner(nx, nx) = own.a * static_cast<ld>(cs.step);
+    aug.topRightCorner(nx, nu) = own.b * static_cast<ld>(cs.step);
+    const MatL ex = aug.exp();
+    const MatL ad = ex.topLeftCorner(nx, nx);
+    const MatL bd = ex.topRightCorner(nx, nu);
+    Eigen::Matrix<ld, Eigen::Dynamic, 1> x = Eigen::Matrix<ld, Eigen::Dynamic, 1>::Zero(nx);
+    Eigen::Matrix<ld, Eigen::Dynamic, 1> uv(nu);
+    std::vector<sp_real_t> xb(static_cast<size_t>(SP_STATE_LEN(n)), 0);
+    std::vector<sp_real_t> xd(xb);
+    std::vector<sp_real_t> u(static_cast<size_t>(nu), 0);
+    std::vector<sp_real_t> y(static_cast<size_t>(SP_NY(n)));
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> level(-1.0, 1.0);
+    double eb = 0.0;
+    double ed = 0.0;
+    double big = 0.0;
+    for (int s = 0; s < steps; ++s) {
+        if (s % 500 == 0) {
+            for (int i = 0; i < nu; ++i) {
+                u[static_cast<size_t>(i)] = static_cast<sp_real_t>(level(rng));
+                uv(i) = static_cast<ld>(u[static_cast<size_t>(i)]);
+            }
+        }
+        sp_step(&b.p, xb.data(), u.data(), y.data());
+        sp_step(&d.p, xd.data(), u.data(), y.data());
+        x = ad * x + bd * uv;
+        for (int r = 0; r < nx; ++r) {
+            const ld want = x(r);
+            eb = std::max(eb, static_cast<double>(std::fabs(xb[static_cast<size_t>(r)] - want)));
+            ed = std::max(ed, static_cast<double>(std::fabs(xd[static_cast<size_t>(r)] - want)));
+            big = std::max(big, static_cast<double>(std::fabs(want)));
+        }
+    }
+    std::printf("%s: band %d, %d sub-steps, bound %s; against the exact step: banded %s, "
+                "dense %s\n",
+                cs.name.c_str(), b.p.band, b.p.substeps, sci(b.p.trunc_bound).c_str(),
+                sci(eb / big).c_str(), sci(ed / big).c_str());
+    check(b.p.substeps > 1, cs.name + ": a step this stiff takes sub-steps");
+    check(eb <= std::max(2.0 * ed, 1e-12 * big),
+          cs.name + ": banded " + sci(eb / big) + " against dense " + sci(ed / big));
+}
+
+}  // namespace
+
+int main()
+{
+    one(Case{uniform(64, 850.0), 1e-3, "uniform-64"}, 100000, true);
+    std::vector<sp_component_t> geared = uniform(40, 850.0);
+    for (size_t i = 1; i < geared.size(); i += 3) {
+        geared[i].gear_ratio = i % 2 == 0 ? 2.5 : -0.8;
+    }
+    one(Case{geared, 1e-3, "geared-40"}, 100000, true);
+    // h sqrt(c / I_min) = 1e-3 sqrt(1e6 / 0.03) ~ 5.8: the stiff case.
+    one(Case{uniform(40, 1e6), 1e-3, "stiff-40"}, 100000, true);
+    against_exact(Case{uniform(40, 1e7), 1e-3, "very-stiff-40"}, 20000);
+    std::mt19937_64 rng(7);
+    for (int r = 0; r < 3; ++r) {
+        Case cs = random_case(rng, 24, mixed);
+        for (sp_component_t &m : cs.k) {
+            m.parent = 0;
+        }
+        one(cs, 20000, false);
+    }
+
+    // auto: a long chain with the dense sizes gets the banded kernel, a short one dense.
+    const Plant a64 = make(Case{uniform(64, 850.0), 1e-3, "auto-64"}, sp_kernel_auto);
+    check(a64.status == SP_OK && a64.p.kernel == sp_kernel_banded, "auto chooses banded at 64");
+    const Plant a8 = make(Case{uniform(8, 850.0), 1e-3, "auto-8"}, sp_kernel_auto);
+    check(a8.status == SP_OK && a8.p.kernel == sp_kernel_dense, "auto keeps dense at 8");
+    // A tree is dense only.
+    std::vector<sp_component_t> tree = uniform(20, 850.0);
+    tree[5].parent = 2;
+    const Plant t = make(Case{tree, 1e-3, "tree"}, sp_kernel_banded);
+    check(t.status == SP_ERR_ARGUMENT, "a tree is refused a banded kernel");
+    const Plant ta = make(Case{tree, 1e-3, "tree"}, sp_kernel_auto);
+    check(ta.status == SP_OK && ta.p.kernel == sp_kernel_dense, "auto keeps a tree dense");
+
+    mat_err.report();
+    run_err.report();
+    std::printf("band_test: %d failures\n", failures());
+    return failures() == 0 ? 0 : 1;
+}
