@@ -328,12 +328,17 @@ sp_rx_t sp_emu_receive(sp_emu_t *emu, const sp_can_frame_t *frame)
 {
     sp_rx_t r = sp_rx_unknown_id;
 
-    switch (emu->cfg.profile) {
-    case sp_profile_native: r = emu_native_receive(emu, frame); break;
-    case sp_profile_odrive: r = emu_odrive_receive(emu, frame); break;
-    case sp_profile_cia402: r = emu_cia402_receive(emu, frame); break;
-    case sp_profile_udbc: r = emu_udbc_receive(emu, frame); break;
-    case sp_profile_count: break;
+    /* The native profile first, as in sp_emu_step. */
+    if (emu->cfg.profile == sp_profile_native) {
+        r = emu_native_receive(emu, frame);
+    } else {
+        switch (emu->cfg.profile) {
+        case sp_profile_native: r = emu_native_receive(emu, frame); break;
+        case sp_profile_odrive: r = emu_odrive_receive(emu, frame); break;
+        case sp_profile_cia402: r = emu_cia402_receive(emu, frame); break;
+        case sp_profile_udbc: r = emu_udbc_receive(emu, frame); break;
+        case sp_profile_count: break;
+        }
     }
     emu_add_saturating(&emu->counts.rx[r], 1u);
     if (sp_emu_rx_rejected(r)) {
@@ -357,8 +362,28 @@ size_t sp_emu_take_replies(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     return taken;
 }
 
+/* The profile's hooks around the plant step. The native profile is tested first: its
+ * per-step path then pays a compare and a call for each, not a jump table's dispatch. */
+static void before_step(sp_emu_t *emu)
+{
+    if (emu->cfg.profile == sp_profile_native) {
+        emu_native_before_step(emu);
+        return;
+    }
+    switch (emu->cfg.profile) {
+    case sp_profile_native: emu_native_before_step(emu); break;
+    case sp_profile_odrive: emu_odrive_before_step(emu); break;
+    case sp_profile_cia402: emu_cia402_before_step(emu); break;
+    case sp_profile_udbc: emu_udbc_before_step(emu); break;
+    case sp_profile_count: break;
+    }
+}
+
 size_t emu_profile_after_step(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t out_len)
 {
+    if (emu->cfg.profile == sp_profile_native) {
+        return emu_native_after_step(emu, k, out, out_len);
+    }
     switch (emu->cfg.profile) {
     case sp_profile_native: return emu_native_after_step(emu, k, out, out_len);
     case sp_profile_odrive: return emu_odrive_after_step(emu, k, out, out_len);
@@ -375,13 +400,7 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     const sp_real_t *u = emu->u;
     sp_real_t *y = emu->y;
 
-    switch (emu->cfg.profile) {
-    case sp_profile_native: emu_native_before_step(emu); break;
-    case sp_profile_odrive: emu_odrive_before_step(emu); break;
-    case sp_profile_cia402: emu_cia402_before_step(emu); break;
-    case sp_profile_udbc: emu_udbc_before_step(emu); break;
-    case sp_profile_count: break;
-    }
+    before_step(emu);
     if (emu->scenario != NULL) {
         u = emu_faults_input(emu);
     }
@@ -403,14 +422,7 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
     if (emu->scenario != NULL) {
         return emu_faults_after_step(emu, k, out, out_len);
     }
-    switch (emu->cfg.profile) {
-    case sp_profile_native: return emu_native_after_step(emu, k, out, out_len);
-    case sp_profile_odrive: return emu_odrive_after_step(emu, k, out, out_len);
-    case sp_profile_cia402: return emu_cia402_after_step(emu, k, out, out_len);
-    case sp_profile_udbc: return emu_udbc_after_step(emu, k, out, out_len);
-    case sp_profile_count: break;
-    }
-    return 0u;
+    return emu_profile_after_step(emu, k, out, out_len);
 }
 
 sp_status_t sp_emu_use_nonlinear(sp_emu_t *emu, const sp_nl_t *nl)

@@ -12,12 +12,15 @@ void sp_state_zero(const sp_plant_t *plant, sp_real_t *x)
 
 /* y = [w, M, Mc] from the state at the start of the step and the input's w_0; the
  * angles 0 (a plant with angles overwrites them). Zeroed here rather than in a loop of
- * their own, which compilers turn into a call to memset on every step. */
-static void outputs(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
-                    const sp_real_t *restrict x, const sp_real_t *restrict u,
-                    sp_real_t *restrict y)
+ * their own, which compilers turn into a call to memset on every step. n is the plant's
+ * n_masses; forced inline, so that a caller that knows it gets the loop unrolled. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+static inline void outputs(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
+                           const sp_real_t *restrict x, const sp_real_t *restrict u,
+                           sp_real_t *restrict y, const int n)
 {
-    const int n = p->n_masses;
     sp_real_t wp = u[n];
     for (int i = 0; i < n; ++i) {
         const sp_real_t w = x[i];
@@ -28,6 +31,14 @@ static void outputs(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
         y[SP_Y_ANGLE(n, i + 1)] = (sp_real_t)0;
         wp = w;
     }
+}
+
+/* outputs for any n, as a call (the general path's outputs were always one). */
+static void outputs_n(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
+                      const sp_real_t *restrict x, const sp_real_t *restrict u,
+                      sp_real_t *restrict y)
+{
+    outputs(p, kc, x, u, y, p->n_masses);
 }
 
 /* The same outputs for a geared chain or a tree: shaft i is driven at g_i times its
@@ -58,8 +69,8 @@ static void outputs_geared(const sp_plant_t *restrict p, const sp_real_t *restri
 /* x += E x + F u with [E F] stored column by column: each column scales one state or
  * input into every row, independent multiply-adds that vectorise on long chains. Forced
  * inline: at -Os gcc would call it, and the known nx of the short chains below (their
- * registers, their unrolled loops) would be lost: 457 instead of 328 instructions for the
- * two-mass float step on the M4. */
+ * registers, their unrolled loops) would be lost (1.4 times the instructions of the
+ * two-mass float step on the M4). */
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
@@ -88,10 +99,81 @@ static inline void increment(const sp_real_t *restrict g, sp_real_t *restrict x,
     }
 }
 
-/* restrict here only (C++ callers include the header): x, u, y and the coefficients
- * never overlap, which lets the compiler keep values in registers across stores. */
-void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
-             const sp_real_t *restrict u, sp_real_t *restrict y)
+/* increment for n, nx and nu known at compile time, every loop unrolled: gcc's -O2 and -Os
+ * would keep the loops of the short chain (its -O3 unrolls them itself), while for a
+ * run-time count the pragma would unroll into a slower loop. Same arithmetic, same
+ * order. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+static inline void increment_unrolled(const sp_real_t *restrict g, sp_real_t *restrict x,
+                                      const sp_real_t *restrict u, const int nx,
+                                      const int nu)
+{
+    sp_real_t dx[SP_NX_MAX(SP_MAX_MASSES)];
+#pragma GCC unroll 4
+    for (int r = 0; r < nx; ++r) {
+        dx[r] = g[r] * x[0];
+    }
+    g += nx;
+#pragma GCC unroll 4
+    for (int c = 1; c < nx; ++c, g += nx) {
+        const sp_real_t xc = x[c];
+#pragma GCC unroll 4
+        for (int r = 0; r < nx; ++r) {
+            dx[r] += g[r] * xc;
+        }
+    }
+#pragma GCC unroll 4
+    for (int c = 0; c < nu; ++c, g += nx) {
+        const sp_real_t uc = u[c];
+#pragma GCC unroll 4
+        for (int r = 0; r < nx; ++r) {
+            dx[r] += g[r] * uc;
+        }
+    }
+#pragma GCC unroll 4
+    for (int r = 0; r < nx; ++r) {
+        x[r] += dx[r];
+    }
+}
+
+/* The dense step of two masses without gears or lags, with one or both shafts stiff (3 or
+ * 4 states; the default plant and the firmware's): n, nx and nu known at compile time, so
+ * the outputs and every column of the increment unroll. The same arithmetic in the same
+ * order as the general path. A function of its own: inlined, its registers would cost
+ * the longer chains' path (about 2 % more instructions for the eight-mass float step). */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static void step_two_masses(const sp_plant_t *restrict plant, sp_real_t *restrict x,
+                            const sp_real_t *restrict u, sp_real_t *restrict y)
+{
+    const int nx = plant->n_states;
+    const sp_real_t *restrict g = plant->coeff;
+    const sp_real_t *restrict kc = g + nx * (nx + SP_NU(2));
+
+    outputs(plant, kc, x, u, y, 2);
+    if (plant->angles) {
+        sp_angle_dense(plant, kc + SP_OUT_CHAIN * 2, x, u, y);
+    }
+    /* The numbers are the state counts the calls are compiled for. */
+    if (nx == 3) { // NOLINT(readability-magic-numbers)
+        increment_unrolled(g, x, u, 3, SP_NU(2)); // NOLINT(readability-magic-numbers)
+    } else {
+        increment_unrolled(g, x, u, 4, SP_NU(2)); // NOLINT(readability-magic-numbers)
+    }
+}
+
+/* Every plant but step_two_masses's. restrict here only (C++ callers include the header):
+ * x, u, y and the coefficients never overlap, which lets the compiler keep values in
+ * registers across stores. A function of its own, so that sp_step reaches the two-mass
+ * step before this one saves registers and sets up its frame. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static void step_general(const sp_plant_t *restrict plant, sp_real_t *restrict x,
+                         const sp_real_t *restrict u, sp_real_t *restrict y)
 {
     const int n = plant->n_masses;
     const int nx = plant->n_states;
@@ -102,7 +184,7 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
         if (plant->geared) {
             outputs_geared(plant, kc, x, u, y);
         } else {
-            outputs(plant, kc, x, u, y);
+            outputs_n(plant, kc, x, u, y);
         }
         const int map = plant->geared ? SP_OUT_GEARED : SP_OUT_CHAIN;
         if (plant->angles) {
@@ -133,7 +215,7 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
         if (plant->geared) {
             outputs_geared(plant, kb, x, u, y);
         } else {
-            outputs(plant, kb, x, u, y);
+            outputs_n(plant, kb, x, u, y);
         }
         sp_band_increment(plant, x, u);
         return;
@@ -142,7 +224,7 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
     if (plant->geared) {
         outputs_geared(plant, g + nx * (nx + nu), x, u, y);
     } else {
-        outputs(plant, g + nx * (nx + nu), x, u, y);
+        outputs_n(plant, g + nx * (nx + nu), x, u, y);
     }
     const int map = plant->geared ? SP_OUT_GEARED : SP_OUT_CHAIN;
     if (plant->angles) {
@@ -157,6 +239,22 @@ void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
     case 3: increment(g, x, u, 3, nu); break; // NOLINT(readability-magic-numbers)
     case 4: increment(g, x, u, 4, nu); break; // NOLINT(readability-magic-numbers)
     default: increment(g, x, u, nx, nu); break;
+    }
+}
+
+void sp_step(const sp_plant_t *restrict plant, sp_real_t *restrict x,
+             const sp_real_t *restrict u, sp_real_t *restrict y)
+{
+    const int nx = plant->n_states;
+    int two = plant->n_masses == 2 && plant->method != sp_method_component && !plant->geared &&
+              plant->n_lags == 0 && (nx == 3 || nx == 4); // NOLINT(readability-magic-numbers)
+#if SP_HAS_BAND
+    two = two && plant->kernel != sp_kernel_banded;
+#endif
+    if (two) {
+        step_two_masses(plant, x, u, y);
+    } else {
+        step_general(plant, x, u, y);
     }
 }
 
