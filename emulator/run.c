@@ -428,6 +428,12 @@ static void print_summary(const run_t *r)
                     "watchdog trips %lu\n",
             (unsigned long)c->overruns, (unsigned long)c->tx_dropped, r->tx_retried,
             (unsigned long)c->saturations, (unsigned long)c->watchdog_trips);
+    if (r->emu.nl_capped > 0u) {
+        fprintf(stderr,
+                "  warning: in %lu steps more than %d backlash or friction events fell in one "
+                "step (the rest of each ran without locating them; use a shorter step)\n",
+                (unsigned long)r->emu.nl_capped, SP_NL_MAX_EVENTS);
+    }
     if (r->cfg.can.overspeed_limit_rad_s > 0.0) {
         fprintf(stderr, "  overspeed trips %lu\n", (unsigned long)c->overspeed_trips);
     }
@@ -471,6 +477,9 @@ static int write_json(const run_t *r, const char *path)
     fprintf(out, "  \"tx_dropped\": %lu,\n  \"tx_retried\": %llu,\n  \"saturations\": %lu,\n",
             (unsigned long)c->tx_dropped, r->tx_retried, (unsigned long)c->saturations);
     fprintf(out, "  \"watchdog_trips\": %lu,\n", (unsigned long)c->watchdog_trips);
+    if (r->emu.nl != NULL) {
+        fprintf(out, "  \"nonlinear_capped_steps\": %lu,\n", (unsigned long)r->emu.nl_capped);
+    }
     fprintf(out, "  \"overspeed_trips\": %lu,\n", (unsigned long)c->overspeed_trips);
     fprintf(out, "  \"faults_started\": %lu,\n", (unsigned long)c->faults_started);
     fprintf(out, "  \"scenario\": [");

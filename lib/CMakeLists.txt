@@ -10,6 +10,7 @@ set(SIXPOLE_LIB_CORE_SOURCES
   src/model/band.c
   src/model/angle.c
   src/model/component.c
+  src/model/nonlinear.c
   src/drive/rng.c
   src/drive/drive.c
   src/drive/scenario.c
@@ -17,6 +18,7 @@ set(SIXPOLE_LIB_CORE_SOURCES
   src/emu/emu_codec.c
   src/emu/emu_core.c
   src/emu/emu_drive.c
+  src/emu/emu_nonlinear.c
   src/emu/emu_layout.c
   src/emu/emu_pace.c
   src/emu/profile_native.c

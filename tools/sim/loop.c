@@ -103,6 +103,57 @@ static int scenario_begin(const pf_scenario_t *file, const char *plant_path, int
     return 0;
 }
 
+/* The piecewise-linear plant of a chain with backlash or Coulomb friction, in malloc'd
+ * storage (*storage, which the caller frees). Returns 0, or 1 with a message. */
+static int nl_setup(const pf_plant_t *plant, const char *plant_path, const sp_chain_t *chain,
+                    int method, sp_nl_t *nl, sp_real_t **storage)
+{
+    const int n = plant->n_masses;
+    if (method != sp_method_zoh) {
+        fprintf(stderr,
+                "%s: this plant has backlash or Coulomb friction, which only the exact "
+                "method steps (its events located inside the step): use --method zoh\n",
+                plant_path);
+        return 1;
+    }
+    const size_t work_len = (size_t)SP_NL_WORK_LEN(n);
+    double *scratch = malloc(work_len * sizeof *scratch);
+    sp_diag_t diag = {0, sp_param_none};
+    const size_t len = scratch != NULL ? sp_nl_coeff_len(chain, plant->step_s, scratch, work_len) : 0;
+    *storage = len > 0 ? malloc(len * sizeof **storage) : NULL;
+    /* Without storage the call still names the chain's problem (storage is checked last). */
+    sp_real_t none = (sp_real_t)0;
+    const int status = scratch != NULL ? sp_nl_init(nl, chain, plant->step_s,
+                                                    *storage != NULL ? *storage : &none, len,
+                                                    scratch, work_len, &diag)
+                                       : SP_ERR_STORAGE;
+    free(scratch);
+    if (status == SP_OK) {
+        return 0;
+    }
+    if (status == SP_ERR_PARAMETER && diag.mass > 0 && sp_nl_elements(chain) > SP_NL_MAX_ELEMENTS) {
+        fprintf(stderr,
+                "%s: masses[%d].%s: mass %d ('%s'): more than %d backlash and Coulomb friction "
+                "elements (each shaft with 'backlash' and each mass with 'coulomb' or "
+                "'stiction' is one; this plant has %d)\n",
+                plant_path, diag.mass, sp_param_name(diag.param), diag.mass,
+                plant->names[diag.mass - 1], SP_NL_MAX_ELEMENTS, sp_nl_elements(chain));
+    } else if (status == SP_ERR_STEP) {
+        fprintf(stderr,
+                "%s: step: %.17g s is too long for the backlash and friction event search on "
+                "this plant (more than %d sub-step levels): use a shorter step\n",
+                plant_path, plant->step_s, SP_NL_MAX_LEVELS);
+    } else if (diag.mass > 0) {
+        fprintf(stderr, "%s: mass %d ('%s'), %s: %s\n", plant_path, diag.mass,
+                plant->names[diag.mass - 1], sp_param_name(diag.param), sp_status_str(status));
+    } else {
+        fprintf(stderr, "%s: %s\n", plant_path, sp_status_str(status));
+    }
+    free(*storage);
+    *storage = NULL;
+    return 1;
+}
+
 /* What the drive's check found, as a line of the file's keys. */
 static void drive_problem(const char *plant_path, const pf_plant_t *plant,
                           const sp_drive_diag_t *diag, int status)
@@ -181,6 +232,8 @@ static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
     }
     sp_plant_t p;
     sp_diag_t diag;
+    sp_nl_t nl;
+    sp_real_t *nl_coeff = NULL;
     const int status = sp_plant_init_lags(&p, &chain, with_drive ? lags : NULL, plant->step_s,
                                           (sp_method_t)method, coeff, coeff_len,
                                           work, work_len, &diag);
@@ -226,6 +279,19 @@ static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
                 "%s: warning: in single precision a pole of this plant lies on or outside "
                 "the unit circle; long runs may grow (use --real double or a smaller step)\n",
                 plant_path);
+    }
+    /* The linear plant above also checks the chain and sizes the state for both. */
+    const int nonlinear = sp_nl_elements(&chain) > 0;
+    if (nonlinear && with_drive) {
+        fprintf(stderr,
+                "%s: backlash or Coulomb friction together with the actuator, sensors or "
+                "load_profile sections is not supported yet (the nonlinear step has no "
+                "actuator lag states): leave out one or the other\n",
+                plant_path);
+        return 1;
+    }
+    if (nonlinear && nl_setup(plant, plant_path, &chain, method, &nl, &nl_coeff) != 0) {
+        return 1;
     }
     const int n = plant->n_masses;
     const int nu = SP_NU(n);
@@ -317,12 +383,14 @@ static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
     if (sim_output_begin(out, (sim_format_t)format, n, angles, &extra, steps + 1) != 0) {
         free(queue);
         free(table);
+        free(nl_coeff);
         fprintf(stderr, "%s: error writing the output\n", plant_path);
         return 1;
     }
     const int plain = 1 + SP_Y_ANGLE(n, 1) + (angles ? n : 0);
     const int count = plain + extra.n_act + 2 * extra.n_sens;
     double row[SIM_MAX_COLUMNS];
+    long capped = 0;
     const unsigned csr = sim_fast_float_begin();
     for (long k = 0; k <= steps; ++k) {
         if (rows > 0) {
@@ -334,7 +402,9 @@ static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
         /* Row k is step k of the scenario's clock, as the emulator's step index. */
         const uint32_t step = (uint32_t)k;
         const sp_real_t *uc = faults ? sp_scenario_input(&scenario_state, step, u) : u;
-        if (with_drive) {
+        if (nonlinear) {
+            capped += sp_step_nl(&nl, x, uc, y) == SP_NL_CAPPED;
+        } else if (with_drive) {
             const sp_real_t *up = sp_drive_before_step(&drive_state, x, uc);
             sp_step(&p, x, up, y);
             sp_drive_after_step(&drive_state, y, ym);
@@ -364,6 +434,7 @@ static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
             free(queue);
             free(table);
             sim_fast_float_end(csr);
+            free(nl_coeff);
             fprintf(stderr, "%s: error writing the output at step %ld\n", plant_path, k);
             return 1;
         }
@@ -371,5 +442,13 @@ static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
     sim_fast_float_end(csr);
     free(queue);
     free(table);
+    free(nl_coeff);
+    if (capped > 0) {
+        fprintf(stderr,
+                "%s: warning: in %ld of %ld steps more than %d backlash or friction events "
+                "fell in one step; the rest of each such step ran without locating them (use "
+                "a shorter step)\n",
+                plant_path, capped, steps + 1, SP_NL_MAX_EVENTS);
+    }
     return 0;
 }

@@ -77,6 +77,7 @@ extern "C" {
 #define sp_emu_encode_w0 sp_emu_encode_w0_f
 #define sp_emu_encode_control sp_emu_encode_control_f
 #define sp_emu_decode_status sp_emu_decode_status_f
+#define sp_emu_use_nonlinear sp_emu_use_nonlinear_f
 #endif
 
 /// Largest data field of a frame (CAN FD), in bytes.
@@ -336,8 +337,9 @@ typedef struct {
     uint8_t n_out;                              ///< number of selected kinds
     uint8_t frame_flags;                        ///< SP_CAN_* flags of the profile's frames
     uint8_t status_fixed;                       ///< STATUS flags cfg fixes (ST_LOCKSTEP)
-    uint8_t staged;                             ///< 1 when a drive_stage or a scenario is
-                                                ///< attached (one test on the step path)
+    uint8_t staged;                             ///< 1 when a drive_stage, a scenario or a
+                                                ///< nonlinear plant (nl) is attached (one
+                                                ///< test on the step path)
     uint8_t counts_data[SP_EMU_FRAME_LEN];      ///< STATUS_COUNTS bytes as of the last event
     uint16_t n_out_frames;                      ///< output frames of a classic CAN step
     sp_emu_out_frame_t out_frames[SP_EMU_OUT_FRAMES_MAX]; ///< those frames, in sending order
@@ -365,6 +367,14 @@ typedef struct {
     sp_real_t overspeed_limit;                  ///< overspeed_limit_rad_s in the real type
     uint8_t overspeed_on;                       ///< 1 when overspeed_limit_rad_s > 0
     uint8_t status_faults;                      ///< FAULTS of STATUS: faults_started, saturated
+    const sp_nl_t *nl;                          ///< the plant's backlash and friction
+                                                ///< (sp_emu_use_nonlinear), NULL: none
+    uint32_t nl_capped;                         ///< steps in which sp_step_nl reported
+                                                ///< SP_NL_CAPPED (saturates)
+    int (*nl_step)(const sp_nl_t *, sp_real_t *, const sp_real_t *, sp_real_t *);
+                                                ///< sp_step_nl, set with nl, so that a
+                                                ///< program that never attaches one does
+                                                ///< not link it (its set-up is double)
 } sp_emu_t;
 
 /// Writes v to p[0..3], least significant byte first. O(1); stack under 32 bytes.
@@ -496,6 +506,11 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
 /// too. The drive must outlive the attachment. Returns SP_OK, or SP_ERR_ARGUMENT for emu
 /// NULL or a drive made for another plant. Cost: as sp_drive_reset.
 sp_status_t sp_emu_attach_drive(sp_emu_t *emu, sp_drive_t *drive);
+/// Steps the plant through sp_step_nl with nl (the same chain, step and angles as the
+/// plant given to sp_emu_init, with its backlash and friction) instead of sp_step; NULL
+/// goes back to sp_step. Call after sp_emu_init. Returns SP_OK, or SP_ERR_ARGUMENT (emu
+/// NULL, or nl's masses, states, angles or step not the plant's). Cost: O(1).
+sp_status_t sp_emu_use_nonlinear(sp_emu_t *emu, const sp_nl_t *nl);
 
 /// Back to the start state: zero plant state, zero held load torques and w_0, motor
 /// torque at the watchdog value, counters unsynchronised, watchdog tripped (if on), step

@@ -90,7 +90,7 @@ sp_status_t sp_scenario_attach(sp_scenario_t *sc, sp_emu_t *emu, sp_scenario_dia
     }
     if (sc == NULL) {
         emu->scenario = NULL;
-        emu->staged = emu->drive_stage != NULL;
+        emu->staged = emu->drive_stage != NULL || emu->nl != NULL;
         return SP_OK;
     }
     if (sc->n_masses != emu->plant->n_masses) {

@@ -270,6 +270,9 @@ sp_status_t sp_emu_init(sp_emu_t *emu, const sp_plant_t *plant, const sp_emu_con
     }
 
     emu->plant = plant;
+    emu->nl = NULL;
+    emu->nl_step = NULL;
+    emu->nl_capped = 0u;
     emu->x = state;
     emu->drive_stage = NULL;
     emu->drive_ops = NULL;
@@ -405,7 +408,12 @@ static size_t step_staged(sp_emu_t *emu, uint32_t k, sp_can_frame_t *out, size_t
         u = emu->drive_ops->before_step(emu->drive_stage, emu->x, u);
         y = emu->y_true;
     }
-    sp_step(emu->plant, emu->x, u, y);
+    if (emu->nl == NULL) {
+        sp_step(emu->plant, emu->x, u, y);
+    } else {
+        emu_add_saturating(&emu->nl_capped,
+                           emu->nl_step(emu->nl, emu->x, u, y) == SP_NL_CAPPED ? 1u : 0u);
+    }
     if (emu->drive_stage != NULL) {
         emu->drive_ops->after_step(emu->drive_stage, emu->y_true, emu->y);
     }
@@ -421,8 +429,8 @@ size_t sp_emu_step(sp_emu_t *emu, sp_can_frame_t *out, size_t out_len)
 {
     const uint32_t k = emu->step;
     before_step(emu);
-    /* Without drive or scenario (a firmware's usual case) one test leads to the plain
-     * step. */
+    /* Without drive, scenario or nonlinear elements (a firmware's usual case) one test
+     * leads to the plain step. */
     if (emu->staged) {
         return step_staged(emu, k, out, out_len);
     }

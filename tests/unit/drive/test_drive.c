@@ -40,7 +40,7 @@ static void lag_against_closed_form(void)
     const double inertia = 0.5;
     const double tau = 0.02;
     const double h = 0.001;
-    const sp_component_t k[1] = {{inertia, 0.0, 0.0, 0.0, 0.0, 0}};
+    const sp_component_t k[1] = {{inertia, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     const double lag[1] = {tau};
     sp_plant_t plant;
     CHECK(make_plant(&plant, k, 1, lag, h) == SP_OK);
@@ -94,7 +94,7 @@ static void lag_phase(void)
     const double h = 0.0005;
     const double f = 20.0;
     const double omega = 2.0 * PI * f;
-    const sp_component_t k[1] = {{0.5, 0.0, 0.0, 1.0, 0.0, 0}};
+    const sp_component_t k[1] = {{0.5, 0.0, 0.0, 1.0, 0.0, 0, 0.0, 0.0, 0.0}};
     const double lag[1] = {tau};
     sp_plant_t plant;
     CHECK(make_plant(&plant, k, 1, lag, h) == SP_OK);
@@ -134,7 +134,7 @@ static void lag_phase(void)
 /* A plant with all lags 0 is the plain plant, coefficient for coefficient. */
 static void no_lag_is_plain(void)
 {
-    const sp_component_t k[2] = {{0.5, 100.0, 0.1, 0.01, 0.0, 0}, {0.3, 50.0, 0.2, 0.0, 0.0, 0}};
+    const sp_component_t k[2] = {{0.5, 100.0, 0.1, 0.01, 0.0, 0, 0.0, 0.0, 0.0}, {0.3, 50.0, 0.2, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     const double zero[2] = {0.0, 0.0};
     static sp_real_t a[SP_COEFF_LEN(2)];
     sp_plant_t pa;
@@ -176,7 +176,7 @@ static sp_real_t command(uint32_t *state)
 static void delays_and_limits(void)
 {
     const double h = 0.001;
-    const sp_component_t k[2] = {{0.5, 100.0, 0.1, 0.01, 0.0, 0}, {0.3, 50.0, 0.2, 0.0, 0.0, 0}};
+    const sp_component_t k[2] = {{0.5, 100.0, 0.1, 0.01, 0.0, 0, 0.0, 0.0, 0.0}, {0.3, 50.0, 0.2, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     sp_plant_t plant;
     CHECK(make_plant(&plant, k, 2, NULL, h) >= SP_OK);
     sp_drive_config_t cfg;
@@ -248,9 +248,9 @@ static void encoder_and_speed(void)
     const long cpr = 1000;
     const int span = 4;
     const double tf = 0.01;
-    const sp_component_t k[3] = {{0.5, 0.0, 0.0, 0.2, 0.0, 0},
-                                 {0.5, 0.0, 0.0, 0.2, 0.0, 0},
-                                 {0.5, 0.0, 0.0, 0.2, 0.0, 0}};
+    const sp_component_t k[3] = {{0.5, 0.0, 0.0, 0.2, 0.0, 0, 0.0, 0.0, 0.0},
+                                 {0.5, 0.0, 0.0, 0.2, 0.0, 0, 0.0, 0.0, 0.0},
+                                 {0.5, 0.0, 0.0, 0.2, 0.0, 0, 0.0, 0.0, 0.0}};
     sp_plant_t plant;
     CHECK(make_plant(&plant, k, 3, NULL, h) >= SP_OK);
     sp_drive_config_t cfg;
@@ -330,7 +330,7 @@ static void encoder_and_speed(void)
 static void noise_moments(void)
 {
     const double h = 0.001;
-    const sp_component_t k[2] = {{1.0, 0.0, 0.0, 0.0, 0.0, 0}, {1.0, 0.0, 0.0, 0.0, 0.0, 0}};
+    const sp_component_t k[2] = {{1.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}, {1.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     sp_plant_t plant;
     CHECK(make_plant(&plant, k, 2, NULL, h) >= SP_OK);
     sp_drive_config_t cfg;
@@ -394,7 +394,7 @@ static void cut(void)
 {
     const double h = 0.001;
     const double tau = 0.01;
-    const sp_component_t k[1] = {{0.5, 0.0, 0.0, 0.1, 0.0, 0}};
+    const sp_component_t k[1] = {{0.5, 0.0, 0.0, 0.1, 0.0, 0, 0.0, 0.0, 0.0}};
     const double lag[1] = {tau};
     sp_plant_t plant;
     CHECK(make_plant(&plant, k, 1, lag, h) == SP_OK);
@@ -437,7 +437,7 @@ static void cut(void)
 static void load_profile(void)
 {
     const double h = 0.001;
-    const sp_component_t k[2] = {{0.5, 100.0, 0.1, 0.01, 0.0, 0}, {0.3, 50.0, 0.2, 0.0, 0.0, 0}};
+    const sp_component_t k[2] = {{0.5, 100.0, 0.1, 0.01, 0.0, 0, 0.0, 0.0, 0.0}, {0.3, 50.0, 0.2, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     sp_plant_t plant;
     CHECK(make_plant(&plant, k, 2, NULL, h) >= SP_OK);
     static const sp_real_t table[] = {(sp_real_t)0.010, 1, -2, (sp_real_t)0.020, 3, 0,
@@ -497,7 +497,7 @@ static void load_profile(void)
 /* Configuration errors name the section, the entry, the mass and the value. */
 static void config_errors(void)
 {
-    const sp_component_t k[2] = {{0.5, 100.0, 0.1, 0.01, 0.0, 0}, {0.3, 50.0, 0.2, 0.0, 0.0, 0}};
+    const sp_component_t k[2] = {{0.5, 100.0, 0.1, 0.01, 0.0, 0, 0.0, 0.0, 0.0}, {0.3, 50.0, 0.2, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     sp_plant_t plant;
     sp_plant_t no_angles;
     CHECK(make_plant(&plant, k, 2, NULL, 0.001) >= SP_OK);

@@ -60,6 +60,9 @@ static void make_plant(test_plant_t *tp, int n, double step_s)
         tp->comp[i].friction_nms_rad = (i == 0) ? 0.002 : 0.01;
         tp->comp[i].gear_ratio = 0.0;
         tp->comp[i].parent = 0;
+        tp->comp[i].backlash_rad = 0.0;
+        tp->comp[i].coulomb_nm = 0.0;
+        tp->comp[i].stiction_nm = 0.0;
     }
     chain.components = tp->comp;
     chain.n_masses = n;
@@ -1054,6 +1057,9 @@ static void test_fd_too_many(void)
         comp[i].friction_nms_rad = 0.0;
         comp[i].gear_ratio = 0.0;
         comp[i].parent = 0;
+        comp[i].backlash_rad = 0.0;
+        comp[i].coulomb_nm = 0.0;
+        comp[i].stiction_nm = 0.0;
     }
     sp_emu_config_default(&cfg);
     cfg.fd = 1;
@@ -1224,7 +1230,7 @@ static void test_period_steps(void)
  * plant without angles is refused, and the kind is off by default. */
 static void test_angle_kind(void)
 {
-    static sp_component_t comp[1] = {{0.01, 0.0, 0.0, 0.0, 0.0, 0}};
+    static sp_component_t comp[1] = {{0.01, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0}};
     static sp_real_t coeff[SP_COEFF_LEN(1)];
     static double work[SP_WORK_LEN(1)];
     sp_real_t x[SP_STATE_LEN(1)];

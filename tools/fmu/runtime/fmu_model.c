@@ -238,6 +238,9 @@ static unsigned param_base(sp_param_t p)
     case sp_param_count:
     case sp_param_parent:
     case sp_param_lag:
+    case sp_param_backlash:
+    case sp_param_coulomb:
+    case sp_param_stiction:
     default:
         return 0u;
     }
