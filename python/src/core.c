@@ -70,6 +70,8 @@ static int get_components(PyObject *seq, sp_component_t *out, int *n)
     }
     for (Py_ssize_t i = 0; i < len; ++i) {
         sp_component_t *c = &out[i];
+        /* Members the tuple does not carry (backlash, friction torques) stay off. */
+        memset(c, 0, sizeof *c);
         if (!PyArg_ParseTuple(PySequence_Fast_GET_ITEM(fast, i), "dddddi;a component tuple",
                               &c->inertia_kg_m2, &c->stiffness_nm_rad, &c->damping_nms_rad,
                               &c->friction_nms_rad, &c->gear_ratio, &c->parent)) {
@@ -501,6 +503,7 @@ static PyObject *core_chain_model(PyObject *self, PyObject *args)
 
 static int get_one_component(PyObject *obj, sp_component_t *c)
 {
+    memset(c, 0, sizeof *c);
     return PyArg_ParseTuple(obj, "dddddi;a component tuple", &c->inertia_kg_m2,
                             &c->stiffness_nm_rad, &c->damping_nms_rad, &c->friction_nms_rad,
                             &c->gear_ratio, &c->parent)
