@@ -259,10 +259,10 @@ def plot_trace(
     return fig
 
 
-def save(fig: Figure, out: str | Path) -> Path:
+def save(fig: Figure, out: str | Path, dpi: int = 110) -> Path:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=dpi)
     plt.close(fig)
     return out
 
