@@ -106,7 +106,7 @@ static int check_unique(const pf_doc_t *doc, int *line_of_mass, int mass, int li
 static int read_ripple(pf_doc_t *doc, yaml_node_t *list, const char *context,
                        sp_actuator_config_t *a, pf_error_t *err)
 {
-    char sub[CONTEXT_LEN + 16];
+    char sub[CONTEXT_LEN + 32]; /* the context, ".ripple[", a long and "]" */
     if (list->type != YAML_SEQUENCE_NODE) {
         fail_at(err, doc, node_line(list), context, "ripple",
                 "expected a list of harmonics ({order, amplitude, phase})");
