@@ -173,6 +173,10 @@ typedef unsigned char sp_slot_t;
 /// has no branch for it).
 #define SP_BAND_MAX 32
 #define SP_BAND_MIN_MASSES 14
+/// A tree (sp_component_t.parent) is banded when an order of its masses puts every
+/// shaft's two masses at most this many positions apart (a main line with branches of a
+/// mass or two); the order is chosen at init, the band then measured as for a chain.
+#define SP_BAND_TREE_REACH 3
 /// Coefficient storage of a banded n-mass plant, in sp_real_t elements: four values per
 /// mass and per offset -band..band (Psi = int_0^T exp(sA) ds between the mass's speed and
 /// twist and the other's speed and twist rates; n rounded up to a multiple of 16, the
@@ -414,6 +418,15 @@ typedef struct {
                                           ///< aside; the bound holds for the whole
                                           ///< exp([[A I] [0 0]] T) in D-scaled form);
                                           ///< 0 for dense
+    int band_tree;                        ///< banded: 1 when the kernel steps a tree's
+                                          ///< masses in `order` (0: mass order)
+    sp_slot_t order[SP_MAX_MASSES];       ///< banded trees: the mass (0-based) at each
+                                          ///< position of the kernel's order, chosen at
+                                          ///< init so that a shaft's two masses are at
+                                          ///< most SP_BAND_TREE_REACH positions apart;
+                                          ///< state, inputs and outputs keep mass order
+    sp_slot_t order_parent[SP_MAX_MASSES]; ///< banded trees: 1 + the position of the
+                                          ///< parent of the mass at position q (0: w_0)
 } sp_plant_t;
 
 /// Discretises a chain for step step_s with the given method into caller storage
@@ -455,14 +468,18 @@ sp_status_t sp_plant_init_lags(sp_plant_t *plant, const sp_chain_t *chain,
                                const double *lag_time_constant_s, double step_s,
                                sp_method_t method, sp_real_t *storage, size_t storage_len,
                                double *work, size_t work_len, sp_diag_t *diag);
-/// sp_plant_init with a choice of kernel for a zoh plant of a straight chain (gears
+/// sp_plant_init with a choice of kernel for a zoh plant of a chain or a tree (gears
 /// allowed): sp_kernel_dense (exactly sp_plant_init's dense plant), sp_kernel_banded or
 /// sp_kernel_auto (what sp_plant_init does). A banded plant needs storage_len >=
 /// SP_BAND_COEFF_LEN(n) and work_len >= SP_BAND_WORK_LEN(n) (a dense one SP_COEFF_LEN(n)
-/// and SP_WORK_LEN(n)). auto chooses banded for a zoh plant of a straight chain without
-/// angles, n >= SP_BAND_MIN_MASSES, when its step costs less than the dense one's and the
-/// band met the tolerance (truncation at rounding level, 4 DBL_EPSILON); otherwise dense
-/// (when the storage for dense is too short, banded whatever its cost). Trees, angles, the
+/// and SP_WORK_LEN(n)). auto chooses banded for a zoh plant without angles, n >=
+/// SP_BAND_MIN_MASSES, when its step costs less than the dense one's and the band met the
+/// tolerance (truncation at rounding level, 4 DBL_EPSILON); otherwise dense (when the
+/// storage for dense is too short, banded whatever its cost). A tree is stepped in an
+/// order of its masses (sp_plant_t.order: the given one, depth-first with the smallest
+/// branch first, or breadth-first, whichever puts a shaft's masses closest), its band in
+/// positions of that order; a tree no order brings within SP_BAND_TREE_REACH (a star, say)
+/// is dense only, a banded request SP_ERR_ARGUMENT with sp_param_parent. Angles, the
 /// tustin and component methods are dense only (a banded request gives SP_ERR_ARGUMENT).
 /// The banded discretisation is a scaling-and-squaring exponential on banded matrices in
 /// per-mass state order, each truncation measured exactly (a-posteriori) and summed into

@@ -40,7 +40,9 @@
 #define BLK_S 3
 /* The scalar half-bandwidth of a band of `nodes` blocks, and of the chain's M. */
 #define BAND_BW(nodes) (BLK * (nodes) + BLK - 1)
-#define MODEL_BW 5
+/* M's own half-bandwidth when a shaft's masses are `reach` positions apart: the parent's
+ * speed row meets the child's twist, one past the child's speed. */
+#define MODEL_BW(reach) (BLK * (reach) + 1)
 /* Taylor degree and the norm the scaling brings M down to: the remainder
  * 0.5^17 / 17! ~ 2e-20 is far below rounding. */
 #define TAYLOR_DEGREE 16
@@ -240,39 +242,144 @@ static double gear_factor(const sp_component_t *k)
     return fabs(k->gear_ratio) > 0.0 ? 1.0 / k->gear_ratio : 1.0;
 }
 
-/* m = T [[A I] [0 0]] of a straight chain in block order (see chain.c for A; B, with w_0,
- * enters through the derivative the kernel forms). */
-static void band_model(const sp_chain_t *chain, double step_s, band_t *m)
+/* m = T [[A I] [0 0]] in block order: the mass order[q] at position q, its shaft's parent
+ * at position order_parent[q] - 1 (0: the speed source; see chain.c for A; B, with w_0,
+ * enters through the derivative the kernel forms). A straight chain's order is the mass
+ * order, and then every entry is formed as it always was. */
+static void band_model(const sp_chain_t *chain, const sp_slot_t *order,
+                       const sp_slot_t *order_parent, size_t reach, double step_s, band_t *m)
 {
     const sp_component_t *k = chain->components;
     const size_t n = (size_t)chain->n_masses;
-    band_zero(m, MODEL_BW);
-    for (size_t i = 0; i < n; ++i) {
-        const sp_component_t *ki = &k[i];
+    band_zero(m, MODEL_BW(reach));
+    for (size_t q = 0; q < n; ++q) {
+        const sp_component_t *ki = &k[order[q]];
         const double inv = step_s / ki->inertia_kg_m2;
         const double g = gear_factor(ki);
-        const size_t w = BLK * i + BLK_W;
-        const size_t p = BLK * i + BLK_P;
+        const size_t w = BLK * q + BLK_W;
+        const size_t p = BLK * q + BLK_P;
+        const int has_parent = order_parent[q] > 0;
+        const size_t pq = has_parent ? (size_t)order_parent[q] - 1 : 0;
+        const double inertia_p = k[order[pq]].inertia_kg_m2;
         *el(m, w, w) -= (ki->damping_nms_rad + ki->friction_nms_rad) * inv;
-        *el(m, w, BLK * i + BLK_F) = step_s;
-        /* The parent's speed (w_0 for mass 1 is an input, in the kernel's derivative). */
-        const size_t wp = w - BLK;
-        if (i > 0) {
-            const double inv_p = step_s / k[i - 1].inertia_kg_m2;
+        *el(m, w, BLK * q + BLK_F) = step_s;
+        /* The parent's speed (w_0 for the root is an input, in the kernel's derivative). */
+        const size_t wp = BLK * pq + BLK_W;
+        if (has_parent) {
+            const double inv_p = step_s / inertia_p;
             *el(m, w, wp) += ki->damping_nms_rad * g * inv;
             *el(m, wp, wp) -= ki->damping_nms_rad * g * g * inv_p;
             *el(m, wp, w) += ki->damping_nms_rad * g * inv_p;
         }
         if (ki->stiffness_nm_rad > 0.0) {
             *el(m, w, p) += ki->stiffness_nm_rad * inv;
-            if (i > 0) {
-                *el(m, wp, p) -= ki->stiffness_nm_rad * g * step_s / k[i - 1].inertia_kg_m2;
+            if (has_parent) {
+                *el(m, wp, p) -= ki->stiffness_nm_rad * g * step_s / inertia_p;
                 *el(m, p, wp) = g * step_s;
             }
             *el(m, p, w) = -step_s;
-            *el(m, p, BLK * i + BLK_S) = step_s;
+            *el(m, p, BLK * q + BLK_S) = step_s;
         }
     }
+}
+
+/* The order's reach: the largest distance between a shaft's two masses' positions. */
+static size_t order_reach(const sp_component_t *k, size_t n, const sp_slot_t *order,
+                          sp_slot_t *order_parent)
+{
+    sp_slot_t pos[SP_MAX_MASSES];
+    for (size_t q = 0; q < n; ++q) {
+        pos[order[q]] = (sp_slot_t)q;
+    }
+    size_t reach = 0;
+    for (size_t q = 0; q < n; ++q) {
+        const size_t i = order[q];
+        const int parent = k[i].parent > 0 ? k[i].parent - 1 : (int)i - 1;
+        order_parent[q] = (sp_slot_t)(parent < 0 ? 0 : pos[parent] + 1);
+        if (parent >= 0) {
+            const size_t pq = pos[parent];
+            const size_t d = pq > q ? pq - q : q - pq;
+            reach = d > reach ? d : reach;
+        }
+    }
+    return reach;
+}
+
+/* Takes the candidate order when its reach is below the best so far. */
+static void consider(const sp_component_t *k, size_t n, const sp_slot_t *cand,
+                     sp_slot_t *cand_parent, sp_slot_t *order, sp_slot_t *order_parent,
+                     size_t *best)
+{
+    const size_t reach = order_reach(k, n, cand, cand_parent);
+    if (reach < *best) {
+        *best = reach;
+        for (size_t q = 0; q < n; ++q) {
+            order[q] = cand[q];
+            order_parent[q] = cand_parent[q];
+        }
+    }
+}
+
+size_t sp_band_order(const sp_chain_t *chain, sp_slot_t *order, sp_slot_t *order_parent)
+{
+    const sp_component_t *k = chain->components;
+    const size_t n = (size_t)chain->n_masses;
+    /* Children lists (a parent precedes its children, sp_chain_validate), each sorted by
+     * subtree size, smallest first: a depth-first walk in that order places a short
+     * branch next to its parent before the main line goes on. */
+    int first[SP_MAX_MASSES];
+    int next[SP_MAX_MASSES];
+    size_t size[SP_MAX_MASSES];
+    sp_slot_t cand[SP_MAX_MASSES];
+    sp_slot_t cand_parent[SP_MAX_MASSES];
+    for (size_t i = 0; i < n; ++i) {
+        first[i] = -1;
+        next[i] = -1;
+        size[i] = 1;
+        order[i] = (sp_slot_t)i;
+    }
+    for (size_t i = n; i-- > 1;) {
+        const int parent = k[i].parent > 0 ? k[i].parent - 1 : (int)i - 1;
+        size[parent] += size[i];
+    }
+    for (size_t i = n; i-- > 1;) {
+        const int parent = k[i].parent > 0 ? k[i].parent - 1 : (int)i - 1;
+        int *link = &first[parent];
+        while (*link >= 0 && size[*link] < size[i]) {
+            link = &next[*link];
+        }
+        next[i] = *link;
+        *link = (int)i;
+    }
+    /* The given order first: it wins ties (a straight chain keeps its own). */
+    size_t best = order_reach(k, n, order, order_parent);
+    /* Depth-first, smallest subtree first (an explicit stack: a mass's next sibling goes
+     * under its first child, so the child's subtree comes out whole before it). */
+    int stack[SP_MAX_MASSES];
+    size_t top = 0;
+    size_t at = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+        const int i = stack[--top];
+        cand[at++] = (sp_slot_t)i;
+        if (next[i] >= 0) {
+            stack[top++] = next[i];
+        }
+        if (first[i] >= 0) {
+            stack[top++] = first[i];
+        }
+    }
+    consider(k, n, cand, cand_parent, order, order_parent, &best);
+    /* Breadth-first from the root (Cuthill-McKee's order on a tree). */
+    size_t tail = 0;
+    cand[tail++] = 0;
+    for (size_t head = 0; head < tail; ++head) {
+        for (int c = first[cand[head]]; c >= 0; c = next[c]) {
+            cand[tail++] = (sp_slot_t)c;
+        }
+    }
+    consider(k, n, cand, cand_parent, order, order_parent, &best);
+    return best;
 }
 
 /* Diagonal similarity by powers of two, d[r] M[r][c] / d[c], that makes every state's row
@@ -474,8 +581,9 @@ static int band_best(const band_history_t *h, int s, double *bound_out)
     return best;
 }
 
-int sp_band_discretise(const sp_chain_t *chain, double step_s, double *coeff, double *work,
-                       sp_band_result_t *out)
+int sp_band_discretise(const sp_chain_t *chain, const sp_slot_t *order,
+                       const sp_slot_t *order_parent, size_t reach, double step_s,
+                       double *coeff, double *work, sp_band_result_t *out)
 {
     const size_t n = (size_t)chain->n_masses;
     const size_t rows = (size_t)SP_BAND_ROWS(n);
@@ -488,7 +596,7 @@ int sp_band_discretise(const sp_chain_t *chain, double step_s, double *coeff, do
     double *d = x.a + rows * narrow;
     /* The third narrow matrix of SP_BAND_WORK_LEN holds nothing but keeps room for
      * MODEL_BW growth; the coefficients in double come after the matrices. */
-    band_model(chain, step_s, &x);
+    band_model(chain, order, order_parent, reach, step_s, &x);
     band_balance(&x, d);
     const double xn = band_norm(&x);
     if (!isfinite(xn)) {
@@ -645,6 +753,50 @@ static void derivative(const sp_plant_t *restrict p, const sp_real_t *restrict w
     }
 }
 
+/* derivative() for a tree in the plant's order: position q holds mass order[q], its
+ * shaft driven by wl[order_parent[q]] (0: w_0). A parent feels each child's moment through
+ * the child's gear: the children add into acc at their parent's index (acc[0] takes the
+ * root's, unused), so every mass costs the same whatever its number of children. The
+ * chain's values (kc, kb, the extras) stay in mass order and are gathered. */
+static void derivative_tree(const sp_plant_t *restrict p, const sp_real_t *restrict wl,
+                            const sp_real_t *restrict ph, const sp_real_t *restrict u,
+                            sp_real_t *restrict fv, sp_real_t *restrict sv,
+                            sp_real_t *restrict mo, sp_real_t *restrict acc,
+                            sp_real_t *restrict y)
+{
+    const int n = p->n_masses;
+    const int w = p->band;
+    const sp_real_t *restrict kc = p->coeff + sp_band_coeffs(p);
+    const sp_real_t *restrict kb = kc + n;
+    const sp_real_t *restrict kg = p->coeff + sp_band_extras_offset(p);
+    const sp_real_t *restrict ki = kg + n + 1;
+    const sp_real_t *restrict kd = ki + n;
+    const sp_slot_t *restrict ord = p->order;
+    const sp_slot_t *restrict up = p->order_parent;
+    for (int q = 0; q < n; ++q) {
+        const int i = ord[q];
+        const sp_real_t rel = kg[i] * wl[up[q]] - wl[q + 1];
+        const sp_real_t elastic = kc[i] * ph[q];
+        const sp_real_t m = elastic + kb[i] * rel;
+        mo[q] = m;
+        sv[w + q] = rel;
+        acc[q + 1] = m + u[i] - kd[i] * wl[q + 1];
+        if (y != NULL) {
+            y[i] = wl[q + 1];
+            y[n + i] = m;
+            y[2 * n + i] = elastic;
+            y[SP_Y_ANGLE(n, i + 1)] = (sp_real_t)0;
+        }
+    }
+    acc[0] = (sp_real_t)0;
+    for (int q = 0; q < n; ++q) {
+        acc[up[q]] -= kg[ord[q]] * mo[q];
+    }
+    for (int q = 0; q < n; ++q) {
+        fv[w + q] = acc[q + 1] * ki[ord[q]];
+    }
+}
+
 /* The speeds and twists advance by Psi v, tile by tile: a tile's LANES masses gather all
  * their offsets before anything is stored, their coefficients one contiguous run (see the
  * layout above), the vectors read at a shift per offset. The loop order is the one each
@@ -710,9 +862,55 @@ static void product(const sp_plant_t *restrict p, const sp_real_t *restrict fv,
     }
 }
 
+/* sp_band_step of a tree: the state gathered into the plant's order, stepped there with
+ * the chain's product (Psi's coefficients are by position), and scattered back. */
+static void band_step_tree(const sp_plant_t *restrict p, sp_real_t *restrict x,
+                           const sp_real_t *restrict u, sp_real_t *restrict y)
+{
+    const int n = p->n_masses;
+    const int w = p->band;
+    const int np = (int)padded((size_t)n);
+    const int steps = p->substeps > 1 ? p->substeps : 1;
+    const sp_slot_t *restrict ord = p->order;
+    sp_real_t fv[VEC_LEN];
+    sp_real_t sv[VEC_LEN];
+    sp_real_t mo[MASS_LEN];
+    sp_real_t acc[MASS_LEN + 1];
+    sp_real_t wl[MASS_LEN + 1];
+    sp_real_t ph[MASS_LEN];
+    wl[0] = u[n];
+    for (int q = 0; q < n; ++q) {
+        wl[q + 1] = x[ord[q]];
+        ph[q] = x[p->twist[ord[q]]];
+    }
+    for (int q = n; q < np; ++q) {
+        wl[q + 1] = ph[q] = (sp_real_t)0;
+    }
+    for (int j = 0; j < w; ++j) {
+        fv[j] = sv[j] = (sp_real_t)0;
+    }
+    for (int j = w + n; j < w + np + w; ++j) {
+        fv[j] = sv[j] = (sp_real_t)0;
+    }
+    derivative_tree(p, wl, ph, u, fv, sv, mo, acc, y);
+    product(p, fv, sv, wl, ph);
+    for (int s = 1; s < steps; ++s) {
+        derivative_tree(p, wl, ph, u, fv, sv, mo, acc, NULL);
+        product(p, fv, sv, wl, ph);
+    }
+    for (int q = 0; q < n; ++q) {
+        x[ord[q]] = wl[q + 1];
+        x[p->twist[ord[q]]] = ph[q];
+    }
+}
+
 void sp_band_step(const sp_plant_t *restrict p, sp_real_t *restrict x,
                   const sp_real_t *restrict u, sp_real_t *restrict y)
 {
+    if (p->band_tree) {
+        band_step_tree(p, x, u, y);
+        return;
+    }
     const int n = p->n_masses;
     const int w = p->band;
     const int nx = p->n_states;
@@ -791,34 +989,55 @@ void sp_band_increment_double(const sp_plant_t *p, const double *x, const double
     double cur[SP_NX_MAX(SP_MAX_MASSES) + 1] = {0.0};
     double fv[SP_MAX_MASSES] = {0.0};
     double sv[SP_MAX_MASSES] = {0.0};
-    double mo[SP_MAX_MASSES + 1] = {0.0};
+    double mo[SP_MAX_MASSES] = {0.0};
     for (int r = 0; r < nx; ++r) {
         cur[r] = x[r];
     }
+    /* A tree's positions (the coefficients' rows) hold masses order[q]; a chain's are
+     * the masses themselves. */
+    int mass_at[SP_MAX_MASSES];
+    int parent_of[SP_MAX_MASSES];
+    for (int q = 0; q < n; ++q) {
+        mass_at[q] = p->band_tree ? p->order[q] : q;
+    }
+    for (int q = 0; q < n; ++q) {
+        parent_of[mass_at[q]] = p->band_tree ? (p->order_parent[q] > 0
+                                                    ? mass_at[p->order_parent[q] - 1]
+                                                    : -1)
+                                             : q - 1;
+    }
     for (int s = 0; s < steps; ++s) {
         double step[SP_NX_MAX(SP_MAX_MASSES) + 1] = {0.0};
-        double wp = u[n];
         for (int i = 0; i < n; ++i) {
+            const double wp = parent_of[i] < 0 ? (double)u[n] : cur[parent_of[i]];
             const double rel = (double)kg[i] * wp - cur[i];
             mo[i] = (double)kc[i] * cur[p->twist[i]] + (double)kb[i] * rel;
             sv[i] = rel;
-            wp = cur[i];
         }
-        mo[n] = 0.0;
+        /* The children's moments first: a chain's sums are then formed as the step's. */
         for (int i = 0; i < n; ++i) {
-            fv[i] = (mo[i] - (double)kg[i + 1] * mo[i + 1] + u[i] - (double)kd[i] * cur[i]) *
-                    (double)ki[i];
+            fv[i] = mo[i];
         }
         for (int i = 0; i < n; ++i) {
+            if (parent_of[i] >= 0) {
+                fv[parent_of[i]] -= (double)kg[i] * mo[i];
+            }
+        }
+        for (int i = 0; i < n; ++i) {
+            fv[i] = (fv[i] + u[i] - (double)kd[i] * cur[i]) * (double)ki[i];
+        }
+        for (int q = 0; q < n; ++q) {
+            const int i = mass_at[q];
             double aw = 0.0;
             double ap = 0.0;
             for (int off = 0; off <= 2 * w; ++off) {
-                const int j = i + off - w;
-                if (j < 0 || j >= n) {
+                const int qj = q + off - w;
+                if (qj < 0 || qj >= n) {
                     continue;
                 }
+                const int j = mass_at[qj];
                 const sp_real_t *k =
-                    p->coeff + p->band_skip + coeff_index((size_t)w, (size_t)i, (size_t)off);
+                    p->coeff + p->band_skip + coeff_index((size_t)w, (size_t)q, (size_t)off);
                 aw += (double)k[KW_F * LANES] * fv[j] + (double)k[KW_S * LANES] * sv[j];
                 ap += (double)k[KP_F * LANES] * fv[j] + (double)k[KP_S * LANES] * sv[j];
             }

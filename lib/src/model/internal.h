@@ -26,6 +26,7 @@
 #define sp_band_increment_double sp_band_increment_double_f
 #define sp_band_extras sp_band_extras_f
 #define sp_band_extras_offset sp_band_extras_offset_f
+#define sp_band_order sp_band_order_f
 #endif
 
 /* The banded kernel exists in builds that can hold a chain long enough to want it. */
@@ -48,12 +49,19 @@ typedef struct {
     double bound;
 } sp_band_result_t;
 
-/* Banded discretisation of a valid straight chain (band.c): the kernel's coefficients in
- * double into coeff (sp_band_coeffs of the result's plant), work SP_BAND_WORK_LEN(n)
- * doubles ahead of the SP_BAND_COEFF_LEN(n) that coeff may take from its end. Returns
- * SP_OK or SP_ERR_NUMERIC. */
-int sp_band_discretise(const sp_chain_t *chain, double step_s, double *coeff, double *work,
-                       sp_band_result_t *out);
+/* An order of a valid chain's masses for the banded kernel (band.c): the mass at each
+ * position into order, 1 + its parent's position (0: w_0) into order_parent. Of the given
+ * order, a depth-first one (smallest subtree first) and a breadth-first one, the first with
+ * the least reach; returns that reach (1 for a straight chain, which keeps its order). */
+size_t sp_band_order(const sp_chain_t *chain, sp_slot_t *order, sp_slot_t *order_parent);
+/* Banded discretisation of a valid chain or tree (band.c) in an order from sp_band_order
+ * of reach at most SP_BAND_TREE_REACH: the kernel's coefficients in double into coeff
+ * (sp_band_coeffs of the result's plant), work SP_BAND_WORK_LEN(n) doubles ahead of the
+ * SP_BAND_COEFF_LEN(n) that coeff may take from its end. Returns SP_OK or
+ * SP_ERR_NUMERIC. */
+int sp_band_discretise(const sp_chain_t *chain, const sp_slot_t *order,
+                       const sp_slot_t *order_parent, size_t reach, double step_s,
+                       double *coeff, double *work, sp_band_result_t *out);
 /* Elements a banded plant leaves unused at the front of storage so that its
  * coefficients start on a 64-byte boundary (0 .. 15). */
 int sp_band_skip(const sp_real_t *storage);

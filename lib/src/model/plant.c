@@ -483,10 +483,28 @@ static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
     const int dense_fits =
         storage_len >= (size_t)(lags > 0 ? SP_COEFF_LEN_LAGS(n) : SP_COEFF_LEN(n)) &&
         work_len >= (size_t)(lags > 0 ? SP_WORK_LEN_LAGS(n) : SP_WORK_LEN(n));
-    /* The lag states are not in the banded kernel's per-mass blocks. */
+    /* The kernel's order of the masses: a tree's is chosen so that a shaft's two masses
+     * are close (its band then measured as a chain's); a straight chain keeps its own. */
+    size_t reach = 1;
+    sp_slot_t order[SP_MAX_MASSES];
+    sp_slot_t order_parent[SP_MAX_MASSES];
+    for (int i = 0; i < n; ++i) {
+        order[i] = (sp_slot_t)i;
+        order_parent[i] = (sp_slot_t)i;
+    }
+#if SP_HAS_BAND
+    if (branched_any) {
+        reach = sp_band_order(chain, order, order_parent);
+    }
+#endif
+    /* The lag states are not in the banded kernel's per-mass blocks; a tree's order must
+     * keep the banded exponential's Taylor polynomial within its workspace. */
     const int band_allowed = SP_HAS_BAND && method == sp_method_zoh && !chain->angles &&
-                             !branched_any && lags == 0;
+                             reach <= SP_BAND_TREE_REACH && lags == 0;
     if (kernel == sp_kernel_banded && !band_allowed) {
+        if (reach > SP_BAND_TREE_REACH) {
+            set_diag(diag, 0, sp_param_parent);
+        }
         return SP_ERR_ARGUMENT;
     }
     int banded = band_allowed && (kernel == sp_kernel_banded ||
@@ -517,6 +535,11 @@ static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
     plant->substeps = 0;
     plant->band_skip = 0;
     plant->trunc_bound = 0.0;
+    plant->band_tree = 0;
+    for (int i = 0; i < n; ++i) {
+        plant->order[i] = order[i];
+        plant->order_parent[i] = order_parent[i];
+    }
 
     double *coeff = work;
     double *scratch = NULL;
@@ -529,7 +552,8 @@ static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
             coeff[i] = 0.0;
         }
         sp_band_result_t res;
-        status = sp_band_discretise(chain, step_s, coeff + skip, work, &res);
+        status = sp_band_discretise(chain, plant->order, plant->order_parent, reach, step_s,
+                                    coeff + skip, work, &res);
         if (status != SP_OK) {
             return status;
         }
@@ -542,6 +566,7 @@ static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
             plant->substeps = res.substeps;
             plant->band_skip = skip;
             plant->trunc_bound = res.bound;
+            plant->band_tree = branched_any;
         } else {
             banded = 0;
             coeff = work;

@@ -7,7 +7,9 @@
 // - sp_plant_init's choice.
 // Chains: the benchmark's uniform chain, a geared one, a stiff one (h w_max about 6),
 // random mixed chains, and random long chains over 10^5 steps against the exact step
-// (mild, stiff, and stiff enough for sub-steps).
+// (mild, stiff, and stiff enough for sub-steps). Trees: random branched gear trains in the
+// kernel's own order of the masses, the same checks (the dense tree kernel the run's
+// reference), and a star that no order makes banded.
 #include <cmath>
 #include <algorithm>
 #include <cstdint>
@@ -87,21 +89,28 @@ void against_eigen(const Case &cs, const Plant &b)
     }
 }
 
-// The node (mass number, 0 for the speed source) of each entry of [x; u], public order.
-std::vector<int> column_nodes(const Case &cs)
+// The node of each entry of [x; u], public order: the mass's position in the kernel's
+// order plus one (a chain's is its mass number; a tree's band is counted in positions),
+// 0 for the speed source.
+std::vector<int> column_nodes(const Case &cs, const sp_plant_t &p)
 {
     const int n = static_cast<int>(cs.k.size());
-    std::vector<int> node;
-    for (int i = 1; i <= n; ++i) {
-        node.push_back(i);
+    std::vector<int> pos(static_cast<size_t>(n));
+    for (int q = 0; q < n; ++q) {
+        const size_t mass = p.band_tree ? static_cast<size_t>(p.order[q]) : static_cast<size_t>(q);
+        pos[mass] = q + 1;
     }
-    for (int i = 1; i <= n; ++i) {
-        if (cs.k[static_cast<size_t>(i - 1)].stiffness_nm_rad > 0.0) {
-            node.push_back(i);
+    std::vector<int> node;
+    for (int i = 0; i < n; ++i) {
+        node.push_back(pos[static_cast<size_t>(i)]);
+    }
+    for (int i = 0; i < n; ++i) {
+        if (cs.k[static_cast<size_t>(i)].stiffness_nm_rad > 0.0) {
+            node.push_back(pos[static_cast<size_t>(i)]);
         }
     }
-    for (int i = 1; i <= n; ++i) {
-        node.push_back(i);
+    for (int i = 0; i < n; ++i) {
+        node.push_back(pos[static_cast<size_t>(i)]);
     }
     node.push_back(0);
     return node;
@@ -123,7 +132,7 @@ void bound_holds(const Case &cs, const Plant &b)
     aug.topLeftCorner(nx, nx) = own.a * static_cast<ld>(cs.step);
     aug.topRightCorner(nx, nx) = MatL::Identity(nx, nx) * static_cast<ld>(cs.step);
     const MatL ex = aug.exp();
-    const std::vector<int> node = column_nodes(cs);
+    const std::vector<int> node = column_nodes(cs, b.p);
     Eigen::MatrixXd out = Eigen::MatrixXd::Zero(2 * nx, 2 * nx);
     for (int r = 0; r < nx; ++r) {
         for (int c = 0; c < 2 * nx; ++c) {
@@ -371,6 +380,112 @@ Case random_long(std::mt19937_64 &rng, int n, double step, double omega_step,
     return Case{k, step, name};
 }
 
+// A branched gear train of n masses: a main line from the first mass, and at random
+// points a side branch of one to `longest` masses off the main line's latest mass (a
+// pinion, a pump, an auxiliary drive; one per main-line mass, beyond the first); every
+// second shaft or so geared (either sign).
+// Parameters as random_long, the stiffnesses scaled so that h w_max is about omega_step.
+// Mass numbers follow the building order, so a branch's masses interleave with the main
+// line's and the tree is not in a banded order as given.
+Case random_train(std::mt19937_64 &rng, int n, double step, double omega_step, int longest,
+                  const std::string &name)
+{
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    auto decades = [&](double lo, double hi) { return std::pow(10.0, lo + (hi - lo) * unit(rng)); };
+    std::uniform_int_distribution<int> length(1, longest);
+    std::vector<sp_component_t> k(static_cast<size_t>(n));
+    int main_tip = 1;  // 1-based mass number of the main line's end
+    int branch_tip = 0;
+    int branch_left = 0;
+    int branch_root = 1;  // a main-line mass carries one branch at most
+    for (int i = 0; i < n; ++i) {
+        sp_component_t &m = k[static_cast<size_t>(i)];
+        m.inertia_kg_m2 = decades(-2.0, -0.5);
+        m.stiffness_nm_rad = i == 0 ? 0.0 : decades(2.0, 4.0);
+        m.damping_nms_rad = i == 0 ? 0.0 : decades(-2.0, 0.0);
+        m.friction_nms_rad = decades(-3.0, -1.5);
+        m.gear_ratio = i > 0 && unit(rng) < 0.5
+                           ? decades(-0.5, 0.6) * (unit(rng) < 0.5 ? -1.0 : 1.0)
+                           : 0.0;
+        m.parent = 0;
+        if (i == 0) {
+            continue;
+        }
+        if (branch_left > 0) {
+            m.parent = branch_tip;
+            branch_tip = i + 1;
+            --branch_left;
+        } else if (main_tip != branch_root && unit(rng) < 0.35) {
+            branch_root = main_tip;
+            m.parent = main_tip;
+            branch_tip = i + 1;
+            branch_left = length(rng) - 1;
+        } else {
+            m.parent = main_tip;
+            main_tip = i + 1;
+        }
+    }
+    double fastest = 0.0;
+    for (int i = 1; i < n; ++i) {
+        const sp_component_t &m = k[static_cast<size_t>(i)];
+        const int parent = m.parent > 0 ? m.parent - 1 : i - 1;
+        const double g = m.gear_ratio != 0.0 ? 1.0 / m.gear_ratio : 1.0;
+        const double ip = k[static_cast<size_t>(parent)].inertia_kg_m2;
+        fastest = std::max(fastest, step * std::sqrt(m.stiffness_nm_rad *
+                                                     (g * g / ip + 1.0 / m.inertia_kg_m2)));
+    }
+    const double scale = (omega_step / fastest) * (omega_step / fastest);
+    for (sp_component_t &m : k) {
+        m.stiffness_nm_rad *= scale;
+    }
+    return Case{k, step, name};
+}
+
+// The kernel's order of a tree: a permutation of the masses whose shafts' two masses are
+// at most SP_BAND_TREE_REACH positions apart, the parents as the order says.
+void order_valid(const Case &cs, const sp_plant_t &p)
+{
+    const int n = static_cast<int>(cs.k.size());
+    std::vector<int> pos(static_cast<size_t>(n), -1);
+    bool perm = true;
+    for (int q = 0; q < n; ++q) {
+        const int i = p.order[q];
+        perm = perm && i >= 0 && i < n && pos[static_cast<size_t>(i)] < 0;
+        if (perm) {
+            pos[static_cast<size_t>(i)] = q;
+        }
+    }
+    check(perm, cs.name + ": the order is a permutation");
+    if (!perm) {
+        return;
+    }
+    int reach = 0;
+    bool parents = true;
+    for (int i = 0; i < n; ++i) {
+        const int given = cs.k[static_cast<size_t>(i)].parent;
+        const int parent = given > 0 ? given - 1 : i - 1;
+        const int q = pos[static_cast<size_t>(i)];
+        const int want = parent < 0 ? 0 : pos[static_cast<size_t>(parent)] + 1;
+        parents = parents && p.order_parent[q] == want;
+        if (parent >= 0) {
+            reach = std::max(reach, std::abs(q - pos[static_cast<size_t>(parent)]));
+        }
+    }
+    check(parents, cs.name + ": order_parent names each position's parent");
+    check(reach <= SP_BAND_TREE_REACH, cs.name + ": reach " + std::to_string(reach));
+    std::printf("%s: order reach %d\n", cs.name.c_str(), reach);
+}
+
+void tree(const Case &cs, int steps, bool expect_tight)
+{
+    const Plant b = make(cs, sp_kernel_banded);
+    check(b.status == SP_OK && b.p.band_tree == 1, cs.name + ": a banded tree");
+    if (b.status == SP_OK) {
+        order_valid(cs, b.p);
+    }
+    one(cs, steps, expect_tight);
+}
+
 }  // namespace
 
 int main()
@@ -411,13 +526,56 @@ int main()
     check(a64.status == SP_OK && a64.p.kernel == sp_kernel_banded, "auto chooses banded at 64");
     const Plant a8 = make(Case{uniform(8, 850.0), 1e-3, "auto-8"}, sp_kernel_auto);
     check(a8.status == SP_OK && a8.p.kernel == sp_kernel_dense, "auto keeps dense at 8");
-    // A tree is dense only.
-    std::vector<sp_component_t> tree = uniform(20, 850.0);
-    tree[5].parent = 2;
-    const Plant t = make(Case{tree, 1e-3, "tree"}, sp_kernel_banded);
-    check(t.status == SP_ERR_ARGUMENT, "a tree is refused a banded kernel");
-    const Plant ta = make(Case{tree, 1e-3, "tree"}, sp_kernel_auto);
-    check(ta.status == SP_OK && ta.p.kernel == sp_kernel_dense, "auto keeps a tree dense");
+    // Trees, in the kernel's order: random gear trains (main line and short branches,
+    // numbered as built) against Eigen, the dense tree kernel over 10^5 steps, the bound
+    // against Eigen's dropped part; then stiff ones against the exact step.
+    std::mt19937_64 tree_rng(1993);
+    for (int r = 0; r < 3; ++r) {
+        tree(random_train(tree_rng, 40, 1e-3, 0.5, 1, "train-40 branches of 1, #" + std::to_string(r)),
+             100000, true);
+    }
+    for (int r = 0; r < 2; ++r) {
+        tree(random_train(tree_rng, 48, 1e-3, 1.0, 2, "train-48 branches of 2, #" + std::to_string(r)),
+             100000, true);
+    }
+    // A mass on every main-line mass (a comb): the depth-first order has reach 2.
+    std::vector<sp_component_t> comb = uniform(41, 850.0);
+    for (size_t i = 1; i < comb.size(); ++i) {
+        comb[i].parent = i % 2 == 1 ? static_cast<int>(i) : static_cast<int>(i) - 1;
+        comb[i].gear_ratio = i % 4 == 0 ? 3.0 : (i % 4 == 3 ? -0.5 : 0.0);
+    }
+    tree(Case{comb, 1e-3, "comb-41"}, 100000, true);
+    against_exact(random_train(tree_rng, 40, 1e-3, 4.0, 2, "train-40 h w_max 4"), 100000, 0);
+    against_exact(random_train(tree_rng, 40, 1e-3, 0.5, 1, "train-40 h w_max 0.5"), 100000, 1);
+    {
+        const Case tc = random_train(tree_rng, 40, 1e-3, 0.5, 2, "aligned-train-40");
+        buffer_independent(tc, 2000);
+    }
+    // A star (every mass on the first): no order brings it within SP_BAND_TREE_REACH.
+    std::vector<sp_component_t> star = uniform(20, 850.0);
+    for (size_t i = 1; i < star.size(); ++i) {
+        star[i].parent = 1;
+    }
+    sp_plant_t sp;
+    {
+        const int n = static_cast<int>(star.size());
+        const size_t cl = static_cast<size_t>(SP_COEFF_LEN(n) + SP_BAND_COEFF_LEN(n));
+        const size_t wl = static_cast<size_t>(SP_WORK_LEN(n) + SP_BAND_WORK_LEN(n));
+        std::vector<sp_real_t> coeff(cl);
+        std::vector<double> work(wl);
+        const Case sc{star, 1e-3, "star"};
+        const sp_chain_t chain = as_chain(sc);
+        sp_diag_t diag = {0, sp_param_none};
+        const int st = sp_plant_init_kernel(&sp, &chain, 1e-3, sp_method_zoh, sp_kernel_banded,
+                                            coeff.data(), cl, work.data(), wl, &diag);
+        check(st == SP_ERR_ARGUMENT && diag.param == sp_param_parent,
+              "a star is refused a banded kernel, naming the parents");
+    }
+    const Plant sa = make(Case{star, 1e-3, "star"}, sp_kernel_auto);
+    check(sa.status == SP_OK && sa.p.kernel == sp_kernel_dense, "auto keeps a star dense");
+    const Plant ta = make(random_train(tree_rng, 64, 1e-3, 0.5, 1, "auto-train-64"), sp_kernel_auto);
+    check(ta.status == SP_OK && ta.p.kernel == sp_kernel_banded && ta.p.band_tree == 1,
+          "auto chooses banded for a 64-mass gear train");
 
     mat_err.report();
     run_err.report();
