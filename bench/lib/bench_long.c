@@ -11,6 +11,9 @@
  * a shared machine's other load shows less. The dense kernel is measured up to 128
  * masses (its O(n^3) discretisation and O(n^2) storage beyond are what the banded one is
  * for); the argument "banded" skips it, a second argument picks one of the lengths.
+ * The argument "tree" measures a branched gear train instead (make_tree; lines end in
+ * shape=tree), dense and banded, and the chain of the same length banded as the run's
+ * baseline (shape=chain): before the banded kernel took trees, a tree was dense only.
  * Not a test. */
 #define _POSIX_C_SOURCE 199309L
 
@@ -58,6 +61,24 @@ static void make_chain(int n, sp_component_t *k)
     }
 }
 
+/* The same masses and shafts as a gear train: every third mass from the third on is a
+ * pinion (inertia 0.01, ratio 2.5) off the main line's latest mass, the next main-line
+ * mass on that mass too, so the main line's shafts skip the pinions' numbers. */
+static void make_tree(int n, sp_component_t *k)
+{
+    make_chain(n, k);
+    int main_tip = 1;
+    for (int i = 1; i < n; ++i) {
+        k[i].parent = main_tip;
+        if (i % 3 == 2) {
+            k[i].inertia_kg_m2 = 0.01;
+            k[i].gear_ratio = 2.5;
+        } else {
+            main_tip = i + 1;
+        }
+    }
+}
+
 /* A state with every speed and twist of order one (a fixed pseudo-random pattern). */
 static void moving_state(const sp_plant_t *p, sp_real_t *x)
 {
@@ -101,6 +122,7 @@ int main(int argc, char **argv)
 {
     /* "banded" as the first argument: the banded kernel only; a second, one chain length. */
     const int banded_only = argc > 1 && strcmp(argv[1], "banded") == 0;
+    const int trees = argc > 1 && strcmp(argv[1], "tree") == 0;
     const int only_n = argc > 2 ? (int)strtol(argv[2], NULL, 10) : 0;
 #if SP_REAL_IS_FLOAT && defined(__SSE__)
     _mm_setcsr(_mm_getcsr() | (unsigned)_MM_FLUSH_ZERO_ON | (unsigned)_MM_DENORMALS_ZERO_ON);
@@ -116,12 +138,16 @@ int main(int argc, char **argv)
             continue;
         }
         sp_component_t *k = calloc((size_t)n, sizeof *k);
+        sp_component_t *t = calloc((size_t)n, sizeof *t);
         make_chain(n, k);
-        const sp_chain_t chain = {k, n, 0};
-        for (int kernel = 0; kernel < 2; ++kernel) {
+        make_tree(n, t);
+        /* Kernel 2: the chain, banded, beside a tree's two. */
+        for (int kernel = 0; kernel < (trees ? 3 : 2); ++kernel) {
             if (kernel == 0 && (n > DENSE_MAX || banded_only)) {
                 continue;
             }
+            const int tree = trees && kernel < 2;
+            const sp_chain_t chain = {tree ? t : k, n, 0};
             const size_t cl = kernel == 0 ? (size_t)SP_COEFF_LEN(n) : (size_t)SP_BAND_COEFF_LEN(n);
             const size_t wl = kernel == 0 ? (size_t)SP_WORK_LEN(n) : (size_t)SP_BAND_WORK_LEN(n);
             sp_real_t *coeff = malloc(cl * sizeof *coeff);
@@ -151,14 +177,16 @@ int main(int argc, char **argv)
             const double step_s = time_steps(&p, steps, 1);
             const double rest_s = time_steps(&p, steps, 0);
             printf("%s %s %s n=%d band=%d substeps=%d bound=%.2e step_ns=%.1f rest_ns=%.1f "
-                   "steps=%ld init_ms=%.2f gmac_s=%.2f\n",
+                   "steps=%ld init_ms=%.2f gmac_s=%.2f%s\n",
                    BENCH_BUILD, variant, sp_plant_kernel_str(&p), n, p.band, p.substeps,
                    p.trunc_bound, step_s * 1e9, rest_s * 1e9, steps, init_s * 1e3,
-                   macs / step_s * 1e-9);
+                   macs / step_s * 1e-9,
+                   !trees ? "" : (tree ? " shape=tree" : " shape=chain"));
             (void)fflush(stdout);
             free(coeff);
         }
         free(k);
+        free(t);
     }
     return 0;
 }

@@ -1,7 +1,8 @@
-"""Long chains through `sixpole-sim run`: the banded kernel (chosen at init for a straight
-chain of SP_BAND_MIN_MASSES masses or more) against the independent scipy reference
+"""Long chains through `sixpole-sim run`: the banded kernel (chosen at init for a chain
+of SP_BAND_MIN_MASSES masses or more) against the independent scipy reference
 (cont2discrete zoh of the test's own state-space model), on a non-stiff and a stiff chain
 (h w_max >> 1), on chains with random parameters over 10^5 steps (a mild and a stiff one),
+on branched gear trains (plant-file `parent` and `gear`, tree_reference's scipy model),
 and the diagnostic that names the kernel and its bound."""
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 
 import reference as ref
+import tree_reference as tref
 from conftest import InputWriter, PlantWriter, chain_masses
 
 NOTE = re.compile(
@@ -163,3 +165,108 @@ def test_banded_random_chain_1e5_steps(
     err = ref.signal_error(got[:, 1:], want[:, 1:], chain.n)
     print(f"band {band}, {substeps} sub-steps, bound {bound:.2e}, worst error {np.max(err):.3e}")
     assert float(np.max(err)) < tolerance, f"worst signal error {np.max(err):.3e}"
+
+
+def random_train(rng: np.random.Generator, n: int, step: float, omega_step: float) -> tref.Tree:
+    """A branched gear train: a main line, and off about a third of its masses a branch of
+    one or two masses (one branch per main-line mass), numbered as built; half the shafts
+    geared (either sign); parameters as random_chain, h w_max about omega_step."""
+    parents: list[int | None] = [None]
+    main_tip, branch_root, branch_tip, branch_left = 0, 0, 0, 0
+    for i in range(1, n):
+        if branch_left > 0:
+            parents.append(branch_tip)
+            branch_tip, branch_left = i, branch_left - 1
+        elif main_tip != branch_root and rng.uniform() < 0.35:
+            parents.append(main_tip)
+            branch_root, branch_tip, branch_left = main_tip, i, int(rng.integers(0, 2))
+        else:
+            parents.append(main_tip)
+            main_tip = i
+    inertia = 10.0 ** rng.uniform(-2.0, -0.5, n)
+    stiffness = 10.0 ** rng.uniform(2.0, 4.0, n)
+    stiffness[0] = 0.0
+    gear = np.where(
+        rng.uniform(size=n) < 0.5, 10.0 ** rng.uniform(-0.5, 0.6, n) * rng.choice([-1, 1], n), 1.0
+    )
+    gear[0] = 1.0
+    rate = max(
+        step * np.sqrt(stiffness[i] * (1 / (gear[i] ** 2 * inertia[p]) + 1 / inertia[i]))
+        for i, p in enumerate(parents)
+        if p is not None
+    )
+    stiffness *= (omega_step / rate) ** 2
+    masses = tuple(
+        tref.TreeMass(
+            inertia=float(inertia[i]),
+            stiffness=float(stiffness[i]),
+            damping=float(10.0 ** rng.uniform(-2.0, 0.0)) if i else 0.0,
+            friction=float(10.0 ** rng.uniform(-3.0, -1.5)),
+            gear=float(gear[i]),
+            parent=parents[i],
+        )
+        for i in range(n)
+    )
+    return tref.Tree(step_s=step, masses=masses)
+
+
+def train_masses(tree: tref.Tree) -> list[dict[str, object]]:
+    """The masses of a reference tree as plant-file mappings (parents by name)."""
+    masses: list[dict[str, object]] = []
+    for i, m in enumerate(tree.masses, start=1):
+        mass: dict[str, object] = {"name": f"m{i}", "inertia": m.inertia}
+        for key, value in (
+            ("stiffness", m.stiffness),
+            ("damping", m.damping),
+            ("friction", m.friction),
+        ):
+            if value != 0.0:
+                mass[key] = value
+        if m.gear != 1.0:
+            mass["gear"] = m.gear
+        if m.parent is not None:
+            mass["parent"] = f"m{m.parent + 1}"
+        masses.append(mass)
+    return masses
+
+
+@pytest.mark.parametrize("seed", (5, 6))
+def test_banded_gear_train_1e5_steps(
+    sixpole_sim: Path, write_plant: PlantWriter, write_input: InputWriter, seed: int
+) -> None:
+    """A 48-mass branched gear train is stepped banded (in the kernel's order of its
+    masses) and agrees with scipy's exact step of the tree over 10^5 steps."""
+    rng = np.random.default_rng([seed, 48])
+    tree = random_train(rng, 48, 1e-3, 0.5)
+    steps = 100_000
+    inertias = ref.Chain(
+        step=tree.step_s, masses=tuple(ref.Mass(inertia=m.inertia) for m in tree.masses)
+    )
+    columns = few_inputs(rng, inertias, steps + 1)
+    plant = write_plant(tree.step_s, train_masses(tree))
+    proc = subprocess.run(
+        [
+            str(sixpole_sim),
+            "run",
+            str(plant),
+            "--input",
+            str(write_input(columns)),
+            "--steps",
+            str(steps),
+            "--format",
+            "npy",
+        ],
+        capture_output=True,
+        check=True,
+    )
+    note = NOTE.search(proc.stderr.decode())
+    assert note is not None, f"no banded-kernel note in {proc.stderr.decode()!r}"
+    band, substeps, bound = int(note[1]), int(note[2]), float(note[3])
+    assert 1 <= band <= 32 and substeps == 1
+    assert bound <= 4 * np.finfo(float).eps, "the band must truncate at rounding level"
+    got = np.load(io.BytesIO(proc.stdout), allow_pickle=False)
+    want = tree.simulate(ref.input_matrix(tree.n, steps, columns))
+    assert got.shape == (steps + 1, 1 + want.shape[1])
+    err = ref.signal_error(got[:, 1:], want, tree.n)
+    print(f"band {band}, bound {bound:.2e}, worst error {np.max(err):.3e}")
+    assert float(np.max(err)) < 5e-12, f"worst signal error {np.max(err):.3e}"
