@@ -230,15 +230,29 @@ def train_masses(tree: tref.Tree) -> list[dict[str, object]]:
     return masses
 
 
-@pytest.mark.parametrize("seed", (5, 6))
-def test_banded_gear_train_1e5_steps(
-    sixpole_sim: Path, write_plant: PlantWriter, write_input: InputWriter, seed: int
+@pytest.mark.parametrize(
+    ("seed", "real", "steps", "tolerance"),
+    (
+        (5, "double", 100_000, 5e-12),
+        (6, "double", 100_000, 5e-12),
+        # float: the coefficients rounded once, float rounding accumulated over the run
+        # (as test_sim_float's TOL_FLOAT, over more steps: the modes decay within them).
+        (7, "float", 5_000, 1e-4),
+    ),
+)
+def test_banded_gear_train(
+    sixpole_sim: Path,
+    write_plant: PlantWriter,
+    write_input: InputWriter,
+    seed: int,
+    real: str,
+    steps: int,
+    tolerance: float,
 ) -> None:
     """A 48-mass branched gear train is stepped banded (in the kernel's order of its
-    masses) and agrees with scipy's exact step of the tree over 10^5 steps."""
+    masses) and agrees with scipy's exact step of the tree (10^5 steps in double)."""
     rng = np.random.default_rng([seed, 48])
     tree = random_train(rng, 48, 1e-3, 0.5)
-    steps = 100_000
     inertias = ref.Chain(
         step=tree.step_s, masses=tuple(ref.Mass(inertia=m.inertia) for m in tree.masses)
     )
@@ -255,6 +269,8 @@ def test_banded_gear_train_1e5_steps(
             str(steps),
             "--format",
             "npy",
+            "--real",
+            real,
         ],
         capture_output=True,
         check=True,
@@ -268,5 +284,5 @@ def test_banded_gear_train_1e5_steps(
     want = tree.simulate(ref.input_matrix(tree.n, steps, columns))
     assert got.shape == (steps + 1, 1 + want.shape[1])
     err = ref.signal_error(got[:, 1:], want, tree.n)
-    print(f"band {band}, bound {bound:.2e}, worst error {np.max(err):.3e}")
-    assert float(np.max(err)) < 5e-12, f"worst signal error {np.max(err):.3e}"
+    print(f"{real}: band {band}, bound {bound:.2e}, worst error {np.max(err):.3e}")
+    assert float(np.max(err)) < tolerance, f"worst signal error {np.max(err):.3e}"

@@ -19,8 +19,8 @@
 
 static sp_drive_t drive_state;
 /* Longest chain given the dense kernel's storage (beyond, SP_COEFF_LEN and SP_WORK_LEN
- * grow to gigabytes and the dense discretisation to minutes): longer straight chains step
- * with the banded kernel only. */
+ * grow to gigabytes and the dense discretisation to minutes): longer chains and gear
+ * trains step with the banded kernel only. */
 #define SIM_DENSE_MAX 128
 
 static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
@@ -226,9 +226,11 @@ static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
                     sp_status_str(status));
         } else if (status == SP_ERR_STORAGE) {
             fprintf(stderr,
-                    "%s: %d masses: beyond %d masses only a straight chain without angles "
-                    "stepped by zoh (the banded kernel) is supported\n",
-                    plant_path, plant->n_masses, SIM_DENSE_MAX);
+                    "%s: %d masses: beyond %d masses only a chain, or a tree whose every "
+                    "shaft joins masses at most %d apart in some order of its masses (a "
+                    "main line with short branches), without angles and stepped by zoh "
+                    "(the banded kernel) is supported\n",
+                    plant_path, plant->n_masses, SIM_DENSE_MAX, SP_BAND_TREE_REACH);
         } else {
             fprintf(stderr, "%s: %s\n", plant_path, sp_status_str(status));
         }
