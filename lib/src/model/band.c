@@ -1,4 +1,4 @@
-/* The banded exact kernel: discretisation of a straight chain by a banded exponential,
+/* The banded exact kernel: discretisation of a chain or a tree by a banded exponential,
  * and its per-step product.
  *
  * The step is written x' = x + Psi (A x + B u) with Psi = int_0^T exp(s A) ds (Ad - I =
@@ -22,7 +22,14 @@
  * Every intermediate stage j is exp(M / 2^(s-j)): a step of 2^(s-j) sub-steps, each with
  * the input held, is exactly the step, so the plant may take an earlier stage and apply
  * it several times when that is cheaper (stiff steps, where the band of the whole step
- * would be wide). */
+ * would be wide).
+ *
+ * A tree's exponential decays with the graph distance between masses in the same way. Its
+ * masses are put in an order (sp_band_order) where a shaft's two masses are at most
+ * `reach` positions apart, so masses at graph distance d are at most reach d apart: M in
+ * that order is banded (half-bandwidth 4 reach + 1), and the same exponential, tails and
+ * bound apply, the band counted in positions. The step runs in that order and the state is
+ * gathered into it and scattered back, so the public layout keeps mass order. */
 #include <float.h>
 #include <math.h>
 #include <stddef.h>
