@@ -294,7 +294,12 @@ static void band_model(const sp_chain_t *chain, const sp_slot_t *order,
 static size_t order_reach(const sp_component_t *k, size_t n, const sp_slot_t *order,
                           sp_slot_t *order_parent)
 {
+    /* Every slot set, not only the n an order names: that a candidate names each mass
+     * once is the traversal's property, which static analysis does not see. */
     sp_slot_t pos[SP_MAX_MASSES];
+    for (size_t q = 0; q < SP_MAX_MASSES; ++q) {
+        pos[q] = 0;
+    }
     for (size_t q = 0; q < n; ++q) {
         pos[order[q]] = (sp_slot_t)q;
     }
@@ -339,10 +344,14 @@ size_t sp_band_order(const sp_chain_t *chain, sp_slot_t *order, sp_slot_t *order
     size_t size[SP_MAX_MASSES];
     sp_slot_t cand[SP_MAX_MASSES];
     sp_slot_t cand_parent[SP_MAX_MASSES];
-    for (size_t i = 0; i < n; ++i) {
+    /* Whole arrays (as in order_reach): the traversals below reach every mass. */
+    for (size_t i = 0; i < SP_MAX_MASSES; ++i) {
         first[i] = -1;
         next[i] = -1;
         size[i] = 1;
+        cand[i] = 0;
+    }
+    for (size_t i = 0; i < n; ++i) {
         order[i] = (sp_slot_t)i;
     }
     for (size_t i = n; i-- > 1;) {
