@@ -740,9 +740,10 @@ static void long_chain_limit(const emu_config_t *cfg, int angles, int n_lags, ch
                  EMU_DENSE_MAX);
     } else {
         snprintf(text, len,
-                 "it refused this plant (gears or branches, or a band wider than %d masses "
-                 "each side): at most %d masses then",
-                 SP_BAND_MAX, EMU_DENSE_MAX);
+                 "it refused this plant (a tree no order of its masses keeps within %d "
+                 "positions of each shaft, or a band wider than %d masses each side): at "
+                 "most %d masses then",
+                 SP_BAND_TREE_REACH, SP_BAND_MAX, EMU_DENSE_MAX);
     }
 }
 
@@ -816,7 +817,7 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
         return -1;
     }
     /* Room for the banded kernel, and for the dense one up to EMU_DENSE_MAX masses
-     * (beyond, its storage grows to gigabytes; a long straight chain steps banded). */
+     * (beyond, its storage grows to gigabytes; a long chain or gear tree steps banded). */
     size_t coeff_len = (size_t)SP_BAND_COEFF_LEN(n);
     size_t work_len = (size_t)SP_BAND_WORK_LEN(n);
     if (n <= EMU_DENSE_MAX) {
@@ -843,7 +844,7 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
         long_chain_limit(cfg, angles, n_lags, why, sizeof why);
         snprintf(err->text, sizeof err->text,
                  "%s: masses: %d masses: beyond %d masses the emulator steps the banded "
-                 "kernel, which takes a straight chain without angles or actuator lags; %s",
+                 "kernel, which takes a chain or a gear tree without angles or actuator lags; %s",
                  cfg->path, n, EMU_DENSE_MAX, why);
         return -1;
     }

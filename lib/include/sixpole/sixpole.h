@@ -190,7 +190,7 @@ typedef unsigned char sp_slot_t;
 /// matrices (4 n rows each) and the coefficients in double.
 #define SP_BAND_ROWS(n) (4 * (n))
 #define SP_BAND_WORK_LEN(n)                                                            \
-    (SP_BAND_ROWS(n) * (2 * (2 * (8 * SP_BAND_MAX + 3) + 1) +                          \
+    (SP_BAND_ROWS(n) * (2 * (2 * (8 * SP_BAND_MAX + 6) + 1) +                          \
                         3 * (2 * (4 * SP_BAND_MAX + 3) + 1) + 1) +                     \
      SP_BAND_COEFF_LEN(n))
 /// Workspace for sp_expm on an n-by-n matrix, in doubles.
@@ -433,8 +433,9 @@ typedef struct {
 /// (storage_len >= SP_COEFF_LEN(n) sp_real_t elements; work_len >= SP_WORK_LEN(n)
 /// doubles, used only during the call; or the banded sizes SP_BAND_COEFF_LEN(n) and
 /// SP_BAND_WORK_LEN(n), see sp_plant_init_kernel, which chooses the kernel: this is
-/// sp_plant_init_kernel with sp_kernel_auto, so a zoh plant of a straight chain of
-/// SP_BAND_MIN_MASSES masses or more, without angles, may come out banded). Coefficients are computed in double and stored
+/// sp_plant_init_kernel with sp_kernel_auto, so a zoh plant of a chain or a tree of
+/// SP_BAND_MIN_MASSES masses or more, without angles, may come out banded). Coefficients
+/// are computed in double and stored
 /// in increment form x[k+1] = x[k] + E x[k] + F u[k] (E = Ad - I formed without
 /// cancellation). In the float variant the rounded plant is checked for poles that left
 /// the unit disc: SP_WARN_POLES says so and the plant is still initialised. The

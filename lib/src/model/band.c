@@ -93,6 +93,14 @@ static size_t coeff_index(size_t w, size_t i, size_t off)
     return ((i / LANES * (2 * w + 1) + off) * SP_BAND_BLOCK) * LANES + i % LANES;
 }
 
+/* The widest product formed: the square of a stage truncated to the widest band (a
+ * product's half-bandwidth is the sum of its factors'). The Taylor polynomial of the model
+ * (MODEL_BW(SP_BAND_TREE_REACH) wide, raised to the degree) stays within it. */
+#define WIDE_BW (2 * BAND_BW(SP_BAND_MAX))
+typedef char band_taylor_fits_wide[TAYLOR_DEGREE * MODEL_BW(SP_BAND_TREE_REACH) <= WIDE_BW
+                                       ? 1
+                                       : -1];
+
 /* Node gaps a band_tails row can hold: the widest product (two full bands) and the
  * Taylor polynomial's growth, with room for the partial blocks at either end. */
 #define GAP_SLOTS (2 * SP_BAND_MAX + TAYLOR_DEGREE + BLK)
@@ -603,7 +611,7 @@ int sp_band_discretise(const sp_chain_t *chain, const sp_slot_t *order,
 {
     const size_t n = (size_t)chain->n_masses;
     const size_t rows = (size_t)SP_BAND_ROWS(n);
-    const size_t wide = 2 * BAND_BW(2 * SP_BAND_MAX) + 1;
+    const size_t wide = 2 * WIDE_BW + 1;
     const size_t narrow = 2 * BAND_BW(SP_BAND_MAX) + 1;
     band_t t1 = {work, rows, 0};
     band_t t2 = {t1.a + rows * wide, rows, 0};
