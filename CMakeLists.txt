@@ -64,6 +64,46 @@ if(SIXPOLE_HAVE_PREFER_512)
   list(APPEND SIXPOLE_NATIVE_FLAGS -mprefer-vector-width=512)
 endif()
 
+# Run-time dispatch of the banded step (lib/src/model/band_kernel.h): compiled for the
+# baseline, x86-64-v3 and x86-64-v4, one chosen at sp_plant_init from the CPU's features,
+# so that a portable build (the wheel, the FMU, a packaged emulator) steps long chains at
+# the speed of a -march=native one. Possible in 64-bit x86 host builds with gcc or clang
+# that take both levels' flags; a SIXPOLE_NATIVE build has no use for it.
+set(_sixpole_dispatch_why "")
+if(CMAKE_CROSSCOMPILING)
+  set(_sixpole_dispatch_why "a cross build (the target's CPU is not the build machine's)")
+elseif(NOT CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  set(_sixpole_dispatch_why "the compiler ${CMAKE_C_COMPILER_ID} (gcc or clang only)")
+elseif(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" OR
+       NOT CMAKE_SIZEOF_VOID_P EQUAL 8)
+  set(_sixpole_dispatch_why "a build for ${CMAKE_SYSTEM_PROCESSOR} with ${CMAKE_SIZEOF_VOID_P}-byte pointers (64-bit x86 only)")
+else()
+  check_c_compiler_flag(-march=x86-64-v3 SIXPOLE_HAVE_MARCH_V3)
+  check_c_compiler_flag("-march=x86-64-v4 -mprefer-vector-width=512" SIXPOLE_HAVE_MARCH_V4)
+  if(NOT SIXPOLE_HAVE_MARCH_V3 OR NOT SIXPOLE_HAVE_MARCH_V4)
+    set(_sixpole_dispatch_why "a compiler without -march=x86-64-v3 and -march=x86-64-v4")
+  endif()
+endif()
+if(_sixpole_dispatch_why STREQUAL "" AND NOT SIXPOLE_NATIVE)
+  set(_sixpole_dispatch_default ON)
+else()
+  set(_sixpole_dispatch_default OFF)
+endif()
+option(SIXPOLE_DISPATCH "Compile the banded kernel's step for the x86-64 baseline, \
+x86-64-v3 (AVX2, FMA) and x86-64-v4 (AVX-512) and choose one at sp_plant_init from the CPU \
+(default ON for 64-bit x86 host builds with gcc or clang without SIXPOLE_NATIVE). Off: the \
+target's baseline only" ${_sixpole_dispatch_default})
+if(SIXPOLE_DISPATCH AND NOT _sixpole_dispatch_why STREQUAL "")
+  message(FATAL_ERROR "SIXPOLE_DISPATCH is not possible for ${_sixpole_dispatch_why}: "
+                      "configure with -DSIXPOLE_DISPATCH=OFF")
+endif()
+if(SIXPOLE_DISPATCH AND SIXPOLE_NATIVE)
+  message(STATUS "SIXPOLE_NATIVE: the library is this machine's code, SIXPOLE_DISPATCH unused")
+endif()
+# The levels' flags (lib/CMakeLists.txt, sixpole_dispatch).
+set(SIXPOLE_ISA_V3_FLAGS -march=x86-64-v3)
+set(SIXPOLE_ISA_V4_FLAGS -march=x86-64-v4 -mprefer-vector-width=512)
+
 set(CMAKE_C_STANDARD ${SIXPOLE_C_STANDARD})
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)

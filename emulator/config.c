@@ -751,8 +751,10 @@ void emu_kernel_text(const sp_plant_t *plant, char *text, size_t len)
 {
     if (plant->kernel == sp_kernel_banded) {
         const int substeps = plant->substeps > 1 ? plant->substeps : 1;
-        snprintf(text, len, "banded kernel (%d masses each side, %d sub-step%s, bound %.1e)",
-                 plant->band, substeps, substeps == 1 ? "" : "s", plant->trunc_bound);
+        snprintf(text, len,
+                 "banded kernel (%d masses each side, %d sub-step%s, bound %.1e, %s code)",
+                 plant->band, substeps, substeps == 1 ? "" : "s", plant->trunc_bound,
+                 sp_plant_isa_str(plant));
     } else {
         snprintf(text, len, "dense kernel");
     }

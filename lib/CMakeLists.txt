@@ -25,6 +25,34 @@ set(SIXPOLE_LIB_CORE_SOURCES
 )
 list(TRANSFORM SIXPOLE_LIB_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 set(SIXPOLE_LIB_CORE_SOURCES ${SIXPOLE_LIB_CORE_SOURCES} CACHE INTERNAL "")
+# The banded step at the x86-64 levels above the baseline (SIXPOLE_DISPATCH; band.c has the
+# baseline's): every build of the library's sources gets them through sixpole_dispatch.
+set(SIXPOLE_LIB_ISA_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/model/band_v3.c
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/model/band_v4.c CACHE INTERNAL "")
+
+# sixpole_dispatch(TARGET): with SIXPOLE_DISPATCH (and not SIXPOLE_NATIVE), TARGET, which
+# compiles the library's sources, gets the levels' units, each with its own -march, and
+# the config macro SP_BAND_DISPATCH that makes band.c choose between them. Every target
+# that compiles the library (the variants, sixpole_library, the FMU runtime) calls it, so
+# that all of them choose the same level on one machine (their results are compared bit
+# for bit). NATIVE: the target is compiled with SIXPOLE_NATIVE_FLAGS instead, and says so.
+function(sixpole_dispatch target)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "NATIVE" "" "")
+  if(arg_NATIVE)
+    target_compile_options(${target} PRIVATE ${SIXPOLE_NATIVE_FLAGS})
+    target_compile_definitions(${target} PRIVATE SP_BUILD_NATIVE=1)
+    return()
+  endif()
+  if(NOT SIXPOLE_DISPATCH)
+    return()
+  endif()
+  target_sources(${target} PRIVATE ${SIXPOLE_LIB_ISA_SOURCES})
+  target_compile_definitions(${target} PRIVATE SP_BAND_DISPATCH=1)
+  set_source_files_properties(${SIXPOLE_LIB_DIR}/src/model/band_v3.c TARGET_DIRECTORY ${target}
+                              PROPERTIES COMPILE_OPTIONS "${SIXPOLE_ISA_V3_FLAGS}")
+  set_source_files_properties(${SIXPOLE_LIB_DIR}/src/model/band_v4.c TARGET_DIRECTORY ${target}
+                              PROPERTIES COMPILE_OPTIONS "${SIXPOLE_ISA_V4_FLAGS}")
+endfunction()
 
 # The drive profiles, each of which a library build may leave out (SIXPOLE_PROFILES).
 # sixpole_profile(NAME FN [CONFIG] [COUNTS] SOURCE...): the profile that can.profile
@@ -180,11 +208,13 @@ function(sixpole_library_sources out dir list)
 endfunction()
 set(SIXPOLE_LIB_DIR ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "")
 
-# sixpole_library(NAME REAL_FLOAT MAX_MASSES PROFILES LIST [OPTIONS...]): a further
+# sixpole_library(NAME REAL_FLOAT MAX_MASSES PROFILES LIST [NATIVE] [OPTIONS...]): a further
 # library build for a firmware or a benchmark, with its own sixpole/config.h (in the
-# binary folder NAME-config), the profiles of LIST and compile OPTIONS (-Os, ...).
+# binary folder NAME-config), the profiles of LIST and compile OPTIONS (-Os, ...); the
+# run-time dispatch as the main build's (sixpole_dispatch), or with NATIVE compiled for
+# this machine.
 function(sixpole_library name real_float max)
-  cmake_parse_arguments(PARSE_ARGV 3 arg "" "" "PROFILES;OPTIONS")
+  cmake_parse_arguments(PARSE_ARGV 3 arg "NATIVE" "" "PROFILES;OPTIONS")
   set(dir ${CMAKE_CURRENT_BINARY_DIR}/${name}-config)
   sixpole_config_header(${dir} ${max} PROFILES ${arg_PROFILES})
   sixpole_library_sources(sources ${dir} "${arg_PROFILES}")
@@ -192,6 +222,11 @@ function(sixpole_library name real_float max)
   target_include_directories(${name} PUBLIC ${SIXPOLE_LIB_DIR}/include ${dir})
   target_compile_definitions(${name} PUBLIC SP_REAL_FLOAT=${real_float})
   target_compile_options(${name} PRIVATE ${arg_OPTIONS})
+  if(arg_NATIVE)
+    sixpole_dispatch(${name} NATIVE)
+  else()
+    sixpole_dispatch(${name})
+  endif()
   target_link_libraries(${name} PRIVATE sixpole_warnings)
   if(SIXPOLE_LIBM)
     target_link_libraries(${name} PUBLIC ${SIXPOLE_LIBM})
@@ -209,7 +244,9 @@ function(sixpole_add_variant name real_float)
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_definitions(${name} PUBLIC SP_REAL_FLOAT=${real_float})
   if(SIXPOLE_NATIVE)
-    target_compile_options(${name} PRIVATE ${SIXPOLE_NATIVE_FLAGS})
+    sixpole_dispatch(${name} NATIVE)
+  else()
+    sixpole_dispatch(${name})
   endif()
   target_link_libraries(${name} PRIVATE $<BUILD_INTERFACE:sixpole_warnings>)
   if(SIXPOLE_LIBM)

@@ -14,6 +14,11 @@
  * The argument "tree" measures a branched gear train instead (make_tree; lines end in
  * shape=tree), dense and banded, and the chain of the same length banded as the run's
  * baseline (shape=chain): before the banded kernel took trees, a tree was dense only.
+ * A banded line ends in isa=<level>, the instruction set of the step (sp_plant_isa_str).
+ * In a build with SIXPOLE_DISPATCH (BENCH_BUILD "default") each banded plant is measured
+ * at the level sp_plant_init chose, and again at every lower level this CPU has, forced
+ * (the library's internal sp_plant_init_isa); those lines start with "forced" instead of
+ * the build's name.
  * Not a test. */
 #define _POSIX_C_SOURCE 199309L
 
@@ -23,6 +28,8 @@
 #include <time.h>
 
 #include "sixpole/sixpole.h"
+/* sp_plant_init_isa: the banded step at a level below the CPU's. */
+#include "internal.h"
 
 #include "bench_clock.h"
 
@@ -146,31 +153,44 @@ int main(int argc, char **argv)
                 fprintf(stderr, "bench_long: out of memory at n=%d\n", n);
                 return 1;
             }
-            sp_plant_t p;
-            const double t0 = bench_now_s(CLOCK_THREAD_CPUTIME_ID);
-            const int st = sp_plant_init_kernel(&p, &chain, 1e-3, sp_method_zoh,
-                                                kernel == 0 ? sp_kernel_dense : sp_kernel_banded,
-                                                coeff, cl, work, wl, NULL);
-            const double init_s = bench_now_s(CLOCK_THREAD_CPUTIME_ID) - t0;
-            free(work);
-            if (st < 0) {
-                free(coeff);
-                fprintf(stderr, "bench_long: init failed at n=%d: %s\n", n, sp_status_str(st));
-                return 1;
+            /* The level init chooses, then (banded) each lower one, forced. */
+            sp_isa_t limit = sp_isa_x86_64_v4;
+            for (;;) {
+                sp_plant_t p;
+                const double t0 = bench_now_s(CLOCK_THREAD_CPUTIME_ID);
+                const int st = sp_plant_init_isa(
+                    &p, &chain, 1e-3, sp_method_zoh,
+                    kernel == 0 ? sp_kernel_dense : sp_kernel_banded, limit, coeff, cl, work,
+                    wl, NULL);
+                const double init_s = bench_now_s(CLOCK_THREAD_CPUTIME_ID) - t0;
+                if (st < 0) {
+                    free(coeff);
+                    free(work);
+                    fprintf(stderr, "bench_long: init failed at n=%d: %s\n", n,
+                            sp_status_str(st));
+                    return 1;
+                }
+                const double macs = kernel == 0
+                                        ? (double)p.n_states * (p.n_states + n + 1)
+                                        : (4.0 * (2 * p.band + 1) + 10.0) * n * p.substeps;
+                long steps = (long)(4e6 / macs);
+                steps = steps < 200 ? 200 : steps;
+                const double step_s = time_steps(&p, steps, 1);
+                const double rest_s = time_steps(&p, steps, 0);
+                printf("%s %s %s n=%d band=%d substeps=%d bound=%.2e step_ns=%.1f "
+                       "rest_ns=%.1f steps=%ld init_ms=%.2f gmac_s=%.2f isa=%s%s\n",
+                       limit == sp_isa_x86_64_v4 ? BENCH_BUILD : "forced", variant,
+                       sp_plant_kernel_str(&p), n, p.band, p.substeps, p.trunc_bound,
+                       step_s * 1e9, rest_s * 1e9, steps, init_s * 1e3, macs / step_s * 1e-9,
+                       sp_plant_isa_str(&p),
+                       !trees ? "" : (tree ? " shape=tree" : " shape=chain"));
+                (void)fflush(stdout);
+                if (kernel == 0 || p.isa == sp_isa_baseline) {
+                    break;
+                }
+                limit = (sp_isa_t)(p.isa - 1);
             }
-            const double macs = kernel == 0 ? (double)p.n_states * (p.n_states + n + 1)
-                                            : (4.0 * (2 * p.band + 1) + 10.0) * n * p.substeps;
-            long steps = (long)(4e6 / macs);
-            steps = steps < 200 ? 200 : steps;
-            const double step_s = time_steps(&p, steps, 1);
-            const double rest_s = time_steps(&p, steps, 0);
-            printf("%s %s %s n=%d band=%d substeps=%d bound=%.2e step_ns=%.1f rest_ns=%.1f "
-                   "steps=%ld init_ms=%.2f gmac_s=%.2f%s\n",
-                   BENCH_BUILD, variant, sp_plant_kernel_str(&p), n, p.band, p.substeps,
-                   p.trunc_bound, step_s * 1e9, rest_s * 1e9, steps, init_s * 1e3,
-                   macs / step_s * 1e-9,
-                   !trees ? "" : (tree ? " shape=tree" : " shape=chain"));
-            (void)fflush(stdout);
+            free(work);
             free(coeff);
         }
         free(k);

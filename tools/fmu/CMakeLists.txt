@@ -101,6 +101,9 @@ foreach(version 2 3)
   # The standard's headers are not the project's code: kept out of its strict warnings.
   target_include_directories(${target} SYSTEM PRIVATE ${SIXPOLE_FMI_INCLUDE_DIR})
   target_compile_definitions(${target} PRIVATE SP_REAL_FLOAT=0)
+  # The banded step's levels as every other build of the library has them (the packed
+  # sources are the baseline's: band_v3.c and band_v4.c are not among them).
+  sixpole_dispatch(${target})
   target_link_libraries(${target} PRIVATE sixpole_warnings)
   if(SIXPOLE_LIBM)
     target_link_libraries(${target} PRIVATE ${SIXPOLE_LIBM})

@@ -240,8 +240,9 @@ static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
         /* Which kernel and what it may drop: the run's accuracy is the user's to judge. */
         fprintf(stderr,
                 "%s: note: banded kernel (%d masses each side, %d sub-step%s), truncation "
-                "bound %.2e per step (scaled max norm, rounding aside)\n",
-                plant_path, p.band, p.substeps, p.substeps == 1 ? "" : "s", p.trunc_bound);
+                "bound %.2e per step (scaled max norm, rounding aside), %s code\n",
+                plant_path, p.band, p.substeps, p.substeps == 1 ? "" : "s", p.trunc_bound,
+                sp_plant_isa_str(&p));
     }
     if (status == SP_WARN_UNSTABLE) {
         fprintf(stderr,

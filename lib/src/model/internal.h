@@ -27,10 +27,24 @@
 #define sp_band_extras sp_band_extras_f
 #define sp_band_extras_offset sp_band_extras_offset_f
 #define sp_band_order sp_band_order_f
+#define sp_band_isa_select sp_band_isa_select_f
+#define sp_band_lanes sp_band_lanes_f
+#define sp_band_step_base sp_band_step_base_f
+#define sp_band_step_v3 sp_band_step_v3_f
+#define sp_band_step_v4 sp_band_step_v4_f
+#define sp_band_lanes_base sp_band_lanes_base_f
+#define sp_band_lanes_v3 sp_band_lanes_v3_f
+#define sp_band_lanes_v4 sp_band_lanes_v4_f
+#define sp_plant_init_isa sp_plant_init_isa_f
 #endif
 
 /* The banded kernel exists in builds that can hold a chain long enough to want it. */
 #define SP_HAS_BAND (SP_MAX_MASSES >= SP_BAND_MIN_MASSES)
+/* 1 where SIXPOLE_DISPATCH builds the banded step for several instruction-set levels
+ * (lib/CMakeLists.txt defines it for the library's own units); 0: the target's own only. */
+#ifndef SP_BAND_DISPATCH
+#define SP_BAND_DISPATCH 0
+#endif
 /* Coefficients per mass and offset: Psi's (w_i, phi_i) rows over the derivatives of
  * (w_j, phi_j). After the output map, the kernel's own values: g_1..g_n and a 0, then
  * 1 / I_i and d_i (SP_BAND_EXTRAS(n) in all). */
@@ -61,7 +75,7 @@ size_t sp_band_order(const sp_chain_t *chain, sp_slot_t *order, sp_slot_t *order
  * SP_ERR_NUMERIC. */
 int sp_band_discretise(const sp_chain_t *chain, const sp_slot_t *order,
                        const sp_slot_t *order_parent, size_t reach, double step_s,
-                       double *coeff, double *work, sp_band_result_t *out);
+                       sp_isa_t isa, double *coeff, double *work, sp_band_result_t *out);
 /* Elements a banded plant leaves unused at the front of storage so that its
  * coefficients start on a 64-byte boundary (0 .. 15). */
 int sp_band_skip(const sp_real_t *storage);
@@ -75,6 +89,25 @@ size_t sp_band_extras_offset(const sp_plant_t *p);
 /* sp_step of a banded plant: the outputs at the start of the step into y, then x advanced
  * by substeps sub-steps. */
 void sp_band_step(const sp_plant_t *p, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
+/* Run-time choice of the banded step's instruction-set level (SIXPOLE_DISPATCH, which
+ * defines SP_BAND_DISPATCH 1 for the library's own units): the highest level both this
+ * CPU and `limit` allow; without dispatch always sp_isa_baseline. sp_plant_init_isa is
+ * sp_plant_init_kernel with that limit (the public functions give sp_isa_x86_64_v4, the
+ * highest): the tests and the benchmark force a lower level with it. */
+sp_isa_t sp_band_isa_select(sp_isa_t limit);
+sp_status_t sp_plant_init_isa(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
+                              sp_method_t method, sp_kernel_t kernel, sp_isa_t isa_limit,
+                              sp_real_t *storage, size_t storage_len, double *work,
+                              size_t work_len, sp_diag_t *diag);
+/* Masses per tile of the coefficient layout of a level's kernel (band_kernel.h's LANES). */
+int sp_band_lanes(sp_isa_t isa);
+/* The levels' steps and layouts (band.c, band_v3.c, band_v4.c: band_kernel.h each). */
+void sp_band_step_base(const sp_plant_t *p, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
+void sp_band_step_v3(const sp_plant_t *p, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
+void sp_band_step_v4(const sp_plant_t *p, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
+int sp_band_lanes_base(void);
+int sp_band_lanes_v3(void);
+int sp_band_lanes_v4(void);
 /* The same increment in double from the stored coefficients, x unchanged, into dx. */
 void sp_band_increment_double(const sp_plant_t *p, const double *x, const double *u,
                               double *dx);

@@ -402,15 +402,16 @@ static double dense_cost(int n, int nx)
 
 static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
                               const double *lag_time_constant_s, double step_s,
-                              sp_method_t method, sp_kernel_t kernel, sp_real_t *storage,
-                              size_t storage_len, double *work, size_t work_len, sp_diag_t *diag);
+                              sp_method_t method, sp_kernel_t kernel, sp_isa_t isa_limit,
+                              sp_real_t *storage, size_t storage_len, double *work,
+                              size_t work_len, sp_diag_t *diag);
 
 sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
                           sp_method_t method, sp_real_t *storage, size_t storage_len,
                           double *work, size_t work_len, sp_diag_t *diag)
 {
-    return plant_init(plant, chain, NULL, step_s, method, sp_kernel_auto, storage, storage_len,
-                      work, work_len, diag);
+    return plant_init(plant, chain, NULL, step_s, method, sp_kernel_auto, sp_isa_x86_64_v4,
+                      storage, storage_len, work, work_len, diag);
 }
 
 sp_status_t sp_plant_init_lags(sp_plant_t *plant, const sp_chain_t *chain,
@@ -418,8 +419,8 @@ sp_status_t sp_plant_init_lags(sp_plant_t *plant, const sp_chain_t *chain,
                                sp_method_t method, sp_real_t *storage, size_t storage_len,
                                double *work, size_t work_len, sp_diag_t *diag)
 {
-    return plant_init(plant, chain, lag_time_constant_s, step_s, method, sp_kernel_auto, storage,
-                      storage_len, work, work_len, diag);
+    return plant_init(plant, chain, lag_time_constant_s, step_s, method, sp_kernel_auto,
+                      sp_isa_x86_64_v4, storage, storage_len, work, work_len, diag);
 }
 
 sp_status_t sp_plant_init_kernel(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
@@ -427,8 +428,17 @@ sp_status_t sp_plant_init_kernel(sp_plant_t *plant, const sp_chain_t *chain, dou
                                  size_t storage_len, double *work, size_t work_len,
                                  sp_diag_t *diag)
 {
-    return plant_init(plant, chain, NULL, step_s, method, kernel, storage, storage_len, work,
-                      work_len, diag);
+    return plant_init(plant, chain, NULL, step_s, method, kernel, sp_isa_x86_64_v4, storage,
+                      storage_len, work, work_len, diag);
+}
+
+sp_status_t sp_plant_init_isa(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
+                              sp_method_t method, sp_kernel_t kernel, sp_isa_t isa_limit,
+                              sp_real_t *storage, size_t storage_len, double *work,
+                              size_t work_len, sp_diag_t *diag)
+{
+    return plant_init(plant, chain, NULL, step_s, method, kernel, isa_limit, storage,
+                      storage_len, work, work_len, diag);
 }
 
 const char *sp_plant_kernel_str(const sp_plant_t *plant)
@@ -436,12 +446,38 @@ const char *sp_plant_kernel_str(const sp_plant_t *plant)
     return plant != NULL && plant->kernel == sp_kernel_banded ? "banded" : "dense";
 }
 
+/* SP_BUILD_NATIVE: lib/CMakeLists.txt's mark of a library compiled with -march=native. */
+#ifndef SP_BUILD_NATIVE
+#define SP_BUILD_NATIVE 0
+#endif
+
+const char *sp_plant_isa_str(const sp_plant_t *plant)
+{
+    const char *own = SP_BUILD_NATIVE ? "native" : "baseline";
+    if (plant == NULL || plant->kernel != sp_kernel_banded) {
+        return own;
+    }
+    switch (plant->isa) {
+    case sp_isa_x86_64_v4:
+        return "x86-64-v4";
+    case sp_isa_x86_64_v3:
+        return "x86-64-v3";
+    case sp_isa_baseline:
+        break;
+    }
+    return own;
+}
+
 /* Every entry point's work: the lags (NULL: none) and the kernel choice together. */
 static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
                               const double *lag_time_constant_s, double step_s,
-                              sp_method_t method, sp_kernel_t kernel, sp_real_t *storage,
-                              size_t storage_len, double *work, size_t work_len, sp_diag_t *diag)
+                              sp_method_t method, sp_kernel_t kernel, sp_isa_t isa_limit,
+                              sp_real_t *storage, size_t storage_len, double *work,
+                              size_t work_len, sp_diag_t *diag)
 {
+#if !SP_HAS_BAND
+    (void)isa_limit;
+#endif
     set_diag(diag, 0, sp_param_none);
     if (plant == NULL || storage == NULL || work == NULL) {
         return SP_ERR_ARGUMENT;
@@ -536,6 +572,7 @@ static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
     plant->band_skip = 0;
     plant->trunc_bound = 0.0;
     plant->band_tree = 0;
+    plant->isa = sp_isa_baseline;
     for (int i = 0; i < n; ++i) {
         plant->order[i] = order[i];
         plant->order_parent[i] = order_parent[i];
@@ -551,9 +588,11 @@ static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
         for (int i = 0; i < skip; ++i) {
             coeff[i] = 0.0;
         }
+        /* The level is chosen before the coefficients are written in its layout. */
+        const sp_isa_t isa = sp_band_isa_select(isa_limit);
         sp_band_result_t res;
         status = sp_band_discretise(chain, plant->order, plant->order_parent, reach, step_s,
-                                    coeff + skip, work, &res);
+                                    isa, coeff + skip, work, &res);
         if (status != SP_OK) {
             return status;
         }
@@ -567,6 +606,7 @@ static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
             plant->band_skip = skip;
             plant->trunc_bound = res.bound;
             plant->band_tree = branched_any;
+            plant->isa = isa;
         } else {
             banded = 0;
             coeff = work;
