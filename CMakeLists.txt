@@ -100,9 +100,10 @@ endif()
 if(SIXPOLE_DISPATCH AND SIXPOLE_NATIVE)
   message(STATUS "SIXPOLE_NATIVE: the library is this machine's code, SIXPOLE_DISPATCH unused")
 endif()
-# The levels' flags (lib/CMakeLists.txt, sixpole_dispatch).
-set(SIXPOLE_ISA_V3_FLAGS -march=x86-64-v3)
-set(SIXPOLE_ISA_V4_FLAGS -march=x86-64-v4 -mprefer-vector-width=512)
+# The levels' flags (lib/CMakeLists.txt, sixpole_dispatch): no contraction (clang's default
+# contracts), so only the kernel's own fma calls round differently from the baseline.
+set(SIXPOLE_ISA_V3_FLAGS -march=x86-64-v3 -ffp-contract=off)
+set(SIXPOLE_ISA_V4_FLAGS -march=x86-64-v4 -mprefer-vector-width=512 -ffp-contract=off)
 
 set(CMAKE_C_STANDARD ${SIXPOLE_C_STANDARD})
 set(CMAKE_C_STANDARD_REQUIRED ON)
