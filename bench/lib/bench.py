@@ -4,7 +4,9 @@ In this one run: the machine's multiply-add rate (bench_peak.c, portable and -ma
 builds), the C kernel benchmark for n = 1..64 (bench_step.c, both real-number variants,
 each zoh chain with the kernel sp_plant_init chooses and with the dense and the banded
 kernel forced), the long chains n = 16..1024 (bench_long.c, a library built with
-SP_MAX_MASSES 1024), and openTorsion's Assembly.dsim (its zero-order-hold state-space
+SP_MAX_MASSES 1024: the default build, whose banded step runs at the instruction-set level
+sp_plant_init chose from the CPU (SIXPOLE_DISPATCH) and again at the lower levels, forced,
+and the -march=native build), and openTorsion's Assembly.dsim (its zero-order-hold state-space
 simulation, a Python loop over `Ad @ x + Bd @ u`) on the same chains for the same number of
 steps. Prints the table, the ratios, and per target whether it is met; where one is out of
 reach, the multiply-adds a step needs against the measured peak say why.
@@ -67,6 +69,7 @@ class LongFigure:
     band: int
     substeps: int
     bound: float
+    isa: str = "baseline"
 
 
 def chain_parameters(n: int) -> list[tuple[float, float, float, float]]:
@@ -109,7 +112,9 @@ def run_kernel_bench(build: Path, scale: float) -> dict[tuple[str, str, int], Ke
 
 def run_long_bench(build: Path) -> dict[tuple[str, str, str, int], LongFigure]:
     """bench_long.c's figures, keyed (build, real, kernel, n), for every build of it
-    that exists (the -march=native ones only where the compiler has the flag)."""
+    that exists (the -march=native ones only where the compiler has the flag). The
+    default build is "portable" (the one a package ships, dispatched or not), its lines
+    at a forced lower level "forced-<isa>" (forced-baseline: the SSE2 step)."""
     figures: dict[tuple[str, str, str, int], LongFigure] = {}
     for target in (
         "sixpole-bench-long-portable-0",
@@ -123,12 +128,15 @@ def run_long_bench(build: Path) -> dict[tuple[str, str, str, int], LongFigure]:
             f = fields(line)
             if len(words) < 4 or "n" not in f or "step_ns" not in f:
                 raise SystemExit(f"{exe}: unexpected output line {line!r}")
-            figures[(words[0], words[1], words[2], int(f["n"]))] = LongFigure(
+            isa = f.get("isa", "baseline")
+            build_name = {"default": "portable", "forced": f"forced-{isa}"}.get(words[0], words[0])
+            figures[(build_name, words[1], words[2], int(f["n"]))] = LongFigure(
                 float(f["step_ns"]),
                 float(f.get("init_ms", "nan")),
                 int(f.get("band", "0")),
                 int(f.get("substeps", "1")),
                 float(f.get("bound", "0")),
+                isa,
             )
     return figures
 
@@ -232,6 +240,8 @@ class Row:
     native_d: float | None
     init_us: float
     min_macs: float
+    base_d: float | None = None
+    isa: str = "-"
 
 
 def short_row(kernel: dict[tuple[str, str, int], KernelFigure], n: int) -> Row:
@@ -285,7 +295,50 @@ def long_row(long: dict[tuple[str, str, str, int], LongFigure], n: int) -> Row |
         step("native", "double", "banded"),
         banded.init_ms * 1e3,
         macs,
+        base_banded(long, n),
+        banded.isa,
     )
+
+
+def base_banded(long: dict[tuple[str, str, str, int], LongFigure], n: int) -> float | None:
+    """The default build's banded double step at the baseline level: forced where the
+    build chose a higher one, its own where it did not (no dispatch, or an SSE2 CPU)."""
+    own = long.get(("portable", "double", "banded", n))
+    forced = long.get(("forced-baseline", "double", "banded", n))
+    if forced is not None:
+        return forced.step_ns
+    return None if own is None or own.isa != "baseline" else own.step_ns
+
+
+def print_isa_table(long: dict[tuple[str, str, str, int], LongFigure]) -> None:
+    """The banded step of the default build at its chosen level, at the baseline (forced),
+    and the -march=native build's, per n and real type (bench_long.c)."""
+    print("banded kernel by instruction set, ns per step (bench_long.c, SP_MAX_MASSES 1024):")
+    print(
+        f"{'n':>5} {'level':>10} {'dbl':>9} {'dbl base':>9} {'dbl nat':>9} {'x base':>7} "
+        f"{'flt':>9} {'flt base':>9} {'flt nat':>9} {'x base':>7}"
+    )
+    for n in (16, 32, 64, 128, 256, 512, 1024):
+        cells = []
+        level = "-"
+        for real in ("double", "float"):
+            own = long.get(("portable", real, "banded", n))
+            forced = long.get(("forced-baseline", real, "banded", n))
+            nat = long.get(("native", real, "banded", n))
+            if own is not None:
+                level = own.isa
+            base = forced if forced is not None else own
+            ratio = None if own is None or base is None else base.step_ns / own.step_ns
+            cells += [
+                cell(None if own is None else own.step_ns, 9),
+                cell(None if base is None else base.step_ns, 9),
+                cell(None if nat is None else nat.step_ns, 9),
+                cell(ratio, 7, 2),
+            ]
+        if level != "-":
+            print(f"{n:>5} {level:>10} " + " ".join(cells))
+    print("(level: the step sp_plant_init chose in the default build; base: the same build's")
+    print(" baseline (SSE2) step, forced; nat: the -march=native build; x base: base / level)")
 
 
 def verdict(ok: bool) -> str:
@@ -310,6 +363,9 @@ def main() -> int:
         # bench_long's -march=native banded line where it measured this n (from 16 on).
         nat = long.get(("native", "double", "banded", r.n))
         r.native_d = None if nat is None else nat.step_ns
+        own = long.get(("portable", "double", "banded", r.n))
+        r.isa = "-" if own is None else own.isa
+        r.base_d = base_banded(long, r.n)
     rows += [r for r in (long_row(long, n) for n in LONG_SIZES) if r is not None]
     ot_ns: dict[int, float] = {}
     ot_steps: dict[int, int] = {}
@@ -337,7 +393,8 @@ def main() -> int:
     print()
     print(
         f"{'n':>5} {'auto':>6} {'dbl':>9} {'flt':>9} {'dense d':>9} {'band d':>9} "
-        f"{'dense f':>9} {'band f':>9} {'band nat':>9} {'init us':>10} {'GMAC/s':>7} "
+        f"{'dense f':>9} {'band f':>9} {'band nat':>9} {'band base':>9} {'level':>9} "
+        f"{'init us':>10} {'GMAC/s':>7} "
         f"{'ot ns':>10} {'x step':>7} {'x total':>8}"
     )
     ratio_step: dict[int, float] = {}
@@ -354,14 +411,18 @@ def main() -> int:
         print(
             f"{r.n:>5} {r.kernel:>6} {r.auto_d:>9.1f} {cell(r.auto_f, 9)} {cell(r.dense_d, 9)} "
             f"{cell(r.banded_d, 9)} {cell(r.dense_f, 9)} {cell(r.banded_f, 9)} "
-            f"{cell(r.native_d, 9)} {r.init_us:>10.1f} {rate:>7.2f} {cell(o, 10, 0)} "
+            f"{cell(r.native_d, 9)} {cell(r.base_d, 9)} {r.isa:>9} {r.init_us:>10.1f} "
+            f"{rate:>7.2f} {cell(o, 10, 0)} "
             f"{cell(xs, 7, 0)} {cell(xt, 8, 0)}"
         )
     print("(auto: the kernel sp_plant_init chooses, whose double time is 'dbl'; flt: float with")
     print(" flush-to-zero; dense/band d/f: each kernel forced, double/float; band nat: banded")
-    print(" double with -march=native; init: sp_plant_init of the auto kernel; GMAC/s: the")
-    print(" cheaper kernel's multiply-adds per step over the 'dbl' time; ot ns: openTorsion")
-    print(" dsim per step, CPU time, one BLAS thread; x step: ot ns / dbl; x total: the dsim")
+    print(" double with -march=native; band base: the default build's banded double at the")
+    print(" baseline level (SSE2), forced; level: the instruction set sp_plant_init chose for")
+    print(" the default build's banded step (bench_long.c); init: sp_plant_init of the auto")
+    print(" kernel; GMAC/s: the cheaper kernel's multiply-adds per step over the 'dbl' time;")
+    print(" ot ns: openTorsion dsim per step, CPU time, one BLAS thread; x step: ot ns / dbl;")
+    print(" x total: the dsim")
     print(f" call against sp_plant_init plus as many sp_step calls: {steps} steps up to n = 64,")
     print(
         " "
@@ -370,6 +431,8 @@ def main() -> int:
     )
     print()
     init = long.get(("portable", "double", "banded", 1024))
+    print_isa_table(long)
+    print()
     print_extras(args, kernel, steps, reps)
     print()
     print("targets (this run):")
@@ -409,13 +472,15 @@ def main() -> int:
             rate = r.min_macs / r.auto_d
             why += f" -> reachable in principle (the kernel runs at {rate:.2f} GMAC/s)"
         print("    " + why)
+    # The targets are the default build's (what a package ships), the others beside.
     r64 = next(x for x in rows if x.n == 64)
-    n64 = min(x for x in (r64.auto_d, r64.native_d) if x is not None)
+    n64 = r64.auto_d
     print(
-        f"  n = 64 under {TARGET_N64_NS:.0f} ns a step (double): portable {r64.auto_d:.1f} ns"
+        f"  n = 64 under {TARGET_N64_NS:.0f} ns a step (double): default build {r64.auto_d:.1f} ns"
+        + f" ({r64.kernel}, {r64.isa})"
+        + ("" if r64.base_d is None else f"; baseline step {r64.base_d:.1f} ns")
         + ("" if r64.native_d is None else f", -march=native {r64.native_d:.1f} ns")
         + f" -> {verdict(n64 < TARGET_N64_NS)}"
-        + (" (native build)" if n64 < TARGET_N64_NS <= r64.auto_d else "")
     )
     if n64 >= TARGET_N64_NS:
         r = next(x for x in rows if x.n == 64)
@@ -427,10 +492,13 @@ def main() -> int:
         )
     r1024 = next((x for x in rows if x.n == 1024), None)
     if r1024 is not None:
-        best = min(x for x in (r1024.auto_d, r1024.native_d) if x is not None)
+        best = r1024.auto_d
         print(
-            f"  n = 1024 under {TARGET_N1024_NS / 1e3:.0f} us a step: portable "
-            f"{r1024.auto_d / 1e3:.1f} us, best build {best / 1e3:.1f} us (double), float "
+            f"  n = 1024 under {TARGET_N1024_NS / 1e3:.0f} us a step: default build "
+            f"{r1024.auto_d / 1e3:.1f} us ({r1024.isa})"
+            + ("" if r1024.base_d is None else f"; baseline step {r1024.base_d / 1e3:.1f} us")
+            + ("" if r1024.native_d is None else f", -march=native {r1024.native_d / 1e3:.1f} us")
+            + " (double), float "
             f"{cell(None if r1024.auto_f is None else r1024.auto_f / 1e3, 0)} us -> "
             f"{verdict(best < TARGET_N1024_NS)} (double)"
         )

@@ -618,6 +618,68 @@ def test_smallest_and_largest_plants(
         assert np.array_equal(result[name], ref[:, column]), name
 
 
+def banded_masses(n: int, tree: bool) -> Masses:
+    """A chain that sp_plant_init steps banded (the benchmark's: band 6 at 1 ms), or the
+    same masses as a gear train (every third mass a pinion off the main line)."""
+    masses: Masses = []
+    tip = 1
+    for i in range(1, n + 1):
+        pinion = tree and i % 3 == 0
+        mass: dict[str, object] = {
+            "name": f"m{i}",
+            "inertia": 0.012 if i == 1 else 0.01 if pinion else 0.03,
+            "friction": 0.002 if i == 1 else 0.01,
+        }
+        if i > 1:
+            mass["stiffness"] = 850.0
+            mass["damping"] = 0.35
+        if tree and i > 1:
+            mass["parent"] = f"m{tip}"
+            if pinion:
+                mass["gear"] = 2.5
+        if not pinion:
+            tip = i
+        masses.append(mass)
+    return masses
+
+
+@pytest.mark.parametrize("tree", [False, True], ids=["chain", "tree"])
+def test_banded_plant_is_sixpole_sims_bit_for_bit(
+    tree: bool, build_fmu: FmuBuilder, sixpole_sim: Path, tmp_path: Path
+) -> None:
+    """A 64-mass chain and gear tree without angles, which the runtime steps with the
+    banded kernel at the instruction-set level its own build of the library chose from
+    this CPU (sixpole-sim's note says banded): sixpole-sim's numbers, bit for bit. (64:
+    below about 44 masses the runtime's workspace, SP_WORK_LEN, is too short for the
+    banded discretisation, and it steps dense.)"""
+    n, k, intervals = 64, 4, 30
+    plant = write_plant_file(tmp_path / "banded.yaml", PLANT_STEP, banded_masses(n, tree))
+    fmu = build_fmu(plant, 2)
+    h = k * PLANT_STEP
+    rng = np.random.default_rng(44 + tree)
+    cols = held_inputs(rng, n, intervals, k, w0=0.0)
+    names = output_names(n)
+    result = simulate_fmu(
+        str(fmu),
+        stop_time=intervals * h,
+        output_interval=h,
+        input=fmpy_signal(cols, k, h),
+        output=names,
+    )
+    ref = sim_reference(sixpole_sim, plant, tmp_path, cols)[::k]
+    note = subprocess.run(
+        [str(sixpole_sim), "run", str(plant), "--input", str(tmp_path / "banded-input.csv")],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    ).stderr
+    assert "note: banded kernel (" in note, note
+    for column, name in enumerate(names, start=1):
+        assert np.array_equal(result[name], ref[:, column]), name
+    assert np.max(np.abs(ref[:, 1 : n + 1])) > 0.1, "the run should move the masses"
+
+
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_fmu_state_rolls_back(fmi: int, build_fmu: FmuBuilder, tmp_path: Path) -> None:
     """An FMU state taken mid-run, restored (directly, and after serialising it), replays

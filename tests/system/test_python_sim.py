@@ -5,6 +5,7 @@ continue across calls and step() equals simulate(); the GIL is released in a run
 
 from __future__ import annotations
 
+import re
 import subprocess
 import threading
 import time
@@ -147,6 +148,49 @@ def test_random_plants_bit_for_bit(
             want, stderr = sim_npy(sixpole_sim, tmp_path, path, u, w0, *options)
             got = simulate(plant, u, w0, method, real, stderr)
             same_bits(got.columns(), want)
+
+
+def banded_plant_text(n: int, tree: bool) -> str:
+    """A chain that sp_plant_init steps banded (the benchmark's: band 6 at 1 ms), or the
+    same masses as a gear train (every third mass a pinion off the main line)."""
+    lines = ["step: 0.001", "masses:"]
+    tip = 1
+    for i in range(1, n + 1):
+        pinion = tree and i % 3 == 0
+        inertia = 0.012 if i == 1 else 0.01 if pinion else 0.03
+        lines += [f"  - name: m{i}", f"    inertia: {inertia}"]
+        if i > 1:
+            lines += ["    stiffness: 850.0", "    damping: 0.35"]
+        lines.append(f"    friction: {0.002 if i == 1 else 0.01}")
+        if tree and i > 1:
+            lines.append(f"    parent: m{tip}")
+            if pinion:
+                lines.append("    gear: 2.5")
+        if not pinion:
+            tip = i
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("tree", [False, True], ids=["chain", "tree"])
+def test_banded_plants_bit_for_bit(
+    sixpole_sim: Path, tmp_path: Path, tree: bool, real: str
+) -> None:
+    """A 64-mass chain and gear tree, stepped by the banded kernel at the instruction-set
+    level sp_plant_init chose from this CPU (sixpole-sim's note names it): the package,
+    built separately from the same sources, chooses the same and gives the same bits.
+    (64: below about 44 masses the package's workspace, SP_WORK_LEN, is too short for the
+    banded discretisation, and it steps dense.)"""
+    path = tmp_path / "banded.yaml"
+    path.write_text(banded_plant_text(64, tree))
+    plant = sixpole.load(path)
+    u, w0 = random_input(np.random.default_rng(64 + tree), plant.n, 500)
+    want, stderr = sim_npy(sixpole_sim, tmp_path, path, u, w0, "--real", real)
+    assert "note: banded kernel (" in stderr, stderr
+    assert re.search(r", (baseline|native|x86-64-v3|x86-64-v4) code$", stderr.strip()), stderr
+    got = simulate(plant, u, w0, "zoh", real, stderr)
+    same_bits(got.columns(), want)
+    assert np.max(np.abs(want[:, 1 : plant.n + 1])) > 0.1, "the run should move the masses"
 
 
 def test_zero_input_run_is_sixpole_sims_steps_run(sixpole_sim: Path, tmp_path: Path) -> None:
