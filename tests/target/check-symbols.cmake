@@ -41,7 +41,11 @@ set(_libm acos asin atan atan2 cos sin tan cosh sinh tanh exp exp2 expm1 log log
     # function of glibc and newlib alike.
     sincos)
 # The linker defines _GLOBAL_OFFSET_TABLE_ for position-independent code on i386 (-m32).
-set(_compiler memcpy memset memmove memcmp _GLOBAL_OFFSET_TABLE_)
+# __builtin_cpu_supports reads __cpu_model, which __cpu_indicator_init fills from cpuid:
+# the compiler's runtime (libgcc, compiler-rt), in x86-64 host builds with
+# SIXPOLE_DISPATCH (the banded step's choice of instruction set).
+set(_compiler memcpy memset memmove memcmp _GLOBAL_OFFSET_TABLE_ __cpu_model __cpu_features2
+    __cpu_indicator_init)
 
 set(_bad)
 set(_unknown)
