@@ -16,7 +16,7 @@
  * baseline (shape=chain): before the banded kernel took trees, a tree was dense only.
  * A banded line ends in isa=<level>, the instruction set of the step (sp_plant_isa_str).
  * In a build with SIXPOLE_DISPATCH (BENCH_BUILD "default") each banded plant is measured
- * at the level sp_plant_init chose, and again at every lower level this CPU has, forced
+ * at the level sp_plant_init chose, and again at every other level this CPU has, forced
  * (the library's internal sp_plant_init_isa); those lines start with "forced" instead of
  * the build's name.
  * Not a test. */
@@ -153,15 +153,18 @@ int main(int argc, char **argv)
                 fprintf(stderr, "bench_long: out of memory at n=%d\n", n);
                 return 1;
             }
-            /* The level init chooses, then (banded) each lower one, forced. */
-            sp_isa_t limit = sp_isa_x86_64_v4;
+            /* The level init chooses (force < 0), then (banded) each other one, forced. */
+            const sp_kernel_t kind = kernel == 0 ? sp_kernel_dense : sp_kernel_banded;
+            sp_isa_t chosen = sp_isa_baseline;
+            int force = -1;
             for (;;) {
                 sp_plant_t p;
                 const double t0 = bench_now_s(CLOCK_THREAD_CPUTIME_ID);
-                const int st = sp_plant_init_isa(
-                    &p, &chain, 1e-3, sp_method_zoh,
-                    kernel == 0 ? sp_kernel_dense : sp_kernel_banded, limit, coeff, cl, work,
-                    wl, NULL);
+                const int st =
+                    force < 0 ? sp_plant_init_kernel(&p, &chain, 1e-3, sp_method_zoh, kind,
+                                                     coeff, cl, work, wl, NULL)
+                              : sp_plant_init_isa(&p, &chain, 1e-3, sp_method_zoh, kind,
+                                                  (sp_isa_t)force, coeff, cl, work, wl, NULL);
                 const double init_s = bench_now_s(CLOCK_THREAD_CPUTIME_ID) - t0;
                 if (st < 0) {
                     free(coeff);
@@ -179,16 +182,25 @@ int main(int argc, char **argv)
                 const double rest_s = time_steps(&p, steps, 0);
                 printf("%s %s %s n=%d band=%d substeps=%d bound=%.2e step_ns=%.1f "
                        "rest_ns=%.1f steps=%ld init_ms=%.2f gmac_s=%.2f isa=%s%s\n",
-                       limit == sp_isa_x86_64_v4 ? BENCH_BUILD : "forced", variant,
+                       force < 0 ? BENCH_BUILD : "forced", variant,
                        sp_plant_kernel_str(&p), n, p.band, p.substeps, p.trunc_bound,
                        step_s * 1e9, rest_s * 1e9, steps, init_s * 1e3, macs / step_s * 1e-9,
                        sp_plant_isa_str(&p),
                        !trees ? "" : (tree ? " shape=tree" : " shape=chain"));
                 (void)fflush(stdout);
-                if (kernel == 0 || p.isa == sp_isa_baseline) {
+                if (kernel == 0) {
                     break;
                 }
-                limit = (sp_isa_t)(p.isa - 1);
+                if (force < 0) {
+                    chosen = p.isa;
+                    force = (int)sp_band_isa_select(sp_isa_x86_64_v4) + 1;
+                }
+                do {
+                    --force;
+                } while (force == (int)chosen);
+                if (force < 0) {
+                    break;
+                }
             }
             free(work);
             free(coeff);

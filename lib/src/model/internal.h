@@ -92,9 +92,14 @@ void sp_band_step(const sp_plant_t *p, sp_real_t *x, const sp_real_t *u, sp_real
 /* Run-time choice of the banded step's instruction-set level (SIXPOLE_DISPATCH, which
  * defines SP_BAND_DISPATCH 1 for the library's own units): the highest level both this
  * CPU and `limit` allow; without dispatch always sp_isa_baseline. sp_plant_init_isa is
- * sp_plant_init_kernel with that limit (the public functions give sp_isa_x86_64_v4, the
- * highest): the tests and the benchmark force a lower level with it. */
+ * sp_plant_init_kernel with that limit (the public functions give SP_BAND_ISA_DEFAULT):
+ * the tests and the benchmark force each level with it. */
 sp_isa_t sp_band_isa_select(sp_isa_t limit);
+/* The limit of sp_plant_init's own choice. The float step is no faster at x86-64-v4 than
+ * at v3 (measured with bench/lib/bench_long.c, gcc 12 on a Xeon with AVX-512: 25 % slower
+ * at 16 masses and 6 to 10 % from 256 on, within 3 % between) and gives the same bits, so
+ * float stops at v3; double gains at every n (15 to 25 % over v3). */
+#define SP_BAND_ISA_DEFAULT (SP_REAL_IS_FLOAT ? sp_isa_x86_64_v3 : sp_isa_x86_64_v4)
 sp_status_t sp_plant_init_isa(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
                               sp_method_t method, sp_kernel_t kernel, sp_isa_t isa_limit,
                               sp_real_t *storage, size_t storage_len, double *work,

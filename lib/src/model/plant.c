@@ -410,7 +410,7 @@ sp_status_t sp_plant_init(sp_plant_t *plant, const sp_chain_t *chain, double ste
                           sp_method_t method, sp_real_t *storage, size_t storage_len,
                           double *work, size_t work_len, sp_diag_t *diag)
 {
-    return plant_init(plant, chain, NULL, step_s, method, sp_kernel_auto, sp_isa_x86_64_v4,
+    return plant_init(plant, chain, NULL, step_s, method, sp_kernel_auto, SP_BAND_ISA_DEFAULT,
                       storage, storage_len, work, work_len, diag);
 }
 
@@ -420,7 +420,7 @@ sp_status_t sp_plant_init_lags(sp_plant_t *plant, const sp_chain_t *chain,
                                double *work, size_t work_len, sp_diag_t *diag)
 {
     return plant_init(plant, chain, lag_time_constant_s, step_s, method, sp_kernel_auto,
-                      sp_isa_x86_64_v4, storage, storage_len, work, work_len, diag);
+                      SP_BAND_ISA_DEFAULT, storage, storage_len, work, work_len, diag);
 }
 
 sp_status_t sp_plant_init_kernel(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
@@ -428,7 +428,7 @@ sp_status_t sp_plant_init_kernel(sp_plant_t *plant, const sp_chain_t *chain, dou
                                  size_t storage_len, double *work, size_t work_len,
                                  sp_diag_t *diag)
 {
-    return plant_init(plant, chain, NULL, step_s, method, kernel, sp_isa_x86_64_v4, storage,
+    return plant_init(plant, chain, NULL, step_s, method, kernel, SP_BAND_ISA_DEFAULT, storage,
                       storage_len, work, work_len, diag);
 }
 

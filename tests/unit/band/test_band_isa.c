@@ -3,7 +3,8 @@
  * that the baseline's path stays tested on a CPU with AVX-512.
  * - sp_plant_init chooses the CPU's level, read here independently from /proc/cpuinfo's
  *   flags (x86-64-v4: AVX-512 F, BW, CD, DQ, VL on top of v3's AVX2, FMA, BMI1, BMI2),
- *   or the baseline in a build without the levels; sp_plant_isa_str names it.
+ *   at most x86-64-v3 in float, or the baseline in a build without the levels;
+ *   sp_plant_isa_str names it.
  * - Bit for bit where the levels must agree: the step matrix (sp_plant_discrete, formed in
  *   double from the stored coefficients, which each level lays out in its own tiles), the
  *   outputs at the first step (formed without fused multiply-adds at every level), and
@@ -268,28 +269,39 @@ int main(void)
 {
     const int cpu = cpuinfo_level();
     CHECK(cpu >= 0);
-    const int want = SP_TEST_DISPATCH && cpu > 0 ? cpu : 0;
-    /* What sp_plant_init itself chooses (the highest level it may take). */
+    const int top = SP_TEST_DISPATCH && cpu > 0 ? cpu : 0;
+    /* sp_plant_init's own choice: the CPU's level, float at most x86-64-v3. */
+    const int want = top < (int)SP_BAND_ISA_DEFAULT ? top : (int)SP_BAND_ISA_DEFAULT;
     sp_component_t k[64];
     make_chain(40, k);
     const sp_chain_t chain = {k, 40, 0};
-    plant_run_t chosen;
-    CHECK(plant_open(&chosen, &chain, sp_kernel_auto, sp_isa_x86_64_v4) == 0);
-    CHECK(chosen.p.kernel == sp_kernel_banded);
-    CHECK((int)chosen.p.isa == want);
-    CHECK(strcmp(sp_plant_isa_str(&chosen.p), level_name[want]) == 0);
-    plant_close(&chosen);
-    printf("CPU level %s (/proc/cpuinfo), dispatch %s: sp_plant_init chooses %s\n",
+    {
+        const size_t cl = (size_t)SP_COEFF_LEN(40) + (size_t)SP_BAND_COEFF_LEN(40);
+        const size_t wl = (size_t)SP_WORK_LEN(40) + (size_t)SP_BAND_WORK_LEN(40);
+        sp_real_t *coeff = malloc(cl * sizeof *coeff);
+        double *work = malloc(wl * sizeof *work);
+        sp_plant_t p;
+        CHECK(coeff != NULL && work != NULL);
+        CHECK(coeff != NULL && work != NULL &&
+              sp_plant_init_kernel(&p, &chain, 1e-3, sp_method_zoh, sp_kernel_auto, coeff, cl,
+                                   work, wl, NULL) == SP_OK);
+        CHECK(coeff != NULL && work != NULL && p.kernel == sp_kernel_banded &&
+              (int)p.isa == want && strcmp(sp_plant_isa_str(&p), level_name[want]) == 0);
+        free(coeff);
+        free(work);
+    }
+    printf("CPU level %s (/proc/cpuinfo), dispatch %s: sp_plant_init chooses %s; levels "
+           "forced: baseline to %s\n",
            cpu >= 0 ? level_name[cpu] : "unknown", SP_TEST_DISPATCH ? "built" : "not built",
-           level_name[want]);
+           level_name[want], level_name[top]);
     /* Forcing a level above the CPU's is capped at the CPU's. */
-    CHECK((int)sp_band_isa_select(sp_isa_x86_64_v4) == want);
+    CHECK((int)sp_band_isa_select(sp_isa_x86_64_v4) == top);
     CHECK(sp_band_isa_select(sp_isa_baseline) == sp_isa_baseline);
 
     /* Lengths off the tiles of 8 and 16 masses: both layouts pad differently. */
     make_chain(37, k);
-    check_shape("chain", k, 37, want);
+    check_shape("chain", k, 37, top);
     make_tree(43, k);
-    check_shape("tree", k, 43, want);
+    check_shape("tree", k, 43, top);
     return check_report(SP_REAL_IS_FLOAT ? "band_isa float" : "band_isa double");
 }
