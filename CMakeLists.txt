@@ -29,10 +29,11 @@ if(NOT SIXPOLE_QUANTIZE_THIN MATCHES "^[1-9][0-9]*$")
 endif()
 option(SIXPOLE_PYTHON "Build the Python extension sixpole._core (python/; its pyproject.toml \
 sets this for scikit-build-core)" OFF)
-option(SIXPOLE_NATIVE "Compile the library for the build machine's CPU (-march=native): the \
-banded kernel gets its wider vectors and fused multiply-adds (on x86-64 with AVX2 or AVX-512 \
-1.5 to 2.2 times the portable speed with gcc, bench/lib/bench_long.c); host builds only, and the result runs only on CPUs \
-with the build machine's instruction set. Off: portable code for the target's baseline" OFF)
+option(SIXPOLE_NATIVE "Compile the library for the build machine's CPU (-march=native): \
+everything gets its wider vectors and fused multiply-adds (the banded kernel, which the \
+default build's run-time dispatch SIXPOLE_DISPATCH already runs at the CPU's level on x86-64, \
+up to about 10 % faster, bench/lib/bench_long.c); host builds only, and the result runs only on CPUs with the build \
+machine's instruction set. Off: portable code for the target's baseline" OFF)
 # The library is C99; scripts/matrix builds everything as C11 as well.
 set(SIXPOLE_C_STANDARD 99 CACHE STRING "C standard of the project's C code (99 or 11)")
 set_property(CACHE SIXPOLE_C_STANDARD PROPERTY STRINGS 99 11)

@@ -372,8 +372,9 @@ typedef enum {
 /// SIXPOLE_DISPATCH, on by default there; see README.md): for the baseline (SSE2), for
 /// x86-64-v3 (AVX2, FMA) and for x86-64-v4 (AVX-512), and sp_plant_init takes the highest
 /// level the CPU has (the compiler's cpuid check), once, writing the coefficients in that
-/// level's layout. Every other build (firmware, cross builds, SIXPOLE_NATIVE, which
-/// compiles everything for the build machine) has the baseline only, its target's own.
+/// level's layout; the float variant at most x86-64-v3 (measured no faster at v4, and the
+/// same bits). Every other build (firmware, cross builds, SIXPOLE_NATIVE, which compiles
+/// everything for the build machine) has the baseline only, its target's own.
 /// The levels round differently in the last bits (v3 and v4 fuse multiply-adds): results
 /// are the same bit for bit on one machine and build, and agree to rounding (about 1e-15
 /// relative a step) between machines of different levels. The dense kernel is the same at
@@ -578,10 +579,11 @@ sp_status_t sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass
 /// contract is checked once, at sp_plant_init). Stack: the increment of the state, about
 /// 1 KB with SP_MAX_MASSES 64 (x86-64; SP_MAX_MASSES 8 cuts it to about 130 bytes).
 /// A banded plant (sp_plant_t.kernel) costs 4 n (2 band + 1) + 10 n multiply-adds per
-/// sub-step and its outputs, no branch on data either (vectorised by gcc and clang; a
-/// host build configured with SIXPOLE_NATIVE adds this CPU's wider vectors and fused
-/// multiply-adds: with gcc on x86-64 with AVX-512, 2.2 times as fast as portable at 64
-/// masses in double and 1.55 at 1024, bench/lib/bench_long.c); stack: five vectors of about
+/// sub-step and its outputs, no branch on data either (vectorised by gcc and clang, at the
+/// instruction-set level init chose, sp_plant_t.isa: with gcc on x86-64 with AVX-512, the
+/// x86-64-v4 step of a default host build is 1.9 times the baseline's speed at 64 masses
+/// in double and 1.45 at 1024, within about 10 % of a SIXPOLE_NATIVE build,
+/// bench/lib/bench_long.c; one switch on that field per step); stack: five vectors of about
 /// SP_MAX_MASSES + 2 SP_BAND_MAX values, about 3 KB with SP_MAX_MASSES 64 and 42 KB with
 /// 1024 (double).
 /// A build with SP_MAX_MASSES below SP_BAND_MIN_MASSES has no banded path at all.
