@@ -55,8 +55,9 @@ static size_t kernel_extras(const sp_plant_t *p)
  * so, as gcc's do from x86-64-v3 on; clang 14 defines none of them, but __FMA__ for the
  * same targets), where gcc and clang vectorise the call; a multiply and an add elsewhere,
  * never a library call. The levels' units are compiled without contraction
- * (-ffp-contract=off, lib/CMakeLists.txt), so that only these products are fused and
- * everything else (the outputs, the derivative) rounds as in the baseline's. */
+ * (-ffp-contract=off, SIXPOLE_ISA_V3_FLAGS in the top CMakeLists.txt), so that only these
+ * products are fused and everything else (the outputs, the derivative) rounds as in the
+ * baseline's. */
 #if SP_REAL_IS_FLOAT && (defined(FP_FAST_FMAF) || defined(__FMA__))
 #define MADD(a, b, c) fmaf((a), (b), (c))
 #elif !SP_REAL_IS_FLOAT && (defined(FP_FAST_FMA) || defined(__FMA__))
