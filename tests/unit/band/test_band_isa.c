@@ -166,6 +166,9 @@ static double *step_matrix(const sp_plant_t *p)
 {
     const size_t nx = (size_t)p->n_states;
     const size_t nu = (size_t)SP_NU(p->n_masses);
+    if (nx == 0) {
+        return NULL;
+    }
     double *m = calloc(nx * nx + nx * nu, sizeof *m);
     if (m != NULL && sp_plant_discrete(p, m, m + nx * nx) != SP_OK) {
         free(m);
@@ -192,11 +195,23 @@ static void check_shape(const char *shape, const sp_component_t *k, int n, int t
     const sp_chain_t chain = {k, n, 0};
     plant_run_t dense;
     plant_run_t level[LEVELS];
-    CHECK(plant_open(&dense, &chain, sp_kernel_dense, sp_isa_baseline) == 0);
+    memset(&dense, 0, sizeof dense);
+    memset(level, 0, sizeof level);
+    int opened = plant_open(&dense, &chain, sp_kernel_dense, sp_isa_baseline) == 0;
+    for (int l = 0; l <= top; ++l) {
+        opened &= plant_open(&level[l], &chain, sp_kernel_banded, (sp_isa_t)l) == 0;
+    }
+    CHECK(opened);
+    if (!opened) {
+        plant_close(&dense);
+        for (int l = 0; l <= top; ++l) {
+            plant_close(&level[l]);
+        }
+        return;
+    }
     CHECK(dense.p.kernel == sp_kernel_dense && dense.p.isa == sp_isa_baseline);
     CHECK(strcmp(sp_plant_isa_str(&dense.p), "baseline") == 0);
     for (int l = 0; l <= top; ++l) {
-        CHECK(plant_open(&level[l], &chain, sp_kernel_banded, (sp_isa_t)l) == 0);
         CHECK(level[l].p.kernel == sp_kernel_banded);
         CHECK((int)level[l].p.isa == l);
         CHECK(strcmp(sp_plant_isa_str(&level[l].p), level_name[l]) == 0);
