@@ -79,10 +79,11 @@ elseif(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" OR
        NOT CMAKE_SIZEOF_VOID_P EQUAL 8)
   set(_sixpole_dispatch_why "a build for ${CMAKE_SYSTEM_PROCESSOR} with ${CMAKE_SIZEOF_VOID_P}-byte pointers (64-bit x86 only)")
 else()
-  check_c_compiler_flag(-march=x86-64-v3 SIXPOLE_HAVE_MARCH_V3)
-  check_c_compiler_flag("-march=x86-64-v4 -mprefer-vector-width=512" SIXPOLE_HAVE_MARCH_V4)
+  check_c_compiler_flag("-march=x86-64-v3 -ffp-contract=off" SIXPOLE_HAVE_MARCH_V3)
+  check_c_compiler_flag("-march=x86-64-v4 -mprefer-vector-width=512 -mtune=icelake-server"
+                        SIXPOLE_HAVE_MARCH_V4)
   if(NOT SIXPOLE_HAVE_MARCH_V3 OR NOT SIXPOLE_HAVE_MARCH_V4)
-    set(_sixpole_dispatch_why "a compiler without -march=x86-64-v3 and -march=x86-64-v4")
+    set(_sixpole_dispatch_why "a compiler without -march=x86-64-v3 and -march=x86-64-v4 (and -mtune=icelake-server)")
   endif()
 endif()
 if(_sixpole_dispatch_why STREQUAL "" AND NOT SIXPOLE_NATIVE)
@@ -102,9 +103,14 @@ if(SIXPOLE_DISPATCH AND SIXPOLE_NATIVE)
   message(STATUS "SIXPOLE_NATIVE: the library is this machine's code, SIXPOLE_DISPATCH unused")
 endif()
 # The levels' flags (lib/CMakeLists.txt, sixpole_dispatch): no contraction (clang's default
-# contracts), so only the kernel's own fma calls round differently from the baseline.
+# contracts), so only the kernel's own fma calls round differently from the baseline. v4 is
+# tuned for the AVX-512 server cores (Ice Lake; tuning chooses instructions and their
+# order, never the arithmetic): measured with gcc 12 on a Xeon with AVX-512, about 15 %
+# faster than the generic tuning in double at 64 and 1024 masses, 13 to 22 % in float from
+# 32 to 128 masses (bench/lib/bench_long.c).
 set(SIXPOLE_ISA_V3_FLAGS -march=x86-64-v3 -ffp-contract=off)
-set(SIXPOLE_ISA_V4_FLAGS -march=x86-64-v4 -mprefer-vector-width=512 -ffp-contract=off)
+set(SIXPOLE_ISA_V4_FLAGS -march=x86-64-v4 -mprefer-vector-width=512 -mtune=icelake-server
+    -ffp-contract=off)
 
 set(CMAKE_C_STANDARD ${SIXPOLE_C_STANDARD})
 set(CMAKE_C_STANDARD_REQUIRED ON)

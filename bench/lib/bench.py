@@ -315,28 +315,26 @@ def print_isa_table(long: dict[tuple[str, str, str, int], LongFigure]) -> None:
     and the -march=native build's, per n and real type (bench_long.c)."""
     print("banded kernel by instruction set, ns per step (bench_long.c, SP_MAX_MASSES 1024):")
     print(
-        f"{'n':>5} {'level':>10} {'dbl':>9} {'dbl base':>9} {'dbl nat':>9} {'x base':>7} "
-        f"{'flt':>9} {'flt base':>9} {'flt nat':>9} {'x base':>7}"
+        f"{'n':>5} {'dbl level':>10} {'dbl':>9} {'dbl base':>9} {'dbl nat':>9} {'x base':>7} "
+        f"{'flt level':>10} {'flt':>9} {'flt base':>9} {'flt nat':>9} {'x base':>7}"
     )
     for n in (16, 32, 64, 128, 256, 512, 1024):
         cells = []
-        level = "-"
         for real in ("double", "float"):
             own = long.get(("portable", real, "banded", n))
             forced = long.get(("forced-baseline", real, "banded", n))
             nat = long.get(("native", real, "banded", n))
-            if own is not None:
-                level = own.isa
             base = forced if forced is not None else own
             ratio = None if own is None or base is None else base.step_ns / own.step_ns
             cells += [
+                f"{'-' if own is None else own.isa:>10}",
                 cell(None if own is None else own.step_ns, 9),
                 cell(None if base is None else base.step_ns, 9),
                 cell(None if nat is None else nat.step_ns, 9),
                 cell(ratio, 7, 2),
             ]
-        if level != "-":
-            print(f"{n:>5} {level:>10} " + " ".join(cells))
+        if long.get(("portable", "double", "banded", n)) is not None:
+            print(f"{n:>5} " + " ".join(cells))
     print("(level: the step sp_plant_init chose in the default build; base: the same build's")
     print(" baseline (SSE2) step, forced; nat: the -march=native build; x base: base / level)")
 

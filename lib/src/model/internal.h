@@ -95,11 +95,12 @@ void sp_band_step(const sp_plant_t *p, sp_real_t *x, const sp_real_t *u, sp_real
  * sp_plant_init_kernel with that limit (the public functions give SP_BAND_ISA_DEFAULT):
  * the tests and the benchmark force each level with it. */
 sp_isa_t sp_band_isa_select(sp_isa_t limit);
-/* The limit of sp_plant_init's own choice. The float step is no faster at x86-64-v4 than
- * at v3 (measured with bench/lib/bench_long.c, gcc 12 on a Xeon with AVX-512: 25 % slower
- * at 16 masses and 6 to 10 % from 256 on, within 3 % between) and gives the same bits, so
- * float stops at v3; double gains at every n (15 to 25 % over v3). */
-#define SP_BAND_ISA_DEFAULT (SP_REAL_IS_FLOAT ? sp_isa_x86_64_v3 : sp_isa_x86_64_v4)
+/* The limit of sp_plant_init's own choice: the highest level, which measured fastest in
+ * both variants at every length (bench/lib/bench_long.c, gcc 12 on a Xeon with AVX-512:
+ * in double 1.2 to 1.55 times v3's speed from 16 to 1024 masses, in float 1.15 to 1.35
+ * from 32 to 128 masses and even with v3, within the noise, at 16, 256 and 512); a level
+ * that loses somewhere would be capped here. */
+#define SP_BAND_ISA_DEFAULT sp_isa_x86_64_v4
 sp_status_t sp_plant_init_isa(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
                               sp_method_t method, sp_kernel_t kernel, sp_isa_t isa_limit,
                               sp_real_t *storage, size_t storage_len, double *work,

@@ -3,8 +3,7 @@
  * that the baseline's path stays tested on a CPU with AVX-512.
  * - sp_plant_init chooses the CPU's level, read here independently from /proc/cpuinfo's
  *   flags (x86-64-v4: AVX-512 F, BW, CD, DQ, VL on top of v3's AVX2, FMA, BMI1, BMI2),
- *   at most x86-64-v3 in float, or the baseline in a build without the levels;
- *   sp_plant_isa_str names it.
+ *   or the baseline in a build without the levels; sp_plant_isa_str names it.
  * - Bit for bit where the levels must agree: the step matrix (sp_plant_discrete, formed in
  *   double from the stored coefficients, which each level lays out in its own tiles), the
  *   outputs at the first step (formed without fused multiply-adds at every level), and
@@ -285,7 +284,7 @@ int main(void)
     const int cpu = cpuinfo_level();
     CHECK(cpu >= 0);
     const int top = SP_TEST_DISPATCH && cpu > 0 ? cpu : 0;
-    /* sp_plant_init's own choice: the CPU's level, float at most x86-64-v3. */
+    /* sp_plant_init's own choice: the CPU's level up to the library's limit. */
     const int want = top < (int)SP_BAND_ISA_DEFAULT ? top : (int)SP_BAND_ISA_DEFAULT;
     sp_component_t k[64];
     make_chain(40, k);
