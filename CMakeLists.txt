@@ -30,9 +30,9 @@ endif()
 option(SIXPOLE_PYTHON "Build the Python extension sixpole._core (python/; its pyproject.toml \
 sets this for scikit-build-core)" OFF)
 option(SIXPOLE_NATIVE "Compile the library for the build machine's CPU (-march=native): \
-everything gets its wider vectors and fused multiply-adds (the banded kernel, which the \
-default build's run-time dispatch SIXPOLE_DISPATCH already runs at the CPU's level on x86-64, \
-up to about 10 % faster, bench/lib/bench_long.c); host builds only, and the result runs only on CPUs with the build \
+everything gets its wider vectors and fused multiply-adds (the banded kernel measured no \
+faster than the default build's, which SIXPOLE_DISPATCH runs at the CPU's level on x86-64, \
+bench/lib/bench_long.c); host builds only, and the result runs only on CPUs with the build \
 machine's instruction set. Off: portable code for the target's baseline" OFF)
 # The library is C99; scripts/matrix builds everything as C11 as well.
 set(SIXPOLE_C_STANDARD 99 CACHE STRING "C standard of the project's C code (99 or 11)")

@@ -580,9 +580,9 @@ sp_status_t sp_plant_angle(const sp_plant_t *plant, const sp_real_t *x, int mass
 /// A banded plant (sp_plant_t.kernel) costs 4 n (2 band + 1) + 10 n multiply-adds per
 /// sub-step and its outputs, no branch on data either (vectorised by gcc and clang, at the
 /// instruction-set level init chose, sp_plant_t.isa: with gcc on x86-64 with AVX-512, the
-/// x86-64-v4 step of a default host build is 1.9 times the baseline's speed at 64 masses
-/// in double and 1.45 at 1024, within about 10 % of a SIXPOLE_NATIVE build,
-/// bench/lib/bench_long.c; one switch on that field per step); stack: five vectors of about
+/// x86-64-v4 step of a default host build is 2.25 times the baseline's speed at 64 masses
+/// in double and 1.55 at 1024, as fast as a SIXPOLE_NATIVE build, bench/lib/bench_long.c;
+/// one switch on that field per step); stack: five vectors of about
 /// SP_MAX_MASSES + 2 SP_BAND_MAX values, about 3 KB with SP_MAX_MASSES 64 and 42 KB with
 /// 1024 (double).
 /// A build with SP_MAX_MASSES below SP_BAND_MIN_MASSES has no banded path at all.
