@@ -138,49 +138,71 @@ static inline void increment_unrolled(const sp_real_t *restrict g, sp_real_t *re
     }
 }
 
-/* Rows per block of the short chains' increment: 16 accumulators, eight of SSE2's
- * sixteen registers in double (four in float), enough independent sums to hide the adds'
- * latency, and half of the Cortex-M4's 32 single-precision registers. Measured on x86-64
- * (scripts/bench's chains): blocks of 16 rows step 5 to 20 % faster than blocks of 8
- * from 4 to 16 masses. */
+/* Rows per block of the short chains' increment. Without a vector unit (the Cortex-M4),
+ * 16 accumulators: enough independent sums to hide the adds' latency, and half of the
+ * M4's 32 single-precision registers; on x86-64 (SSE2) in double, eight of the sixteen
+ * vector registers. Measured there (scripts/bench's chains): blocks of 16 rows step 5 to
+ * 20 % faster than blocks of 8 from 4 to 16 masses. Float on a 128-bit vector unit holds
+ * four rows a register, so 16 rows would be four sums, too few for the adds' latency (9
+ * and 10 masses stepped slower than in double): its blocks are 32 rows, eight registers
+ * again, and every dense chain is one block. SP_DENSE_LANES: the rows a vector holds,
+ * to which SP_DENSE_ROWS rounds a block up. */
+#if SP_REAL_IS_FLOAT && (defined(__SSE2__) || defined(__ARM_NEON))
+#define SP_DENSE_LANES 4
+#define SP_DENSE_BLOCK 32
+#else
+#define SP_DENSE_LANES 1
 #define SP_DENSE_BLOCK 16
+#endif
 
-/* Rows r0 .. r0 + w - 1 of E x + F u into dx, w <= SP_DENSE_BLOCK: one accumulator per
- * row, held in registers over all the columns, where the column-by-column loop stores
- * the increment after every column and reloads it for the next, a chain of
- * store-to-load forwarding as long as the row has columns. Each row still sums its
- * columns in order, so the result is the same bits. Forced inline: w, nx and r0 are
- * compile-time constants in every caller, so the loops over the block unroll fully. */
+/* The rows a block of w rows computes: w rounded up to whole vectors (w itself without a
+ * vector unit, and for a single row). A block of 7 float rows (4 + 2 + 1) was built from
+ * partial loads and shuffles that cost more than double's whole pairs; 8 rows are two
+ * plain vector loads a column. The extra rows read the next coefficients of the same
+ * column and are never stored: for the last column, the first (at most 3) elements of
+ * the output map after [E F], which holds 2 n >= nx elements (nx <= 2 n; nx >= 2 here),
+ * so the reads stay inside the plant's coefficients (sp_plant_coeff_used). */
+#define SP_DENSE_ROWS(w) \
+    ((w) > 1 ? ((w) + SP_DENSE_LANES - 1) / SP_DENSE_LANES * SP_DENSE_LANES : (w))
+
+/* Rows r0 .. r0 + w - 1 of E x + F u into dx, w <= SP_DENSE_BLOCK, computing wv =
+ * SP_DENSE_ROWS(w) rows: one accumulator per row, held in registers over all the
+ * columns, where the column-by-column loop stores the increment after every column and
+ * reloads it for the next, a chain of store-to-load forwarding as long as the row has
+ * columns. Each row still sums its columns in order, so the result is the same bits.
+ * Forced inline: w, wv, nx and r0 are compile-time constants in every caller, so the
+ * loops over the block unroll fully. */
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
 static inline void dense_rows(const sp_real_t *restrict g, const sp_real_t *restrict x,
                               const sp_real_t *restrict u, sp_real_t *restrict dx,
-                              const int nx, const int nu, const int r0, const int w)
+                              const int nx, const int nu, const int r0, const int w,
+                              const int wv)
 {
     sp_real_t acc[SP_DENSE_BLOCK];
     const sp_real_t *restrict col = g + r0;
-#pragma GCC unroll 16
-    for (int k = 0; k < w; ++k) {
+#pragma GCC unroll 32
+    for (int k = 0; k < wv; ++k) {
         acc[k] = col[k] * x[0];
     }
     for (int c = 1; c < nx; ++c) {
         col += nx;
         const sp_real_t xc = x[c];
-#pragma GCC unroll 16
-        for (int k = 0; k < w; ++k) {
+#pragma GCC unroll 32
+        for (int k = 0; k < wv; ++k) {
             acc[k] += col[k] * xc;
         }
     }
     for (int c = 0; c < nu; ++c) {
         col += nx;
         const sp_real_t uc = u[c];
-#pragma GCC unroll 16
-        for (int k = 0; k < w; ++k) {
+#pragma GCC unroll 32
+        for (int k = 0; k < wv; ++k) {
             acc[k] += col[k] * uc;
         }
     }
-#pragma GCC unroll 16
+#pragma GCC unroll 32
     for (int k = 0; k < w; ++k) {
         dx[r0 + k] = acc[k];
     }
@@ -199,10 +221,10 @@ static inline void increment_blocked(const sp_real_t *restrict g, sp_real_t *res
     sp_real_t dx[SP_NX_MAX(SP_MAX_MASSES)];
     int r0 = 0;
     for (; r0 + SP_DENSE_BLOCK <= nx; r0 += SP_DENSE_BLOCK) {
-        dense_rows(g, x, u, dx, nx, nu, r0, SP_DENSE_BLOCK);
+        dense_rows(g, x, u, dx, nx, nu, r0, SP_DENSE_BLOCK, SP_DENSE_BLOCK);
     }
     if (r0 < nx) {
-        dense_rows(g, x, u, dx, nx, nu, r0, nx - r0);
+        dense_rows(g, x, u, dx, nx, nu, r0, nx - r0, SP_DENSE_ROWS(nx - r0));
     }
     for (int r = 0; r < nx; ++r) {
         x[r] += dx[r];
@@ -240,8 +262,13 @@ static inline void increment_blocked(const sp_real_t *restrict g, sp_real_t *res
  * 4 states; the default plant and the firmware's): n, nx and nu known at compile time, so
  * the outputs and every column of the increment unroll. The same arithmetic in the same
  * order as the general path. A function of its own: inlined, its registers would cost
- * the longer chains' path (about 2 % more instructions for the eight-mass float step). */
-#if defined(__GNUC__)
+ * the longer chains' path (about 2 % more instructions for the eight-mass float step).
+ * Float on x86-64 without gcc's straight-line vectoriser: it packed the three or four rows
+ * into pairs and singles with shuffles between them, longer than the scalar sums on the
+ * step's critical path (1.2 times double's step; scalar, 0.97). */
+#if defined(__GNUC__) && !defined(__clang__) && SP_REAL_IS_FLOAT && defined(__SSE2__)
+__attribute__((noinline, optimize("no-tree-slp-vectorize")))
+#elif defined(__GNUC__)
 __attribute__((noinline))
 #endif
 static void step_two_masses(const sp_plant_t *restrict plant, sp_real_t *restrict x,

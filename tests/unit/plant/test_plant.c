@@ -452,6 +452,102 @@ static void test_tree_energy(void)
     CHECK(worst < (SP_REAL_IS_FLOAT ? 1e-4 : 1e-10));
 }
 
+/* The dense step's increment against the product formed column by column in the
+ * kernel's documented order (x += E x + F u, each row summing its columns left to right,
+ * sp_real_t arithmetic), bit for bit, for every state count of the blocked kernels: chains
+ * of 1 to NMAX masses, free and grounded, with shafts missing, geared trees and lagged
+ * masses. The plant's coefficients are copied to the very end of a buffer, exactly
+ * sp_plant_coeff_used of them, so a read past them is a read past the array (which the
+ * sanitizer build reports). */
+#define LAG_NMAX 4
+static sp_real_t lag_coeff[SP_COEFF_LEN_LAGS(LAG_NMAX)];
+static double lag_work[SP_WORK_LEN_LAGS(LAG_NMAX)];
+static sp_real_t tight[SP_COEFF_LEN(NMAX)];
+
+static void test_dense_column_order(void)
+{
+    const int nmax = SP_MAX_MASSES < NMAX ? SP_MAX_MASSES : NMAX;
+    unsigned seed = 12345u;
+    int plants = 0;
+    for (int shape = 0; shape < 5; ++shape) {
+        for (int n = 1; n <= (shape == 4 ? LAG_NMAX : nmax); ++n) {
+            sp_component_t k[NMAX];
+            double lag_s[NMAX];
+            for (int i = 0; i < n; ++i) {
+                seed = seed * 1103515245u + 12345u;
+                const double r = (double)(seed >> 8) / 16777216.0;
+                const sp_component_t ki = {0.01 + 0.05 * r,
+                                           (i == 0 && shape != 1) || (shape == 2 && i % 3 == 2)
+                                               ? 0.0
+                                               : 200.0 + 2000.0 * r,
+                                           0.4 * r,
+                                           0.01 * r,
+                                           shape == 3 && i > 0 ? 1.5 + r : 0.0,
+                                           shape == 3 && i > 0 ? (i + 1) / 2 : 0,
+                                           0.0,
+                                           0.0,
+                                           0.0};
+                k[i] = ki;
+                lag_s[i] = i % 2 == 0 ? 1e-3 * (1.0 + r) : 0.0;
+            }
+            const sp_chain_t chain = {k, n, 0};
+            sp_plant_t p;
+            const int st = shape == 4 ? sp_plant_init_lags(&p, &chain, lag_s, 1e-3,
+                                                           sp_method_zoh, lag_coeff,
+                                                           SP_COEFF_LEN_LAGS(LAG_NMAX), lag_work,
+                                                           SP_WORK_LEN_LAGS(LAG_NMAX), NULL)
+                                      : sp_plant_init_kernel(&p, &chain, 1e-3, sp_method_zoh,
+                                                             sp_kernel_dense, coeff,
+                                                             SP_COEFF_LEN(NMAX), work,
+                                                             SP_WORK_LEN(NMAX), NULL);
+            CHECK(st >= SP_OK && p.kernel == sp_kernel_dense);
+            if (st < SP_OK) {
+                continue;
+            }
+            ++plants;
+            const size_t used = sp_plant_coeff_used(&p);
+            const size_t room = sizeof tight / sizeof tight[0];
+            CHECK(used <= room);
+            sp_real_t *g = tight + (room - used);
+            memcpy(g, p.coeff, used * sizeof *g);
+            p.coeff = g;
+            const int nx = p.n_states;
+            const int nu = SP_NU(n) + 2 * p.n_lags;
+            sp_real_t x[SP_STATE_LEN(NMAX)];
+            sp_real_t want[SP_STATE_LEN(NMAX)];
+            sp_real_t u[SP_NU(NMAX) + 2 * LAG_NMAX];
+            sp_real_t y[SP_NY(NMAX)];
+            sp_state_zero(&p, x);
+            int same = 1;
+            for (int step = 0; step < 200; ++step) {
+                for (int c = 0; c < nu; ++c) {
+                    seed = seed * 1103515245u + 12345u;
+                    u[c] = (sp_real_t)((double)(seed >> 8) / 8388608.0 - 1.0);
+                }
+                for (int r = 0; r < nx; ++r) {
+                    /* One product and one sum a statement: nothing to fuse. */
+                    sp_real_t s = g[r] * x[0];
+                    for (int c = 1; c < nx + nu; ++c) {
+                        const sp_real_t v = c < nx ? x[c] : u[c - nx];
+                        const sp_real_t prod = g[c * nx + r] * v;
+                        s += prod;
+                    }
+                    want[r] = x[r] + s;
+                }
+                sp_step(&p, x, u, y);
+                /* NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c) */
+                same &= memcmp(x, want, (size_t)nx * sizeof x[0]) == 0;
+            }
+            if (!same) {
+                printf("dense step differs from the column order: shape %d, n %d, nx %d\n",
+                       shape, n, nx);
+            }
+            CHECK(same);
+        }
+    }
+    CHECK(plants == 4 * nmax + LAG_NMAX);
+}
+
 int main(void)
 {
     test_validation();
@@ -466,5 +562,6 @@ int main(void)
     test_pole_check();
     test_geared_path_is_the_chain();
     test_tree_energy();
+    test_dense_column_order();
     return check_report(SP_REAL_IS_FLOAT ? "test_plant (float)" : "test_plant (double)");
 }
