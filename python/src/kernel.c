@@ -27,18 +27,23 @@ struct pyk_double {
     sp_real_t *coeff;
 };
 
-pyk_t *PYK(new)(const sp_component_t *components, int n, int angles, double step_s,
-                int method, int *status, sp_diag_t *diag)
+/* sixpole-sim's SIM_DENSE_MAX: beyond, the dense kernel's SP_COEFF_LEN and SP_WORK_LEN
+ * grow to gigabytes, and sixpole-sim gives a plant room for the banded kernel only. */
+#define PYK_DENSE_MAX 128
+
+/* The plant with room for the banded kernel and, when dense_room is set, for the dense
+ * one too; NULL with *status SP_ERR_STORAGE when memory ran out or the plant needs room
+ * it was not given. */
+static pyk_t *init_with(const sp_chain_t *chain, double step_s, int method, int dense_room,
+                        int *status, sp_diag_t *diag)
 {
-    diag->mass = 0;
-    diag->param = sp_param_none;
-    if (n < 1 || n > SP_MAX_MASSES) {
-        *status = SP_ERR_COUNT;
-        diag->param = sp_param_count;
-        return NULL;
+    const int n = chain->n_masses;
+    size_t len = (size_t)SP_BAND_COEFF_LEN(n);
+    size_t work_len = (size_t)SP_BAND_WORK_LEN(n);
+    if (dense_room) {
+        len = len > (size_t)SP_COEFF_LEN(n) ? len : (size_t)SP_COEFF_LEN(n);
+        work_len = work_len > (size_t)SP_WORK_LEN(n) ? work_len : (size_t)SP_WORK_LEN(n);
     }
-    const size_t len = (size_t)SP_COEFF_LEN(n);
-    const size_t work_len = (size_t)SP_WORK_LEN(n);
     pyk_t *k = malloc(sizeof *k);
     void *block = malloc(len * sizeof(sp_real_t) + PYK_ALIGN);
     double *work = malloc(work_len * sizeof *work);
@@ -52,14 +57,39 @@ pyk_t *PYK(new)(const sp_component_t *components, int n, int angles, double step
     const uintptr_t at = (uintptr_t)block;
     k->block = block;
     k->coeff = (sp_real_t *)(void *)(at + (PYK_ALIGN - at % PYK_ALIGN) % PYK_ALIGN);
-    const sp_chain_t chain = {components, n, angles};
-    *status = sp_plant_init(&k->plant, &chain, step_s, (sp_method_t)method, k->coeff, len,
-                            work, work_len, diag);
+    *status = sp_plant_init(&k->plant, chain, step_s, (sp_method_t)method, k->coeff, len, work,
+                            work_len, diag);
     free(work);
     if (*status < 0) {
         free(block);
         free(k);
         return NULL;
+    }
+    return k;
+}
+
+pyk_t *PYK(new)(const sp_component_t *components, int n, int angles, double step_s,
+                int method, int *status, sp_diag_t *diag)
+{
+    diag->mass = 0;
+    diag->param = sp_param_none;
+    if (n < 1 || n > SP_MAX_MASSES) {
+        *status = SP_ERR_COUNT;
+        diag->param = sp_param_count;
+        return NULL;
+    }
+    /* The room sixpole-sim gives (so that sp_plant_init chooses the kernel it does and the
+     * run is its run, bit for bit): the banded kernel's, and up to PYK_DENSE_MAX masses
+     * the dense one's as well. With the dense room alone, chains from SP_BAND_MIN_MASSES
+     * up to about 40 masses (where SP_WORK_LEN overtakes SP_BAND_WORK_LEN) stepped dense:
+     * ten times the banded step at 32 masses. A longer plant that the banded kernel
+     * refuses (a tree no order makes banded, a dense-only method) gets the dense room. */
+    const sp_chain_t chain = {components, n, angles};
+    pyk_t *k = init_with(&chain, step_s, method, n <= PYK_DENSE_MAX, status, diag);
+    if (k == NULL && *status == SP_ERR_STORAGE && n > PYK_DENSE_MAX) {
+        diag->mass = 0;
+        diag->param = sp_param_none;
+        k = init_with(&chain, step_s, method, 1, status, diag);
     }
     return k;
 }

@@ -149,6 +149,27 @@ def test_random_plants_bit_for_bit(
             same_bits(got.columns(), want)
 
 
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_banded_lengths_bit_for_bit(sixpole_sim: Path, tmp_path: Path, real: str) -> None:
+    """Chains of 14 to 40 masses and a tree of 30, where sixpole-sim's room lets
+    sp_plant_init choose the banded kernel (the zoh method's): the package gives its plants
+    the same room, so it steps them with the same kernel, to the same bits. (With the dense
+    kernel's room alone, as before, it stepped them dense below about 40 masses.)"""
+    rng = np.random.default_rng(1993)
+    for case, (n, tree) in enumerate(
+        [(14, False), (24, False), (32, False), (40, False), (30, True)]
+    ):
+        path = tmp_path / f"long{case}.yaml"
+        path.write_text(random_plant_text(rng, n, tree))
+        plant = sixpole.load(path)
+        u, w0 = random_input(rng, n, 200)
+        want, stderr = sim_npy(
+            sixpole_sim, tmp_path, path, u, w0, "--method", "zoh", "--real", real
+        )
+        got = simulate(plant, u, w0, "zoh", real, stderr)
+        same_bits(got.columns(), want)
+
+
 def test_zero_input_run_is_sixpole_sims_steps_run(sixpole_sim: Path, tmp_path: Path) -> None:
     """--steps N without an input file: N + 1 rows of zero input, as simulate(zeros)."""
     path = REPO / "examples" / "two-mass.yaml"
