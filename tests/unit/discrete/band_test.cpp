@@ -3,7 +3,10 @@
 //   double, from the test's own chain model (chains.hpp);
 // - 10^5 steps of the banded and the dense plant under the same piecewise-constant inputs;
 // - the truncation bound it reports against the part of Eigen's exponential that the band
-//   leaves out (bound_holds: the Psi form, exp([[A, I], [0, 0]] T));
+//   leaves out (bound_holds: the Psi form, exp([[A, I], [0, 0]] T)), and against the
+//   truncation error of the kernel's step in the bound's own scaled norm, one step or
+//   many sub-steps (bound_covers_kernel; substep_bounds: random stiff chains and gear
+//   trains that take sub-steps);
 // - sp_plant_init's choice.
 // Chains: the benchmark's uniform chain, a geared one, a stiff one (h w_max about 6),
 // random mixed chains, and random long chains over 10^5 steps against the exact step
@@ -69,6 +72,7 @@ Plant make(const Case &cs, sp_kernel_t kernel)
 }
 
 void bound_holds(const Case &cs, const Plant &b);
+bool bound_covers_kernel(const Case &cs, const sp_plant_t &p, bool expect_tight);
 
 void against_eigen(const Case &cs, const Plant &b)
 {
@@ -87,6 +91,7 @@ void against_eigen(const Case &cs, const Plant &b)
     if (b.p.substeps == 1) {
         bound_holds(cs, b);
     }
+    bound_covers_kernel(cs, b.p, false);
 }
 
 // The node of each entry of [x; u], public order: the mass's position in the kernel's
@@ -149,6 +154,175 @@ void bound_holds(const Case &cs, const Plant &b)
     check(perron <= b.p.trunc_bound, cs.name + ": dropped part " + sci(perron) +
                                          " beyond the reported bound " +
                                          sci(b.p.trunc_bound));
+}
+
+// What trunc_bound bounds for a plan of K = 2^k sub-steps (band.c: sp_band_discretise,
+// band_stages, stage_bound, band_best). With M = T [[A, I], [0, 0]] over [x; v] (v the
+// derivative's input part, held over the step) in per-mass block order and D the
+// power-of-two diagonal the init balances it with (band_balance), the stage
+// F~ ~ exp(M / K) - I is formed and truncated to the band, and stage_bound propagates its
+// error through the k squarings: ||D ((I + F~)^K - exp(M)) D^-1|| <= bound (max norm).
+// The header's claim for the user is the step's: |D (x' - x'_exact)| <= bound |D_v v|,
+// v = A x + B u at the start of the step, D_v the part of D over v. The kernel's sub-step
+// is x <- x + Psi~ (A x + B u), Psi~ the truncated top-right block: over [x; v] the matrix
+// G = [[I + Psi~ A, Psi~], [0, I]], whose top-left block is Psi~ A, not F~'s own
+// truncated block. For one step that block does not matter (x' - x = Psi~ v); over K
+// sub-steps it does. The test measures the kernel's form without rounding: Eigen's
+// exp(M / K) in long double, its Psi block truncated where the kernel's band ends, G^K
+// against the same form untruncated raised to the same power (exp(M) computed apart
+// differs from it by long double rounding, which D magnifies to 1e-13 on the stiff chains:
+// that is not the band's), and the norm of the Psi part (x' - x) with the init's D (as
+// band_balance's rule chooses it, re-derived below on |M| from the test's own model).
+
+// The init's scaling d over the block order (rows w, phi; columns f, s of each mass),
+// band_balance's rule: every state's row and column sums off the diagonal brought within
+// a factor of about two of each other by powers of two (while that shrinks their sum below
+// 0.95 of what it was), then each input column scaled so its largest entry is the largest
+// of the state part; Z is seen as d_r Z_rc / d_c. blk maps the public state order to
+// the block order.
+std::vector<double> init_scaling(const Case &cs, const sp_plant_t &p, const Model &own,
+                                 std::vector<int> &blk)
+{
+    const int n = static_cast<int>(cs.k.size());
+    const int nx = static_cast<int>(own.a.rows());
+    const std::vector<int> node = column_nodes(cs, p);
+    blk.assign(static_cast<size_t>(nx), 0);
+    for (int r = 0; r < nx; ++r) {
+        // column_nodes: speeds first, then the twists in mass order (nodes from 1).
+        blk[static_cast<size_t>(r)] = 4 * (node[static_cast<size_t>(r)] - 1) + (r < n ? 0 : 1);
+    }
+    const int rows = 4 * n;
+    const auto state = [](int r) { return r % 4 < 2; };
+    Eigen::MatrixXd m = Eigen::MatrixXd::Zero(rows, rows);
+    for (int r = 0; r < nx; ++r) {
+        const int br = blk[static_cast<size_t>(r)];
+        for (int c = 0; c < nx; ++c) {
+            m(br, blk[static_cast<size_t>(c)]) = std::fabs(static_cast<double>(own.a(r, c))) * cs.step;
+        }
+        m(br, br + 2) = cs.step;
+    }
+    std::vector<double> d(static_cast<size_t>(rows), 1.0);
+    bool changed = true;
+    for (int sweep = 0; changed && sweep < 32; ++sweep) {
+        changed = false;
+        for (int i = 0; i < rows; ++i) {
+            if (!state(i)) {
+                continue;
+            }
+            double row = 0.0;
+            double col = 0.0;
+            for (int j = 0; j < rows; ++j) {
+                if (j != i) {
+                    row += m(i, j);
+                    col += m(j, i);
+                }
+            }
+            if (!(row > 0.0 && col > 0.0)) {
+                continue;
+            }
+            const int e = (std::ilogb(row) - std::ilogb(col)) / 2;
+            const double f = std::ldexp(1.0, e);
+            const double inv = std::ldexp(1.0, -e);
+            if (e != 0 && col * f + row * inv < 0.95 * (col + row)) {
+                m.row(i) *= inv;
+                m.col(i) *= f;
+                d[static_cast<size_t>(i)] *= inv;
+                changed = true;
+            }
+        }
+    }
+    double big = 0.0;
+    for (int j = 0; j < rows; ++j) {
+        if (state(j)) {
+            big = std::max(big, m.col(j).maxCoeff());
+        }
+    }
+    for (int c = 0; c < rows; ++c) {
+        const double top = m.col(c).maxCoeff();
+        if (!state(c) && top > 0.0) {
+            d[static_cast<size_t>(c)] = std::ldexp(1.0, -(std::ilogb(big) - std::ilogb(top)));
+        }
+    }
+    return d;
+}
+
+// m^k, k a power of two, by squaring.
+MatL power2(MatL m, int k)
+{
+    for (; k > 1; k /= 2) {
+        m = m * m;
+    }
+    return m;
+}
+
+// The truncation error of `applied` of the kernel's sub-steps (K of them: its step) in the
+// bound's norm (see above):
+// max over rows of sum_c d_r |Z_rc| / d_c over the Psi part of Z = G^K - exp(M).
+double kernel_truncation(const Case &cs, const sp_plant_t &p, int applied)
+{
+    const Model own = own_model(cs.k);
+    const int nx = static_cast<int>(own.a.rows());
+    const int k = std::max(p.substeps, 1);
+    MatL m = MatL::Zero(2 * nx, 2 * nx);
+    m.topLeftCorner(nx, nx) = own.a * static_cast<ld>(cs.step);
+    m.topRightCorner(nx, nx) = MatL::Identity(nx, nx) * static_cast<ld>(cs.step);
+    const MatL exact = (m / static_cast<ld>(k)).exp();
+    const std::vector<int> node = column_nodes(cs, p);
+    MatL psi = exact.topRightCorner(nx, nx);
+    for (int r = 0; r < nx; ++r) {
+        for (int c = 0; c < nx; ++c) {
+            if (std::abs(node[static_cast<size_t>(r)] - node[static_cast<size_t>(c)]) > p.band) {
+                psi(r, c) = 0;
+            }
+        }
+    }
+    MatL g = MatL::Identity(2 * nx, 2 * nx);
+    g.topLeftCorner(nx, nx) += psi * own.a;
+    g.topRightCorner(nx, nx) = psi;
+    // Against the exact sub-step in the same form, powered the same way: what remains is
+    // the truncation's and not the long double rounding of two separate exponentials
+    // (which the scaling D magnifies to 1e-13 on the stiff chains).
+    MatL e = MatL::Identity(2 * nx, 2 * nx);
+    e.topLeftCorner(nx, nx) += exact.topRightCorner(nx, nx) * own.a;
+    e.topRightCorner(nx, nx) = exact.topRightCorner(nx, nx);
+    const MatL z = power2(g, applied) - power2(e, applied);
+    std::vector<int> blk;
+    const std::vector<double> d = init_scaling(cs, p, own, blk);
+    double worst = 0.0;
+    for (int r = 0; r < nx; ++r) {
+        const double dr = d[static_cast<size_t>(blk[static_cast<size_t>(r)])];
+        double sum = 0.0;
+        for (int c = 0; c < nx; ++c) {
+            const double dc = d[static_cast<size_t>(blk[static_cast<size_t>(c)] + 2)];
+            sum += static_cast<double>(std::fabs(z(r, nx + c))) * dr / dc;
+        }
+        worst = std::max(worst, sum);
+    }
+    return worst;
+}
+
+// The reported bound against the kernel's truncation error (kernel_truncation). For one
+// step the truncated part of Psi itself, which the bound covers (bound_holds checks the
+// dropped part from the other side, D-free); for sub-steps its propagation through the
+// kernel's K sub-steps too. expect_tight: not vacuous either, within three orders of the
+// measured error or at rounding level.
+bool bound_covers_kernel(const Case &cs, const sp_plant_t &p, bool expect_tight)
+{
+    const double err = kernel_truncation(cs, p, std::max(p.substeps, 1));
+    const double one = kernel_truncation(cs, p, 1);
+    const double eps = 2.220446049250313e-16;
+    const bool holds = err <= p.trunc_bound;
+    std::printf("%s: %d sub-step(s), band %d: the kernel's truncation error %s (one sub-step "
+                "%s), reported bound %s%s\n",
+                cs.name.c_str(), std::max(p.substeps, 1), p.band, sci(err).c_str(),
+                sci(one).c_str(), sci(p.trunc_bound).c_str(), holds ? "" : "  EXCEEDED");
+    check(holds, cs.name + ": the kernel's truncation error " + sci(err) +
+                     " beyond the reported bound " + sci(p.trunc_bound));
+    if (expect_tight) {
+        check(p.trunc_bound <= std::max(1e3 * err, 4 * eps),
+              cs.name + ": bound " + sci(p.trunc_bound) + " vacuous against " + sci(err));
+    }
+    return holds;
 }
 
 void against_dense(const Case &cs, const Plant &b, const Plant &d, int steps)
@@ -486,6 +660,50 @@ void tree(const Case &cs, int steps, bool expect_tight)
     one(cs, steps, expect_tight);
 }
 
+// Random stiff chains (h w_max 4 and 12) and gear trains (h w_max 4), generated here, and
+// the very stiff uniform chain: every plan among them that takes sub-steps, its reported
+// bound against the kernel's truncation error (bound_covers_kernel). The bound is at
+// rounding level for all but the very stiff chain, whose bound (1.2e-13) is the
+// squarings' growth in the max norm, far above what the band drops. Returns the plans
+// that take sub-steps.
+int substep_bounds()
+{
+    struct Sub {
+        Case cs;
+        bool tight;
+    };
+    std::vector<Sub> cases;
+    cases.push_back(Sub{Case{uniform(40, 1e7), 1e-3, "very-stiff-40"}, false});
+    std::mt19937_64 chain_rng(2026);
+    for (int r = 0; r < 3; ++r) {
+        cases.push_back(
+            Sub{random_long(chain_rng, 48, 1e-3, 4.0, "random-48 h w_max 4, #" + std::to_string(r)),
+                true});
+    }
+    for (int r = 0; r < 2; ++r) {
+        cases.push_back(Sub{
+            random_long(chain_rng, 48, 1e-3, 12.0, "random-48 h w_max 12, #" + std::to_string(r)),
+            true});
+    }
+    std::mt19937_64 tree_rng(1993);
+    for (int r = 0; r < 3; ++r) {
+        cases.push_back(Sub{random_train(tree_rng, 40, 1e-3, 4.0, 2,
+                                         "train-40 h w_max 4, #" + std::to_string(r)),
+                            true});
+    }
+    int planned = 0;
+    for (const Sub &sub : cases) {
+        const Plant b = make(sub.cs, sp_kernel_banded);
+        check(b.status == SP_OK && b.p.kernel == sp_kernel_banded, sub.cs.name + ": banded init");
+        if (b.status != SP_OK || b.p.substeps <= 1) {
+            continue;
+        }
+        ++planned;
+        bound_covers_kernel(sub.cs, b.p, sub.tight);
+    }
+    return planned;
+}
+
 }  // namespace
 
 int main()
@@ -576,6 +794,10 @@ int main()
     const Plant ta = make(random_train(tree_rng, 64, 1e-3, 0.5, 1, "auto-train-64"), sp_kernel_auto);
     check(ta.status == SP_OK && ta.p.kernel == sp_kernel_banded && ta.p.band_tree == 1,
           "auto chooses banded for a 64-mass gear train");
+
+    // Plans with sub-steps (a stiff tree among them): the bound against the kernel's
+    // truncation.
+    check(substep_bounds() >= 5, "at least five of the sub-step cases take sub-steps");
 
     mat_err.report();
     run_err.report();
