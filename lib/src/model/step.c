@@ -145,9 +145,14 @@ static inline void increment_unrolled(const sp_real_t *restrict g, sp_real_t *re
  * 20 % faster than blocks of 8 from 4 to 16 masses. Float on a 128-bit vector unit holds
  * four rows a register, so 16 rows would be four sums, too few for the adds' latency (9
  * and 10 masses stepped slower than in double): its blocks are 32 rows, eight registers
- * again, and every dense chain is one block. SP_DENSE_LANES: the rows a vector holds,
- * to which SP_DENSE_ROWS rounds a block up. */
-#if SP_REAL_IS_FLOAT && (defined(__SSE2__) || defined(__ARM_NEON))
+ * again, and every dense chain is one block. With AVX (SIXPOLE_NATIVE) 16 float rows
+ * stay the faster block (measured: 32 took three times as long at 9 masses).
+ * SP_DENSE_LANES: the rows a 128-bit vector holds, to which SP_DENSE_ROWS rounds a
+ * block up. */
+#if SP_REAL_IS_FLOAT && defined(__AVX__)
+#define SP_DENSE_LANES 4
+#define SP_DENSE_BLOCK 16
+#elif SP_REAL_IS_FLOAT && (defined(__SSE2__) || defined(__ARM_NEON))
 #define SP_DENSE_LANES 4
 #define SP_DENSE_BLOCK 32
 #else
