@@ -514,8 +514,8 @@ static void test_dense_column_order(void)
             const int nx = p.n_states;
             const int nu = SP_NU(n) + 2 * p.n_lags;
             sp_real_t x[SP_STATE_LEN(NMAX)];
-            sp_real_t want[SP_STATE_LEN(NMAX)];
-            sp_real_t u[SP_NU(NMAX) + 2 * LAG_NMAX];
+            sp_real_t want[SP_STATE_LEN(NMAX)] = {0};
+            sp_real_t u[SP_NU(NMAX) + 2 * LAG_NMAX] = {0};
             sp_real_t y[SP_NY(NMAX)];
             sp_state_zero(&p, x);
             int same = 1;
