@@ -156,8 +156,17 @@ void PYK(run)(const pyk_t *k, void *x, const double *tau, long rows, const doubl
             memcpy(last, state, (size_t)SP_STATE_LEN(n) * sizeof last[0]);
             state = last;
         }
-        sp_step(p, state, u, y);
         double *o = out + row * count;
+#if !SP_REAL_IS_FLOAT
+        /* Double steps straight into the output row, the copy saved (0.88 of the time at
+         * two masses): the SP_NY(n) values of a row without angles reach n values into
+         * the next row, which the next step overwrites; the last row has no next one. */
+        if (row < steps || count == SP_NY(n)) {
+            sp_step(p, state, u, o);
+            continue;
+        }
+#endif
+        sp_step(p, state, u, y);
         for (int j = 0; j < count; ++j) {
             o[j] = (double)y[j];
         }
