@@ -643,20 +643,19 @@ def banded_masses(n: int, tree: bool) -> Masses:
     return masses
 
 
-@pytest.mark.parametrize("tree", [False, True], ids=["chain", "tree"])
+@pytest.mark.parametrize(("n", "tree"), [(20, False), (40, True), (64, False), (64, True)], ids=str)
 def test_banded_plant_is_sixpole_sims_bit_for_bit(
-    tree: bool, build_fmu: FmuBuilder, sixpole_sim: Path, tmp_path: Path
+    n: int, tree: bool, build_fmu: FmuBuilder, sixpole_sim: Path, tmp_path: Path
 ) -> None:
-    """A 64-mass chain and gear tree without angles, which the runtime steps with the
-    banded kernel at the instruction-set level its own build of the library chose from
-    this CPU (sixpole-sim's note says banded): sixpole-sim's numbers, bit for bit. (64:
-    below about 44 masses the runtime's workspace, SP_WORK_LEN, is too short for the
-    banded discretisation, and it steps dense.)"""
-    n, k, intervals = 64, 4, 30
+    """Chains and gear trees without angles, which the runtime steps with the banded
+    kernel at the instruction-set level its own build of the library chose from this CPU
+    (sixpole-sim's note says banded): sixpole-sim's numbers, bit for bit. From 20 masses:
+    the runtime gives sp_plant_init the banded kernel's room, as sixpole-sim does."""
+    k, intervals = 4, 30
     plant = write_plant_file(tmp_path / "banded.yaml", PLANT_STEP, banded_masses(n, tree))
     fmu = build_fmu(plant, 2)
     h = k * PLANT_STEP
-    rng = np.random.default_rng(44 + tree)
+    rng = np.random.default_rng(n + tree)
     cols = held_inputs(rng, n, intervals, k, w0=0.0)
     names = output_names(n)
     result = simulate_fmu(

@@ -178,9 +178,7 @@ def test_banded_plants_bit_for_bit(
 ) -> None:
     """A 64-mass chain and gear tree, stepped by the banded kernel at the instruction-set
     level sp_plant_init chose from this CPU (sixpole-sim's note names it): the package,
-    built separately from the same sources, chooses the same and gives the same bits.
-    (64: below about 44 masses the package's workspace, SP_WORK_LEN, is too short for the
-    banded discretisation, and it steps dense.)"""
+    built separately from the same sources, chooses the same and gives the same bits."""
     path = tmp_path / "banded.yaml"
     path.write_text(banded_plant_text(64, tree))
     plant = sixpole.load(path)
@@ -191,6 +189,27 @@ def test_banded_plants_bit_for_bit(
     got = simulate(plant, u, w0, "zoh", real, stderr)
     same_bits(got.columns(), want)
     assert np.max(np.abs(want[:, 1 : plant.n + 1])) > 0.1, "the run should move the masses"
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_banded_lengths_bit_for_bit(sixpole_sim: Path, tmp_path: Path, real: str) -> None:
+    """Chains of 14 to 40 masses and a tree of 30, where sixpole-sim's room lets
+    sp_plant_init choose the banded kernel (the zoh method's): the package gives its plants
+    the same room, so it steps them with the same kernel, to the same bits. (With the dense
+    kernel's room alone, as before, it stepped them dense below about 40 masses.)"""
+    rng = np.random.default_rng(1993)
+    for case, (n, tree) in enumerate(
+        [(14, False), (24, False), (32, False), (40, False), (30, True)]
+    ):
+        path = tmp_path / f"long{case}.yaml"
+        path.write_text(random_plant_text(rng, n, tree))
+        plant = sixpole.load(path)
+        u, w0 = random_input(rng, n, 200)
+        want, stderr = sim_npy(
+            sixpole_sim, tmp_path, path, u, w0, "--method", "zoh", "--real", real
+        )
+        got = simulate(plant, u, w0, "zoh", real, stderr)
+        same_bits(got.columns(), want)
 
 
 def test_zero_input_run_is_sixpole_sims_steps_run(sixpole_sim: Path, tmp_path: Path) -> None:

@@ -253,7 +253,13 @@ static int ensure_plant(fmu_model_t *m)
         return 0;
     }
     const int n = m->n_masses;
-    const size_t work_len = (size_t)SP_WORK_LEN(n);
+    /* Room for either kernel, as sixpole-sim and the Python package give it, so that
+     * sp_plant_init chooses as they do (with the dense kernel's alone, chains from
+     * SP_BAND_MIN_MASSES to about 40 masses, where SP_WORK_LEN overtakes SP_BAND_WORK_LEN,
+     * stepped dense here and banded there). */
+    const size_t dense_work = (size_t)SP_WORK_LEN(n);
+    const size_t band_work = (size_t)SP_BAND_WORK_LEN(n);
+    const size_t work_len = dense_work > band_work ? dense_work : band_work;
     double *work = (double *)malloc(work_len * sizeof *work);
     if (work == NULL) {
         fmu_model_log(m, 1, "out of memory discretising the plant");
