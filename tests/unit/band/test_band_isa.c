@@ -16,6 +16,7 @@
  * Both real-number variants (the float layout has sixteen lanes at every level). */
 #include <math.h>
 #include <stdio.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -144,11 +145,11 @@ static int plant_open(plant_run_t *r, const sp_chain_t *chain, sp_kernel_t kerne
         return st;
     }
     /* Every speed and twist of order one (a fixed pseudo-random pattern). */
-    unsigned long g = 12345;
+    uint64_t g = 12345;
     sp_state_zero(&r->p, r->x);
     for (int i = 0; i < r->p.n_states; ++i) {
-        g = g * 6364136223846793005UL + 1442695040888963407UL;
-        r->x[i] = (sp_real_t)((double)(g >> 40) / (double)(1UL << 24) - 0.5);
+        g = g * UINT64_C(6364136223846793005) + UINT64_C(1442695040888963407);
+        r->x[i] = (sp_real_t)((double)(g >> 40) / (double)(UINT64_C(1) << 24) - 0.5);
     }
     return 0;
 }
