@@ -33,6 +33,52 @@ static inline void outputs(const sp_plant_t *restrict p, const sp_real_t *restri
     }
 }
 
+/* The chains of 3 to 8 masses with a step of their own (step_chain_fixed) on x86-64,
+ * where the code size costs nothing; the M4's step stays as it is. */
+#if defined(__SSE2__) && SP_MAX_MASSES >= 3
+#define SP_DENSE_FIXED 1
+#define SP_DENSE_FIXED_CASE(k) \
+    case k: step_chain_fixed(plant, x, u, y, k); return;
+/* NOLINTBEGIN(readability-magic-numbers) */
+#define SP_DENSE_FIXED_CASES \
+    SP_DENSE_FIXED_CASE(3) SP_DENSE_FIXED_CASE(4) SP_DENSE_FIXED_CASE(5) \
+    SP_DENSE_FIXED_CASE(6) SP_DENSE_FIXED_CASE(7) SP_DENSE_FIXED_CASE(8)
+/* NOLINTEND(readability-magic-numbers) */
+#else
+#define SP_DENSE_FIXED 0
+#endif
+
+#if SP_DENSE_FIXED
+/* outputs for a chain whose first mass is free and whose other shafts are all elastic:
+ * the twists of shafts 1 .. n - 1 are slots n .. 2 n - 2 in order (kc[0] = 0 multiplies
+ * the zero slot nx = 2 n - 1, as in outputs). The same arithmetic, with each mass's
+ * neighbour read from x rather than carried from the previous iteration, so that with n
+ * known the masses vectorise. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+static inline void outputs_free(const sp_real_t *restrict kc, const sp_real_t *restrict x,
+                                const sp_real_t *restrict u, sp_real_t *restrict y,
+                                const int n)
+{
+    const sp_real_t mc0 = kc[0] * x[2 * n - 1];
+    y[0] = x[0];
+    y[2 * n] = mc0;
+    y[n] = mc0 + kc[n] * (u[n] - x[0]);
+    for (int i = 1; i < n; ++i) {
+        const sp_real_t w = x[i];
+        const sp_real_t mc = kc[i] * x[n + i - 1];
+        y[i] = w;
+        y[2 * n + i] = mc;
+        y[n + i] = mc + kc[n + i] * (x[i - 1] - w);
+    }
+    for (int i = 0; i < n; ++i) {
+        y[SP_Y_ANGLE(n, i + 1)] = (sp_real_t)0;
+    }
+}
+
+#endif
+
 /* outputs for any n, as a call (the general path's outputs were always one). */
 static void outputs_n(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
                       const sp_real_t *restrict x, const sp_real_t *restrict u,
@@ -295,6 +341,35 @@ static void step_two_masses(const sp_plant_t *restrict plant, sp_real_t *restric
     }
 }
 
+#if SP_DENSE_FIXED
+/* The dense step of a straight chain of n masses whose shafts are all elastic and
+ * without lags (nx = 2 n - 1 states, nu = n + 1 inputs), with n, nx and nu compile-time
+ * constants: the outputs unroll over the masses (as a call with a loop they took 15 % of
+ * the six-mass double step), and the input columns of the blocked increment unroll as
+ * the state columns do. The same arithmetic in the same order as the general path. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+static inline void step_chain_fixed(const sp_plant_t *restrict plant, sp_real_t *restrict x,
+                                    const sp_real_t *restrict u, sp_real_t *restrict y,
+                                    const int n)
+{
+    const int nx = 2 * n - 1;
+    const int nu = SP_NU(n);
+    const sp_real_t *restrict g = plant->coeff;
+    const sp_real_t *restrict kc = g + nx * (nx + nu);
+    if (plant->twist[0] == nx) {
+        outputs_free(kc, x, u, y, n);
+    } else {
+        outputs(plant, kc, x, u, y, n);
+    }
+    if (plant->angles) {
+        sp_angle_dense(plant, kc + SP_OUT_CHAIN * n, x, u, y);
+    }
+    increment_blocked(g, x, u, nx, nu);
+}
+#endif
+
 /* Every plant but step_two_masses's. restrict here only (C++ callers include the header):
  * x, u, y and the coefficients never overlap, which lets the compiler keep values in
  * registers across stores. A function of its own, so that sp_step reaches the two-mass
@@ -344,6 +419,14 @@ static void step_general(const sp_plant_t *restrict plant, sp_real_t *restrict x
          * the outputs with its derivative. */
         sp_band_step(plant, x, u, y);
         return;
+    }
+#endif
+#if SP_DENSE_FIXED
+    if (!plant->geared && plant->n_lags == 0 && nx == 2 * n - 1) {
+        switch (n) {
+            SP_DENSE_FIXED_CASES
+        default: break;
+        }
     }
 #endif
     if (plant->geared) {

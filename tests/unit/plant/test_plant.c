@@ -534,12 +534,29 @@ static void test_dense_column_order(void)
                     }
                     want[r] = x[r] + s;
                 }
+                /* The outputs from the state at the start of the step (sixpole.h, y):
+                 * speeds, shaft moments c phi + d (w_prev - w), elastic moments. Geared
+                 * plants scale w_prev; the plain chains are checked here. */
+                sp_real_t want_y[3 * NMAX];
+                const sp_real_t *kc = g + nx * (nx + nu);
+                for (int i = 0; i < n; ++i) {
+                    const sp_real_t mc = kc[i] * x[p.twist[i]];
+                    const sp_real_t wp = i == 0 ? u[n] : x[i - 1];
+                    want_y[i] = x[i];
+                    want_y[n + i] = mc + kc[n + i] * (wp - x[i]);
+                    want_y[2 * n + i] = mc;
+                }
                 sp_step(&p, x, u, y);
                 /* NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c) */
                 same &= memcmp(x, want, (size_t)nx * sizeof x[0]) == 0;
+                if (!p.geared) {
+                    /* NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c) */
+                    same &= memcmp(y, want_y, (size_t)(3 * n) * sizeof y[0]) == 0;
+                }
             }
             if (!same) {
-                printf("dense step differs from the column order: shape %d, n %d, nx %d\n",
+                printf("dense step or outputs differ from the column order: shape %d, n %d, "
+                       "nx %d\n",
                        shape, n, nx);
             }
             CHECK(same);
