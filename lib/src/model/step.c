@@ -33,16 +33,18 @@ static inline void outputs(const sp_plant_t *restrict p, const sp_real_t *restri
     }
 }
 
-/* The chains of 3 to 8 masses with a step of their own (step_chain_fixed) on x86-64,
- * where the code size costs nothing; the M4's step stays as it is. */
-#if defined(__SSE2__) && SP_MAX_MASSES >= 3
+/* The chains of one and of 3 to 8 masses with a step of their own (step_chain_fixed; two
+ * masses have step_two_masses) on x86-64, where the code size costs nothing; the M4's
+ * step stays as it is. A build for fewer masses keeps the general path. */
+#if defined(__SSE2__) && SP_MAX_MASSES >= 8
 #define SP_DENSE_FIXED 1
 #define SP_DENSE_FIXED_CASE(k) \
     case k: step_chain_fixed(plant, x, u, y, k); return;
 /* NOLINTBEGIN(readability-magic-numbers) */
 #define SP_DENSE_FIXED_CASES \
-    SP_DENSE_FIXED_CASE(3) SP_DENSE_FIXED_CASE(4) SP_DENSE_FIXED_CASE(5) \
-    SP_DENSE_FIXED_CASE(6) SP_DENSE_FIXED_CASE(7) SP_DENSE_FIXED_CASE(8)
+    SP_DENSE_FIXED_CASE(1) SP_DENSE_FIXED_CASE(3) SP_DENSE_FIXED_CASE(4) \
+    SP_DENSE_FIXED_CASE(5) SP_DENSE_FIXED_CASE(6) SP_DENSE_FIXED_CASE(7) \
+    SP_DENSE_FIXED_CASE(8)
 /* NOLINTEND(readability-magic-numbers) */
 #else
 #define SP_DENSE_FIXED 0
