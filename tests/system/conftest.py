@@ -7,6 +7,7 @@ import os
 import subprocess
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -186,10 +187,11 @@ def parse_run_output(stdout: str, n: int) -> np.ndarray:
     return data
 
 
-def chain_masses(chain: Chain) -> list[dict[str, object]]:
-    """The masses of a reference chain as plant-file mappings (zeros left out)."""
-    masses: list[dict[str, object]] = []
-    for i, m in enumerate(chain.masses, start=1):
+def mass_mappings(masses: Sequence[Any]) -> list[dict[str, object]]:
+    """Reference masses (a chain's, or a tree's with gear and 0-based parent) as plant-file
+    mappings: named m1, m2, ..., zeros, no gear and the previous mass as parent left out."""
+    out: list[dict[str, object]] = []
+    for i, m in enumerate(masses, start=1):
         mass: dict[str, object] = {"name": f"m{i}", "inertia": m.inertia}
         for key, value in (
             ("stiffness", m.stiffness),
@@ -198,8 +200,19 @@ def chain_masses(chain: Chain) -> list[dict[str, object]]:
         ):
             if value != 0.0:
                 mass[key] = value
-        masses.append(mass)
-    return masses
+        gear = getattr(m, "gear", 1.0)
+        if gear != 1.0:
+            mass["gear"] = gear
+        parent = getattr(m, "parent", None)
+        if parent is not None:
+            mass["parent"] = f"m{parent + 1}"
+        out.append(mass)
+    return out
+
+
+def chain_masses(chain: Chain) -> list[dict[str, object]]:
+    """The masses of a reference chain as plant-file mappings (zeros left out)."""
+    return mass_mappings(chain.masses)
 
 
 ChainRunner = Callable[..., np.ndarray]

@@ -17,7 +17,7 @@ import pytest
 
 import reference as ref
 import tree_reference as tref
-from conftest import InputWriter, PlantWriter, chain_masses
+from conftest import InputWriter, PlantWriter, chain_masses, mass_mappings
 
 NOTE = re.compile(
     r"note: banded kernel \((\d+) masses each side, (\d+) sub-steps?\), "
@@ -212,22 +212,7 @@ def random_train(rng: np.random.Generator, n: int, step: float, omega_step: floa
 
 def train_masses(tree: tref.Tree) -> list[dict[str, object]]:
     """The masses of a reference tree as plant-file mappings (parents by name)."""
-    masses: list[dict[str, object]] = []
-    for i, m in enumerate(tree.masses, start=1):
-        mass: dict[str, object] = {"name": f"m{i}", "inertia": m.inertia}
-        for key, value in (
-            ("stiffness", m.stiffness),
-            ("damping", m.damping),
-            ("friction", m.friction),
-        ):
-            if value != 0.0:
-                mass[key] = value
-        if m.gear != 1.0:
-            mass["gear"] = m.gear
-        if m.parent is not None:
-            mass["parent"] = f"m{m.parent + 1}"
-        masses.append(mass)
-    return masses
+    return mass_mappings(tree.masses)
 
 
 @pytest.mark.parametrize(
