@@ -25,10 +25,13 @@ set(SIXPOLE_LIB_CORE_SOURCES
 )
 list(TRANSFORM SIXPOLE_LIB_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 set(SIXPOLE_LIB_CORE_SOURCES ${SIXPOLE_LIB_CORE_SOURCES} CACHE INTERNAL "")
-# The banded step at the x86-64 levels above the baseline (SIXPOLE_DISPATCH; band.c has the
-# baseline's): every build of the library's sources gets them through sixpole_dispatch.
+# The banded step and the short chains' dense step at the x86-64 levels above the baseline
+# (SIXPOLE_DISPATCH; band.c and step.c have the baseline's): every build of the library's
+# sources gets them through sixpole_dispatch.
 set(SIXPOLE_LIB_ISA_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/model/band_v3.c
-    ${CMAKE_CURRENT_SOURCE_DIR}/src/model/band_v4.c CACHE INTERNAL "")
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/model/band_v4.c
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/model/dense_v3.c
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/model/dense_v4.c CACHE INTERNAL "")
 
 # sixpole_dispatch(TARGET): with SIXPOLE_DISPATCH (and not SIXPOLE_NATIVE), TARGET, which
 # compiles the library's sources, gets the levels' units, each with its own -march, and
@@ -48,10 +51,14 @@ function(sixpole_dispatch target)
   endif()
   target_sources(${target} PRIVATE ${SIXPOLE_LIB_ISA_SOURCES})
   target_compile_definitions(${target} PRIVATE SP_BAND_DISPATCH=1)
-  set_source_files_properties(${SIXPOLE_LIB_DIR}/src/model/band_v3.c TARGET_DIRECTORY ${target}
-                              PROPERTIES COMPILE_OPTIONS "${SIXPOLE_ISA_V3_FLAGS}")
-  set_source_files_properties(${SIXPOLE_LIB_DIR}/src/model/band_v4.c TARGET_DIRECTORY ${target}
-                              PROPERTIES COMPILE_OPTIONS "${SIXPOLE_ISA_V4_FLAGS}")
+  foreach(unit band dense)
+    set_source_files_properties(${SIXPOLE_LIB_DIR}/src/model/${unit}_v3.c
+                                TARGET_DIRECTORY ${target}
+                                PROPERTIES COMPILE_OPTIONS "${SIXPOLE_ISA_V3_FLAGS}")
+    set_source_files_properties(${SIXPOLE_LIB_DIR}/src/model/${unit}_v4.c
+                                TARGET_DIRECTORY ${target}
+                                PROPERTIES COMPILE_OPTIONS "${SIXPOLE_ISA_V4_FLAGS}")
+  endforeach()
 endfunction()
 
 # The drive profiles, each of which a library build may leave out (SIXPOLE_PROFILES).

@@ -3,6 +3,7 @@
 foreach(_variant sixpole sixpole_float)
   set(_target sixpole-bench-lib-${_variant})
   add_executable(${_target} bench_step.c)
+  target_include_directories(${_target} PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/model)
   target_link_libraries(${_target} PRIVATE sixpole::${_variant} sixpole_warnings)
   set_target_properties(${_target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 endforeach()

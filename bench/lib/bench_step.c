@@ -3,7 +3,7 @@
  *   <variant> <method> n=<n> states=<nx> step_ns=<median> init_us=<median> macs=<m> kernel=<k>
  * (macs: the multiply-adds of one step's increment, outputs aside; k: dense or banded). Methods: zoh (the
  * kernel sp_plant_init chooses), zoh_dense and zoh_banded (sp_plant_init_kernel's),
- * component, tree, and the nonlinear step. Medians over many short repetitions (about
+ * component, tree, dense_<level> (bench_dense_levels) and the nonlinear step. Medians over many short repetitions (about
  * 0.2 ms of steps each): on a shared machine a short repetition is seldom preempted, so
  * the median is the kernel's own time. */
 #define _POSIX_C_SOURCE 199309L
@@ -14,6 +14,8 @@
 #include <time.h>
 
 #include "sixpole/sixpole.h"
+/* sp_plant_init_isa: the dense step at each instruction-set level, forced. */
+#include "internal.h"
 
 #include "bench_clock.h"
 
@@ -150,10 +152,37 @@ static double time_steps(const sp_plant_t *p, double scale)
 static void report(const char *variant, const char *method, const sp_plant_t *p, double step_s,
                    double init_s)
 {
-    printf("%s %s n=%d states=%d step_ns=%.2f init_us=%.2f macs=%.0f kernel=%s\n", variant,
-           method, p->n_masses, p->n_states, step_s * 1e9, init_s * 1e6, step_macs(p),
-           sp_plant_kernel_str(p));
+    printf("%s %s n=%d states=%d step_ns=%.2f init_us=%.2f macs=%.0f kernel=%s isa=%s\n",
+           variant, method, p->n_masses, p->n_states, step_s * 1e9, init_s * 1e6,
+           step_macs(p), sp_plant_kernel_str(p), sp_plant_isa_str(p));
     (void)fflush(stdout);
+}
+
+/* The dense step of every chain of 1 to 16 masses at each instruction-set level this
+ * build and CPU have, forced one after the other for each n (so the levels meet the same
+ * load): methods dense_baseline, dense_v3, dense_v4. */
+static int bench_dense_levels(const char *variant, double scale)
+{
+    static const char *const names[] = {"dense_baseline", "dense_v3", "dense_v4"};
+    sp_component_t k[SP_MAX_MASSES];
+    for (int n = 1; n <= 16 && n <= SP_MAX_MASSES; ++n) {
+        make_chain(n, k);
+        const sp_chain_t chain = {k, n, 0};
+        for (int level = 0; level <= (int)sp_isa_x86_64_v4; ++level) {
+            if ((int)sp_band_isa_select((sp_isa_t)level) != level) {
+                continue;
+            }
+            sp_plant_t p;
+            if (sp_plant_init_isa(&p, &chain, 1e-3, sp_method_zoh, sp_kernel_dense,
+                                  (sp_isa_t)level, coeff, sizeof coeff / sizeof coeff[0], work,
+                                  sizeof work / sizeof work[0], NULL) < 0) {
+                fprintf(stderr, "bench: sp_plant_init_isa failed at n = %d\n", n);
+                return -1;
+            }
+            report(variant, names[level], &p, time_steps(&p, scale), 0.0);
+        }
+    }
+    return 0;
 }
 
 /* The piecewise-linear step on the default two-mass plant with backlash and/or
@@ -281,6 +310,9 @@ int main(int argc, char **argv)
         }
         const double init_s = time_init(&chain, sp_method_zoh, sp_kernel_auto);
         report(variant, "tree", &tree, time_steps(&tree, scale), init_s);
+    }
+    if (bench_dense_levels(variant, scale) != 0) {
+        return 1;
     }
     if (bench_nonlinear(variant, "nl_backlash", 0.02, 0.0, scale) != 0 ||
         bench_nonlinear(variant, "nl_friction", 0.0, 0.05, scale) != 0 ||

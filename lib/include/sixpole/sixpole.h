@@ -445,11 +445,20 @@ typedef struct {
                                           ///< state, inputs and outputs keep mass order
     sp_slot_t order_parent[SP_MAX_MASSES]; ///< banded trees: 1 + the position of the
                                           ///< parent of the mass at position q (0: w_0)
-    sp_isa_t isa;                         ///< banded: the instruction-set level of the
-                                          ///< step, chosen at init (sp_isa_t); the
-                                          ///< coefficients are in its layout. Baseline
-                                          ///< for dense plants and when left out of an
-                                          ///< initialiser
+    sp_isa_t isa;                         ///< the instruction-set level of the step,
+                                          ///< chosen at init (sp_isa_t): banded plants
+                                          ///< (their coefficients are in its layout) and
+                                          ///< dense zoh chains without gears or lags of 3
+                                          ///< to 16 masses (the layout is the same at
+                                          ///< every level); baseline for the other dense
+                                          ///< plants and when left out of an initialiser
+    int dense_chain;                      ///< dense: n for a straight chain without gears
+                                          ///< or lags whose first mass is free and whose
+                                          ///< other shafts are all elastic (n_states =
+                                          ///< 2 n - 1), which steps through code compiled
+                                          ///< for its size where the build has it; 0 for
+                                          ///< every other plant and when left out of an
+                                          ///< initialiser (the general path, same bits)
 } sp_plant_t;
 
 /// Discretises a chain for step step_s with the given method into caller storage

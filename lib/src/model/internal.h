@@ -36,6 +36,8 @@
 #define sp_band_lanes_v3 sp_band_lanes_v3_f
 #define sp_band_lanes_v4 sp_band_lanes_v4_f
 #define sp_plant_init_isa sp_plant_init_isa_f
+#define sp_dense_step_v3 sp_dense_step_v3_f
+#define sp_dense_step_v4 sp_dense_step_v4_f
 #endif
 
 /* The banded kernel exists in builds that can hold a chain long enough to want it. */
@@ -45,6 +47,16 @@
 #ifndef SP_BAND_DISPATCH
 #define SP_BAND_DISPATCH 0
 #endif
+/* The dense step of short straight chains at the levels above the baseline
+ * (dense_kernel.h, in dense_v3.c and dense_v4.c), where the banded step has its levels:
+ * sp_plant_init gives a dense zoh chain without gears or lags of SP_DENSE_ISA_MIN_MASSES
+ * to SP_DENSE_ISA_MAX_MASSES masses the level sp_band_isa_select chooses, and sp_step
+ * calls the level's step, which returns 0 (nothing done) for a plant of any other shape. */
+#define SP_DENSE_DISPATCH (SP_BAND_DISPATCH && SP_HAS_BAND)
+#define SP_DENSE_ISA_MIN_MASSES 3
+#define SP_DENSE_ISA_MAX_MASSES 16
+int sp_dense_step_v3(const sp_plant_t *p, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
+int sp_dense_step_v4(const sp_plant_t *p, sp_real_t *x, const sp_real_t *u, sp_real_t *y);
 /* Coefficients per mass and offset: Psi's (w_i, phi_i) rows over the derivatives of
  * (w_j, phi_j). After the output map, the kernel's own values: g_1..g_n and a 0, then
  * 1 / I_i and d_i (SP_BAND_EXTRAS(n) in all). */

@@ -573,6 +573,7 @@ static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
     plant->trunc_bound = 0.0;
     plant->band_tree = 0;
     plant->isa = sp_isa_baseline;
+    plant->dense_chain = 0;
     for (int i = 0; i < n; ++i) {
         plant->order[i] = order[i];
         plant->order_parent[i] = order_parent[i];
@@ -648,6 +649,17 @@ static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
         plant->twist[i] = (sp_slot_t)(k->stiffness_nm_rad > 0.0 ? twist++ : nx);
         plant->parent[i] = (sp_slot_t)(k->parent > 0 ? k->parent - 1 : (i > 0 ? i - 1 : 0));
     }
+    /* n - 1 elastic shafts and the first mass free: every shaft but the first elastic. */
+    const int straight = !banded && method != sp_method_component && !geared && lags == 0;
+    plant->dense_chain = straight && nx == 2 * n - 1 && plant->twist[0] == nx ? n : 0;
+#if SP_DENSE_DISPATCH
+    /* Short straight zoh chains step at the CPU's level (the same coefficients); two
+     * masses keep their own step (sp_step), which no level measured faster. */
+    if (straight && method == sp_method_zoh && n >= SP_DENSE_ISA_MIN_MASSES &&
+        n <= SP_DENSE_ISA_MAX_MASSES) {
+        plant->isa = sp_band_isa_select(isa_limit);
+    }
+#endif
 #if SP_HAS_BAND
     if (banded) {
         sp_band_extras(chain, coeff + angle_offset(plant));

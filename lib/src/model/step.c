@@ -1,35 +1,13 @@
 #include <stddef.h>
 
 #include "internal.h"
+#include "dense_outputs.h"
 
 void sp_state_zero(const sp_plant_t *plant, sp_real_t *x)
 {
     const int len = SP_STATE_LEN(plant->n_masses);
     for (int i = 0; i < len; ++i) {
         x[i] = (sp_real_t)0;
-    }
-}
-
-/* y = [w, M, Mc] from the state at the start of the step and the input's w_0; the
- * angles 0 (a plant with angles overwrites them). Zeroed here rather than in a loop of
- * their own, which compilers turn into a call to memset on every step. n is the plant's
- * n_masses; forced inline, so that a caller that knows it gets the loop unrolled. */
-#if defined(__GNUC__)
-__attribute__((always_inline))
-#endif
-static inline void outputs(const sp_plant_t *restrict p, const sp_real_t *restrict kc,
-                           const sp_real_t *restrict x, const sp_real_t *restrict u,
-                           sp_real_t *restrict y, const int n)
-{
-    sp_real_t wp = u[n];
-    for (int i = 0; i < n; ++i) {
-        const sp_real_t w = x[i];
-        const sp_real_t mc = kc[i] * x[p->twist[i]];
-        y[i] = w;
-        y[2 * n + i] = mc;
-        y[n + i] = mc + kc[n + i] * (wp - w);
-        y[SP_Y_ANGLE(n, i + 1)] = (sp_real_t)0;
-        wp = w;
     }
 }
 
@@ -48,37 +26,6 @@ static inline void outputs(const sp_plant_t *restrict p, const sp_real_t *restri
 /* NOLINTEND(readability-magic-numbers) */
 #else
 #define SP_DENSE_FIXED 0
-#endif
-
-#if SP_DENSE_FIXED
-/* outputs for a chain whose first mass is free and whose other shafts are all elastic:
- * the twists of shafts 1 .. n - 1 are slots n .. 2 n - 2 in order (kc[0] = 0 multiplies
- * the zero slot nx = 2 n - 1, as in outputs). The same arithmetic, with each mass's
- * neighbour read from x rather than carried from the previous iteration, so that with n
- * known the masses vectorise. */
-#if defined(__GNUC__)
-__attribute__((always_inline))
-#endif
-static inline void outputs_free(const sp_real_t *restrict kc, const sp_real_t *restrict x,
-                                const sp_real_t *restrict u, sp_real_t *restrict y,
-                                const int n)
-{
-    const sp_real_t mc0 = kc[0] * x[2 * n - 1];
-    y[0] = x[0];
-    y[2 * n] = mc0;
-    y[n] = mc0 + kc[n] * (u[n] - x[0]);
-    for (int i = 1; i < n; ++i) {
-        const sp_real_t w = x[i];
-        const sp_real_t mc = kc[i] * x[n + i - 1];
-        y[i] = w;
-        y[2 * n + i] = mc;
-        y[n + i] = mc + kc[n + i] * (x[i - 1] - w);
-    }
-    for (int i = 0; i < n; ++i) {
-        y[SP_Y_ANGLE(n, i + 1)] = (sp_real_t)0;
-    }
-}
-
 #endif
 
 /* outputs for any n, as a call (the general path's outputs were always one). */
@@ -344,8 +291,9 @@ static void step_two_masses(const sp_plant_t *restrict plant, sp_real_t *restric
 }
 
 #if SP_DENSE_FIXED
-/* The dense step of a straight chain of n masses whose shafts are all elastic and
- * without lags (nx = 2 n - 1 states, nu = n + 1 inputs), with n, nx and nu compile-time
+/* The dense step of a straight chain of n masses with a free first mass, whose other
+ * shafts are all elastic, without lags (sp_plant_t.dense_chain: nx = 2 n - 1 states, nu =
+ * n + 1 inputs), with n, nx and nu compile-time
  * constants: the outputs unroll over the masses (as a call with a loop they took 15 % of
  * the six-mass double step), and the input columns of the blocked increment unroll as
  * the state columns do. The same arithmetic in the same order as the general path. */
@@ -360,11 +308,7 @@ static inline void step_chain_fixed(const sp_plant_t *restrict plant, sp_real_t 
     const int nu = SP_NU(n);
     const sp_real_t *restrict g = plant->coeff;
     const sp_real_t *restrict kc = g + nx * (nx + nu);
-    if (plant->twist[0] == nx) {
-        outputs_free(kc, x, u, y, n);
-    } else {
-        outputs(plant, kc, x, u, y, n);
-    }
+    outputs_free(kc, x, u, y, n);
     if (plant->angles) {
         sp_angle_dense(plant, kc + SP_OUT_CHAIN * n, x, u, y);
     }
@@ -423,12 +367,27 @@ static void step_general(const sp_plant_t *restrict plant, sp_real_t *restrict x
         return;
     }
 #endif
-#if SP_DENSE_FIXED
-    if (!plant->geared && plant->n_lags == 0 && nx == 2 * n - 1) {
-        switch (n) {
-            SP_DENSE_FIXED_CASES
-        default: break;
+#if SP_DENSE_DISPATCH
+    /* The level init chose for a short straight chain (the same coefficients). */
+    switch (plant->isa) {
+    case sp_isa_x86_64_v4:
+        if (sp_dense_step_v4(plant, x, u, y)) {
+            return;
         }
+        break;
+    case sp_isa_x86_64_v3:
+        if (sp_dense_step_v3(plant, x, u, y)) {
+            return;
+        }
+        break;
+    case sp_isa_baseline: break;
+    }
+#endif
+#if SP_DENSE_FIXED
+    /* The shape was read at init: the other sizes take the general path below. */
+    switch (plant->dense_chain) {
+        SP_DENSE_FIXED_CASES
+    default: break;
     }
 #endif
     if (plant->geared) {

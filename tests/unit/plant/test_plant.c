@@ -7,6 +7,8 @@
 
 #include "../check.h"
 #include "sixpole/sixpole.h"
+/* sp_plant_init_isa: the baseline level forced where a test pins its bits. */
+#include "internal.h"
 
 #define NMAX 16
 static sp_real_t coeff[SP_COEFF_LEN(NMAX)];
@@ -388,10 +390,14 @@ static void test_geared_path_is_the_chain(void)
             sp_plant_t pa;
             sp_plant_t pb;
             const double step = 1e-4;
-            const int sa = sp_plant_init(&pa, &ca, step, methods[m], coeff, SP_COEFF_LEN(NMAX),
-                                         work, SP_WORK_LEN(NMAX), NULL);
-            const int sb = sp_plant_init(&pb, &cb, step, methods[m], coeff_b, SP_COEFF_LEN(3),
-                                         work, SP_WORK_LEN(NMAX), NULL);
+            /* Both at the baseline level: the plain chain would step at the CPU's level,
+             * where the geared one keeps the baseline's. */
+            const int sa = sp_plant_init_isa(&pa, &ca, step, methods[m], sp_kernel_auto,
+                                             sp_isa_baseline, coeff, SP_COEFF_LEN(NMAX), work,
+                                             SP_WORK_LEN(NMAX), NULL);
+            const int sb = sp_plant_init_isa(&pb, &cb, step, methods[m], sp_kernel_auto,
+                                             sp_isa_baseline, coeff_b, SP_COEFF_LEN(3), work,
+                                             SP_WORK_LEN(NMAX), NULL);
             CHECK(sa >= 0 && sb == sa);
             CHECK(!pa.geared && pb.geared);
             sp_real_t xa[SP_STATE_LEN(3)];
@@ -452,8 +458,9 @@ static void test_tree_energy(void)
     CHECK(worst < (SP_REAL_IS_FLOAT ? 1e-4 : 1e-10));
 }
 
-/* The dense step's increment against the product formed column by column in the
- * kernel's documented order (x += E x + F u, each row summing its columns left to right,
+/* The dense step's increment at the baseline level (forced: the levels above it sum
+ * each row in parts, tests/unit/band/test_dense_isa.c) against the product formed column
+ * by column in the kernel's documented order (x += E x + F u, each row summing its columns left to right,
  * sp_real_t arithmetic), bit for bit, for every state count of the blocked kernels: chains
  * of 1 to NMAX masses, free and grounded, with shafts missing, geared trees and lagged
  * masses. The plant's coefficients are copied to the very end of a buffer, exactly
@@ -496,11 +503,11 @@ static void test_dense_column_order(void)
                                                            sp_method_zoh, lag_coeff,
                                                            SP_COEFF_LEN_LAGS(LAG_NMAX), lag_work,
                                                            SP_WORK_LEN_LAGS(LAG_NMAX), NULL)
-                                      : sp_plant_init_kernel(&p, &chain, 1e-3, sp_method_zoh,
-                                                             sp_kernel_dense, coeff,
-                                                             SP_COEFF_LEN(NMAX), work,
-                                                             SP_WORK_LEN(NMAX), NULL);
-            CHECK(st >= SP_OK && p.kernel == sp_kernel_dense);
+                                      : sp_plant_init_isa(&p, &chain, 1e-3, sp_method_zoh,
+                                                          sp_kernel_dense, sp_isa_baseline,
+                                                          coeff, SP_COEFF_LEN(NMAX), work,
+                                                          SP_WORK_LEN(NMAX), NULL);
+            CHECK(st >= SP_OK && p.kernel == sp_kernel_dense && p.isa == sp_isa_baseline);
             if (st < SP_OK) {
                 continue;
             }
