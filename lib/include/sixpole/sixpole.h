@@ -376,8 +376,11 @@ typedef enum {
 /// compiles everything for the build machine) has the baseline only, its target's own.
 /// The levels round differently in the last bits (v3 and v4 fuse multiply-adds): results
 /// are the same bit for bit on one machine and build, and agree to rounding (about 1e-15
-/// relative a step) between machines of different levels. The dense kernel is the same at
-/// every level.
+/// relative a step) between machines of different levels. The dense step is compiled for
+/// the levels too, for zoh straight chains of 3 to 16 masses without gears or lags (each
+/// row summed in four partial sums of fused multiply-adds; v3 and v4 the same bits); its
+/// coefficients are the same at every level, and every other dense plant (and any plant
+/// a caller fills in without `isa`, such as sixpole-gen's) steps at the baseline.
 typedef enum {
     sp_isa_baseline = 0,
     sp_isa_x86_64_v3 = 1,
@@ -528,7 +531,8 @@ sp_status_t sp_plant_init_kernel(sp_plant_t *plant, const sp_chain_t *chain, dou
 const char *sp_plant_kernel_str(const sp_plant_t *plant);
 
 /// The instruction set the plant's step runs with, for diagnostics (static text):
-/// "x86-64-v4" or "x86-64-v3" for a banded plant at those levels (sp_plant_t.isa),
+/// "x86-64-v4" or "x86-64-v3" for a plant at those levels (sp_plant_t.isa: banded plants
+/// and short dense chains),
 /// otherwise the build's own code: "native" in a SIXPOLE_NATIVE build, "baseline" in any
 /// other (also for NULL).
 const char *sp_plant_isa_str(const sp_plant_t *plant);

@@ -454,7 +454,7 @@ const char *sp_plant_kernel_str(const sp_plant_t *plant)
 const char *sp_plant_isa_str(const sp_plant_t *plant)
 {
     const char *own = SP_BUILD_NATIVE ? "native" : "baseline";
-    if (plant == NULL || plant->kernel != sp_kernel_banded) {
+    if (plant == NULL) {
         return own;
     }
     switch (plant->isa) {

@@ -10,3 +10,12 @@ foreach(_variant sixpole sixpole_float)
   target_link_libraries(test_band_isa_${_variant} PRIVATE sixpole::${_variant} sixpole_warnings)
   add_test(NAME band_isa_${_variant} COMMAND test_band_isa_${_variant})
 endforeach()
+# The dense step at every level, the same way (test_dense_isa.c).
+foreach(_variant sixpole sixpole_float)
+  add_executable(test_dense_isa_${_variant} test_dense_isa.c)
+  target_include_directories(test_dense_isa_${_variant} PRIVATE ${PROJECT_SOURCE_DIR}/lib/src/model)
+  target_compile_definitions(test_dense_isa_${_variant} PRIVATE
+                             SP_TEST_DISPATCH=$<BOOL:${SIXPOLE_DISPATCH}>)
+  target_link_libraries(test_dense_isa_${_variant} PRIVATE sixpole::${_variant} sixpole_warnings)
+  add_test(NAME dense_isa_${_variant} COMMAND test_dense_isa_${_variant})
+endforeach()
