@@ -32,5 +32,6 @@ endif()
 add_executable(sixpole-emu main.c run.c config.c dbc.c dbc_odrive.c eds.c socketcan.c dbc_map.c)
 # CPU affinity (sched_setaffinity, CPU_SET) and the SocketCAN headers are GNU/Linux.
 target_compile_definitions(sixpole-emu PRIVATE _GNU_SOURCE)
-target_link_libraries(sixpole-emu PRIVATE ${_emu_libs} sixpole_emu_stats sixpole_warnings)
+target_link_libraries(sixpole-emu PRIVATE ${_emu_libs} sixpole_emu_stats sixpole_host_common
+                      sixpole_warnings)
 install(TARGETS sixpole-emu RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

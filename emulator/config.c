@@ -450,6 +450,7 @@ int emu_config_load(const char *path, emu_config_t *cfg, pf_error_t *err)
     sp_emu_config_default(&cfg->can);
     snprintf(cfg->interface, sizeof cfg->interface, "vcan0");
     cfg->tx_full = emu_tx_drop;
+    cfg->isa_limit = SP_ISA_AUTO;
 
     if (pf_open(&doc, path, err) != 0) {
         return -1;
@@ -837,9 +838,12 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
         snprintf(err->text, sizeof err->text, "%s: out of memory for %d masses", cfg->path, n);
         return -1;
     }
-    int status = sp_plant_init_lags(&cfg->plant, &chain, n_lags > 0 ? lags : NULL,
-                                    cfg->plant_file.step_s, sp_method_zoh, cfg->coeff,
-                                    coeff_len, work, work_len, &diag);
+    sp_plant_options_t options = SP_PLANT_OPTIONS_DEFAULT;
+    options.lag_time_constant_s = n_lags > 0 ? lags : NULL;
+    options.isa_limit = cfg->isa_limit;
+    int status = sp_plant_init_options(&cfg->plant, &chain, cfg->plant_file.step_s,
+                                       sp_method_zoh, &options, cfg->coeff, coeff_len, work,
+                                       work_len, &diag);
     free(work);
     if (status == SP_ERR_STORAGE && n > EMU_DENSE_MAX) {
         char why[160];

@@ -28,6 +28,9 @@ typedef struct {
     char interface[EMU_IFNAME_LEN];
     emu_tx_full_t tx_full;
     emu_lines_t lines;
+    /* The limit on the step's instruction-set level (--isa; SP_ISA_AUTO after
+     * emu_config_load), for emu_config_setup. */
+    sp_isa_t isa_limit;
     /* The discretised plant and its storage (malloc'd by emu_config_plant). */
     sp_plant_t plant;
     sp_real_t *coeff;

@@ -7,6 +7,7 @@
 #include "dbc.h"
 #include "eds.h"
 #include "emu_main.h"
+#include "isa_option.h"
 
 static void print_usage(FILE *out)
 {
@@ -171,7 +172,7 @@ static int emu_eds(int argc, char **argv)
 static void print_check_usage(FILE *out)
 {
     fprintf(out,
-            "Usage: sixpole-emu check CONFIG\n"
+            "Usage: sixpole-emu check CONFIG [--isa LEVEL]\n"
             "\n"
             "Checks CONFIG as `sixpole-emu run CONFIG` would, without opening a socket. For\n"
             "can.profile: dbc it reads the user's DBC (through sixpole-dbc-table: the\n"
@@ -185,6 +186,9 @@ static void print_check_usage(FILE *out)
             "CONFIG prints a summary of the mapping on stdout.\n"
             "\n"
             "Options:\n"
+            "  --isa LEVEL  the limit on the step's instruction-set level, as for `run`:\n"
+            "               auto (default), baseline, x86-64-v3 or x86-64-v4; the summary\n"
+            "               names the level the plant's step takes with it\n"
             "  -h, --help   this text\n"
             "\n"
             "Exit status: 0 when CONFIG is valid, 1 when it has problems, 2 on bad arguments.\n");
@@ -208,13 +212,24 @@ static void print_problems(const emu_config_t *cfg, const pf_error_t *err)
 
 static int emu_check(int argc, char **argv)
 {
+    enum { opt_isa = 256 };
     static const struct option options[] = {
+        {"isa", required_argument, NULL, opt_isa},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
     int opt;
+    sp_isa_t isa = SP_ISA_AUTO;
     optind = 1;
     while ((opt = getopt_long(argc, argv, "h", options, NULL)) != -1) {
+        if (opt == opt_isa && isa_option_parse(optarg, &isa) == 0) {
+            continue;
+        }
+        if (opt == opt_isa) {
+            fprintf(stderr, "sixpole-emu check: --isa must be " ISA_OPTION_VALUES " (got '%s')\n",
+                    optarg);
+            return 2;
+        }
         if (opt == 'h') {
             print_check_usage(stdout);
             return 0;
@@ -231,8 +246,9 @@ static int emu_check(int argc, char **argv)
     static sp_real_t x[SP_STATE_LEN(SP_MAX_MASSES)];
     pf_error_t err;
     int status = 0;
-    if (emu_config_load(argv[optind], &cfg, &err) != 0 ||
-        emu_config_setup(&cfg, &emu, x, sizeof x / sizeof x[0], NULL, &err) != 0) {
+    const int loaded = emu_config_load(argv[optind], &cfg, &err);
+    cfg.isa_limit = isa;
+    if (loaded != 0 || emu_config_setup(&cfg, &emu, x, sizeof x / sizeof x[0], NULL, &err) != 0) {
         print_problems(&cfg, &err);
         status = 1;
     } else if (cfg.udbc != NULL) {

@@ -16,6 +16,7 @@
 
 #include "config.h"
 #include "emu_main.h"
+#include "isa_option.h"
 #include "sixpole/pace.h"
 #include "socketcan.h"
 #include "stats.h"
@@ -77,6 +78,13 @@ static void print_usage(FILE *out)
         "                           step 0) that `sixpole-sim run CONFIG --input FILE`\n"
         "                           replays bit for bit\n"
         "  -j, --stats-json FILE    write the stop summary to FILE as JSON\n"
+        "      --isa LEVEL          the highest instruction-set level the plant's step\n"
+        "                           may use: auto (default: the CPU's highest),\n"
+        "                           baseline (SSE2: the same bits on every x86-64\n"
+        "                           machine), x86-64-v3 or x86-64-v4; a level above the\n"
+        "                           CPU's is capped at it (the ready line names the level\n"
+        "                           taken). `sixpole-sim run --isa` with the same level\n"
+        "                           reproduces an --input-log bit for bit\n"
         "  -h, --help               this text\n"
         "\n"
         "When the socket is bound and the loop is about to start, one line beginning with\n"
@@ -620,7 +628,11 @@ typedef struct {
     long long cpu;
     int lock;
     int lockstep;
+    sp_isa_t isa;
 } options_t;
+
+/* Long options without a short one. */
+enum { opt_isa = 256 };
 
 static int bad_option(const char *what, const char *got)
 {
@@ -675,6 +687,11 @@ static int parse_option(int opt, const char *arg, options_t *o)
     case 'l': o->log_path = arg; return 0;
     case 'I': o->input_log_path = arg; return 0;
     case 'j': o->json_path = arg; return 0;
+    case opt_isa:
+        if (isa_option_parse(arg, &o->isa) != 0) {
+            return bad_option("--isa must be " ISA_OPTION_VALUES, arg);
+        }
+        return 0;
     case 'h': print_usage(stdout); return -1;
     default: break;
     }
@@ -697,6 +714,7 @@ static int parse_options(int argc, char **argv, options_t *o)
         {"log", required_argument, NULL, 'l'},
         {"input-log", required_argument, NULL, 'I'},
         {"stats-json", required_argument, NULL, 'j'},
+        {"isa", required_argument, NULL, opt_isa},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
@@ -705,6 +723,7 @@ static int parse_options(int argc, char **argv, options_t *o)
     memset(o, 0, sizeof *o);
     o->watchdog_timeout = -1.0;
     o->cpu = -1;
+    o->isa = SP_ISA_AUTO;
     optind = 1;
     while ((opt = getopt_long(argc, argv, "m:i:k:w:n:p:c:Ml:I:j:h", options, NULL)) != -1) {
         const int rc = parse_option(opt, optarg, o);
@@ -754,6 +773,7 @@ static int set_up(run_t *r, const options_t *o)
         r->cfg.can.watchdog_timeout_s = o->watchdog_timeout;
         override[sp_emu_key_watchdog_timeout] = "--watchdog-timeout";
     }
+    r->cfg.isa_limit = o->isa;
     r->cfg.can.lockstep = o->lockstep;
     r->lockstep = o->lockstep;
     r->max_steps = o->max_steps;

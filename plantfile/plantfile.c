@@ -333,6 +333,7 @@ static double param_value(const sp_component_t *c, sp_param_t param)
     case sp_param_gear:
     case sp_param_parent:
     case sp_param_lag:
+    case sp_param_isa:
     default: return 0.0;
     }
 }

@@ -87,6 +87,12 @@ class Discrete:
         self.n_states = kernel.n_states
         self.step_s = kernel.step_s
         self.angles = kernel.angles
+        self.kernel: str = kernel.kernel
+        """The step's kernel: 'dense' or 'banded' (sp_plant_kernel_str)."""
+        self.isa: str = kernel.isa
+        """The instruction set the step runs with (sp_plant_isa_str): 'x86-64-v4' or
+        'x86-64-v3' for a banded plant at those levels, else 'baseline' (or 'native' in
+        a SIXPOLE_NATIVE build)."""
         self._count = (4 if self.angles else 3) * self.n
         dtype = np.float32 if real == "float" else np.float64
         self.state = np.zeros(kernel.state_len, dtype=dtype)

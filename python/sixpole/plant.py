@@ -26,9 +26,21 @@ if TYPE_CHECKING:
 
 Method = Literal["zoh", "tustin", "component"]
 Real = Literal["double", "float"]
+Isa = Literal["auto", "baseline", "x86-64-v3", "x86-64-v4"]
 TransientKind = Literal["step", "impulse"]
 
 METHODS: dict[str, int] = {"zoh": 0, "tustin": 1, "component": 2}
+ISAS: dict[str, int] = {
+    "auto": _core.ISA_AUTO,
+    "baseline": _core.ISA_BASELINE,
+    "x86-64-v3": _core.ISA_X86_64_V3,
+    "x86-64-v4": _core.ISA_X86_64_V4,
+}
+"""The limits on the step's instruction-set level (sp_plant_options_t.isa_limit): the
+highest level the step may use. auto takes the CPU's highest; baseline (SSE2) gives the
+same bits on every x86-64 machine, those of `sixpole-sim run --isa baseline` and of a
+library built without SIXPOLE_DISPATCH; a level above the CPU's is capped at the CPU's
+(Discrete.isa names the level taken)."""
 DEFAULT_SECTIONS = ("can",)
 """Top-level sections besides `step` and `masses` that load() accepts by default: the
 emulator's `can:` (its business; an emulator configuration is a plant file plus it)."""
@@ -167,7 +179,7 @@ class Plant:
             _core.validate(self._components(), self.angles)
         except _core.InitError as exc:
             raise _param_error(self.masses, *exc.args) from None
-        self._kernels: dict[tuple[str, str], _core.Kernel] = {}
+        self._kernels: dict[tuple[str, str, str], _core.Kernel] = {}
 
     @staticmethod
     def _resolve(masses: Sequence[Mass], i: int, parent: int | str | None) -> int | None:
@@ -203,17 +215,27 @@ class Plant:
 
     # ---- discretisation and simulation (sixpole.discrete) ----
 
-    def _kernel(self, method: str, real: str) -> _core.Kernel:
+    def _kernel(self, method: str, real: str, isa: str = "auto") -> _core.Kernel:
         if method not in METHODS:
             raise ValueError(f"method {method!r}: expected one of {', '.join(METHODS)}")
         if real not in ("double", "float"):
             raise ValueError(f"real {real!r}: expected 'double' or 'float'")
-        key = (method, real)
+        if not isinstance(isa, str) or isa not in ISAS:
+            raise ValueError(
+                f"isa {isa!r}: expected one of {', '.join(repr(k) for k in ISAS)} (the highest "
+                "instruction-set level the step may use)"
+            )
+        key = (method, real, isa)
         kernel = self._kernels.get(key)
         if kernel is None:
             try:
                 kernel = _core.discretise(
-                    self._components(), self.step_s, METHODS[method], self.angles, real == "float"
+                    self._components(),
+                    self.step_s,
+                    METHODS[method],
+                    self.angles,
+                    real == "float",
+                    ISAS[isa],
                 )
             except _core.InitError as exc:
                 status, mass, param = exc.args
@@ -236,14 +258,18 @@ class Plant:
             self._kernels[key] = kernel
         return kernel
 
-    def discretise(self, method: Method = "zoh", real: Real = "double") -> Discrete:
+    def discretise(
+        self, method: Method = "zoh", real: Real = "double", *, isa: Isa = "auto"
+    ) -> Discrete:
         """The plant discretised by the library (zoh: exact under a zero-order hold;
         tustin; component: Lutskiv and Stasenko's component-wise scheme) for the
-        kernel's real type, with its own state from zero. Warns StabilityWarning when a
-        pole is on or outside the unit circle."""
+        kernel's real type, with its own state from zero. isa limits the step's
+        instruction-set level (see ISAS; 'baseline' for the same bits on every machine;
+        Discrete.isa names the level taken). Warns StabilityWarning when a pole is on or
+        outside the unit circle."""
         from sixpole.discrete import Discrete
 
-        return Discrete(self, self._kernel(method, real), method, real)
+        return Discrete(self, self._kernel(method, real, isa), method, real)
 
     def simulate(
         self,
@@ -251,13 +277,15 @@ class Plant:
         w0: npt.ArrayLike | None = None,
         method: Method = "zoh",
         real: Real = "double",
+        *,
+        isa: Isa = "auto",
     ) -> Run:
         """Simulates from the zero state: u (steps, n) drive torques (N m), row k held
         over [kT, (k+1)T); w0 the speed source (rad/s; None: 0, a number, or one value
         per step). The result has steps + 1 rows, row k at t = kT with the direct terms
         of input row k (the last row with the last input row): `sixpole-sim run`'s
-        timing, bit for bit."""
-        return self.discretise(method, real).simulate(u, w0)
+        timing, bit for bit (with the same --isa as isa)."""
+        return self.discretise(method, real, isa=isa).simulate(u, w0)
 
     # ---- analysis ----
 

@@ -116,6 +116,8 @@ typedef struct {
     int status;
     int method;
     double step_s;
+    const char *isa;
+    const char *kernel;
 } kernel_object;
 
 static void kernel_dealloc(PyObject *self)
@@ -364,6 +366,12 @@ static PyObject *kernel_get_int(PyObject *self, void *closure)
     if (strcmp(name, "real_float") == 0) {
         return PyBool_FromLong(ko->real_float);
     }
+    if (strcmp(name, "isa") == 0) {
+        return PyUnicode_FromString(ko->isa);
+    }
+    if (strcmp(name, "kernel") == 0) {
+        return PyUnicode_FromString(ko->kernel);
+    }
     return PyFloat_FromDouble(ko->step_s);
 }
 
@@ -376,6 +384,8 @@ static PyGetSetDef kernel_getset[] = {
     {"method", kernel_get_int, NULL, NULL, "method"},
     {"real_float", kernel_get_int, NULL, NULL, "real_float"},
     {"step_s", kernel_get_int, NULL, NULL, "step_s"},
+    {"isa", kernel_get_int, NULL, NULL, "isa"},
+    {"kernel", kernel_get_int, NULL, NULL, "kernel"},
     {NULL, NULL, NULL, NULL, NULL},
 };
 
@@ -400,8 +410,9 @@ static PyObject *core_discretise(PyObject *self, PyObject *args)
     int method;
     int angles;
     int real_float;
-    if (!PyArg_ParseTuple(args, "Odipp:discretise", &seq, &step_s, &method, &angles,
-                          &real_float)) {
+    int isa;
+    if (!PyArg_ParseTuple(args, "Odippi:discretise", &seq, &step_s, &method, &angles,
+                          &real_float, &isa)) {
         return NULL;
     }
     sp_component_t comps[SP_MAX_MASSES];
@@ -413,8 +424,9 @@ static PyObject *core_discretise(PyObject *self, PyObject *args)
     int status = SP_OK;
     void *k;
     PyThreadState *unlocked = PyEval_SaveThread();
-    k = real_float ? (void *)pyk_new_float(comps, n, angles, step_s, method, &status, &diag)
-                   : (void *)pyk_new_double(comps, n, angles, step_s, method, &status, &diag);
+    k = real_float
+            ? (void *)pyk_new_float(comps, n, angles, step_s, method, isa, &status, &diag)
+            : (void *)pyk_new_double(comps, n, angles, step_s, method, isa, &status, &diag);
     PyEval_RestoreThread(unlocked);
     if (k == NULL) {
         if (status == SP_ERR_STORAGE) {
@@ -439,6 +451,8 @@ static PyObject *core_discretise(PyObject *self, PyObject *args)
     ko->status = status;
     ko->method = method;
     ko->step_s = step_s;
+    ko->isa = real_float ? pyk_isa_float(k) : pyk_isa_double(k);
+    ko->kernel = real_float ? pyk_kernel_float(k) : pyk_kernel_double(k);
     return (PyObject *)ko;
 }
 
@@ -806,7 +820,7 @@ static PyObject *core_status_str(PyObject *self, PyObject *arg)
 
 static PyMethodDef core_methods[] = {
     {"discretise", core_discretise, METH_VARARGS,
-     "discretise(components, step_s, method, angles, real_float) -> Kernel"},
+     "discretise(components, step_s, method, angles, real_float, isa) -> Kernel"},
     {"validate", core_validate, METH_VARARGS, "validate(components, angles)"},
     {"chain_model", core_chain_model, METH_VARARGS, "chain_model(components, a, b) -> nx"},
     {"transient", core_transient, METH_VARARGS, "transient(component, kind, t, out)"},
@@ -856,7 +870,12 @@ PyMODINIT_FUNC PyInit__core(void)
         PyModule_AddIntConstant(m, "ERR_NUMERIC", SP_ERR_NUMERIC) != 0 ||
         PyModule_AddIntConstant(m, "ERR_ARGUMENT", SP_ERR_ARGUMENT) != 0 ||
         PyModule_AddIntConstant(m, "PARAM_GEAR", sp_param_gear) != 0 ||
-        PyModule_AddIntConstant(m, "PARAM_PARENT", sp_param_parent) != 0) {
+        PyModule_AddIntConstant(m, "PARAM_PARENT", sp_param_parent) != 0 ||
+        PyModule_AddIntConstant(m, "PARAM_ISA", sp_param_isa) != 0 ||
+        PyModule_AddIntConstant(m, "ISA_AUTO", (int)SP_ISA_AUTO) != 0 ||
+        PyModule_AddIntConstant(m, "ISA_BASELINE", sp_isa_baseline) != 0 ||
+        PyModule_AddIntConstant(m, "ISA_X86_64_V3", sp_isa_x86_64_v3) != 0 ||
+        PyModule_AddIntConstant(m, "ISA_X86_64_V4", sp_isa_x86_64_v4) != 0) {
         Py_DECREF(m);
         return NULL;
     }

@@ -34,8 +34,8 @@ struct pyk_double {
 /* The plant with room for the banded kernel and, when dense_room is set, for the dense
  * one too; NULL with *status SP_ERR_STORAGE when memory ran out or the plant needs room
  * it was not given. */
-static pyk_t *init_with(const sp_chain_t *chain, double step_s, int method, int dense_room,
-                        int *status, sp_diag_t *diag)
+static pyk_t *init_with(const sp_chain_t *chain, double step_s, int method, int isa,
+                        int dense_room, int *status, sp_diag_t *diag)
 {
     const int n = chain->n_masses;
     size_t len = (size_t)SP_BAND_COEFF_LEN(n);
@@ -57,8 +57,10 @@ static pyk_t *init_with(const sp_chain_t *chain, double step_s, int method, int 
     const uintptr_t at = (uintptr_t)block;
     k->block = block;
     k->coeff = (sp_real_t *)(void *)(at + (PYK_ALIGN - at % PYK_ALIGN) % PYK_ALIGN);
-    *status = sp_plant_init(&k->plant, chain, step_s, (sp_method_t)method, k->coeff, len, work,
-                            work_len, diag);
+    sp_plant_options_t options = SP_PLANT_OPTIONS_DEFAULT;
+    options.isa_limit = (sp_isa_t)isa;
+    *status = sp_plant_init_options(&k->plant, chain, step_s, (sp_method_t)method, &options,
+                                    k->coeff, len, work, work_len, diag);
     free(work);
     if (*status < 0) {
         free(block);
@@ -69,7 +71,7 @@ static pyk_t *init_with(const sp_chain_t *chain, double step_s, int method, int 
 }
 
 pyk_t *PYK(new)(const sp_component_t *components, int n, int angles, double step_s,
-                int method, int *status, sp_diag_t *diag)
+                int method, int isa, int *status, sp_diag_t *diag)
 {
     diag->mass = 0;
     diag->param = sp_param_none;
@@ -85,11 +87,11 @@ pyk_t *PYK(new)(const sp_component_t *components, int n, int angles, double step
      * ten times the banded step at 32 masses. A longer plant that the banded kernel
      * refuses (a tree no order makes banded, a dense-only method) gets the dense room. */
     const sp_chain_t chain = {components, n, angles};
-    pyk_t *k = init_with(&chain, step_s, method, n <= PYK_DENSE_MAX, status, diag);
+    pyk_t *k = init_with(&chain, step_s, method, isa, n <= PYK_DENSE_MAX, status, diag);
     if (k == NULL && *status == SP_ERR_STORAGE && n > PYK_DENSE_MAX) {
         diag->mass = 0;
         diag->param = sp_param_none;
-        k = init_with(&chain, step_s, method, 1, status, diag);
+        k = init_with(&chain, step_s, method, isa, 1, status, diag);
     }
     return k;
 }
@@ -98,6 +100,16 @@ void PYK(free)(pyk_t *k)
 {
     free(k->block);
     free(k);
+}
+
+const char *PYK(isa)(const pyk_t *k)
+{
+    return sp_plant_isa_str(&k->plant);
+}
+
+const char *PYK(kernel)(const pyk_t *k)
+{
+    return sp_plant_kernel_str(&k->plant);
 }
 
 int PYK(states)(const pyk_t *k)

@@ -12,13 +12,21 @@
 typedef struct pyk_double pyk_double_t;
 typedef struct pyk_float pyk_float_t;
 
-/* Discretises n components (angles 0 or 1) for step_s with method. Returns the plant, or
- * NULL with the reason in *status and *diag (SP_ERR_STORAGE when memory ran out); on
- * success *status is SP_OK or the warning of sp_plant_init. */
+/* Discretises n components (angles 0 or 1) for step_s with method, the step's
+ * instruction-set level limited to isa (sp_plant_options_t.isa_limit: an sp_isa_t or
+ * SP_ISA_AUTO). Returns the plant, or NULL with the reason in *status and *diag
+ * (SP_ERR_STORAGE when memory ran out); on success *status is SP_OK or the warning of
+ * sp_plant_init. */
 pyk_double_t *pyk_new_double(const sp_component_t *components, int n, int angles,
-                             double step_s, int method, int *status, sp_diag_t *diag);
+                             double step_s, int method, int isa, int *status, sp_diag_t *diag);
 pyk_float_t *pyk_new_float(const sp_component_t *components, int n, int angles, double step_s,
-                           int method, int *status, sp_diag_t *diag);
+                           int method, int isa, int *status, sp_diag_t *diag);
+/* The instruction set the plant's step runs with (sp_plant_isa_str) and its kernel
+ * (sp_plant_kernel_str), static text. */
+const char *pyk_isa_double(const pyk_double_t *k);
+const char *pyk_isa_float(const pyk_float_t *k);
+const char *pyk_kernel_double(const pyk_double_t *k);
+const char *pyk_kernel_float(const pyk_float_t *k);
 void pyk_free_double(pyk_double_t *k);
 void pyk_free_float(pyk_float_t *k);
 int pyk_states_double(const pyk_double_t *k);

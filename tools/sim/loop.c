@@ -24,9 +24,10 @@ static sp_drive_t drive_state;
 #define SIM_DENSE_MAX 128
 
 static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
-                   const pf_scenario_t *scenario, const char *plant_path, int method, int angles,
-                   const double *inputs, long rows, long steps, int format, FILE *out,
-                   sp_real_t *coeff, size_t coeff_len, double *work, size_t work_len);
+                   const pf_scenario_t *scenario, const char *plant_path, int method,
+                   sp_isa_t isa, int angles, const double *inputs, long rows, long steps,
+                   int format, FILE *out, sp_real_t *coeff, size_t coeff_len, double *work,
+                   size_t work_len);
 static sp_scenario_t scenario_state;
 
 /* 1 when a freeze or offset of the scenario names the signal of mass. */
@@ -145,8 +146,8 @@ static void drive_problem(const char *plant_path, const pf_plant_t *plant,
 }
 
 int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const pf_scenario_t *scenario,
-             const char *plant_path, int method, int angles, const double *inputs, long rows,
-             long steps, int format, FILE *out)
+             const char *plant_path, int method, sp_isa_t isa, int angles,
+             const double *inputs, long rows, long steps, int format, FILE *out)
 {
     const int n = plant->n_masses;
     const int lagged = pdrive != NULL && pdrive->present && pdrive->cfg.n_actuators > 0;
@@ -164,8 +165,8 @@ int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const pf_scenari
     if (coeff == NULL || work == NULL) {
         fprintf(stderr, "%s: out of memory for a plant of %d masses\n", plant_path, n);
     } else {
-        result = sim_run(plant, pdrive, scenario, plant_path, method, angles, inputs, rows, steps,
-                         format, out, coeff, coeff_len, work, work_len);
+        result = sim_run(plant, pdrive, scenario, plant_path, method, isa, angles, inputs, rows,
+                         steps, format, out, coeff, coeff_len, work, work_len);
     }
     free(work);
     free(coeff);
@@ -173,9 +174,10 @@ int SIM_LOOP(const pf_plant_t *plant, const pf_drive_t *pdrive, const pf_scenari
 }
 
 static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
-                   const pf_scenario_t *scenario, const char *plant_path, int method, int angles,
-                   const double *inputs, long rows, long steps, int format, FILE *out,
-                   sp_real_t *coeff, size_t coeff_len, double *work, size_t work_len)
+                   const pf_scenario_t *scenario, const char *plant_path, int method,
+                   sp_isa_t isa, int angles, const double *inputs, long rows, long steps,
+                   int format, FILE *out, sp_real_t *coeff, size_t coeff_len, double *work,
+                   size_t work_len)
 {
     const int with_drive = pdrive != NULL && pdrive->present;
     const int faults = scenario != NULL && scenario->n_faults > 0;
@@ -207,9 +209,11 @@ static int sim_run(const pf_plant_t *plant, const pf_drive_t *pdrive,
     sp_diag_t diag;
     sp_nl_t nl;
     sp_real_t *nl_coeff = NULL;
-    const int status = sp_plant_init_lags(&p, &chain, with_drive ? lags : NULL, plant->step_s,
-                                          (sp_method_t)method, coeff, coeff_len,
-                                          work, work_len, &diag);
+    sp_plant_options_t options = SP_PLANT_OPTIONS_DEFAULT;
+    options.lag_time_constant_s = with_drive ? lags : NULL;
+    options.isa_limit = isa;
+    const int status = sp_plant_init_options(&p, &chain, plant->step_s, (sp_method_t)method,
+                                             &options, coeff, coeff_len, work, work_len, &diag);
     if (status == SP_ERR_PARAMETER && diag.param == sp_param_parent &&
         method == sp_method_component) {
         fprintf(stderr,

@@ -7,6 +7,7 @@
 #include "pf_drive.h"
 #include "plantfile.h"
 #include "scenario_file.h"
+#include "sixpole/sixpole.h"
 
 /* With drive->present, the commands go through the drive's actuators and the rows get
  * tau_act_<i>, w_meas_<i> and theta_meas_<i> appended (output.h). Inputs are `rows` rows of SP_NU(n) doubles; row k is held over step k, the last row
@@ -18,14 +19,15 @@
  * every mass they name gets, while the plant's own columns stay the true values); its
  * frame faults need a bus and are reported as not acting. Returns 0, or 1 with a message
  * on stderr when the plant cannot be discretised, the scenario is refused or the output
- * not written. */
+ * not written. isa is the limit on the step's instruction-set level
+ * (sp_plant_options_t.isa_limit). */
 int sim_loop_double(const pf_plant_t *plant, const pf_drive_t *drive,
                     const pf_scenario_t *scenario, const char *plant_path, int method,
-                    int angles, const double *inputs, long rows, long steps, int format,
+                    sp_isa_t isa, int angles, const double *inputs, long rows, long steps, int format,
                     FILE *out);
 int sim_loop_float(const pf_plant_t *plant, const pf_drive_t *drive,
                    const pf_scenario_t *scenario, const char *plant_path, int method,
-                   int angles, const double *inputs, long rows, long steps, int format,
+                   sp_isa_t isa, int angles, const double *inputs, long rows, long steps, int format,
                    FILE *out);
 
 #endif

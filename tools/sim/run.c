@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "isa_option.h"
 #include "inputs.h"
 #include "loop.h"
 #include "output.h"
@@ -15,6 +16,7 @@ static void print_usage(FILE *out)
         "Usage: sixpole-sim run PLANT.yaml [--input U.csv] [--steps N]\n"
         "                      [--method zoh|tustin|component] [--real double|float]\n"
         "                      [--angles] [--format csv|npy]\n"
+        "                      [--isa auto|baseline|x86-64-v3|x86-64-v4]\n"
         "\n"
         "Simulates the chain of PLANT.yaml from the zero state at its fixed step T and\n"
         "prints CSV on stdout with the header\n"
@@ -46,8 +48,18 @@ static void print_usage(FILE *out)
         "                      the column order is the CSV header's), many times\n"
         "                      faster than CSV for long runs: sixpole-sim run ... -f npy\n"
         "                      > out.npy\n"
+        "      --isa L         the highest instruction-set level the step may use:\n"
+        "                      auto (default: the CPU's highest), baseline (SSE2),\n"
+        "                      x86-64-v3 (AVX2, FMA) or x86-64-v4 (AVX-512). Levels\n"
+        "                      round differently in the last bits; baseline gives the\n"
+        "                      same bits on every x86-64 machine (and those of a build\n"
+        "                      without SIXPOLE_DISPATCH, of the Python package and the\n"
+        "                      FMU at baseline), at some cost in speed. A level above\n"
+        "                      the CPU's is capped at the CPU's; the kernel note on\n"
+        "                      stderr names the level taken\n"
         "  -h, --help          this text\n"
-        "\n"
+        "\n");
+    fprintf(out,
         "A plant file with the drive's sections (actuator:, sensors:, seed:,\n"
         "load_profile:, see README) runs the commands through the actuators and the\n"
         "load profile, and appends tau_act_<i> (the torque the actuator of mass i\n"
@@ -70,16 +82,20 @@ static void print_usage(FILE *out)
         "arguments.\n");
 }
 
+/* Long options without a short one. */
+enum { opt_isa = 256 };
+
 int sim_run(int argc, char **argv)
 {
     static const struct option opts[] = {
         {"input", required_argument, NULL, 'i'},  {"steps", required_argument, NULL, 'n'},
         {"method", required_argument, NULL, 'm'}, {"real", required_argument, NULL, 'r'},
         {"angles", no_argument, NULL, 'a'},       {"format", required_argument, NULL, 'f'},
-        {"help", no_argument, NULL, 'h'},
+        {"isa", required_argument, NULL, opt_isa}, {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
     const char *input = NULL;
+    sp_isa_t isa = SP_ISA_AUTO;
     long steps = -1;
     int method = sp_method_zoh;
     int use_float = 0;
@@ -132,6 +148,13 @@ int sim_run(int argc, char **argv)
                 format = sim_npy;
             } else {
                 fprintf(stderr, "sixpole-sim run: --format %s: expected csv or npy\n", optarg);
+                return 2;
+            }
+            break;
+        case opt_isa:
+            if (isa_option_parse(optarg, &isa) != 0) {
+                fprintf(stderr, "sixpole-sim run: --isa %s: expected " ISA_OPTION_VALUES "\n",
+                        optarg);
                 return 2;
             }
             break;
@@ -192,10 +215,10 @@ int sim_run(int argc, char **argv)
         fprintf(stderr, "sixpole-sim run: note: stdout keeps its default buffering\n");
     }
     const int status =
-        use_float ? sim_loop_float(&plant, &drive, &scenario, plant_path, method, angles, inputs,
-                                   rows, steps, (int)format, stdout)
-                  : sim_loop_double(&plant, &drive, &scenario, plant_path, method, angles, inputs,
-                                    rows, steps, (int)format, stdout);
+        use_float ? sim_loop_float(&plant, &drive, &scenario, plant_path, method, isa, angles,
+                                   inputs, rows, steps, (int)format, stdout)
+                  : sim_loop_double(&plant, &drive, &scenario, plant_path, method, isa, angles,
+                                    inputs, rows, steps, (int)format, stdout);
     sim_inputs_free(&table);
     pf_drive_free(&drive);
     if (fflush(stdout) != 0 || ferror(stdout)) {

@@ -441,6 +441,24 @@ sp_status_t sp_plant_init_isa(sp_plant_t *plant, const sp_chain_t *chain, double
                       storage_len, work, work_len, diag);
 }
 
+sp_status_t sp_plant_init_options(sp_plant_t *plant, const sp_chain_t *chain, double step_s,
+                                  sp_method_t method, const sp_plant_options_t *options,
+                                  sp_real_t *storage, size_t storage_len, double *work,
+                                  size_t work_len, sp_diag_t *diag)
+{
+    const sp_plant_options_t defaults = SP_PLANT_OPTIONS_DEFAULT;
+    const sp_plant_options_t *o = options != NULL ? options : &defaults;
+    /* Read as an int: a value outside the enumeration is what is being checked for. */
+    const int limit = (int)o->isa_limit;
+    if (limit < (int)sp_isa_baseline || limit > (int)SP_ISA_AUTO) {
+        set_diag(diag, 0, sp_param_isa);
+        return SP_ERR_ARGUMENT;
+    }
+    return plant_init(plant, chain, o->lag_time_constant_s, step_s, method, o->kernel,
+                      limit == (int)SP_ISA_AUTO ? SP_BAND_ISA_DEFAULT : o->isa_limit, storage,
+                      storage_len, work, work_len, diag);
+}
+
 const char *sp_plant_kernel_str(const sp_plant_t *plant)
 {
     return plant != NULL && plant->kernel == sp_kernel_banded ? "banded" : "dense";

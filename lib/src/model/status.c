@@ -32,6 +32,7 @@ const char *sp_param_name(sp_param_t param)
     case sp_param_backlash: return "backlash";
     case sp_param_coulomb: return "coulomb";
     case sp_param_stiction: return "stiction";
+    case sp_param_isa: return "instruction-set level";
     default: return "unknown parameter";
     }
 }

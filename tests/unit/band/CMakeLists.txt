@@ -10,3 +10,15 @@ foreach(_variant sixpole sixpole_float)
   target_link_libraries(test_band_isa_${_variant} PRIVATE sixpole::${_variant} sixpole_warnings)
   add_test(NAME band_isa_${_variant} COMMAND test_band_isa_${_variant})
 endforeach()
+
+# The public limit on the level (sp_plant_init_options) against the internal forcing.
+foreach(_variant sixpole sixpole_float)
+  add_executable(test_isa_option_${_variant} test_isa_option.c)
+  target_include_directories(test_isa_option_${_variant} PRIVATE
+                             ${PROJECT_SOURCE_DIR}/lib/src/model)
+  target_compile_definitions(test_isa_option_${_variant} PRIVATE
+                             SP_TEST_DISPATCH=$<BOOL:${SIXPOLE_DISPATCH}>)
+  target_link_libraries(test_isa_option_${_variant} PRIVATE sixpole::${_variant}
+                        sixpole_warnings)
+  add_test(NAME isa_option_${_variant} COMMAND test_isa_option_${_variant})
+endforeach()

@@ -241,6 +241,7 @@ static unsigned param_base(sp_param_t p)
     case sp_param_backlash:
     case sp_param_coulomb:
     case sp_param_stiction:
+    case sp_param_isa:
     default:
         return 0u;
     }
