@@ -63,6 +63,8 @@ class Kernel:
         w0_rows: int,
         steps: int,
         out: Buffer,
+        t: Buffer,
+        k0: int,
         /,
     ) -> None: ...
     def discrete(self, ad: Buffer, bd: Buffer, /) -> None: ...

@@ -168,9 +168,10 @@ class Discrete:
         steps = torques.shape[0]
         source = self._source(w0, steps)
         out = np.empty((steps + 1, self._count))
-        self._kernel.run(self.state, torques, steps, source, source.shape[0], steps, out)
+        # t = (k + arange(steps + 1)) * T, written by the run's loop.
+        t = np.empty(steps + 1)
+        self._kernel.run(self.state, torques, steps, source, source.shape[0], steps, out, t, self.k)
         n = self.n
-        t = (self.k + np.arange(steps + 1)) * self.step_s
         self.k += steps
         return Run(
             t=t,

@@ -204,7 +204,10 @@ static PyObject *kernel_run(PyObject *self, PyObject *args)
     Py_ssize_t w0_rows;
     Py_ssize_t steps;
     PyObject *oo;
-    if (!PyArg_ParseTuple(args, "OOnOnnO:run", &xo, &to, &rows, &wo, &w0_rows, &steps, &oo)) {
+    PyObject *tso;
+    long long k0;
+    if (!PyArg_ParseTuple(args, "OOnOnnOOL:run", &xo, &to, &rows, &wo, &w0_rows, &steps, &oo,
+                          &tso, &k0)) {
         return NULL;
     }
     if (rows < 0 || w0_rows < 0 || steps < 0) {
@@ -234,19 +237,28 @@ static PyObject *kernel_run(PyObject *self, PyObject *args)
         PyBuffer_Release(&w0);
         return NULL;
     }
+    Py_buffer ts;
+    if (get_buffer(tso, &ts, 'd', steps + 1, 1, "times") != 0) {
+        PyBuffer_Release(&x);
+        PyBuffer_Release(&tau);
+        PyBuffer_Release(&w0);
+        PyBuffer_Release(&out);
+        return NULL;
+    }
     PyThreadState *unlocked = PyEval_SaveThread();
     if (ko->real_float) {
         pyk_run_float(ko->k, x.buf, tau.buf, (long)rows, w0.buf, (long)w0_rows, (long)steps,
-                      out.buf, (int)count);
+                      out.buf, (int)count, ts.buf, k0);
     } else {
         pyk_run_double(ko->k, x.buf, tau.buf, (long)rows, w0.buf, (long)w0_rows, (long)steps,
-                       out.buf, (int)count);
+                       out.buf, (int)count, ts.buf, k0);
     }
     PyEval_RestoreThread(unlocked);
     PyBuffer_Release(&x);
     PyBuffer_Release(&tau);
     PyBuffer_Release(&w0);
     PyBuffer_Release(&out);
+    PyBuffer_Release(&ts);
     return Py_NewRef(Py_None);
 }
 
@@ -334,7 +346,8 @@ static PyObject *kernel_angle(PyObject *self, PyObject *args)
 static PyMethodDef kernel_methods[] = {
     {"zero", kernel_zero, METH_O, "zero(state): writes the zero state"},
     {"step", kernel_step, METH_VARARGS, "step(state, u, y): one step"},
-    {"run", kernel_run, METH_VARARGS, "run(state, tau, rows, w0, w0_rows, steps, out): a run"},
+    {"run", kernel_run, METH_VARARGS,
+     "run(state, tau, rows, w0, w0_rows, steps, out, t, k0): a run and its times"},
     {"discrete", kernel_discrete, METH_VARARGS, "discrete(ad, bd): Ad and Bd"},
     {"output_map", kernel_output_map, METH_VARARGS, "output_map(c, d): C and D"},
     {"angle", kernel_angle, METH_VARARGS, "angle(state, mass): (turns, fraction)"},

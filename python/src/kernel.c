@@ -140,9 +140,10 @@ void PYK(step)(const pyk_t *k, void *x, const double *u, double *y, int count)
 }
 
 void PYK(run)(const pyk_t *k, void *x, const double *tau, long rows, const double *w0,
-              long w0_rows, long steps, double *out, int count)
+              long w0_rows, long steps, double *out, int count, double *t, long long k0)
 {
     const sp_plant_t *p = &k->plant;
+    const double step_s = p->step_s;
     const int n = p->n_masses;
     const int nu = SP_NU(n);
     sp_real_t *state = x;
@@ -184,6 +185,14 @@ void PYK(run)(const pyk_t *k, void *x, const double *tau, long rows, const doubl
         }
     }
     fast_float_end(csr);
+    /* The times in one pass that vectorises, rather than numpy's two over fresh arrays
+     * (about a nanosecond a step at one mass). The count in double is exact below 2^53
+     * steps, so each value is (double)(k0 + row), as numpy converts it. */
+    double count_d = (double)k0;
+    for (long row = 0; row <= steps; ++row) {
+        t[row] = count_d * step_s;
+        count_d += 1.0;
+    }
 }
 
 int PYK(discrete)(const pyk_t *k, double *ad, double *bd)

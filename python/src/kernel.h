@@ -44,12 +44,16 @@ void pyk_step_float(const pyk_float_t *k, void *x, const double *u, double *y, i
 /* sixpole-sim run's timing from state x: `rows` rows of n torques in tau and w0_rows
  * values of w_0 in w0 (row j held over step j, the last row over any later step; 0 rows:
  * zero), steps + 1 output rows of count values in out, row j at t = j T with the direct
- * terms of its input row. x advances by `steps` steps (the last row is read from a copy),
- * so a run continued from x carries on where this one stopped. */
+ * terms of its input row, and its time t[j] = (double)(k0 + j) * T (numpy's
+ * (k0 + arange(steps + 1)) * T, bit for bit: an exact conversion, one rounded product).
+ * x advances by `steps` steps (the last row is read from a copy), so a run continued from
+ * x carries on where this one stopped. */
 void pyk_run_double(const pyk_double_t *k, void *x, const double *tau, long rows,
-                    const double *w0, long w0_rows, long steps, double *out, int count);
+                    const double *w0, long w0_rows, long steps, double *out, int count,
+                    double *t, long long k0);
 void pyk_run_float(const pyk_float_t *k, void *x, const double *tau, long rows,
-                   const double *w0, long w0_rows, long steps, double *out, int count);
+                   const double *w0, long w0_rows, long steps, double *out, int count,
+                   double *t, long long k0);
 
 /* Ad[nx*nx] and Bd[nx*SP_NU(n)] from the stored coefficients (sp_plant_discrete). */
 int pyk_discrete_double(const pyk_double_t *k, double *ad, double *bd);
