@@ -32,6 +32,7 @@ from fmpy.fmi2 import (
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
+import sixpole
 from conftest import REPO, plant_yaml
 
 Masses = list[dict[str, object]]
@@ -111,8 +112,9 @@ def sim_reference(
     tmp_path: Path,
     columns: Mapping[str, Sequence[float]],
     angles: bool = False,
+    options: Sequence[str] = (),
 ) -> np.ndarray:
-    """`sixpole-sim run --format npy` on plant with per-plant-step input columns."""
+    """`sixpole-sim run --format npy OPTIONS` on plant with per-plant-step input columns."""
     names = list(columns)
     steps = len(columns[names[0]])
     csv = tmp_path / f"{plant.stem}-input.csv"
@@ -123,6 +125,7 @@ def sim_reference(
     args = [str(sixpole_sim), "run", str(plant), "--input", str(csv), "--format", "npy"]
     if angles:
         args.append("--angles")
+    args += options
     out = tmp_path / f"{plant.stem}-sim.npy"
     with out.open("wb") as f:
         subprocess.run(args, stdout=f, check=True, timeout=120)
@@ -677,6 +680,59 @@ def test_banded_plant_is_sixpole_sims_bit_for_bit(
     for column, name in enumerate(names, start=1):
         assert np.array_equal(result[name], ref[:, column]), name
     assert np.max(np.abs(ref[:, 1 : n + 1])) > 0.1, "the run should move the masses"
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_isa_baseline_is_sixpole_sims_and_pythons_bits(
+    fmi: int, build_fmu: FmuBuilder, sixpole_sim: Path, tmp_path: Path
+) -> None:
+    """sixpole-fmu --isa baseline: the banded 64-mass chain's outputs are those of
+    `sixpole-sim run --isa baseline` and of the package's isa="baseline", bit for bit (three
+    builds of the library's sources at one level). The default FMU (auto, the CPU's level)
+    differs from it where the CPU is above the baseline, at rounding level only."""
+    n, k, intervals = 64, 4, 60
+    plant = write_plant_file(tmp_path / "isa.yaml", PLANT_STEP, banded_masses(n, False))
+    h = k * PLANT_STEP
+    cols = held_inputs(np.random.default_rng(5), n, intervals, k, w0=0.0)
+    names = output_names(n)
+    runs = {}
+    for isa in ("baseline", "auto"):
+        fmu = build_fmu(plant, fmi, "--isa", isa)
+        result = simulate_fmu(
+            str(fmu),
+            stop_time=intervals * h,
+            output_interval=h,
+            input=fmpy_signal(cols, k, h),
+            output=names,
+        )
+        got = np.column_stack([result[name] for name in names])
+        ref = sim_reference(sixpole_sim, plant, tmp_path, cols, options=["--isa", isa])[::k, 1:]
+        assert np.array_equal(got, ref), isa
+        u = np.column_stack([cols[f"tau_{i}"] for i in range(1, n + 1)])
+        py = sixpole.load(plant).simulate(u, cols["w0"], isa=isa).columns()[::k, 1:]
+        assert np.array_equal(got, py), isa
+        runs[isa] = got
+    base, auto = runs["baseline"], runs["auto"]
+    assert np.max(np.abs(base[:, :n])) > 0.1, "the run should move the masses"
+    level = sixpole.load(plant).discretise().isa
+    assert (not np.array_equal(base, auto)) == (level != "baseline"), level
+    assert np.max(np.abs(auto - base)) <= 1e-14 * np.max(np.abs(base))
+
+
+def test_isa_option_is_checked(sixpole_fmu: Path, tmp_path: Path) -> None:
+    plant = write_plant_file(tmp_path / "p.yaml", PLANT_STEP, banded_masses(2, False))
+    proc = subprocess.run(
+        [str(sixpole_fmu), str(plant), "-o", str(tmp_path / "p.fmu"), "--isa", "sse4"],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=60,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr == (
+        "sixpole-fmu: --isa sse4: expected auto, baseline, x86-64-v3 or x86-64-v4\n"
+    )
+    assert not (tmp_path / "p.fmu").exists()
 
 
 @pytest.mark.parametrize("fmi", [2, 3])

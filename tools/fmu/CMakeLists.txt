@@ -148,5 +148,5 @@ ${fmu_entries}};
 add_executable(sixpole-fmu main.c describe.c package.c)
 target_include_directories(sixpole-fmu PRIVATE ${CMAKE_CURRENT_BINARY_DIR} ${fmu_runtime_dir})
 target_link_libraries(sixpole-fmu PRIVATE sixpole_plantfile sixpole::sixpole PkgConfig::LIBZIP
-                      sixpole_warnings)
+                      sixpole_host_common sixpole_warnings)
 add_dependencies(sixpole-fmu sixpole_fmu2 sixpole_fmu3)

@@ -89,7 +89,8 @@ void fmu_describe_resource(fmu_spec_t *spec, fmu_text_t *out)
 {
     const pf_plant_t *p = spec->plant;
     fmu_text_t body = {NULL, 0, 0, 0};
-    fmu_text_printf(&body, "masses %d\nangles %d\n", p->n_masses, spec->angles);
+    fmu_text_printf(&body, "masses %d\nangles %d\nisa %d\n", p->n_masses, spec->angles,
+                    (int)spec->isa);
     fmu_text_printf(&body, "step 0x%016llx\n", (unsigned long long)double_bits(p->step_s));
     for (int i = 0; i < p->n_masses; ++i) {
         const sp_component_t *c = &p->components[i];

@@ -24,6 +24,7 @@ typedef struct {
     const pf_plant_t *plant;
     int fmi;                       /* 2 or 3 */
     int angles;                    /* 1: outputs theta_i */
+    sp_isa_t isa;                  /* limit on the step's instruction-set level (--isa) */
     char id[FMU_ID_LEN];           /* modelIdentifier: the binary's name */
     char name[FMU_NAME_LEN];       /* modelName */
     char token[FMU_TOKEN_LEN];     /* guid / instantiationToken */

@@ -8,12 +8,14 @@
 #include "fmu_tool.h"
 
 #include "fmu_payload.h"
+#include "isa_option.h"
 
 static void print_usage(FILE *out)
 {
     fprintf(out,
         "Usage: sixpole-fmu PLANT.yaml -o PLANT.fmu [--fmi 2|3] [--angles]\n"
         "                  [--id IDENTIFIER] [--name NAME]\n"
+        "                  [--isa auto|baseline|x86-64-v3|x86-64-v4]\n"
         "\n"
         "Builds an FMI co-simulation FMU of the chain in PLANT.yaml (a plant file, or an\n"
         "emulator configuration: its can: section is ignored). The FMU holds the Linux\n"
@@ -55,6 +57,12 @@ static void print_usage(FILE *out)
         "      --id ID         model identifier, the binary's name (default: the plant\n"
         "                      file's name made a C identifier)\n"
         "      --name NAME     model name (default: the plant file's name)\n"
+        "      --isa L         the highest instruction-set level the FMU's step may use\n"
+        "                      where it runs: auto (default: the CPU's highest),\n"
+        "                      baseline (SSE2: the same bits on every x86-64 machine,\n"
+        "                      those of `sixpole-sim run --isa baseline`), x86-64-v3 or\n"
+        "                      x86-64-v4 (capped at the CPU's). Fixed in the FMU (its\n"
+        "                      resources); the debug log names the level taken\n"
         "  -h, --help          this text\n"
         "\n"
         "Exit status: 0 on success, 1 for an invalid plant or an unwritable FMU, 2 for\n"
@@ -179,11 +187,12 @@ static int check_discretises(const char *path, const pf_plant_t *plant, int angl
 
 int main(int argc, char **argv)
 {
-    enum { opt_fmi = 256, opt_id, opt_name };
+    enum { opt_fmi = 256, opt_id, opt_name, opt_isa };
     static const struct option opts[] = {
         {"output", required_argument, NULL, 'o'}, {"fmi", required_argument, NULL, opt_fmi},
         {"angles", no_argument, NULL, 'a'},       {"id", required_argument, NULL, opt_id},
-        {"name", required_argument, NULL, opt_name}, {"help", no_argument, NULL, 'h'},
+        {"name", required_argument, NULL, opt_name}, {"isa", required_argument, NULL, opt_isa},
+        {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0},
     };
     const char *output = NULL;
@@ -191,6 +200,7 @@ int main(int argc, char **argv)
     const char *name = NULL;
     int fmi = 2;
     int angles = 0;
+    sp_isa_t isa = SP_ISA_AUTO;
     int c;
     while ((c = getopt_long(argc, argv, "o:ah", opts, NULL)) != -1) {
         switch (c) {
@@ -216,6 +226,12 @@ int main(int argc, char **argv)
             break;
         case opt_name:
             name = optarg;
+            break;
+        case opt_isa:
+            if (isa_option_parse(optarg, &isa) != 0) {
+                fprintf(stderr, "sixpole-fmu: --isa %s: expected " ISA_OPTION_VALUES "\n", optarg);
+                return 2;
+            }
             break;
         case 'h':
             print_usage(stdout);
@@ -250,6 +266,7 @@ int main(int argc, char **argv)
     spec.plant = &plant;
     spec.fmi = fmi;
     spec.angles = angles;
+    spec.isa = isa;
     char base[FMU_NAME_LEN];
     base_name(plant_path, base, sizeof base);
     (void)snprintf(spec.name, sizeof spec.name, "%s", name != NULL ? name : base);

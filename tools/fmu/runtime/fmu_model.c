@@ -108,8 +108,16 @@ static int parse_resource(fmu_model_t *m, FILE *f, const char *path)
         fmu_model_log(m, 1, "%s:%d: expected 'angles 0' or 'angles 1'", path, line);
         return -1;
     }
+    long isa = 0;
+    if (read_line(f, buf, &line) != 0 || read_count(buf, "isa", &isa) != 0 ||
+        isa < (long)sp_isa_baseline || isa > (long)SP_ISA_AUTO) {
+        fmu_model_log(m, 1, "%s:%d: expected 'isa L', L from %d to %d (sp_isa_t, or %d: auto)",
+                      path, line, (int)sp_isa_baseline, (int)SP_ISA_AUTO, (int)SP_ISA_AUTO);
+        return -1;
+    }
     m->n_masses = (int)n;
     m->angles = (int)angles;
+    m->isa_limit = (sp_isa_t)isa;
     if (read_line(f, buf, &line) != 0 ||
         read_field(m, path, line, buf, "step", &m->file_step_s) != 0) {
         return -1;
@@ -268,9 +276,11 @@ static int ensure_plant(fmu_model_t *m)
     }
     const sp_chain_t chain = {m->components, n, m->angles};
     sp_diag_t diag = {0, sp_param_none};
-    const sp_status_t status =
-        sp_plant_init(&m->plant, &chain, m->step_s, sp_method_zoh, m->coeff,
-                      sizeof m->coeff / sizeof m->coeff[0], work, work_len, &diag);
+    sp_plant_options_t options = SP_PLANT_OPTIONS_DEFAULT;
+    options.isa_limit = m->isa_limit;
+    const sp_status_t status = sp_plant_init_options(
+        &m->plant, &chain, m->step_s, sp_method_zoh, &options, m->coeff,
+        sizeof m->coeff / sizeof m->coeff[0], work, work_len, &diag);
     free(work);
     if (status < 0) {
         const unsigned base = param_base(diag.param);
@@ -290,8 +300,9 @@ static int ensure_plant(fmu_model_t *m)
     }
     m->plant_ready = 1;
     m->outputs_ready = 0;
-    fmu_model_log(m, 0, "discretised %d masses at step %.17g s (exact zero-order hold)", n,
-                  m->step_s);
+    fmu_model_log(m, 0, "discretised %d masses at step %.17g s (exact zero-order hold), %s "
+                  "kernel, %s code", n, m->step_s, sp_plant_kernel_str(&m->plant),
+                  sp_plant_isa_str(&m->plant));
     return 0;
 }
 

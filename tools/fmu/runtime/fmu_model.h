@@ -63,6 +63,9 @@ typedef void fmu_log_fn(void *env, int is_error, const char *message);
 typedef struct {
     int n_masses;
     int angles;                             ///< 1: the outputs theta_i exist
+    sp_isa_t isa_limit;                     ///< limit on the step's instruction-set level
+                                            ///< (sp_plant_options_t.isa_limit; sixpole-fmu
+                                            ///< --isa, written into the resource)
     char token[FMU_TOKEN_LEN];
     double file_step_s;                     ///< the plant file's values (start values)
     sp_component_t file_components[SP_MAX_MASSES];
