@@ -97,7 +97,8 @@ def test_a_long_run_at_baseline_stays_at_rounding_from_the_cpus_level(
     k = np.arange(steps)
     rows = np.column_stack([np.where(k & 64, 1.0, -1.0), np.where(k & 1024, 0.25, -0.5)])
     inp = tmp_path / "u.csv"
-    inp.write_text("tau_1,tau_64\n" + "\n".join(f"{float(a)!r},{float(b)!r}" for a, b in rows) + "\n")
+    body = "\n".join(f"{float(a)!r},{float(b)!r}" for a, b in rows)
+    inp.write_text("tau_1,tau_64\n" + body + "\n")
     out = {}
     for isa in ("baseline", "auto"):
         with (tmp_path / f"{isa}.npy").open("wb") as f:

@@ -375,7 +375,8 @@ typedef enum {
 /// SIXPOLE_DISPATCH, on by default there; see README.md): for the baseline (SSE2), for
 /// x86-64-v3 (AVX2, FMA) and for x86-64-v4 (AVX-512), and sp_plant_init takes the highest
 /// level the CPU has (the compiler's cpuid check), once, writing the coefficients in that
-/// level's layout. Every other build (firmware, cross builds, SIXPOLE_NATIVE, which
+/// level's layout; sp_plant_init_options takes no higher than a given limit (the baseline
+/// for the same bits on every machine). Every other build (firmware, cross builds, SIXPOLE_NATIVE, which
 /// compiles everything for the build machine) has the baseline only, its target's own.
 /// The levels round differently in the last bits (v3 and v4 fuse multiply-adds): results
 /// are the same bit for bit on one machine and build, and agree to rounding (about 1e-15
