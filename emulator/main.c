@@ -222,13 +222,14 @@ static int emu_check(int argc, char **argv)
     sp_isa_t isa = SP_ISA_AUTO;
     optind = 1;
     while ((opt = getopt_long(argc, argv, "h", options, NULL)) != -1) {
-        if (opt == opt_isa && isa_option_parse(optarg, &isa) == 0) {
-            continue;
-        }
         if (opt == opt_isa) {
-            fprintf(stderr, "sixpole-emu check: --isa must be " ISA_OPTION_VALUES " (got '%s')\n",
-                    optarg);
-            return 2;
+            if (isa_option_parse(optarg, &isa) != 0) {
+                fprintf(stderr,
+                        "sixpole-emu check: --isa must be " ISA_OPTION_VALUES " (got '%s')\n",
+                        optarg);
+                return 2;
+            }
+            continue;
         }
         if (opt == 'h') {
             print_check_usage(stdout);

@@ -376,8 +376,9 @@ typedef enum {
 /// x86-64-v3 (AVX2, FMA) and for x86-64-v4 (AVX-512), and sp_plant_init takes the highest
 /// level the CPU has (the compiler's cpuid check), once, writing the coefficients in that
 /// level's layout; sp_plant_init_options takes no higher than a given limit (the baseline
-/// for the same bits on every machine). Every other build (firmware, cross builds, SIXPOLE_NATIVE, which
-/// compiles everything for the build machine) has the baseline only, its target's own.
+/// for the same bits on every machine). Every other build (firmware, cross builds,
+/// SIXPOLE_NATIVE, which compiles everything for the build machine) has the baseline only,
+/// its target's own.
 /// The levels round differently in the last bits (v3 and v4 fuse multiply-adds): results
 /// are the same bit for bit on one machine and build, and agree to rounding (about 1e-15
 /// relative a step) between machines of different levels. The dense kernel is the same at
@@ -550,7 +551,7 @@ typedef struct {
 /// SIXPOLE_DISPATCH (whose only level is the baseline, so any valid limit is accepted
 /// there and changes nothing) and of every other front end run at the baseline; the cost
 /// is speed (the banded step at 64 masses about 2.3 times slower in double on an AVX-512
-/// CPU, README.md, Dispatch). The limit applies to the step's instruction-set level in
+/// CPU: README.md, Benchmarks). The limit applies to the step's instruction-set level in
 /// general: today that is the banded step's; the dense step is the same at every level.
 /// Returns as sp_plant_init_lags and sp_plant_init_kernel, and SP_ERR_ARGUMENT with
 /// sp_param_isa in diag for an isa_limit that is neither a level nor SP_ISA_AUTO (an

@@ -92,8 +92,9 @@ void sp_band_step(const sp_plant_t *p, sp_real_t *x, const sp_real_t *u, sp_real
 /* Run-time choice of the banded step's instruction-set level (SIXPOLE_DISPATCH, which
  * defines SP_BAND_DISPATCH 1 for the library's own units): the highest level both this
  * CPU and `limit` allow; without dispatch always sp_isa_baseline. sp_plant_init_isa is
- * sp_plant_init_kernel with that limit (the public functions give SP_BAND_ISA_DEFAULT):
- * the tests and the benchmark force each level with it. */
+ * sp_plant_init_kernel with that limit (sp_plant_init and its family give
+ * SP_BAND_ISA_DEFAULT, sp_plant_init_options the caller's limit, SP_ISA_AUTO being this
+ * default): the tests and the benchmark force each level with it. */
 sp_isa_t sp_band_isa_select(sp_isa_t limit);
 /* The limit of sp_plant_init's own choice: the highest level, which measured fastest in
  * both variants at every length (bench/lib/bench_long.c, gcc 12 on a Xeon with AVX-512:
