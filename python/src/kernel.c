@@ -139,6 +139,22 @@ void PYK(step)(const pyk_t *k, void *x, const double *u, double *y, int count)
     fast_float_end(csr);
 }
 
+/* Input row `row` into u: the torques of row `row` of tau (the last row beyond them) and
+ * w_0 likewise; without rows, u keeps its zeros. */
+static void read_inputs(sp_real_t *u, int n, const double *tau, long rows, const double *w0,
+                        long w0_rows, long row)
+{
+    if (rows > 0) {
+        const double *in = tau + (row < rows ? row : rows - 1) * n;
+        for (int j = 0; j < n; ++j) {
+            u[j] = (sp_real_t)in[j];
+        }
+    }
+    if (w0_rows > 0) {
+        u[n] = (sp_real_t)w0[row < w0_rows ? row : w0_rows - 1];
+    }
+}
+
 void PYK(run)(const pyk_t *k, void *x, const double *tau, long rows, const double *w0,
               long w0_rows, long steps, double *out, int count, double *t, long long k0)
 {
@@ -154,35 +170,28 @@ void PYK(run)(const pyk_t *k, void *x, const double *tau, long rows, const doubl
         u[j] = (sp_real_t)0;
     }
     const unsigned csr = fast_float_begin();
-    for (long row = 0; row <= steps; ++row) {
-        if (rows > 0) {
-            const double *in = tau + (row < rows ? row : rows - 1) * n;
-            for (int j = 0; j < n; ++j) {
-                u[j] = (sp_real_t)in[j];
-            }
-        }
-        if (w0_rows > 0) {
-            u[n] = (sp_real_t)w0[row < w0_rows ? row : w0_rows - 1];
-        }
-        if (row == steps) {
-            /* The last row is the outputs at t = steps T; the state stays there. */
-            memcpy(last, state, (size_t)SP_STATE_LEN(n) * sizeof last[0]);
-            state = last;
-        }
+    for (long row = 0; row < steps; ++row) {
+        read_inputs(u, n, tau, rows, w0, w0_rows, row);
         double *o = out + row * count;
-#if !SP_REAL_IS_FLOAT
-        /* Double steps straight into the output row, the copy saved (0.88 of the time at
-         * two masses): the SP_NY(n) values of a row without angles reach n values into
-         * the next row, which the next step overwrites; the last row has no next one. */
-        if (row < steps || count == SP_NY(n)) {
-            sp_step(p, state, u, o);
-            continue;
-        }
-#endif
+#if SP_REAL_IS_FLOAT
         sp_step(p, state, u, y);
         for (int j = 0; j < count; ++j) {
             o[j] = (double)y[j];
         }
+#else
+        /* Double steps straight into the output row, the copy saved (0.88 of the time at
+         * two masses): the SP_NY(n) values of a row without angles reach n values into
+         * the next row, which the next step overwrites (the last row's too, below). */
+        sp_step(p, state, u, o);
+#endif
+    }
+    /* The last row is the outputs at t = steps T, from a copy: the state stays there. */
+    read_inputs(u, n, tau, rows, w0, w0_rows, steps);
+    memcpy(last, state, (size_t)SP_STATE_LEN(n) * sizeof last[0]);
+    sp_step(p, last, u, y);
+    double *o = out + steps * count;
+    for (int j = 0; j < count; ++j) {
+        o[j] = (double)y[j];
     }
     fast_float_end(csr);
     /* The times in one pass that vectorises, rather than numpy's two over fresh arrays
