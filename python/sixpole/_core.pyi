@@ -22,6 +22,11 @@ ERR_NUMERIC: int
 ERR_ARGUMENT: int
 PARAM_GEAR: int
 PARAM_PARENT: int
+PARAM_ISA: int
+ISA_AUTO: int
+ISA_BASELINE: int
+ISA_X86_64_V3: int
+ISA_X86_64_V4: int
 
 class ReadError(Exception): ...
 class InitError(Exception): ...
@@ -43,6 +48,10 @@ class Kernel:
     def real_float(self) -> bool: ...
     @property
     def step_s(self) -> float: ...
+    @property
+    def isa(self) -> str: ...
+    @property
+    def kernel(self) -> str: ...
     def zero(self, state: Buffer, /) -> None: ...
     def step(self, state: Buffer, u: Buffer, y: Buffer, /) -> None: ...
     def run(
@@ -54,6 +63,8 @@ class Kernel:
         w0_rows: int,
         steps: int,
         out: Buffer,
+        t: Buffer,
+        k0: int,
         /,
     ) -> None: ...
     def discrete(self, ad: Buffer, bd: Buffer, /) -> None: ...
@@ -61,7 +72,13 @@ class Kernel:
     def angle(self, state: Buffer, mass: int, /) -> tuple[int, float]: ...
 
 def discretise(
-    components: Sequence[Component], step_s: float, method: int, angles: bool, real_float: bool, /
+    components: Sequence[Component],
+    step_s: float,
+    method: int,
+    angles: bool,
+    real_float: bool,
+    isa: int,
+    /,
 ) -> Kernel: ...
 def validate(components: Sequence[Component], angles: bool, /) -> None: ...
 def chain_model(components: Sequence[Component], a: Buffer, b: Buffer, /) -> int: ...

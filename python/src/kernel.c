@@ -34,8 +34,8 @@ struct pyk_double {
 /* The plant with room for the banded kernel and, when dense_room is set, for the dense
  * one too; NULL with *status SP_ERR_STORAGE when memory ran out or the plant needs room
  * it was not given. */
-static pyk_t *init_with(const sp_chain_t *chain, double step_s, int method, int dense_room,
-                        int *status, sp_diag_t *diag)
+static pyk_t *init_with(const sp_chain_t *chain, double step_s, int method, int isa,
+                        int dense_room, int *status, sp_diag_t *diag)
 {
     const int n = chain->n_masses;
     size_t len = (size_t)SP_BAND_COEFF_LEN(n);
@@ -57,8 +57,10 @@ static pyk_t *init_with(const sp_chain_t *chain, double step_s, int method, int 
     const uintptr_t at = (uintptr_t)block;
     k->block = block;
     k->coeff = (sp_real_t *)(void *)(at + (PYK_ALIGN - at % PYK_ALIGN) % PYK_ALIGN);
-    *status = sp_plant_init(&k->plant, chain, step_s, (sp_method_t)method, k->coeff, len, work,
-                            work_len, diag);
+    sp_plant_options_t options = SP_PLANT_OPTIONS_DEFAULT;
+    options.isa_limit = (sp_isa_t)isa;
+    *status = sp_plant_init_options(&k->plant, chain, step_s, (sp_method_t)method, &options,
+                                    k->coeff, len, work, work_len, diag);
     free(work);
     if (*status < 0) {
         free(block);
@@ -69,7 +71,7 @@ static pyk_t *init_with(const sp_chain_t *chain, double step_s, int method, int 
 }
 
 pyk_t *PYK(new)(const sp_component_t *components, int n, int angles, double step_s,
-                int method, int *status, sp_diag_t *diag)
+                int method, int isa, int *status, sp_diag_t *diag)
 {
     diag->mass = 0;
     diag->param = sp_param_none;
@@ -85,11 +87,11 @@ pyk_t *PYK(new)(const sp_component_t *components, int n, int angles, double step
      * ten times the banded step at 32 masses. A longer plant that the banded kernel
      * refuses (a tree no order makes banded, a dense-only method) gets the dense room. */
     const sp_chain_t chain = {components, n, angles};
-    pyk_t *k = init_with(&chain, step_s, method, n <= PYK_DENSE_MAX, status, diag);
+    pyk_t *k = init_with(&chain, step_s, method, isa, n <= PYK_DENSE_MAX, status, diag);
     if (k == NULL && *status == SP_ERR_STORAGE && n > PYK_DENSE_MAX) {
         diag->mass = 0;
         diag->param = sp_param_none;
-        k = init_with(&chain, step_s, method, 1, status, diag);
+        k = init_with(&chain, step_s, method, isa, 1, status, diag);
     }
     return k;
 }
@@ -98,6 +100,16 @@ void PYK(free)(pyk_t *k)
 {
     free(k->block);
     free(k);
+}
+
+const char *PYK(isa)(const pyk_t *k)
+{
+    return sp_plant_isa_str(&k->plant);
+}
+
+const char *PYK(kernel)(const pyk_t *k)
+{
+    return sp_plant_kernel_str(&k->plant);
 }
 
 int PYK(states)(const pyk_t *k)
@@ -127,10 +139,27 @@ void PYK(step)(const pyk_t *k, void *x, const double *u, double *y, int count)
     fast_float_end(csr);
 }
 
+/* Input row `row` into u: the torques of row `row` of tau (the last row beyond them) and
+ * w_0 likewise; without rows, u keeps its zeros. */
+static void read_inputs(sp_real_t *u, int n, const double *tau, long rows, const double *w0,
+                        long w0_rows, long row)
+{
+    if (rows > 0) {
+        const double *in = tau + (row < rows ? row : rows - 1) * n;
+        for (int j = 0; j < n; ++j) {
+            u[j] = (sp_real_t)in[j];
+        }
+    }
+    if (w0_rows > 0) {
+        u[n] = (sp_real_t)w0[row < w0_rows ? row : w0_rows - 1];
+    }
+}
+
 void PYK(run)(const pyk_t *k, void *x, const double *tau, long rows, const double *w0,
-              long w0_rows, long steps, double *out, int count)
+              long w0_rows, long steps, double *out, int count, double *t, long long k0)
 {
     const sp_plant_t *p = &k->plant;
+    const double step_s = p->step_s;
     const int n = p->n_masses;
     const int nu = SP_NU(n);
     sp_real_t *state = x;
@@ -141,37 +170,38 @@ void PYK(run)(const pyk_t *k, void *x, const double *tau, long rows, const doubl
         u[j] = (sp_real_t)0;
     }
     const unsigned csr = fast_float_begin();
-    for (long row = 0; row <= steps; ++row) {
-        if (rows > 0) {
-            const double *in = tau + (row < rows ? row : rows - 1) * n;
-            for (int j = 0; j < n; ++j) {
-                u[j] = (sp_real_t)in[j];
-            }
-        }
-        if (w0_rows > 0) {
-            u[n] = (sp_real_t)w0[row < w0_rows ? row : w0_rows - 1];
-        }
-        if (row == steps) {
-            /* The last row is the outputs at t = steps T; the state stays there. */
-            memcpy(last, state, (size_t)SP_STATE_LEN(n) * sizeof last[0]);
-            state = last;
-        }
+    for (long row = 0; row < steps; ++row) {
+        read_inputs(u, n, tau, rows, w0, w0_rows, row);
         double *o = out + row * count;
-#if !SP_REAL_IS_FLOAT
-        /* Double steps straight into the output row, the copy saved (0.88 of the time at
-         * two masses): the SP_NY(n) values of a row without angles reach n values into
-         * the next row, which the next step overwrites; the last row has no next one. */
-        if (row < steps || count == SP_NY(n)) {
-            sp_step(p, state, u, o);
-            continue;
-        }
-#endif
+#if SP_REAL_IS_FLOAT
         sp_step(p, state, u, y);
         for (int j = 0; j < count; ++j) {
             o[j] = (double)y[j];
         }
+#else
+        /* Double steps straight into the output row, the copy saved (0.88 of the time at
+         * two masses): the SP_NY(n) values of a row without angles reach n values into
+         * the next row, which the next step overwrites (the last row's too, below). */
+        sp_step(p, state, u, o);
+#endif
+    }
+    /* The last row is the outputs at t = steps T, from a copy: the state stays there. */
+    read_inputs(u, n, tau, rows, w0, w0_rows, steps);
+    memcpy(last, state, (size_t)SP_STATE_LEN(n) * sizeof last[0]);
+    sp_step(p, last, u, y);
+    double *o = out + steps * count;
+    for (int j = 0; j < count; ++j) {
+        o[j] = (double)y[j];
     }
     fast_float_end(csr);
+    /* The times in one pass that vectorises, rather than numpy's two over fresh arrays
+     * (about a nanosecond a step at one mass). The count in double is exact below 2^53
+     * steps, so each value is (double)(k0 + row), as numpy converts it. */
+    double count_d = (double)k0;
+    for (long row = 0; row <= steps; ++row) {
+        t[row] = count_d * step_s;
+        count_d += 1.0;
+    }
 }
 
 int PYK(discrete)(const pyk_t *k, double *ad, double *bd)
