@@ -92,8 +92,9 @@ set(_m4data_py ${PROJECT_SOURCE_DIR}/cmake/m4data.py)
 set(_m4data ${Python3_EXECUTABLE} ${_m4data_py})
 
 # A generated header and a start-up discretisation, each stepped on the target and
-# compared with sixpole-sim, for the three example plants (a chain, a bench chain, a
-# geared tree) and both real-number variants.
+# compared with sixpole-sim at the baseline level (the target's only one; the host's
+# default steps short chains with fused multiply-adds), for the three example plants (a
+# chain, a bench chain, a geared tree) and both real-number variants.
 set(_rows 400)
 foreach(_plant two_mass:2 eight_mass:8 gearbox_tree:4)
   string(REPLACE ":" ";" _plant ${_plant})
@@ -131,7 +132,7 @@ foreach(_plant two_mass:2 eight_mass:8 gearbox_tree:4)
               ${SIXPOLE_HOST_GEN} ${_yaml} --real ${_real} ${_angles}
       COMMAND ${_m4data} capture ${_out}/expected.csv
               ${SIXPOLE_HOST_SIM} run ${_yaml} --input ${_dir}/inputs.csv --real ${_real}
-              ${_angles}
+              --isa baseline ${_angles}
       COMMAND ${_m4data} capture ${_out}/expected.h c-array expected ${_out}/expected.csv
       DEPENDS ${_yaml} ${_dir}/inputs.csv ${_m4data_py}
               ${SIXPOLE_HOST_GEN} ${SIXPOLE_HOST_SIM} ${SIXPOLE_HOST_DEPENDS}

@@ -564,7 +564,7 @@ typedef struct {
 /// there and changes nothing) and of every other front end run at the baseline; the cost
 /// is speed (the banded step at 64 masses about 2.3 times slower in double on an AVX-512
 /// CPU: README.md, Benchmarks). The limit applies to the step's instruction-set level in
-/// general: today that is the banded step's; the dense step is the same at every level.
+/// general: the banded step's and the short dense chains' (see sp_isa_t).
 /// Returns as sp_plant_init_lags and sp_plant_init_kernel, and SP_ERR_ARGUMENT with
 /// sp_param_isa in diag for an isa_limit that is neither a level nor SP_ISA_AUTO (an
 /// unknown kernel is SP_ERR_ARGUMENT too). Cost: as theirs; the level is chosen once
