@@ -160,7 +160,7 @@ static void report(const char *variant, const char *method, const sp_plant_t *p,
 
 /* The dense step of every chain of 1 to 16 masses at each instruction-set level this
  * build and CPU have, forced one after the other for each n (so the levels meet the same
- * load): methods dense_baseline, dense_v3, dense_v4. */
+ * load): methods dense_baseline, dense_v3, dense_v4 (float also with flush-to-zero). */
 static int bench_dense_levels(const char *variant, double scale)
 {
     static const char *const names[] = {"dense_baseline", "dense_v3", "dense_v4"};
@@ -180,6 +180,13 @@ static int bench_dense_levels(const char *variant, double scale)
                 return -1;
             }
             report(variant, names[level], &p, time_steps(&p, scale), 0.0);
+#if BENCH_FTZ
+            const unsigned csr = _mm_getcsr();
+            _mm_setcsr(csr | (unsigned)_MM_FLUSH_ZERO_ON | (unsigned)_MM_DENORMALS_ZERO_ON);
+            const double ftz_s = time_steps(&p, scale);
+            _mm_setcsr(csr);
+            report("float_ftz", names[level], &p, ftz_s, 0.0);
+#endif
         }
     }
     return 0;

@@ -25,12 +25,13 @@
 #include "dense_outputs.h"
 
 /* The vector of the unit's level: 256 bits at both, with AVX-512's masks and 32
- * registers at x86-64-v4 (VEC_PASS 6: 24 of them for the sums, every chain up to 12
- * masses in double in one pass), AVX2's lane-mask loads and 16 registers at x86-64-v3
- * (VEC_PASS 3). Measured on the AVX-512 Xeon here (one 512-bit fused multiply-add a cycle
- * against two of 256 bits): 512-bit vectors took 1.4 times as long at six masses. */
+ * registers at x86-64-v4 (VEC_PASS 4: 16 of them for the sums, chains up to 8 masses in
+ * double in one pass; 6 measured up to a quarter slower from 10 masses on), AVX2's
+ * lane-mask loads and 16 registers at x86-64-v3 (VEC_PASS 3). Measured on the AVX-512
+ * Xeon here (one 512-bit fused multiply-add a cycle against two of 256 bits): 512-bit
+ * vectors took 1.15 times as long at six masses and 1.4 at four. */
 #if defined(__AVX512VL__)
-#define VEC_PASS 6
+#define VEC_PASS 4
 #else
 #define VEC_PASS 3
 #endif
