@@ -29,7 +29,8 @@
  * double in one pass; 6 measured up to a quarter slower from 10 masses on), AVX2's
  * lane-mask loads and 16 registers at x86-64-v3 (VEC_PASS 3). Measured on the AVX-512
  * Xeon here (one 512-bit fused multiply-add a cycle against two of 256 bits): 512-bit
- * vectors took 1.15 times as long at six masses and 1.4 at four. */
+ * vectors took 1.2 times as long at four and six masses (24 against 20.8 ns at six), as
+ * long at eight. */
 #if defined(__AVX512VL__)
 #define VEC_PASS 4
 #else
