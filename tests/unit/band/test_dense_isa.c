@@ -200,6 +200,9 @@ static double *step_matrix(const sp_plant_t *p)
 {
     const size_t nx = (size_t)p->n_states;
     const size_t nu = (size_t)SP_NU(p->n_masses);
+    if (nx == 0) {
+        return NULL;
+    }
     double *m = calloc(nx * nx + nx * nu, sizeof *m);
     if (m != NULL && sp_plant_discrete(p, m, m + nx * nx) != SP_OK) {
         free(m);
@@ -233,6 +236,7 @@ static int expected_level(shape_t shape, int n, int top)
 static double check_shape(shape_t shape, int n, int top)
 {
     plant_run_t run[LEVELS];
+    memset(run, 0, sizeof run);
     int opened = 1;
     for (int l = 0; l <= top; ++l) {
         opened &= plant_open(&run[l], shape, n, (sp_isa_t)l) == 0;
@@ -273,8 +277,8 @@ static double check_shape(shape_t shape, int n, int top)
     free(m0);
 
     sp_real_t u[SP_NU(NMAX) + 2 * NMAX];
-    long double ref[2 * NMAX];
-    long double dref[2 * NMAX];
+    long double ref[2 * NMAX] = {0.0L};
+    long double dref[2 * NMAX] = {0.0L};
     for (int i = 0; i < nx; ++i) {
         ref[i] = (long double)run[0].x[i];
     }
@@ -331,6 +335,8 @@ static double check_shape(shape_t shape, int n, int top)
         int marks = 1;
         const sp_real_t mark = MARK;
         for (size_t i = (size_t)nx; i < len && !run[l].p.angles; ++i) {
+            /* The same bits is the test. */
+            /* NOLINTNEXTLINE(bugprone-suspicious-memory-comparison,cert-exp42-c,cert-flp37-c) */
             marks &= memcmp(&run[l].x[i], &mark, sizeof mark) == 0;
         }
         CHECK(marks);
