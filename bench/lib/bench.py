@@ -339,6 +339,33 @@ def print_isa_table(long: dict[tuple[str, str, str, int], LongFigure]) -> None:
     print(" baseline (SSE2) step, forced; nat: the -march=native build; x base: base / level)")
 
 
+def print_dense_levels(kernel: dict[tuple[str, str, int], KernelFigure]) -> None:
+    """The dense step of chains of 1 to 16 masses at each instruction-set level, forced one
+    after the other for each n (bench_step.c's dense_<level> lines; float with
+    flush-to-zero where measured)."""
+    levels = [lv for lv in ("baseline", "v3", "v4") if ("double", f"dense_{lv}", 1) in kernel]
+    if not levels:
+        return
+    print("dense kernel by instruction set, ns per step (bench_step.c, each level forced):")
+    print(
+        f"{'n':>5} "
+        + " ".join(f"{'dbl ' + lv:>12}" for lv in levels)
+        + " "
+        + " ".join(f"{'flt ' + lv:>12}" for lv in levels)
+    )
+    for n in range(1, 17):
+        cells = []
+        for real in ("double", "float"):
+            for lv in levels:
+                f = kernel.get(("float_ftz", f"dense_{lv}", n)) if real == "float" else None
+                f = f or kernel.get((real, f"dense_{lv}", n))
+                cells.append(cell(None if f is None else f.step_ns, 12))
+        if ("double", f"dense_{levels[0]}", n) in kernel:
+            print(f"{n:>5} " + " ".join(cells))
+    print("(the level sp_plant_init takes for a zoh chain of 3 to 16 masses is the CPU's;")
+    print(" one and two masses keep the baseline's step)")
+
+
 def verdict(ok: bool) -> str:
     return "met" if ok else "NOT met"
 
@@ -430,6 +457,8 @@ def main() -> int:
     print()
     init = long.get(("portable", "double", "banded", 1024))
     print_isa_table(long)
+    print()
+    print_dense_levels(kernel)
     print()
     print_extras(args, kernel, steps, reps)
     print()
