@@ -162,6 +162,8 @@ def run_peak(build: Path) -> dict[tuple[str, str], float]:
             words = line.split()
             if len(words) == 5 and words[3] == "best":
                 peak[(words[1], words[2])] = float(fields(line)["gmac_s"])
+            elif len(words) == 6 and words[3:5] == ["fma", "best"]:
+                peak[(words[1] + "-fma", words[2])] = float(fields(line)["gmac_s"])
     return peak
 
 
@@ -375,12 +377,22 @@ def main() -> int:
 
     pd, pf = peak[("portable", "double")], peak[("portable", "float")]
     nd = peak.get(("native", "double"))
-    print("measured multiply-add rate (independent mul + add chains, bench_peak.c, fastest of 41):")
+    nf = peak.get(("native-fma", "double"))
+    print(
+        "measured multiply-add rate (independent mul + add chains, and fma chains where the"
+        " build has FMA; bench_peak.c, fastest of 41):"
+    )
     print(
         f"  portable build: double {pd:.2f} GMAC/s, float {pf:.2f} GMAC/s"
         + (
             f"; -march=native: double {nd:.2f}, float {peak[('native', 'float')]:.2f}"
             if nd is not None
+            else ""
+        )
+        + (
+            f"; fused multiply-add (-march=native): double {nf:.2f}, float "
+            f"{peak[('native-fma', 'float')]:.2f}"
+            if nf is not None
             else ""
         )
     )
@@ -465,6 +477,11 @@ def main() -> int:
                 nb = r.min_macs / nd
                 why += f"; with -march=native ({nd:.2f} GMAC/s) at least {nb:.1f} ns, " + (
                     "also out of reach" if nb > need_ns else "reachable in principle"
+                )
+            if nf is not None:
+                fb = r.min_macs / nf
+                why += f"; fused ({nf:.2f} GMAC/s) at least {fb:.1f} ns, " + (
+                    "also out of reach" if fb > need_ns else "reachable in principle"
                 )
         else:
             rate = r.min_macs / r.auto_d

@@ -5,9 +5,14 @@
  *   peak <build> <real> acc=<k> gmac_s=<median>
  * per width and then
  *   peak <build> <real> best gmac_s=<the widest rate>
- * bench.py sets the kernels' multiply-adds per step against it. Not a test. */
+ * bench.py sets the kernels' multiply-adds per step against it. A build whose compiler has
+ * FMA instructions (the -march=native one here) also measures acc = fma(acc, m, a), the
+ * rate of the kernels that contract their sums (the dispatched levels), as
+ *   peak <build> <real> fma best gmac_s=<the widest rate>
+ * Not a test. */
 #define _POSIX_C_SOURCE 199309L
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
@@ -45,6 +50,38 @@ static volatile double sink;
         }                                                                             \
         return s;                                                                     \
     }
+
+#if defined(__FMA__)
+/* The same chains, each step one fused multiply-add (fma and fmaf are single instructions
+ * with FMA enabled). */
+#define PEAK_FMA_FN(name, real, fn, k)                                                  \
+    static double name(long iters)                                                    \
+    {                                                                                 \
+        real acc[k];                                                                  \
+        const real m = (real)vm;                                                      \
+        const real a = (real)va;                                                      \
+        for (int j = 0; j < (k); ++j) {                                               \
+            acc[j] = (real)(1.0 + 1e-3 * j);                                          \
+        }                                                                             \
+        for (long i = 0; i < iters; ++i) {                                            \
+            for (int j = 0; j < (k); ++j) {                                           \
+                acc[j] = fn(acc[j], m, a);                                            \
+            }                                                                         \
+        }                                                                             \
+        double s = 0.0;                                                               \
+        for (int j = 0; j < (k); ++j) {                                               \
+            s += (double)acc[j];                                                      \
+        }                                                                             \
+        return s;                                                                     \
+    }
+
+PEAK_FMA_FN(peak_fma_d32, double, fma, 32)
+PEAK_FMA_FN(peak_fma_d64, double, fma, 64)
+PEAK_FMA_FN(peak_fma_d128, double, fma, 128)
+PEAK_FMA_FN(peak_fma_f32, float, fmaf, 32)
+PEAK_FMA_FN(peak_fma_f64, float, fmaf, 64)
+PEAK_FMA_FN(peak_fma_f128, float, fmaf, 128)
+#endif
 
 PEAK_FN(peak_d16, double, 16)
 PEAK_FN(peak_d32, double, 32)
@@ -92,5 +129,22 @@ int main(void)
     }
     printf("peak %s double best gmac_s=%.2f\n", BENCH_BUILD, best[0]);
     printf("peak %s float best gmac_s=%.2f\n", BENCH_BUILD, best[1]);
+#if defined(__FMA__)
+    static const struct {
+        const char *real;
+        int k;
+        double (*fn)(long);
+    } fused[] = {{"double", 32, peak_fma_d32}, {"double", 64, peak_fma_d64},
+                 {"double", 128, peak_fma_d128}, {"float", 32, peak_fma_f32},
+                 {"float", 64, peak_fma_f64},   {"float", 128, peak_fma_f128}};
+    double best_fma[2] = {0.0, 0.0};
+    for (size_t i = 0; i < sizeof fused / sizeof fused[0]; ++i) {
+        const double g = rate(fused[i].fn, fused[i].k) * 1e-9;
+        const int f = fused[i].real[0] == 'f';
+        best_fma[f] = g > best_fma[f] ? g : best_fma[f];
+    }
+    printf("peak %s double fma best gmac_s=%.2f\n", BENCH_BUILD, best_fma[0]);
+    printf("peak %s float fma best gmac_s=%.2f\n", BENCH_BUILD, best_fma[1]);
+#endif
     return 0;
 }
