@@ -139,7 +139,8 @@ def test_a_limit_above_the_cpu_is_capped(sixpole_sim: Path, tmp_path: Path) -> N
         _, stderr = sim_npy(
             sixpole_sim, tmp_path, path, np.zeros((5, 32)), np.ones(5), "--isa", isa
         )
-        want = isa if top == "native" or LEVELS.index(isa) <= LEVELS.index(top) else top
+        # A SIXPOLE_NATIVE build has its own code only, whatever the limit.
+        want = top if top == "native" or LEVELS.index(isa) > LEVELS.index(top) else isa
         assert note_level(stderr) == want, (isa, stderr)
         discrete = sixpole.load(path).discretise(isa=isa)  # type: ignore[arg-type]
         assert discrete.isa == want
