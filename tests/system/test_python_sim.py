@@ -193,13 +193,14 @@ def test_banded_plants_bit_for_bit(
 
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_banded_lengths_bit_for_bit(sixpole_sim: Path, tmp_path: Path, real: str) -> None:
-    """Chains of 14 to 40 masses and a tree of 30, where sixpole-sim's room lets
-    sp_plant_init choose the banded kernel (the zoh method's): the package gives its plants
+    """Chains of 14 to 40 masses and trees of 14 and 30, where sixpole-sim's room lets
+    sp_plant_init choose the banded kernel (the zoh method's; a straight chain of up to 16
+    masses stays dense where its dense step is dispatched): the package gives its plants
     the same room, so it steps them with the same kernel, to the same bits. (With the dense
     kernel's room alone, as before, it stepped them dense below about 40 masses.)"""
     rng = np.random.default_rng(1993)
     for case, (n, tree) in enumerate(
-        [(14, False), (24, False), (32, False), (40, False), (30, True)]
+        [(14, False), (14, True), (24, False), (32, False), (40, False), (30, True)]
     ):
         path = tmp_path / f"long{case}.yaml"
         path.write_text(random_plant_text(rng, n, tree))

@@ -520,7 +520,9 @@ sp_status_t sp_plant_init_lags(sp_plant_t *plant, const sp_chain_t *chain,
 /// and SP_WORK_LEN(n)). auto chooses banded for a zoh plant without angles, n >=
 /// SP_BAND_MIN_MASSES, when its step costs less than the dense one's and the band met the
 /// tolerance (truncation at rounding level, 4 DBL_EPSILON); otherwise dense (when the
-/// storage for dense is too short, banded whatever its cost). A tree is stepped in an
+/// storage for dense is too short, banded whatever its cost). A straight ungeared chain
+/// of up to 16 masses whose dense step runs above the baseline level (sp_isa_t) stays
+/// dense under auto: measured faster there than the band. A tree is stepped in an
 /// order of its masses (sp_plant_t.order: the given one, depth-first with the smallest
 /// branch first, or breadth-first, whichever puts a shaft's masses closest), its band in
 /// positions of that order; a tree no order brings within SP_BAND_TREE_REACH (a star, say)

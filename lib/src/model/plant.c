@@ -561,8 +561,20 @@ static sp_status_t plant_init(sp_plant_t *plant, const sp_chain_t *chain,
         }
         return SP_ERR_ARGUMENT;
     }
-    int banded = band_allowed && (kernel == sp_kernel_banded ||
-                                  (kernel == sp_kernel_auto && n >= SP_BAND_MIN_MASSES));
+#if SP_DENSE_DISPATCH
+    /* A straight chain whose dense step runs above the baseline is faster dense up to
+     * SP_DENSE_ISA_MAX_MASSES (scripts/bench, AVX-512: at 14 and 16 masses dense 80 and
+     * 101 ns a step in double against banded 103 and 108, in float 49 and 53 against 79
+     * and 84), so auto does not try the band for it. */
+    const int dense_isa = method == sp_method_zoh && !geared && lags == 0 &&
+                          n <= SP_DENSE_ISA_MAX_MASSES && dense_fits &&
+                          sp_band_isa_select(isa_limit) != sp_isa_baseline;
+#else
+    const int dense_isa = 0;
+#endif
+    int banded = band_allowed &&
+                 (kernel == sp_kernel_banded ||
+                  (kernel == sp_kernel_auto && n >= SP_BAND_MIN_MASSES && !dense_isa));
     if (banded && (storage_len < (size_t)SP_BAND_COEFF_LEN(n) ||
                    work_len < (size_t)SP_BAND_WORK_LEN(n))) {
         if (kernel == sp_kernel_banded || !dense_fits) {

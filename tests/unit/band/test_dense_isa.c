@@ -374,6 +374,36 @@ int main(void)
         CHECK((int)r.p.isa == top && r.p.dense_chain == 6);
         CHECK(strcmp(sp_plant_isa_str(&r.p), level_name[top]) == 0);
     }
+    {
+        /* auto with room for both kernels: a straight chain of 14 and 16 masses whose dense
+         * step runs above the baseline stays dense (faster there than the band); limited
+         * to the baseline, or at 17 masses, it is banded. */
+        static const int sizes[] = {14, 16, 17};
+        for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; ++s) {
+            const int n = sizes[s];
+            sp_component_t k[17];
+            double lag_s[17];
+            make_chain(shape_free, n, k, lag_s);
+            const sp_chain_t chain = {k, n, 0};
+            const size_t cl = (size_t)SP_COEFF_LEN(n) + (size_t)SP_BAND_COEFF_LEN(n);
+            const size_t wl = (size_t)SP_WORK_LEN(n) + (size_t)SP_BAND_WORK_LEN(n);
+            sp_real_t *coeff = malloc(cl * sizeof *coeff);
+            double *work = malloc(wl * sizeof *work);
+            CHECK(coeff != NULL && work != NULL);
+            for (int limit = 0; limit < 2 && coeff != NULL && work != NULL; ++limit) {
+                sp_plant_t p;
+                CHECK(sp_plant_init_isa(&p, &chain, 1e-3, sp_method_zoh, sp_kernel_auto,
+                                        limit == 0 ? SP_BAND_ISA_DEFAULT : sp_isa_baseline,
+                                        coeff, cl, work, wl, NULL) == SP_OK);
+                const int dense = limit == 0 && top > 0 && n <= 16;
+                CHECK(p.kernel == (dense ? sp_kernel_dense : sp_kernel_banded));
+                CHECK((int)p.isa == (limit == 0 ? top : 0));
+                CHECK(p.dense_chain == (dense ? n : 0));
+            }
+            free(coeff);
+            free(work);
+        }
+    }
     printf("CPU level %s (/proc/cpuinfo), dispatch %s: levels forced from baseline to %s\n",
            cpu >= 0 ? level_name[cpu] : "unknown", SP_TEST_DISPATCH ? "built" : "not built",
            level_name[top]);
