@@ -757,7 +757,7 @@ void emu_kernel_text(const sp_plant_t *plant, char *text, size_t len)
                  plant->band, substeps, substeps == 1 ? "" : "s", plant->trunc_bound,
                  sp_plant_isa_str(plant));
     } else {
-        snprintf(text, len, "dense kernel");
+        snprintf(text, len, "dense kernel (%s code)", sp_plant_isa_str(plant));
     }
 }
 

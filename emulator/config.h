@@ -66,9 +66,9 @@ int emu_config_setup(emu_config_t *cfg, sp_emu_t *emu, sp_real_t *state, size_t 
 
 void emu_config_free(emu_config_t *cfg);
 
-/* Which step kernel the plant got, for the start-up summaries: "dense kernel", or
- * "banded kernel (w masses each side, s sub-steps, bound b, <isa> code)", <isa> the
- * instruction set of its step (sp_plant_isa_str). */
+/* Which step kernel the plant got, for the start-up summaries: "dense kernel (<isa>
+ * code)", or "banded kernel (w masses each side, s sub-steps, bound b, <isa> code)", <isa>
+ * the instruction set of its step (sp_plant_isa_str). */
 void emu_kernel_text(const sp_plant_t *plant, char *text, size_t len);
 
 #endif

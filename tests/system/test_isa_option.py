@@ -146,9 +146,14 @@ def test_a_limit_above_the_cpu_is_capped(sixpole_sim: Path, tmp_path: Path) -> N
         assert discrete.isa == want
 
 
-def test_sixpole_emu_check_names_the_level(sixpole_emu: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize(("n", "kernel"), [(64, "banded"), (8, "dense")])
+def test_sixpole_emu_check_names_the_level(
+    sixpole_emu: Path, tmp_path: Path, n: int, kernel: str
+) -> None:
+    """The level in check's kernel text, for a banded plant and for a short straight chain,
+    whose dense step has the levels too."""
     config = tmp_path / "emu.yaml"
-    config.write_text(banded_plant_text(64, False))
+    config.write_text(banded_plant_text(n, False))
     top = None
     for isa in ("auto", *LEVELS):
         proc = subprocess.run(
@@ -157,7 +162,7 @@ def test_sixpole_emu_check_names_the_level(sixpole_emu: Path, tmp_path: Path) ->
             text=True,
             check=True,
         )
-        found = re.search(r"banded kernel \(.*, (\S+) code\)", proc.stdout)
+        found = re.search(kernel + r" kernel \((?:.*, )?(\S+) code\)", proc.stdout)
         assert found, proc.stdout
         if isa == "auto":
             top = found.group(1)
