@@ -25,14 +25,13 @@
 #include "internal.h"
 
 #include "../check.h"
+#include "cpu_level.h"
 
 #ifndef SP_TEST_DISPATCH
 #error "tests/unit/band/CMakeLists.txt defines SP_TEST_DISPATCH"
 #endif
 
 #define STEPS 100000
-#define LEVELS 3
-#define FLAGS_LINE 8192
 
 /* Measured on x86-64-v4: a level against the baseline 6e-16 (double) and 2.3e-7 (float),
  * each against the dense kernel 2.6e-15 and 6.6e-7; the bounds leave a decade or more. */
@@ -44,8 +43,6 @@
 /* The dense kernel rounds differently throughout (band_test.cpp's bound, stiffer chains). */
 #define TOL_DENSE 5e-12
 #endif
-
-static const char *const level_name[LEVELS] = {"baseline", "x86-64-v3", "x86-64-v4"};
 
 /* The benchmark's chain (bench/lib/bench_long.c): n masses, band 6 at 1 ms. */
 static void make_chain(int n, sp_component_t *k)
@@ -76,45 +73,6 @@ static void make_tree(int n, sp_component_t *k)
             tip = i + 1;
         }
     }
-}
-
-/* Whether the flags line holds the word. */
-static int has_flag(const char *line, const char *flag)
-{
-    const size_t len = strlen(flag);
-    for (const char *at = strstr(line, flag); at != NULL; at = strstr(at + 1, flag)) {
-        const int starts = at == line || at[-1] == ' ' || at[-1] == '\t';
-        const int ends = at[len] == ' ' || at[len] == '\n' || at[len] == '\0';
-        if (starts && ends) {
-            return 1;
-        }
-    }
-    return 0;
-}
-
-/* The CPU's level from the kernel's own report of its features; -1 when there is none. */
-static int cpuinfo_level(void)
-{
-    FILE *f = fopen("/proc/cpuinfo", "r");
-    static char line[FLAGS_LINE];
-    if (f == NULL) {
-        return -1;
-    }
-    int level = -1;
-    while (fgets(line, sizeof line, f) != NULL) {
-        if (strncmp(line, "flags", 5) != 0) {
-            continue;
-        }
-        const int v3 = has_flag(line, "avx2") && has_flag(line, "fma") &&
-                       has_flag(line, "bmi1") && has_flag(line, "bmi2");
-        const int v4 = v3 && has_flag(line, "avx512f") && has_flag(line, "avx512bw") &&
-                       has_flag(line, "avx512cd") && has_flag(line, "avx512dq") &&
-                       has_flag(line, "avx512vl");
-        level = v4 ? 2 : v3 ? 1 : 0;
-        break;
-    }
-    (void)fclose(f);
-    return level;
 }
 
 typedef struct {

@@ -22,6 +22,7 @@
 #include "internal.h"
 
 #include "../check.h"
+#include "cpu_level.h"
 
 #ifndef SP_TEST_DISPATCH
 #error "tests/unit/band/CMakeLists.txt defines SP_TEST_DISPATCH"
@@ -30,7 +31,6 @@
 #define STEPS 100000
 #define N_BAND 37
 #define N_LAGS 6
-#define FLAGS_LINE 8192
 
 #if SP_REAL_IS_FLOAT
 #define TOL_LEVEL 5e-6
@@ -47,42 +47,6 @@ static void make_chain(int n, sp_component_t *k)
         k[i].damping_nms_rad = i == 0 ? 0.0 : 0.35;
         k[i].friction_nms_rad = i == 0 ? 0.002 : 0.01;
     }
-}
-
-static int has_flag(const char *line, const char *flag)
-{
-    const size_t len = strlen(flag);
-    for (const char *at = strstr(line, flag); at != NULL; at = strstr(at + 1, flag)) {
-        if ((at == line || at[-1] == ' ' || at[-1] == '\t') &&
-            (at[len] == ' ' || at[len] == '\n' || at[len] == '\0')) {
-            return 1;
-        }
-    }
-    return 0;
-}
-
-/* 0 baseline, 1 x86-64-v3, 2 x86-64-v4 from the kernel's report; -1 when there is none. */
-static int cpuinfo_level(void)
-{
-    FILE *f = fopen("/proc/cpuinfo", "r");
-    static char line[FLAGS_LINE];
-    int level = -1;
-    if (f == NULL) {
-        return -1;
-    }
-    while (fgets(line, sizeof line, f) != NULL) {
-        if (strncmp(line, "flags", 5) == 0) {
-            const int v3 = has_flag(line, "avx2") && has_flag(line, "fma") &&
-                           has_flag(line, "bmi1") && has_flag(line, "bmi2");
-            const int v4 = v3 && has_flag(line, "avx512f") && has_flag(line, "avx512bw") &&
-                           has_flag(line, "avx512cd") && has_flag(line, "avx512dq") &&
-                           has_flag(line, "avx512vl");
-            level = v4 ? 2 : v3 ? 1 : 0;
-            break;
-        }
-    }
-    (void)fclose(f);
-    return level;
 }
 
 typedef struct {
@@ -183,7 +147,6 @@ int main(void)
     const int cpu = cpuinfo_level();
     CHECK(cpu >= 0);
     const int top = SP_TEST_DISPATCH && cpu > 0 ? cpu : 0;
-    static const char *const names[3] = {"baseline", "x86-64-v3", "x86-64-v4"};
     sp_component_t k[N_BAND];
     make_chain(N_BAND, k);
     const sp_chain_t chain = {k, N_BAND, 0};
@@ -212,7 +175,7 @@ int main(void)
         open_run(&b, &chain, by_isa, NULL, forced);
         CHECK(a.status == SP_OK && b.status == SP_OK);
         CHECK(a.p.kernel == sp_kernel_banded && (int)a.p.isa == want);
-        CHECK(strcmp(sp_plant_isa_str(&a.p), names[want]) == 0);
+        CHECK(strcmp(sp_plant_isa_str(&a.p), level_name[want]) == 0);
         CHECK(a.status == SP_OK && b.status == SP_OK && same_run(&a, &b, STEPS, &rel));
         printf("%s limit %d: %s, as the internal forcing over %d steps\n",
                SP_REAL_IS_FLOAT ? "float" : "double", l, sp_plant_isa_str(&a.p), STEPS);
