@@ -51,13 +51,26 @@ function(sixpole_dispatch target)
   endif()
   target_sources(${target} PRIVATE ${SIXPOLE_LIB_ISA_SOURCES})
   target_compile_definitions(${target} PRIVATE SP_BAND_DISPATCH=1)
+  # Under AddressSanitizer gcc takes minutes a unit for the dense levels' fully unrolled
+  # kernels at -O2 (about 3 min against 6 s at -O1, measured): the sanitizer build
+  # (scripts/test) compiles them at -O1, the same kernel with every load and store checked.
+  set(dense_extra "")
+  if(CMAKE_C_FLAGS MATCHES "-fsanitize=[a-z,]*address")
+    set(dense_extra -O1)
+  endif()
   foreach(unit band dense)
+    set(v3 ${SIXPOLE_ISA_V3_FLAGS})
+    set(v4 ${SIXPOLE_ISA_V4_FLAGS})
+    if(unit STREQUAL "dense")
+      list(APPEND v3 ${dense_extra})
+      list(APPEND v4 ${dense_extra})
+    endif()
     set_source_files_properties(${SIXPOLE_LIB_DIR}/src/model/${unit}_v3.c
                                 TARGET_DIRECTORY ${target}
-                                PROPERTIES COMPILE_OPTIONS "${SIXPOLE_ISA_V3_FLAGS}")
+                                PROPERTIES COMPILE_OPTIONS "${v3}")
     set_source_files_properties(${SIXPOLE_LIB_DIR}/src/model/${unit}_v4.c
                                 TARGET_DIRECTORY ${target}
-                                PROPERTIES COMPILE_OPTIONS "${SIXPOLE_ISA_V4_FLAGS}")
+                                PROPERTIES COMPILE_OPTIONS "${v4}")
   endforeach()
 endfunction()
 
