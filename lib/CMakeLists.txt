@@ -53,9 +53,10 @@ function(sixpole_dispatch target)
   target_compile_definitions(${target} PRIVATE SP_BAND_DISPATCH=1)
   # Under AddressSanitizer gcc takes minutes a unit for the dense levels' fully unrolled
   # kernels at -O2 (about 3 min against 6 s at -O1, measured): the sanitizer build
-  # (scripts/test) compiles them at -O1, the same kernel with every load and store checked.
+  # (scripts/test) and the fuzz build compile them at -O1, the same kernel with every load
+  # and store checked.
   set(dense_extra "")
-  if(CMAKE_C_FLAGS MATCHES "-fsanitize=[a-z,]*address")
+  if(CMAKE_C_FLAGS MATCHES "-fsanitize=[a-z,-]*address" OR SIXPOLE_FUZZ)
     set(dense_extra -O1)
   endif()
   foreach(unit band dense)
